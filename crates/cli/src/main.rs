@@ -1,0 +1,566 @@
+//! The `navmem` command: flags and wiring only; the work lives in the library crates.
+
+mod bench;
+mod world;
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+use clap::{Parser, Subcommand, ValueEnum};
+use serde_json::json;
+
+use navmem_agent::{run_episode, EpisodeSpec, OracleAgent, RandomAgent};
+use navmem_eval::{evaluate, EpisodeOutcome, Report};
+use navmem_sim::render::Outputs;
+use navmem_sim::{
+    Camera, EpisodeSet, RenderScene, Renderer, RoomType, SceneId, Split, SplitScheme, StateKey,
+};
+use navmem_viz::{birdview, BirdviewOverlay};
+
+use world::World;
+
+#[derive(Parser)]
+#[command(
+    name = "navmem",
+    version,
+    about = "Target-driven visual navigation with an environment map memory"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum AgentKind {
+    Random,
+    Oracle,
+}
+
+impl AgentKind {
+    fn name(self) -> &'static str {
+        match self {
+            AgentKind::Random => "random",
+            AgentKind::Oracle => "oracle",
+        }
+    }
+}
+
+#[derive(Clone, Copy, ValueEnum, PartialEq)]
+enum View {
+    Rgb,
+    Depth,
+    Instance,
+    /// RGB, depth and instance side by side.
+    All,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// List scenes: type, split, reachable positions, states, objects, targets present.
+    Scenes {
+        #[arg(long)]
+        split: Option<Split>,
+        #[arg(long = "type")]
+        room_type: Option<RoomType>,
+        #[arg(long, default_value = "paper")]
+        scheme: SplitScheme,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Render a first-person view of a state.
+    Render {
+        scene: SceneId,
+        /// State key `x|z|rotation|horizon`; default: the reachable position nearest the room centre, heading 0.
+        #[arg(long)]
+        state: Option<StateKey>,
+        /// Image size WxH.
+        #[arg(long, default_value = "300x300")]
+        size: String,
+        #[arg(long, default_value_t = navmem_sim::DEFAULT_FOV)]
+        fov: f32,
+        #[arg(long, value_enum, default_value = "rgb")]
+        view: View,
+        #[arg(short, long)]
+        out: PathBuf,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Top-down map of a scene with reachable positions and labelled objects.
+    Birdview {
+        scene: SceneId,
+        #[arg(short, long)]
+        out: PathBuf,
+        /// Overlay a path: a JSON list of state keys (as written by `navmem demo`).
+        #[arg(long)]
+        path: Option<PathBuf>,
+        /// Overlay the path of this shipped episode, played by --agent.
+        #[arg(long)]
+        episode: Option<usize>,
+        #[arg(long, value_enum, default_value = "oracle")]
+        agent: AgentKind,
+        #[arg(long, default_value = "test")]
+        split: Split,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Success and SPL of an agent on the shipped episodes of a split.
+    Eval {
+        #[arg(long, value_enum)]
+        agent: AgentKind,
+        #[arg(long, default_value = "test")]
+        split: Split,
+        /// Episode file (default: the shipped episodes/<split>.json).
+        #[arg(long)]
+        episodes: Option<PathBuf>,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        #[arg(long)]
+        json: bool,
+    },
+    /// One episode in a test room: the agent navigates to the target; prints the result and writes pictures.
+    Demo {
+        #[arg(long, value_enum, default_value = "oracle")]
+        agent: AgentKind,
+        /// Shipped test episode to play.
+        #[arg(long, default_value_t = 0)]
+        episode: usize,
+        #[arg(long, default_value = "demo")]
+        out: PathBuf,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Measure the simulator (render frames/s per core, graph steps/s).
+    Bench {
+        #[arg(value_enum)]
+        what: BenchWhat,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Regenerate a shipped episode set (maintainers: the files under episodes/).
+    GenEpisodes {
+        #[arg(long)]
+        split: Split,
+        #[arg(short, long)]
+        out: PathBuf,
+    },
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum BenchWhat {
+    Sim,
+}
+
+fn main() {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_env("NAVMEM_LOG")
+                .unwrap_or_else(|_| "warn".into()),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    if let Err(e) = run(Cli::parse()) {
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Scenes {
+            split,
+            room_type,
+            scheme,
+            json,
+        } => cmd_scenes(split, room_type, scheme, json),
+        Command::Render {
+            scene,
+            state,
+            size,
+            fov,
+            view,
+            out,
+            json,
+        } => cmd_render(scene, state, &size, fov, view, &out, json),
+        Command::Birdview {
+            scene,
+            out,
+            path,
+            episode,
+            agent,
+            split,
+            json,
+        } => cmd_birdview(scene, &out, path.as_deref(), episode, agent, split, json),
+        Command::Eval {
+            agent,
+            split,
+            episodes,
+            seed,
+            json,
+        } => cmd_eval(agent, split, episodes.as_deref(), seed, json),
+        Command::Demo {
+            agent,
+            episode,
+            out,
+            json,
+        } => cmd_demo(agent, episode, &out, json),
+        Command::Bench {
+            what: BenchWhat::Sim,
+            json,
+        } => bench::sim(json),
+        Command::GenEpisodes { split, out } => cmd_gen_episodes(split, &out),
+    }
+}
+
+fn print_json(v: &serde_json::Value) {
+    println!(
+        "{}",
+        serde_json::to_string_pretty(v).expect("JSON value serialises")
+    );
+}
+
+fn cmd_scenes(
+    split: Option<Split>,
+    room_type: Option<RoomType>,
+    scheme: SplitScheme,
+    json: bool,
+) -> Result<()> {
+    let ids: Vec<SceneId> = SceneId::all()
+        .filter(|s| split.is_none_or(|sp| s.split(scheme) == sp))
+        .filter(|s| room_type.is_none_or(|t| s.room_type() == t))
+        .collect();
+    let rows = world::scene_summaries(&ids, scheme);
+    if json {
+        print_json(&serde_json::to_value(&rows)?);
+    } else {
+        println!(
+            "{:<14} {:<11} {:<6} {:>9} {:>7} {:>8}  targets present",
+            "scene", "type", "split", "positions", "states", "objects"
+        );
+        for r in &rows {
+            println!(
+                "{:<14} {:<11} {:<6} {:>9} {:>7} {:>8}  {}",
+                r.name,
+                r.room_type,
+                r.split,
+                r.positions,
+                r.states,
+                r.objects,
+                r.targets_present.join(", ")
+            );
+        }
+    }
+    Ok(())
+}
+
+fn parse_size(s: &str) -> Result<(usize, usize)> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .with_context(|| format!("bad --size {s:?}: expected WxH, e.g. 128x128"))?;
+    let w: usize = w
+        .parse()
+        .with_context(|| format!("bad width in --size {s:?}"))?;
+    let h: usize = h
+        .parse()
+        .with_context(|| format!("bad height in --size {s:?}"))?;
+    if w == 0 || h == 0 || w > 4096 || h > 4096 {
+        bail!("--size {s:?}: width and height must be 1-4096");
+    }
+    Ok((w, h))
+}
+
+fn cmd_render(
+    scene: SceneId,
+    state: Option<StateKey>,
+    size: &str,
+    fov: f32,
+    view: View,
+    out: &Path,
+    json: bool,
+) -> Result<()> {
+    let (w, h) = parse_size(size)?;
+    if !(10.0..=170.0).contains(&fov) {
+        bail!("--fov {fov} is outside 10-170 degrees");
+    }
+    let world = World::builtin();
+    let layout = world.layout(scene);
+    let positions = world::reachable_positions(&layout);
+    let key = match state {
+        Some(k) => {
+            if !positions.contains(&k.pos) {
+                bail!("state {k} is not a reachable state of {scene} (see `navmem birdview {scene}` for its positions)");
+            }
+            k
+        }
+        None => world::central_state(&layout, &positions),
+    };
+    let rs = RenderScene::new(&layout);
+    let frame = Renderer::new(w, h).render(&rs, &Camera::at_state(key, fov), Outputs::ALL);
+    let img = match view {
+        View::Rgb => navmem_viz::frame_rgb(&frame),
+        View::Depth => navmem_viz::frame_depth(&frame, 6.0),
+        View::Instance => navmem_viz::frame_instance(&frame),
+        View::All => navmem_viz::hstack(&[
+            navmem_viz::frame_rgb(&frame),
+            navmem_viz::frame_depth(&frame, 6.0),
+            navmem_viz::frame_instance(&frame),
+        ]),
+    };
+    navmem_viz::save_png(&img, out).map_err(anyhow::Error::msg)?;
+    if json {
+        print_json(
+            &json!({"scene": scene.name(), "state": key.to_string(), "width": w, "height": h, "file": out.display().to_string()}),
+        );
+    } else {
+        println!("{scene} {key} -> {}", out.display());
+    }
+    Ok(())
+}
+
+fn load_episodes(split: Split, file: Option<&Path>) -> Result<EpisodeSet> {
+    let path = file
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| world::shipped_episodes(split));
+    EpisodeSet::load(&path).map_err(anyhow::Error::new)
+}
+
+fn cmd_birdview(
+    scene: SceneId,
+    out: &Path,
+    path: Option<&Path>,
+    episode: Option<usize>,
+    agent: AgentKind,
+    split: Split,
+    json: bool,
+) -> Result<()> {
+    let world = World::builtin();
+    let layout = world.layout(scene);
+    let positions = world::reachable_positions(&layout);
+    let mut route: Vec<StateKey> = Vec::new();
+    let mut highlight: Vec<String> = Vec::new();
+    let mut title = None;
+    if let Some(p) = path {
+        let text = std::fs::read_to_string(p)
+            .with_context(|| format!("cannot read path file {}", p.display()))?;
+        route = serde_json::from_str(&text)
+            .with_context(|| format!("{}: expected a JSON list of state keys", p.display()))?;
+    }
+    if let Some(id) = episode {
+        let set = load_episodes(split, None)?;
+        let ep = set.episodes.get(id).with_context(|| {
+            format!(
+                "no episode {id} in the {split} set ({} episodes)",
+                set.episodes.len()
+            )
+        })?;
+        if ep.scene != scene.name() {
+            bail!(
+                "episode {id} of the {split} set is in {}, not {scene}",
+                ep.scene
+            );
+        }
+        let nav = world.nav_scene(scene);
+        let (rec, _) = play(&nav, ep, agent, 0)?;
+        route = rec.states.iter().map(|&s| nav.graph.key(s)).collect();
+        highlight.push(ep.target.clone());
+        title = Some(format!(
+            "{scene}: {} -> {} ({}, {} steps, L={})",
+            agent.name(),
+            ep.target,
+            if rec.success { "success" } else { "failure" },
+            rec.path_length(),
+            ep.optimal_length
+        ));
+    }
+    let hl: Vec<&str> = highlight.iter().map(String::as_str).collect();
+    let (img, _) = birdview(
+        &layout,
+        &BirdviewOverlay {
+            positions: &positions,
+            path: &route,
+            highlight: &hl,
+            title,
+        },
+    );
+    navmem_viz::save_png(&img, out).map_err(anyhow::Error::msg)?;
+    if json {
+        print_json(
+            &json!({"scene": scene.name(), "positions": positions.len(), "path_states": route.len(), "file": out.display().to_string()}),
+        );
+    } else {
+        println!(
+            "{scene}: {} reachable positions -> {}",
+            positions.len(),
+            out.display()
+        );
+    }
+    Ok(())
+}
+
+fn play(
+    nav: &navmem_sim::NavScene,
+    ep: &navmem_sim::Episode,
+    agent: AgentKind,
+    seed: u64,
+) -> Result<(navmem_agent::EpisodeRecord, ())> {
+    let start = nav.state_id(&ep.start).with_context(|| {
+        format!(
+            "episode {}: start {} is not a state of {}",
+            ep.id, ep.start, ep.scene
+        )
+    })?;
+    let spec = EpisodeSpec {
+        scene: nav,
+        start,
+        target: &ep.target,
+        max_steps: ep.room_type.eval_step_limit(),
+        seed,
+    };
+    let rec = match agent {
+        AgentKind::Random => run_episode(&mut RandomAgent::default(), &spec),
+        AgentKind::Oracle => run_episode(&mut OracleAgent::default(), &spec),
+    };
+    Ok((rec, ()))
+}
+
+fn cmd_eval(
+    agent: AgentKind,
+    split: Split,
+    episodes: Option<&Path>,
+    seed: u64,
+    json: bool,
+) -> Result<()> {
+    let set = load_episodes(split, episodes)?;
+    let world = World::builtin();
+    let scenes = world.nav_scenes_for(&set.episodes, !json)?;
+    let results = match agent {
+        AgentKind::Random => evaluate(&scenes, &set.episodes, RandomAgent::default, seed),
+        AgentKind::Oracle => evaluate(&scenes, &set.episodes, OracleAgent::default, seed),
+    }
+    .map_err(anyhow::Error::msg)?;
+    let outcomes: Vec<EpisodeOutcome> = results.iter().map(|(o, _)| *o).collect();
+    let report = Report::new(agent.name(), &outcomes);
+    if json {
+        let mut v = serde_json::to_value(&report)?;
+        v["split"] = json!(split.name());
+        v["seed"] = json!(seed);
+        print_json(&v);
+    } else {
+        println!(
+            "agent {} on the {split} episodes (seed {seed}):\n",
+            agent.name()
+        );
+        print!("{}", report.table());
+    }
+    Ok(())
+}
+
+fn cmd_demo(agent: AgentKind, episode: usize, out: &Path, json: bool) -> Result<()> {
+    let set = load_episodes(Split::Test, None)?;
+    let ep = set.episodes.get(episode).with_context(|| {
+        format!(
+            "no test episode {episode} ({} episodes)",
+            set.episodes.len()
+        )
+    })?;
+    let scene: SceneId = ep.scene.parse().map_err(anyhow::Error::msg)?;
+    let world = World::builtin();
+    let layout = world.layout(scene);
+    let nav = world.nav_scene(scene);
+    let (rec, _) = play(&nav, ep, agent, 0)?;
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    let route: Vec<StateKey> = rec.states.iter().map(|&s| nav.graph.key(s)).collect();
+    let positions = nav.graph.positions().to_vec();
+    let title = format!(
+        "{scene}: {} -> {} ({}, {} steps, L={})",
+        agent.name(),
+        ep.target,
+        if rec.success { "success" } else { "failure" },
+        rec.path_length(),
+        ep.optimal_length
+    );
+    let hl = [ep.target.as_str()];
+    let (map, _) = birdview(
+        &layout,
+        &BirdviewOverlay {
+            positions: &positions,
+            path: &route,
+            highlight: &hl,
+            title: Some(title),
+        },
+    );
+    let map_file = out.join("birdview.png");
+    navmem_viz::save_png(&map, &map_file).map_err(anyhow::Error::msg)?;
+    let rs = RenderScene::new(&layout);
+    let mut r = Renderer::new(300, 300);
+    let first = r.render(
+        &rs,
+        &Camera::at_state(route[0], navmem_sim::DEFAULT_FOV),
+        Outputs::RGB,
+    );
+    let last = r.render(
+        &rs,
+        &Camera::at_state(
+            *route.last().expect("path has a start"),
+            navmem_sim::DEFAULT_FOV,
+        ),
+        Outputs::RGB,
+    );
+    let views_file = out.join("start_and_end.png");
+    navmem_viz::save_png(
+        &navmem_viz::hstack(&[navmem_viz::frame_rgb(&first), navmem_viz::frame_rgb(&last)]),
+        &views_file,
+    )
+    .map_err(anyhow::Error::msg)?;
+    let path_file = out.join("path.json");
+    world::write_atomic(&path_file, serde_json::to_string_pretty(&route)?.as_bytes())?;
+    let result = json!({
+        "scene": scene.name(),
+        "target": ep.target,
+        "agent": agent.name(),
+        "start": ep.start.to_string(),
+        "success": rec.success,
+        "path_length": rec.path_length(),
+        "optimal_length": ep.optimal_length,
+        "actions": rec.actions.iter().map(|a| a.name()).collect::<Vec<_>>(),
+        "pictures": [map_file.display().to_string(), views_file.display().to_string()],
+    });
+    if json {
+        print_json(&result);
+    } else {
+        println!(
+            "{scene} ({}): the {} agent looks for a {} from {}",
+            scene.room_type(),
+            agent.name(),
+            ep.target,
+            ep.start
+        );
+        println!(
+            "{} after {} actions (optimal {}): {}",
+            if rec.success { "SUCCESS" } else { "FAILURE" },
+            rec.path_length(),
+            ep.optimal_length,
+            rec.actions
+                .iter()
+                .map(|a| a.name())
+                .collect::<Vec<_>>()
+                .join(" ")
+        );
+        println!(
+            "pictures: {} (map with path), {} (first-person start | end)",
+            map_file.display(),
+            views_file.display()
+        );
+    }
+    Ok(())
+}
+
+fn cmd_gen_episodes(split: Split, out: &Path) -> Result<()> {
+    let set = world::generate_episode_set(split, true)?;
+    world::write_atomic(out, set.to_json().as_bytes())?;
+    println!(
+        "{} episodes of the {split} split -> {}",
+        set.episodes.len(),
+        out.display()
+    );
+    Ok(())
+}

@@ -1,0 +1,181 @@
+//! Where scenes come from: the built-in generated rooms (a dataset folder later).
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use serde::Serialize;
+
+use navmem_sim::layout::{largest_connected_region, Layout};
+use navmem_sim::{
+    generate, generate_episodes, Episode, EpisodeSet, GridPos, NavScene, SceneId, Split,
+    SplitScheme, StateKey, VisibilityConfig,
+};
+
+pub struct World {
+    vis: VisibilityConfig,
+}
+
+impl World {
+    pub fn builtin() -> Self {
+        World {
+            vis: VisibilityConfig::default(),
+        }
+    }
+
+    pub fn layout(&self, id: SceneId) -> Layout {
+        generate(id)
+    }
+
+    pub fn nav_scene(&self, id: SceneId) -> NavScene {
+        NavScene::from_layout(&generate(id), &self.vis)
+    }
+
+    /// The scenes the episodes use, keyed by name, built with a progress bar.
+    pub fn nav_scenes_for(
+        &self,
+        episodes: &[Episode],
+        progress: bool,
+    ) -> Result<BTreeMap<String, NavScene>> {
+        let mut names: Vec<&str> = episodes.iter().map(|e| e.scene.as_str()).collect();
+        names.sort();
+        names.dedup();
+        let ids: Vec<SceneId> = names
+            .iter()
+            .map(|n| n.parse::<SceneId>().map_err(anyhow::Error::msg))
+            .collect::<Result<_>>()?;
+        let bar = progress_bar(ids.len() as u64, "building scenes", progress);
+        let mut out = BTreeMap::new();
+        for id in ids {
+            bar.set_message(id.name());
+            out.insert(id.name(), self.nav_scene(id));
+            bar.inc(1);
+        }
+        bar.finish_and_clear();
+        Ok(out)
+    }
+}
+
+pub fn progress_bar(len: u64, what: &str, visible: bool) -> ProgressBar {
+    if !visible {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::new(len);
+    bar.set_style(
+        ProgressStyle::with_template(&format!(
+            "{what} {{bar:30}} {{pos}}/{{len}} {{msg}} [{{elapsed}} / ~{{eta}}]"
+        ))
+        .expect("valid template"),
+    );
+    bar
+}
+
+/// Reachable positions of a built-in layout: the largest connected free region.
+pub fn reachable_positions(layout: &Layout) -> Vec<GridPos> {
+    largest_connected_region(&layout.free_positions())
+}
+
+/// The reachable position nearest the room's centre, heading 0, horizon 0.
+pub fn central_state(layout: &Layout, positions: &[GridPos]) -> StateKey {
+    let (cx, cz) = layout.footprint.bounds().centre();
+    let p = positions
+        .iter()
+        .min_by(|a, b| {
+            let da = (a.x() - cx).powi(2) + (a.z() - cz).powi(2);
+            let db = (b.x() - cx).powi(2) + (b.z() - cz).powi(2);
+            da.total_cmp(&db)
+        })
+        .copied()
+        .unwrap_or(GridPos::new(0, 0));
+    StateKey::new(p, 0, 0)
+}
+
+#[derive(Serialize)]
+pub struct SceneSummary {
+    pub name: String,
+    pub room_type: String,
+    pub split: String,
+    pub positions: usize,
+    pub states: usize,
+    pub objects: usize,
+    pub targets_present: Vec<String>,
+}
+
+pub fn scene_summaries(ids: &[SceneId], scheme: SplitScheme) -> Vec<SceneSummary> {
+    use rayon::prelude::*;
+    ids.par_iter()
+        .map(|&id| {
+            let layout = generate(id);
+            let positions = reachable_positions(&layout).len();
+            let targets = id
+                .room_type()
+                .targets()
+                .iter()
+                .filter(|t| layout.objects.iter().any(|o| o.category == **t))
+                .map(|t| t.to_string())
+                .collect();
+            SceneSummary {
+                name: id.name(),
+                room_type: id.room_type().to_string(),
+                split: id.split(scheme).to_string(),
+                positions,
+                states: positions * 16,
+                objects: layout.objects.len(),
+                targets_present: targets,
+            }
+        })
+        .collect()
+}
+
+/// The repository's shipped episode file of a split.
+pub fn shipped_episodes(split: Split) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../episodes")
+        .join(format!("{split}.json"))
+}
+
+/// Generate the shipped episode set of a split (paper split scheme).
+pub fn generate_episode_set(split: Split, progress: bool) -> Result<EpisodeSet> {
+    let scheme = SplitScheme::Paper;
+    let ids: Vec<SceneId> = SceneId::all()
+        .filter(|s| s.split(scheme) == split)
+        .collect();
+    let world = World::builtin();
+    let bar = progress_bar(ids.len() as u64, "building scenes", progress);
+    let scenes: Vec<NavScene> = ids
+        .iter()
+        .map(|&id| {
+            bar.set_message(id.name());
+            let s = world.nav_scene(id);
+            bar.inc(1);
+            s
+        })
+        .collect();
+    bar.finish_and_clear();
+    let refs: Vec<&NavScene> = scenes.iter().collect();
+    let episodes = generate_episodes(
+        &refs,
+        navmem_sim::episodes::EPISODES_PER_ROOM_TYPE,
+        navmem_sim::episodes::EPISODE_SEED,
+    );
+    Ok(EpisodeSet {
+        split,
+        scheme,
+        seed: navmem_sim::episodes::EPISODE_SEED,
+        visibility_distance: world.vis.max_distance,
+        episodes,
+    })
+}
+
+/// Write a file atomically: a temporary file beside it, then rename.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("cannot create folder {}", dir.display()))?;
+    }
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, bytes).with_context(|| format!("cannot write {}", tmp.display()))?;
+    std::fs::rename(&tmp, path)
+        .with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))
+}

@@ -1,0 +1,201 @@
+//! # navmem-eval
+//!
+//! Success rate and SPL over fixed episode sets, as SAVN computes them: SPL =
+//! (1/N) sum S_i L_i / max(L_i, P_i), with L the optimal number of actions including Done
+//! and P every action taken; the "L>=5" subset is averaged over itself. Figures are in
+//! percent, overall and per room type.
+
+use std::collections::BTreeMap;
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use navmem_agent::{run_episode, Agent, EpisodeRecord, EpisodeSpec};
+use navmem_sim::{Episode, NavScene, RoomType};
+
+/// The result of one episode that the metrics need.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeOutcome {
+    pub room_type: RoomType,
+    pub success: bool,
+    pub optimal_length: u32,
+    pub path_length: u32,
+}
+
+impl EpisodeOutcome {
+    /// This episode's SPL term S * L / max(L, P).
+    pub fn spl(&self) -> f64 {
+        if self.success {
+            self.optimal_length as f64 / self.optimal_length.max(self.path_length) as f64
+        } else {
+            0.0
+        }
+    }
+}
+
+/// Success and SPL (percent) over all episodes and over those with L >= 5.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Metrics {
+    pub episodes: usize,
+    pub success: f64,
+    pub spl: f64,
+    pub episodes_l5: usize,
+    pub success_l5: f64,
+    pub spl_l5: f64,
+}
+
+impl Metrics {
+    pub fn of<'a>(outcomes: impl IntoIterator<Item = &'a EpisodeOutcome>) -> Self {
+        let (mut n, mut s, mut spl, mut n5, mut s5, mut spl5) =
+            (0usize, 0.0, 0.0, 0usize, 0.0, 0.0);
+        for o in outcomes {
+            n += 1;
+            s += o.success as u8 as f64;
+            spl += o.spl();
+            if o.optimal_length >= 5 {
+                n5 += 1;
+                s5 += o.success as u8 as f64;
+                spl5 += o.spl();
+            }
+        }
+        let pct = |x: f64, k: usize| if k == 0 { 0.0 } else { 100.0 * x / k as f64 };
+        Metrics {
+            episodes: n,
+            success: pct(s, n),
+            spl: pct(spl, n),
+            episodes_l5: n5,
+            success_l5: pct(s5, n5),
+            spl_l5: pct(spl5, n5),
+        }
+    }
+}
+
+/// Metrics overall and per room type.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Report {
+    pub agent: String,
+    pub overall: Metrics,
+    pub by_room_type: BTreeMap<String, Metrics>,
+}
+
+impl Report {
+    pub fn new(agent: &str, outcomes: &[EpisodeOutcome]) -> Self {
+        let mut by_room_type = BTreeMap::new();
+        for rt in RoomType::ALL {
+            let of: Vec<&EpisodeOutcome> = outcomes.iter().filter(|o| o.room_type == rt).collect();
+            if !of.is_empty() {
+                by_room_type.insert(rt.name().to_string(), Metrics::of(of));
+            }
+        }
+        Report {
+            agent: agent.to_string(),
+            overall: Metrics::of(outcomes),
+            by_room_type,
+        }
+    }
+
+    /// A markdown table: one row per room type and the overall row.
+    pub fn table(&self) -> String {
+        let mut s = String::from(
+            "| room type | episodes | Success | SPL | episodes L>=5 | Success L>=5 | SPL L>=5 |\n|---|---|---|---|---|---|---|\n",
+        );
+        let row = |name: &str, m: &Metrics| {
+            format!(
+                "| {name} | {} | {:.2} | {:.2} | {} | {:.2} | {:.2} |\n",
+                m.episodes, m.success, m.spl, m.episodes_l5, m.success_l5, m.spl_l5
+            )
+        };
+        for (k, m) in &self.by_room_type {
+            s.push_str(&row(k, m));
+        }
+        s.push_str(&row("**all**", &self.overall));
+        s
+    }
+}
+
+/// Play every episode with a fresh agent from `make_agent`, in parallel. The agent's
+/// randomness in episode i is seeded by (seed, i), so results do not depend on threads.
+pub fn evaluate<A, F>(
+    scenes: &BTreeMap<String, NavScene>,
+    episodes: &[Episode],
+    make_agent: F,
+    seed: u64,
+) -> Result<Vec<(EpisodeOutcome, EpisodeRecord)>, String>
+where
+    A: Agent,
+    F: Fn() -> A + Sync,
+{
+    episodes
+        .par_iter()
+        .map_init(&make_agent, |agent, ep| {
+            let scene = scenes.get(&ep.scene).ok_or_else(|| {
+                format!(
+                    "episode {} names scene {} which is not loaded",
+                    ep.id, ep.scene
+                )
+            })?;
+            let start = scene.state_id(&ep.start).ok_or_else(|| {
+                format!(
+                    "episode {}: start state {} is not a state of {}",
+                    ep.id, ep.start, ep.scene
+                )
+            })?;
+            let spec = EpisodeSpec {
+                scene,
+                start,
+                target: &ep.target,
+                max_steps: ep.room_type.eval_step_limit(),
+                seed: seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ ep.id as u64,
+            };
+            let rec = run_episode(agent, &spec);
+            Ok((
+                EpisodeOutcome {
+                    room_type: ep.room_type,
+                    success: rec.success,
+                    optimal_length: ep.optimal_length,
+                    path_length: rec.path_length() as u32,
+                },
+                rec,
+            ))
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn o(success: bool, l: u32, p: u32) -> EpisodeOutcome {
+        EpisodeOutcome {
+            room_type: RoomType::Kitchen,
+            success,
+            optimal_length: l,
+            path_length: p,
+        }
+    }
+
+    #[test]
+    fn spl_matches_hand_computation() {
+        // (1) success, L=4, P=8 -> 0.5; (2) failure; (3) success L=6 P=6 -> 1; (4) success L=10 P=20 -> 0.5
+        let outs = [
+            o(true, 4, 8),
+            o(false, 5, 100),
+            o(true, 6, 6),
+            o(true, 10, 20),
+        ];
+        let m = Metrics::of(&outs);
+        assert_eq!(m.episodes, 4);
+        assert!((m.success - 75.0).abs() < 1e-9);
+        assert!((m.spl - 100.0 * 2.0 / 4.0).abs() < 1e-9);
+        // L>=5 subset: episodes 2, 3, 4.
+        assert_eq!(m.episodes_l5, 3);
+        assert!((m.success_l5 - 200.0 / 3.0).abs() < 1e-9);
+        assert!((m.spl_l5 - 100.0 * 1.5 / 3.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn spl_is_one_for_the_oracle_path() {
+        let m = Metrics::of(&[o(true, 7, 7), o(true, 2, 2)]);
+        assert_eq!((m.success, m.spl), (100.0, 100.0));
+    }
+}

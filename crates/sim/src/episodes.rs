@@ -1,0 +1,147 @@
+//! Fixed evaluation episodes: start state, target category and optimal length L.
+//!
+//! Every method is judged on the same episodes, so the val and test sets are generated
+//! once (seeded) and shipped as JSON files under `episodes/` in the repository; a test
+//! checks that the shipped files still match the generator and the simulator.
+
+use std::path::Path;
+
+use rand::seq::IndexedRandom;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::scene::NavScene;
+use crate::types::{RoomType, Split, SplitScheme, StateKey};
+
+/// Episodes per room type in a shipped split (1,000 per split in all).
+pub const EPISODES_PER_ROOM_TYPE: usize = 250;
+/// Seed of the shipped episode sets.
+pub const EPISODE_SEED: u64 = 2026;
+
+/// One navigation episode.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Episode {
+    pub id: usize,
+    pub scene: String,
+    pub room_type: RoomType,
+    pub start: StateKey,
+    pub target: String,
+    /// Shortest number of actions to see the target, Done included.
+    pub optimal_length: u32,
+}
+
+/// A whole episode set with the parameters that made it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeSet {
+    pub split: Split,
+    pub scheme: SplitScheme,
+    pub seed: u64,
+    pub visibility_distance: f32,
+    pub episodes: Vec<Episode>,
+}
+
+/// Why an episode file could not be used.
+#[derive(Debug, thiserror::Error)]
+pub enum EpisodeError {
+    #[error("cannot read episode file {path}: {source}")]
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
+    #[error("episode file {path} is not a valid episode set: {source}")]
+    Parse {
+        path: String,
+        source: serde_json::Error,
+    },
+}
+
+impl EpisodeSet {
+    pub fn load(path: &Path) -> Result<Self, EpisodeError> {
+        let text = std::fs::read_to_string(path).map_err(|source| EpisodeError::Io {
+            path: path.display().to_string(),
+            source,
+        })?;
+        serde_json::from_str(&text).map_err(|source| EpisodeError::Parse {
+            path: path.display().to_string(),
+            source,
+        })
+    }
+
+    /// Pretty JSON, one episode per line, so diffs of regenerated sets stay readable.
+    pub fn to_json(&self) -> String {
+        let mut s = String::new();
+        s.push_str(&format!(
+            "{{\"split\":{},\"scheme\":{},\"seed\":{},\"visibility_distance\":{},\"episodes\":[\n",
+            serde_json::to_string(&self.split).expect("serialisable"),
+            serde_json::to_string(&self.scheme).expect("serialisable"),
+            self.seed,
+            self.visibility_distance
+        ));
+        for (i, e) in self.episodes.iter().enumerate() {
+            s.push_str(&serde_json::to_string(e).expect("serialisable"));
+            s.push_str(if i + 1 < self.episodes.len() {
+                ",\n"
+            } else {
+                "\n"
+            });
+        }
+        s.push_str("]}\n");
+        s
+    }
+}
+
+/// Generate `per_room_type` episodes for each room type over the given scenes (those of
+/// one split). Scenes of a type share the type's episodes evenly. Starts are random
+/// reachable states at horizon 0 from which the target is reachable but not yet visible
+/// (L >= 2), targets are the type's categories visible somewhere in the scene.
+pub fn generate_episodes(scenes: &[&NavScene], per_room_type: usize, seed: u64) -> Vec<Episode> {
+    let mut out = Vec::new();
+    for rt in RoomType::ALL {
+        let mut of_type: Vec<&&NavScene> = scenes.iter().filter(|s| s.room_type() == rt).collect();
+        of_type.sort_by_key(|s| s.id);
+        if of_type.is_empty() {
+            continue;
+        }
+        for (k, scene) in of_type.iter().enumerate() {
+            // Spread the remainder over the first scenes.
+            let n = per_room_type / of_type.len() + usize::from(k < per_room_type % of_type.len());
+            let mut rng = ChaCha8Rng::seed_from_u64(seed ^ ((scene.id.number as u64) << 20));
+            let targets = scene.reachable_targets();
+            if targets.is_empty() {
+                continue;
+            }
+            let dists: Vec<(&str, Vec<u32>)> = targets
+                .iter()
+                .map(|t| (*t, scene.distances_to_category(t)))
+                .collect();
+            let starts: Vec<u32> = (0..scene.graph.len() as u32)
+                .filter(|&s| scene.graph.key(s).horizon == 0)
+                .collect();
+            let mut made = 0;
+            let mut attempts = 0;
+            while made < n && attempts < 100_000 {
+                attempts += 1;
+                let (target, dist) = &dists[rng.random_range(0..dists.len())];
+                let s = *starts.choose(&mut rng).expect("scene has states");
+                let d = dist[s as usize];
+                if d == 0 || d == u32::MAX {
+                    continue;
+                }
+                out.push(Episode {
+                    id: 0,
+                    scene: scene.name.clone(),
+                    room_type: rt,
+                    start: scene.graph.key(s),
+                    target: target.to_string(),
+                    optimal_length: d + 1,
+                });
+                made += 1;
+            }
+        }
+    }
+    for (i, e) in out.iter_mut().enumerate() {
+        e.id = i;
+    }
+    out
+}

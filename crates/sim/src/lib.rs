@@ -1,0 +1,43 @@
+//! # navmem-sim
+//!
+//! A fast, deterministic simulator of the *discrete* AI2-THOR set-up used by SAVN and the
+//! map-memory navigation paper: 120 built-in rooms (kitchens FloorPlan1-30, living rooms
+//! 201-230, bedrooms 301-330, bathrooms 401-430), a 0.25 m grid with 8 headings and two
+//! camera horizons, first-person RGB / depth / instance rendering, object visibility,
+//! oracle shortest paths, rewards and fixed episode sets. No deep-learning dependency.
+//!
+//! ```
+//! use navmem_sim::{generate, Action, NavScene, SceneId, VisibilityConfig};
+//!
+//! let layout = generate(SceneId::new(26).unwrap());          // a test kitchen
+//! let scene = NavScene::from_layout(&layout, &VisibilityConfig::default());
+//! let dist = scene.distances_to_category("Fridge");
+//! let start = 0;
+//! let step = scene.graph.step(start, Action::RotateRight);
+//! assert!(step.success);
+//! assert!(dist.iter().any(|&d| d == 0));                      // the fridge can be seen
+//! ```
+//!
+//! Layers inside the crate, each used only by the ones after it:
+//! [`types`] (state keys, actions, scene names) → [`layout`] (room geometry) →
+//! [`generate`] (the built-in rooms) → [`state`] (state graph, BFS) → [`render`]
+//! (rasteriser) → [`scene`] (visibility, the task-facing [`NavScene`]) → [`task`]
+//! (rewards) and [`episodes`] (fixed evaluation episodes).
+
+pub mod episodes;
+pub mod generate;
+pub mod layout;
+pub mod render;
+pub mod scene;
+pub mod state;
+pub mod task;
+pub mod types;
+
+pub use episodes::{generate_episodes, Episode, EpisodeSet};
+pub use generate::generate;
+pub use layout::Layout;
+pub use render::{Camera, Frame, Outputs, RenderScene, Renderer, DEFAULT_FOV};
+pub use scene::{NavScene, SceneObject, VisibilityConfig, VisibilityMap};
+pub use state::{StateGraph, StateId, Step};
+pub use task::{ExplorationReward, NavigationReward};
+pub use types::{Action, GridPos, RoomType, SceneId, Split, SplitScheme, StateKey};

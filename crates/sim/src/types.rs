@@ -1,0 +1,537 @@
+//! The vocabulary of the discrete AI2-THOR set-up: room types, actions and state keys.
+
+use std::fmt;
+use std::str::FromStr;
+
+use serde::{Deserialize, Serialize};
+
+/// Grid step of the discrete world in metres (AI2-THOR `gridSize`).
+pub const GRID_STEP: f32 = 0.25;
+/// Rotation step of RotateLeft / RotateRight in degrees.
+pub const ROTATION_STEP: u16 = 45;
+/// Camera horizons (degrees below level) the agent can take.
+pub const HORIZONS: [u8; 2] = [0, 30];
+
+/// The four AI2-THOR room types.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+pub enum RoomType {
+    Kitchen,
+    LivingRoom,
+    Bedroom,
+    Bathroom,
+}
+
+impl RoomType {
+    pub const ALL: [RoomType; 4] = [
+        RoomType::Kitchen,
+        RoomType::LivingRoom,
+        RoomType::Bedroom,
+        RoomType::Bathroom,
+    ];
+
+    /// First FloorPlan number of this type minus one (kitchens 1-30, living rooms 201-230, ...).
+    pub fn floorplan_base(self) -> u32 {
+        match self {
+            RoomType::Kitchen => 0,
+            RoomType::LivingRoom => 200,
+            RoomType::Bedroom => 300,
+            RoomType::Bathroom => 400,
+        }
+    }
+
+    /// The room type of an AI2-THOR FloorPlan number (1-30, 201-230, 301-330, 401-430).
+    pub fn of_floorplan(number: u32) -> Option<RoomType> {
+        match number {
+            1..=99 => Some(RoomType::Kitchen),
+            201..=299 => Some(RoomType::LivingRoom),
+            301..=399 => Some(RoomType::Bedroom),
+            401..=499 => Some(RoomType::Bathroom),
+            _ => None,
+        }
+    }
+
+    /// Target categories of the SAVN protocol for this room type.
+    pub fn targets(self) -> &'static [&'static str] {
+        match self {
+            RoomType::Kitchen => &[
+                "Toaster",
+                "Microwave",
+                "Fridge",
+                "CoffeeMaker",
+                "GarbageCan",
+                "Box",
+                "Bowl",
+            ],
+            RoomType::LivingRoom => &[
+                "Pillow",
+                "Laptop",
+                "Television",
+                "GarbageCan",
+                "Box",
+                "Bowl",
+            ],
+            RoomType::Bedroom => &["HousePlant", "Lamp", "Book", "AlarmClock"],
+            RoomType::Bathroom => &["Sink", "ToiletPaper", "SoapBottle", "LightSwitch"],
+        }
+    }
+
+    /// Step limit of an evaluation episode (SAVN: 100, 200 in living rooms).
+    pub fn eval_step_limit(self) -> usize {
+        match self {
+            RoomType::LivingRoom => 200,
+            _ => 100,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            RoomType::Kitchen => "Kitchen",
+            RoomType::LivingRoom => "LivingRoom",
+            RoomType::Bedroom => "Bedroom",
+            RoomType::Bathroom => "Bathroom",
+        }
+    }
+}
+
+impl fmt::Display for RoomType {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for RoomType {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let norm: String = s
+            .chars()
+            .filter(|c| c.is_ascii_alphanumeric())
+            .collect::<String>()
+            .to_ascii_lowercase();
+        match norm.as_str() {
+            "kitchen" | "kitchens" => Ok(RoomType::Kitchen),
+            "livingroom" | "livingrooms" | "living" => Ok(RoomType::LivingRoom),
+            "bedroom" | "bedrooms" => Ok(RoomType::Bedroom),
+            "bathroom" | "bathrooms" => Ok(RoomType::Bathroom),
+            _ => Err(format!(
+                "unknown room type {s:?} (expected kitchen, living_room, bedroom or bathroom)"
+            )),
+        }
+    }
+}
+
+/// The six actions, in SAVN's order (the policy's output index).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Action {
+    MoveAhead = 0,
+    RotateLeft = 1,
+    RotateRight = 2,
+    LookUp = 3,
+    LookDown = 4,
+    Done = 5,
+}
+
+impl Action {
+    pub const ALL: [Action; 6] = [
+        Action::MoveAhead,
+        Action::RotateLeft,
+        Action::RotateRight,
+        Action::LookUp,
+        Action::LookDown,
+        Action::Done,
+    ];
+    /// The actions that change the state (all but Done).
+    pub const MOVES: [Action; 5] = [
+        Action::MoveAhead,
+        Action::RotateLeft,
+        Action::RotateRight,
+        Action::LookUp,
+        Action::LookDown,
+    ];
+    pub const COUNT: usize = 6;
+
+    pub fn index(self) -> usize {
+        self as usize
+    }
+
+    pub fn from_index(i: usize) -> Option<Action> {
+        Action::ALL.get(i).copied()
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Action::MoveAhead => "MoveAhead",
+            Action::RotateLeft => "RotateLeft",
+            Action::RotateRight => "RotateRight",
+            Action::LookUp => "LookUp",
+            Action::LookDown => "LookDown",
+            Action::Done => "Done",
+        }
+    }
+}
+
+impl fmt::Display for Action {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for Action {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Action::ALL
+            .iter()
+            .copied()
+            .find(|a| a.name().eq_ignore_ascii_case(s))
+            .ok_or_else(|| format!("unknown action {s:?}"))
+    }
+}
+
+/// A position of the discrete grid, in grid steps (x = `ix * GRID_STEP` metres).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+pub struct GridPos {
+    pub ix: i32,
+    pub iz: i32,
+}
+
+impl GridPos {
+    pub fn new(ix: i32, iz: i32) -> Self {
+        GridPos { ix, iz }
+    }
+    pub fn x(self) -> f32 {
+        self.ix as f32 * GRID_STEP
+    }
+    pub fn z(self) -> f32 {
+        self.iz as f32 * GRID_STEP
+    }
+    /// The grid position nearest to a point in metres.
+    pub fn from_metres(x: f32, z: f32) -> Self {
+        GridPos {
+            ix: (x / GRID_STEP).round() as i32,
+            iz: (z / GRID_STEP).round() as i32,
+        }
+    }
+}
+
+/// One discrete agent state: position, heading (degrees, 0 = +z, 90 = +x as in Unity)
+/// and camera horizon (degrees below level).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct StateKey {
+    pub pos: GridPos,
+    pub rotation: u16,
+    pub horizon: u8,
+}
+
+impl StateKey {
+    pub fn new(pos: GridPos, rotation: u16, horizon: u8) -> Self {
+        StateKey {
+            pos,
+            rotation,
+            horizon,
+        }
+    }
+
+    /// Grid displacement of one MoveAhead at this heading: diagonals move (+-1, +-1).
+    pub fn forward_step(self) -> (i32, i32) {
+        match self.rotation {
+            0 => (0, 1),
+            45 => (1, 1),
+            90 => (1, 0),
+            135 => (1, -1),
+            180 => (0, -1),
+            225 => (-1, -1),
+            270 => (-1, 0),
+            315 => (-1, 1),
+            r => unreachable!("rotation {r} is not a multiple of 45"),
+        }
+    }
+
+    /// The state after `action` if nothing blocks it (moves are checked by the state graph).
+    pub fn apply_unchecked(self, action: Action) -> StateKey {
+        let mut s = self;
+        match action {
+            Action::MoveAhead => {
+                let (dx, dz) = self.forward_step();
+                s.pos = GridPos::new(self.pos.ix + dx, self.pos.iz + dz);
+            }
+            Action::RotateLeft => s.rotation = (self.rotation + 360 - ROTATION_STEP) % 360,
+            Action::RotateRight => s.rotation = (self.rotation + ROTATION_STEP) % 360,
+            Action::LookUp => s.horizon = self.horizon.saturating_sub(30),
+            Action::LookDown => s.horizon = (self.horizon + 30).min(30),
+            Action::Done => {}
+        }
+        s
+    }
+}
+
+impl fmt::Display for StateKey {
+    /// SAVN's key format: `"{x:.2f}|{z:.2f}|{rotation}|{horizon}"`.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "{:.2}|{:.2}|{}|{}",
+            self.pos.x(),
+            self.pos.z(),
+            self.rotation,
+            self.horizon
+        )
+    }
+}
+
+/// Why a state-key string did not parse.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("bad state key {key:?}: {reason}")]
+pub struct StateKeyError {
+    pub key: String,
+    pub reason: String,
+}
+
+impl FromStr for StateKey {
+    type Err = StateKeyError;
+
+    /// Accepts SAVN keys: 2-decimal metres, rotations in multiples of 45 (also written as
+    /// `90.0`), horizons 0 or 30 (330 is read as -30 and refused).
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let err = |reason: &str| StateKeyError {
+            key: s.to_string(),
+            reason: reason.to_string(),
+        };
+        let parts: Vec<&str> = s.trim().split('|').collect();
+        if parts.len() != 4 {
+            return Err(err("expected 4 fields x|z|rotation|horizon"));
+        }
+        let num = |t: &str, what: &str| -> Result<f64, StateKeyError> {
+            t.trim()
+                .parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| err(&format!("{what} {t:?} is not a number")))
+        };
+        let x = num(parts[0], "x")?;
+        let z = num(parts[1], "z")?;
+        let rot = num(parts[2], "rotation")?;
+        let hor = num(parts[3], "horizon")?;
+        let on_grid =
+            |v: f64| ((v / GRID_STEP as f64) - (v / GRID_STEP as f64).round()).abs() < 0.05;
+        if !on_grid(x) || !on_grid(z) {
+            return Err(err("position is not on the 0.25 m grid"));
+        }
+        let rot_i = rot.round() as i64;
+        if (rot - rot_i as f64).abs() > 1e-3 || rot_i.rem_euclid(45) != 0 {
+            return Err(err("rotation is not a multiple of 45 degrees"));
+        }
+        let hor_i = hor.round() as i64;
+        if !(hor_i == 0 || hor_i == 30) || (hor - hor_i as f64).abs() > 1e-3 {
+            return Err(err("horizon must be 0 or 30"));
+        }
+        Ok(StateKey {
+            pos: GridPos::from_metres(x as f32, z as f32),
+            rotation: rot_i.rem_euclid(360) as u16,
+            horizon: hor_i as u8,
+        })
+    }
+}
+
+impl Serialize for StateKey {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(self)
+    }
+}
+
+impl<'de> Deserialize<'de> for StateKey {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let s = String::deserialize(d)?;
+        s.parse().map_err(serde::de::Error::custom)
+    }
+}
+
+/// Which split a scene belongs to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Split {
+    Train,
+    Val,
+    Test,
+}
+
+impl Split {
+    pub fn name(self) -> &'static str {
+        match self {
+            Split::Train => "train",
+            Split::Val => "val",
+            Split::Test => "test",
+        }
+    }
+}
+
+impl fmt::Display for Split {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for Split {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s.to_ascii_lowercase().as_str() {
+            "train" => Ok(Split::Train),
+            "val" | "valid" | "validation" => Ok(Split::Val),
+            "test" => Ok(Split::Test),
+            _ => Err(format!("unknown split {s:?} (expected train, val or test)")),
+        }
+    }
+}
+
+/// How scene numbers 1-30 of each type are divided into splits.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SplitScheme {
+    /// The paper's: 1-20 train, 21-25 val, 26-30 test.
+    #[default]
+    Paper,
+    /// SAVN's: 1-20 train, odd 21-29 val, even 22-30 test.
+    Savn,
+}
+
+impl SplitScheme {
+    /// The split of the scene with index 1-30 within its room type.
+    pub fn split_of(self, index_in_type: u32) -> Split {
+        match (self, index_in_type) {
+            (_, 0..=20) => Split::Train,
+            (SplitScheme::Paper, 21..=25) => Split::Val,
+            (SplitScheme::Paper, _) => Split::Test,
+            (SplitScheme::Savn, i) if i % 2 == 1 => Split::Val,
+            (SplitScheme::Savn, _) => Split::Test,
+        }
+    }
+}
+
+impl FromStr for SplitScheme {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s.to_ascii_lowercase().as_str() {
+            "paper" => Ok(SplitScheme::Paper),
+            "savn" => Ok(SplitScheme::Savn),
+            _ => Err(format!(
+                "unknown split scheme {s:?} (expected paper or savn)"
+            )),
+        }
+    }
+}
+
+/// An AI2-THOR scene name `FloorPlanN`, also accepting SAVN's `FloorPlanN_physics`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+pub struct SceneId {
+    pub number: u32,
+}
+
+impl SceneId {
+    pub fn new(number: u32) -> Option<Self> {
+        RoomType::of_floorplan(number)?;
+        Some(SceneId { number })
+    }
+    pub fn of(room_type: RoomType, index_in_type: u32) -> Self {
+        SceneId {
+            number: room_type.floorplan_base() + index_in_type,
+        }
+    }
+    pub fn room_type(self) -> RoomType {
+        RoomType::of_floorplan(self.number).expect("SceneId holds a valid floorplan number")
+    }
+    /// 1-30 within the room type.
+    pub fn index_in_type(self) -> u32 {
+        self.number - self.room_type().floorplan_base()
+    }
+    pub fn split(self, scheme: SplitScheme) -> Split {
+        scheme.split_of(self.index_in_type())
+    }
+    pub fn name(self) -> String {
+        format!("FloorPlan{}", self.number)
+    }
+    /// All 120 built-in scenes, in type order.
+    pub fn all() -> impl Iterator<Item = SceneId> {
+        RoomType::ALL
+            .into_iter()
+            .flat_map(|t| (1..=30).map(move |i| SceneId::of(t, i)))
+    }
+}
+
+impl fmt::Display for SceneId {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "FloorPlan{}", self.number)
+    }
+}
+
+impl FromStr for SceneId {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let t = s.trim();
+        let t = t.strip_suffix("_physics").unwrap_or(t);
+        let digits = t
+            .strip_prefix("FloorPlan")
+            .or_else(|| t.strip_prefix("floorplan"))
+            .unwrap_or(t);
+        let number: u32 = digits
+            .parse()
+            .map_err(|_| format!("bad scene name {s:?} (expected FloorPlanN, e.g. FloorPlan26)"))?;
+        SceneId::new(number).ok_or_else(|| {
+            format!("scene number {number} in {s:?} is not an AI2-THOR floor plan (1-30, 201-230, 301-330, 401-430)")
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn state_key_round_trips_through_savn_format() {
+        let k = StateKey::new(GridPos::new(-5, 8), 135, 0);
+        assert_eq!(k.to_string(), "-1.25|2.00|135|0");
+        assert_eq!("-1.25|2.00|135|0".parse::<StateKey>().unwrap(), k);
+        assert_eq!("-1.25|2.00|135.0|0.0".parse::<StateKey>().unwrap(), k);
+    }
+
+    #[test]
+    fn bad_state_keys_are_refused_with_the_key() {
+        for bad in [
+            "1|2|3",
+            "a|0|0|0",
+            "0.10|0|0|0",
+            "0|0|10|0",
+            "0|0|0|60",
+            "0|0|0|nan",
+        ] {
+            let e = bad.parse::<StateKey>().unwrap_err();
+            assert_eq!(e.key, bad);
+        }
+    }
+
+    #[test]
+    fn rotate_left_then_right_is_identity() {
+        for r in (0..360).step_by(45) {
+            let k = StateKey::new(GridPos::new(0, 0), r as u16, 0);
+            assert_eq!(
+                k.apply_unchecked(Action::RotateLeft)
+                    .apply_unchecked(Action::RotateRight),
+                k
+            );
+            assert_eq!(
+                k.apply_unchecked(Action::RotateRight)
+                    .apply_unchecked(Action::RotateLeft),
+                k
+            );
+        }
+    }
+
+    #[test]
+    fn splits_follow_the_paper_and_savn() {
+        let s = |n: u32, sch| SceneId::new(n).unwrap().split(sch);
+        assert_eq!(s(20, SplitScheme::Paper), Split::Train);
+        assert_eq!(s(221, SplitScheme::Paper), Split::Val);
+        assert_eq!(s(326, SplitScheme::Paper), Split::Test);
+        assert_eq!(s(421, SplitScheme::Savn), Split::Val);
+        assert_eq!(s(422, SplitScheme::Savn), Split::Test);
+        assert_eq!("FloorPlan1_physics".parse::<SceneId>().unwrap().number, 1);
+        assert!("FloorPlan150".parse::<SceneId>().is_err());
+    }
+}

@@ -1,0 +1,311 @@
+//! # navmem-viz
+//!
+//! Pictures of navmem worlds: rendered frames as images, depth and instance views, and
+//! bird's-eye maps of a room (reachable positions, furniture, labelled objects, a path),
+//! in the style of the paper's Fig. 4. PNG files are written atomically.
+
+use std::path::Path;
+
+use image::{Rgb, RgbImage};
+use imageproc::drawing::{
+    draw_filled_circle_mut, draw_filled_rect_mut, draw_hollow_rect_mut, draw_line_segment_mut,
+};
+use imageproc::rect::Rect as PxRect;
+
+use navmem_sim::layout::{Layout, Shape};
+use navmem_sim::{Frame, StateKey};
+
+/// The RGB buffer of a frame as an image.
+pub fn frame_rgb(f: &Frame) -> RgbImage {
+    RgbImage::from_raw(f.width as u32, f.height as u32, f.rgb.clone())
+        .expect("frame has width*height*3 bytes")
+}
+
+/// Depth as grey levels, near = bright, `max_depth` metres and beyond = black.
+pub fn frame_depth(f: &Frame, max_depth: f32) -> RgbImage {
+    RgbImage::from_fn(f.width as u32, f.height as u32, |x, y| {
+        let d = f.depth[y as usize * f.width + x as usize];
+        let g = (255.0 * (1.0 - (d / max_depth).clamp(0.0, 1.0))) as u8;
+        Rgb([g, g, g])
+    })
+}
+
+/// A distinct colour per instance id (0, the structure, is dark grey).
+pub fn instance_color(id: u32) -> Rgb<u8> {
+    if id == 0 {
+        return Rgb([40, 40, 40]);
+    }
+    let mut h = id.wrapping_mul(0x9e37_79b9);
+    h ^= h >> 15;
+    h = h.wrapping_mul(0x85eb_ca6b);
+    Rgb([
+        (h & 0xff) as u8 | 0x30,
+        ((h >> 8) & 0xff) as u8 | 0x30,
+        ((h >> 16) & 0xff) as u8 | 0x30,
+    ])
+}
+
+pub fn frame_instance(f: &Frame) -> RgbImage {
+    RgbImage::from_fn(f.width as u32, f.height as u32, |x, y| {
+        instance_color(f.instance[y as usize * f.width + x as usize])
+    })
+}
+
+/// Images side by side, with a small gap.
+pub fn hstack(images: &[RgbImage]) -> RgbImage {
+    let gap = 4;
+    let w: u32 = images.iter().map(|i| i.width()).sum::<u32>()
+        + gap * (images.len().saturating_sub(1) as u32);
+    let h = images.iter().map(|i| i.height()).max().unwrap_or(0);
+    let mut out = RgbImage::from_pixel(w, h, Rgb([255, 255, 255]));
+    let mut x = 0;
+    for im in images {
+        image::imageops::overlay(&mut out, im, x as i64, 0);
+        x += im.width() + gap;
+    }
+    out
+}
+
+/// Write a PNG atomically (temporary file, then rename), creating the parent folder.
+pub fn save_png(img: &RgbImage, path: &Path) -> Result<(), String> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| format!("cannot create folder {}: {e}", dir.display()))?;
+    }
+    let tmp = path.with_extension("png.tmp");
+    img.save_with_format(&tmp, image::ImageFormat::Png)
+        .map_err(|e| format!("cannot write {}: {e}", tmp.display()))?;
+    std::fs::rename(&tmp, path)
+        .map_err(|e| format!("cannot rename {} to {}: {e}", tmp.display(), path.display()))
+}
+
+/// Draw text with the 8x8 public-domain bitmap font, scaled by `scale`.
+pub fn draw_text(img: &mut RgbImage, x: i32, y: i32, text: &str, color: Rgb<u8>, scale: u32) {
+    use font8x8::UnicodeFonts;
+    let mut cx = x;
+    for ch in text.chars() {
+        if let Some(glyph) = font8x8::BASIC_FONTS.get(ch) {
+            for (row, bits) in glyph.iter().enumerate() {
+                for col in 0..8 {
+                    if bits & (1 << col) != 0 {
+                        for sy in 0..scale {
+                            for sx in 0..scale {
+                                let px = cx + (col * scale + sx) as i32;
+                                let py = y + (row as u32 * scale + sy) as i32;
+                                if px >= 0
+                                    && py >= 0
+                                    && (px as u32) < img.width()
+                                    && (py as u32) < img.height()
+                                {
+                                    img.put_pixel(px as u32, py as u32, color);
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        cx += 8 * scale as i32;
+    }
+}
+
+/// Text with a white halo so it reads on any background.
+fn draw_label(img: &mut RgbImage, x: i32, y: i32, text: &str, color: Rgb<u8>) {
+    for (dx, dy) in [(-1, 0), (1, 0), (0, -1), (0, 1)] {
+        draw_text(img, x + dx, y + dy, text, Rgb([255, 255, 255]), 1);
+    }
+    draw_text(img, x, y, text, color, 1);
+}
+
+/// What to draw on a bird's-eye map besides the room.
+#[derive(Default)]
+pub struct BirdviewOverlay<'a> {
+    /// Reachable grid positions (blue dots, as in the paper's Fig. 4).
+    pub positions: &'a [navmem_sim::GridPos],
+    /// A route of states (red line), its start marked green, its end red.
+    pub path: &'a [StateKey],
+    /// Categories whose objects are labelled in bold red (e.g. the episode's target).
+    pub highlight: &'a [&'a str],
+    pub title: Option<String>,
+}
+
+/// Maps world metres to image pixels.
+pub struct MapTransform {
+    pub x0: f32,
+    pub z1: f32,
+    pub px_per_m: f32,
+    pub margin: f32,
+}
+
+impl MapTransform {
+    pub fn px(&self, x: f32, z: f32) -> (f32, f32) {
+        // Image y grows downwards; draw +z upwards like a map.
+        (
+            self.margin + (x - self.x0) * self.px_per_m,
+            self.margin + 16.0 + (self.z1 - z) * self.px_per_m,
+        )
+    }
+}
+
+/// A top-down map of a room: floor, walls, furniture footprints coloured by category,
+/// objects labelled, reachable positions, an optional path.
+pub fn birdview(layout: &Layout, overlay: &BirdviewOverlay) -> (RgbImage, MapTransform) {
+    let b = layout.footprint.bounds();
+    let px_per_m = 110.0;
+    let margin = 24.0;
+    let w = ((b.x1 - b.x0) * px_per_m + 2.0 * margin) as u32;
+    let h = ((b.z1 - b.z0) * px_per_m + 2.0 * margin + 16.0) as u32;
+    let t = MapTransform {
+        x0: b.x0,
+        z1: b.z1,
+        px_per_m,
+        margin,
+    };
+    let mut img = RgbImage::from_pixel(w, h, Rgb([255, 255, 255]));
+    let fill = |img: &mut RgbImage, x0: f32, z0: f32, x1: f32, z1: f32, c: Rgb<u8>| {
+        let (ax, ay) = t.px(x0, z1);
+        let (bx, by) = t.px(x1, z0);
+        let (wpx, hpx) = (
+            (bx - ax).round().max(1.0) as u32,
+            (by - ay).round().max(1.0) as u32,
+        );
+        draw_filled_rect_mut(
+            img,
+            PxRect::at(ax.round() as i32, ay.round() as i32).of_size(wpx, hpx),
+            c,
+        );
+    };
+    let floor = layout
+        .floor_material
+        .color
+        .map(|c| (150.0 + 100.0 * c) as u8);
+    for r in &layout.footprint.rects {
+        fill(&mut img, r.x0, r.z0, r.x1, r.z1, Rgb(floor));
+    }
+    // Furniture first (big, floor-standing), then small objects on top.
+    let mut order: Vec<&navmem_sim::layout::ObjectInstance> = layout.objects.iter().collect();
+    order.sort_by(|a, b| {
+        let ha = a.bounds().max[1] - a.bounds().min[1];
+        let hb = b.bounds().max[1] - b.bounds().min[1];
+        (b.blocks, hb)
+            .partial_cmp(&(a.blocks, ha))
+            .unwrap_or(std::cmp::Ordering::Equal)
+    });
+    for o in &order {
+        for p in &o.parts {
+            let c = p.material.color.map(|c| (c.powf(1.0 / 2.2) * 255.0) as u8);
+            match p.shape {
+                Shape::Box(bb) => {
+                    fill(&mut img, bb.min[0], bb.min[2], bb.max[0], bb.max[2], Rgb(c))
+                }
+                Shape::Cylinder { cx, cz, radius, .. } => {
+                    let (x, y) = t.px(cx, cz);
+                    draw_filled_circle_mut(
+                        &mut img,
+                        (x as i32, y as i32),
+                        (radius * px_per_m).max(1.5) as i32,
+                        Rgb(c),
+                    );
+                }
+            }
+        }
+        let bb = o.bounds();
+        if o.blocks {
+            let (ax, ay) = t.px(bb.min[0], bb.max[2]);
+            let (bx, by) = t.px(bb.max[0], bb.min[2]);
+            draw_hollow_rect_mut(
+                &mut img,
+                PxRect::at(ax as i32, ay as i32)
+                    .of_size(((bx - ax) as u32).max(1), ((by - ay) as u32).max(1)),
+                Rgb([60, 60, 60]),
+            );
+        }
+    }
+    for p in &layout.structure {
+        let bb = p.shape.bounds();
+        fill(
+            &mut img,
+            bb.min[0],
+            bb.min[2],
+            bb.max[0],
+            bb.max[2],
+            Rgb([150, 110, 70]),
+        );
+    }
+    for (wall, _) in &layout.walls {
+        let (ax, ay) = t.px(wall.a[0], wall.a[1]);
+        let (bx, by) = t.px(wall.b[0], wall.b[1]);
+        for k in -2..=2 {
+            let o = k as f32 * 0.6;
+            let (dx, dy) = if (ax - bx).abs() > (ay - by).abs() {
+                (0.0, o)
+            } else {
+                (o, 0.0)
+            };
+            draw_line_segment_mut(
+                &mut img,
+                (ax + dx, ay + dy),
+                (bx + dx, by + dy),
+                Rgb([30, 30, 30]),
+            );
+        }
+    }
+    for p in overlay.positions {
+        let (x, y) = t.px(p.x(), p.z());
+        draw_filled_circle_mut(&mut img, (x as i32, y as i32), 2, Rgb([40, 90, 230]));
+    }
+    // Path: line through the positions, start and end markers, heading ticks.
+    if let Some(first) = overlay.path.first() {
+        for w in overlay.path.windows(2) {
+            let (a, b) = (
+                t.px(w[0].pos.x(), w[0].pos.z()),
+                t.px(w[1].pos.x(), w[1].pos.z()),
+            );
+            for d in [-1.0, 0.0, 1.0] {
+                draw_line_segment_mut(&mut img, (a.0 + d, a.1), (b.0 + d, b.1), Rgb([220, 30, 30]));
+                draw_line_segment_mut(&mut img, (a.0, a.1 + d), (b.0, b.1 + d), Rgb([220, 30, 30]));
+            }
+        }
+        let mark = |img: &mut RgbImage, k: &StateKey, c: Rgb<u8>| {
+            let (x, y) = t.px(k.pos.x(), k.pos.z());
+            draw_filled_circle_mut(img, (x as i32, y as i32), 6, c);
+            let r = (k.rotation as f32).to_radians();
+            let (hx, hy) = (x + 14.0 * r.sin(), y - 14.0 * r.cos());
+            for d in [-1.0, 0.0, 1.0] {
+                draw_line_segment_mut(img, (x + d, y), (hx + d, hy), c);
+            }
+        };
+        mark(&mut img, first, Rgb([20, 170, 40]));
+        mark(
+            &mut img,
+            overlay.path.last().expect("non-empty"),
+            Rgb([200, 20, 20]),
+        );
+    }
+    // Labels: furniture and the room type's targets.
+    let targets = layout.scene.room_type().targets();
+    for o in &layout.objects {
+        let is_target = targets.contains(&o.category.as_str());
+        if !(o.blocks || is_target) {
+            continue;
+        }
+        let bb = o.bounds();
+        let (x, y) = t.px((bb.min[0] + bb.max[0]) * 0.5, (bb.min[2] + bb.max[2]) * 0.5);
+        let name = &o.category;
+        let lx = x as i32 - (name.len() as i32 * 4);
+        let color = if overlay.highlight.contains(&name.as_str()) {
+            Rgb([220, 0, 0])
+        } else if is_target {
+            Rgb([0, 0, 0])
+        } else {
+            Rgb([90, 90, 90])
+        };
+        draw_label(&mut img, lx, y as i32 - 4, name, color);
+    }
+    let title = overlay
+        .title
+        .clone()
+        .unwrap_or_else(|| format!("{} ({})", layout.scene.name(), layout.scene.room_type()));
+    draw_text(&mut img, 6, 4, &title, Rgb([0, 0, 0]), 1);
+    (img, t)
+}
