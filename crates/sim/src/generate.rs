@@ -402,7 +402,7 @@ impl<'r> Builder<'r> {
             }
             _ => Material::new(pick(rng, WOODS), Pattern::Planks).scaled(1.0),
         };
-        let ceiling_material = Material::new([0.95, 0.95, 0.94], Pattern::Plain);
+        let ceiling_material = Material::new([0.74, 0.74, 0.73], Pattern::Plain);
         let layout = Layout {
             scene,
             footprint,
@@ -413,7 +413,7 @@ impl<'r> Builder<'r> {
             structure: Vec::new(),
             objects: Vec::new(),
             lights: Vec::new(),
-            ambient: rng.random_range(0.30..0.42),
+            ambient: rng.random_range(0.36..0.48),
         };
         let mut b = Builder {
             rng,
@@ -459,8 +459,8 @@ impl<'r> Builder<'r> {
             };
             let warm = self.rng.random_range(0.0..0.12);
             self.layout.lights.push(Light {
-                position: [cx + dx, self.layout.wall_height - 0.15, cz + dz],
-                intensity: self.rng.random_range(2.2..3.2),
+                position: [cx + dx, self.layout.wall_height - 0.45, cz + dz],
+                intensity: self.rng.random_range(1.6..2.3),
                 color: [1.0, 1.0 - warm * 0.5, 1.0 - warm],
             });
         }
@@ -827,7 +827,7 @@ impl<'r> Builder<'r> {
                     r.distance(c[0], c[2]) < 0.06
                 });
                 // One daylight source per room keeps per-pixel lighting cheap.
-                let has_daylight = self.layout.lights.iter().any(|l| l.intensity < 2.0);
+                let has_daylight = self.layout.lights.iter().any(|l| l.color[2] > l.color[0]);
                 if let Some(wl) = wall.filter(|_| !has_daylight) {
                     self.layout.lights.push(Light {
                         position: [c[0] + wl.normal[0] * 0.6, c[1], c[2] + wl.normal[1] * 0.6],
@@ -1401,6 +1401,18 @@ impl<'r> Builder<'r> {
                 .surface_at(0.03, w - 0.03, 0.03, 0.77, 0.9, SurfaceKind::Counter);
             self.in_middle(&island, 40, 0.75);
         }
+        // A dining table with chairs when there is room.
+        if self.maybe(0.6) {
+            let (w, d) = (self.range(0.9, 1.5), self.range(0.7, 0.95));
+            let table = self.make_table("DiningTable", w, d, 0.76);
+            if let Some(f) = self.in_middle(&table, 40, 0.6) {
+                let n = self.rng.random_range(1..=4);
+                self.chairs_around(f, w, d, n);
+            }
+        }
+        if self.maybe(0.4) {
+            self.add_shelf("ShelvingUnit");
+        }
         // Sink and stove on the counter.
         let metal = Material::new(STEEL, Pattern::Metal);
         let sink = Item::new("Sink", 0.55, 0.42)
@@ -1543,15 +1555,6 @@ impl<'r> Builder<'r> {
                 self.on_surface(&cm, &[SurfaceKind::Table, SurfaceKind::Shelf], 30);
             }
         }
-        // A dining table with chairs when there is room.
-        if self.maybe(0.6) {
-            let (w, d) = (self.range(0.9, 1.5), self.range(0.7, 0.95));
-            let table = self.make_table("DiningTable", w, d, 0.76);
-            if let Some(f) = self.in_middle(&table, 40, 0.6) {
-                let n = self.rng.random_range(1..=4);
-                self.chairs_around(f, w, d, n);
-            }
-        }
         self.add_garbage_cans(0.9, 0.2);
         self.add_box(0.8, &[SurfaceKind::Counter, SurfaceKind::Table]);
         let bowls = self.rng.random_range(1..=3);
@@ -1565,9 +1568,6 @@ impl<'r> Builder<'r> {
             6,
             &[SurfaceKind::Counter, SurfaceKind::Table],
         );
-        if self.maybe(0.4) {
-            self.add_shelf("ShelvingUnit");
-        }
         let nw = self.rng.random_range(0..=2);
         self.add_windows(nw);
         if self.maybe(0.3) {

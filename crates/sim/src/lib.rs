@@ -11,11 +11,11 @@
 //!
 //! let layout = generate(SceneId::new(26).unwrap());          // a test kitchen
 //! let scene = NavScene::from_layout(&layout, &VisibilityConfig::default());
-//! let dist = scene.distances_to_category("Fridge");
-//! let start = 0;
-//! let step = scene.graph.step(start, Action::RotateRight);
+//! let target = scene.reachable_targets()[0];                  // e.g. "Microwave"
+//! let dist = scene.distances_to_category(target);             // BFS, actions to see it
+//! let step = scene.graph.step(0, Action::RotateRight);
 //! assert!(step.success);
-//! assert!(dist.iter().any(|&d| d == 0));                      // the fridge can be seen
+//! assert!(dist.iter().any(|&d| d == 0));
 //! ```
 //!
 //! Layers inside the crate, each used only by the ones after it:

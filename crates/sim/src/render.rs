@@ -132,6 +132,10 @@ fn ifloor(x: f32) -> i32 {
     i - ((i as f32) > x) as i32
 }
 
+fn grow_rect(r: &crate::layout::Rect, e: f32) -> crate::layout::Rect {
+    crate::layout::Rect::new(r.x0 - e, r.z0 - e, r.x1 + e, r.z1 + e)
+}
+
 fn sub(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
 }
@@ -155,7 +159,11 @@ impl RenderScene {
         let h = layout.wall_height;
         let floor = rs.material(layout.floor_material);
         let ceiling = rs.material(layout.ceiling_material);
+        // Floor, ceiling and walls overlap by EPS where they meet, so rounding at a shared
+        // edge never leaves a pixel uncovered; the overlap is hidden by the depth test.
+        const EPS: f32 = 0.02;
         for r in &layout.footprint.rects {
+            let r = &grow_rect(r, EPS);
             rs.quad(
                 [
                     [r.x0, 0.0, r.z0],
@@ -186,12 +194,16 @@ impl RenderScene {
             let mat = rs.material(*m);
             let n = [w.normal[0], 0.0, w.normal[1]];
             let (a, b) = (w.a, w.b);
+            let len = w.length();
+            let t = [(b[0] - a[0]) / len, (b[1] - a[1]) / len];
+            let ga = [a[0] - t[0] * EPS, a[1] - t[1] * EPS];
+            let gb = [b[0] + t[0] * EPS, b[1] + t[1] * EPS];
             rs.quad(
                 [
-                    [a[0], 0.0, a[1]],
-                    [b[0], 0.0, b[1]],
-                    [b[0], h, b[1]],
-                    [a[0], h, a[1]],
+                    [ga[0], -EPS, ga[1]],
+                    [gb[0], -EPS, gb[1]],
+                    [gb[0], h + EPS, gb[1]],
+                    [ga[0], h + EPS, ga[1]],
                 ],
                 n,
                 mat,

@@ -282,8 +282,10 @@ pub fn birdview(layout: &Layout, overlay: &BirdviewOverlay) -> (RgbImage, MapTra
             Rgb([200, 20, 20]),
         );
     }
-    // Labels: furniture and the room type's targets.
+    // Labels: furniture and the room type's targets; a label that would cover an earlier
+    // one moves down a line.
     let targets = layout.scene.room_type().targets();
+    let mut taken: Vec<(i32, i32, i32)> = Vec::new();
     for o in &layout.objects {
         let is_target = targets.contains(&o.category.as_str());
         if !(o.blocks || is_target) {
@@ -300,7 +302,19 @@ pub fn birdview(layout: &Layout, overlay: &BirdviewOverlay) -> (RgbImage, MapTra
         } else {
             Rgb([90, 90, 90])
         };
-        draw_label(&mut img, lx, y as i32 - 4, name, color);
+        let width = name.len() as i32 * 8;
+        let mut ly = y as i32 - 4;
+        for _ in 0..6 {
+            let clash = taken
+                .iter()
+                .any(|&(tx, ty, tw)| (ly - ty).abs() < 10 && lx < tx + tw && tx < lx + width);
+            if !clash {
+                break;
+            }
+            ly += 10;
+        }
+        taken.push((lx, ly, width));
+        draw_label(&mut img, lx, ly, name, color);
     }
     let title = overlay
         .title

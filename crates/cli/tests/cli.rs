@@ -1,0 +1,139 @@
+//! The `navmem` binary as a user runs it: JSON contracts, pictures, clear errors.
+
+use std::process::Command;
+
+fn navmem(args: &[&str]) -> (bool, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_navmem"))
+        .args(args)
+        .output()
+        .expect("navmem runs");
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn scenes_json_lists_every_scene_with_its_contract_fields() {
+    let (ok, out, err) = navmem(&["scenes", "--json"]);
+    assert!(ok, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let rows = v.as_array().unwrap();
+    assert_eq!(rows.len(), 120);
+    for r in rows {
+        for k in [
+            "name",
+            "room_type",
+            "split",
+            "positions",
+            "states",
+            "objects",
+        ] {
+            assert!(r.get(k).is_some(), "missing {k} in {r}");
+        }
+        assert_eq!(
+            r["states"].as_u64().unwrap(),
+            16 * r["positions"].as_u64().unwrap()
+        );
+    }
+    let (ok, out, _) = navmem(&["scenes", "--split", "test", "--type", "bathroom", "--json"]);
+    assert!(ok);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let names: Vec<&str> = v
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        names,
+        [
+            "FloorPlan426",
+            "FloorPlan427",
+            "FloorPlan428",
+            "FloorPlan429",
+            "FloorPlan430"
+        ]
+    );
+}
+
+#[test]
+fn oracle_eval_json_gives_100_success_and_spl() {
+    let (ok, out, err) = navmem(&["eval", "--agent", "oracle", "--split", "val", "--json"]);
+    assert!(ok, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let o = &v["overall"];
+    assert_eq!(o["episodes"], 1000);
+    for k in ["success", "spl", "success_l5", "spl_l5"] {
+        assert_eq!(o[k].as_f64().unwrap(), 100.0, "{k}");
+    }
+    assert_eq!(v["by_room_type"].as_object().unwrap().len(), 4);
+}
+
+#[test]
+fn render_and_birdview_write_pngs() {
+    let dir = std::env::temp_dir().join(format!("navmem-cli-{}", std::process::id()));
+    let png = dir.join("view.png");
+    let (ok, _, err) = navmem(&[
+        "render",
+        "FloorPlan28",
+        "--size",
+        "64x48",
+        "--view",
+        "all",
+        "-o",
+        png.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let img = image::open(&png).unwrap();
+    assert_eq!(img.height(), 48);
+    let map = dir.join("map.png");
+    let (ok, _, err) = navmem(&[
+        "birdview",
+        "FloorPlan26",
+        "--episode",
+        "3",
+        "-o",
+        map.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    assert!(image::open(&map).unwrap().width() > 200);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn bad_input_gives_errors_that_name_the_value() {
+    let (ok, _, err) = navmem(&["render", "FloorPlan999", "-o", "/tmp/x.png"]);
+    assert!(!ok);
+    assert!(err.contains("FloorPlan999"), "{err}");
+    let (ok, _, err) = navmem(&[
+        "render",
+        "FloorPlan1",
+        "--state",
+        "0.1|0|0|0",
+        "-o",
+        "/tmp/x.png",
+    ]);
+    assert!(!ok);
+    assert!(err.contains("0.1|0|0|0"), "{err}");
+    let (ok, _, err) = navmem(&[
+        "render",
+        "FloorPlan1",
+        "--size",
+        "12by3",
+        "-o",
+        "/tmp/x.png",
+    ]);
+    assert!(!ok);
+    assert!(err.contains("12by3"), "{err}");
+    let (ok, _, err) = navmem(&[
+        "eval",
+        "--agent",
+        "oracle",
+        "--episodes",
+        "/nonexistent/eps.json",
+    ]);
+    assert!(!ok);
+    assert!(err.contains("/nonexistent/eps.json"), "{err}");
+}
