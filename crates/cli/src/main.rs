@@ -71,7 +71,7 @@ enum Command {
     Render {
         scene: SceneId,
         /// State key `x|z|rotation|horizon`; default: the reachable position nearest the room centre, heading 0.
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         state: Option<StateKey>,
         /// Image size WxH.
         #[arg(long, default_value = "300x300")]
@@ -121,8 +121,8 @@ enum Command {
     Demo {
         #[arg(long, value_enum, default_value = "oracle")]
         agent: AgentKind,
-        /// Shipped test episode to play.
-        #[arg(long, default_value_t = 0)]
+        /// Shipped test episode to play (13: a kitchen, Bowl, optimal length 10).
+        #[arg(long, default_value_t = 13)]
         episode: usize,
         #[arg(long, default_value = "demo")]
         out: PathBuf,
