@@ -402,7 +402,7 @@ impl<'r> Builder<'r> {
             }
             _ => Material::new(pick(rng, WOODS), Pattern::Planks).scaled(1.0),
         };
-        let ceiling_material = Material::new([0.74, 0.74, 0.73], Pattern::Plain);
+        let ceiling_material = Material::new([0.5, 0.5, 0.49], Pattern::Plain);
         let layout = Layout {
             scene,
             footprint,

@@ -368,6 +368,9 @@ pub struct Renderer {
     inv_z: Vec<f32>,
     face_of: Vec<u32>,
     gamma: Vec<u8>,
+    /// Per 2x2 block: the face whose lighting is cached, and that lighting.
+    block_face: Vec<u32>,
+    block_light: Vec<[f32; 3]>,
 }
 
 impl Renderer {
@@ -382,6 +385,8 @@ impl Renderer {
             inv_z: vec![0.0; width * height],
             face_of: vec![NO_FACE; width * height],
             gamma,
+            block_face: Vec::new(),
+            block_light: Vec::new(),
         }
     }
 
@@ -593,31 +598,54 @@ impl Renderer {
         let dzdy = (b0 * a[2] + b1 * b[2] + b2 * c[2]) * inv_area;
         let z0 = (c0 * a[2] + c1 * b[2] + c2 * c[2]) * inv_area;
         let width = self.width;
-        for py in miny..maxy {
+        // Scan-convert row by row: each edge function is linear in x, so the covered span
+        // of a row is solved for directly instead of testing every pixel of the bounds.
+        // Pixel centres within SPAN_EPS of an edge are drawn by both neighbouring
+        // triangles (hidden by the depth test), never by neither.
+        const SPAN_EPS: f32 = 1e-3;
+        let edges = [(a0, b0, c0), (a1, b1, c1), (a2, b2, c2)];
+        let inv_a = edges.map(|(ea, _, _)| if ea != 0.0 { 1.0 / ea } else { 0.0 });
+        'rows: for py in miny..maxy {
             let y = py as f32 + 0.5;
-            let x = minx as f32 + 0.5;
-            let mut w0 = a0 * x + b0 * y + c0;
-            let mut w1 = a1 * x + b1 * y + c1;
-            let mut w2 = a2 * x + b2 * y + c2;
-            let mut z = dzdx * x + dzdy * y + z0;
+            let mut lo = minx as f32;
+            let mut hi = (maxx - 1) as f32;
+            for (k, &(ea, eb, ec)) in edges.iter().enumerate() {
+                let r = eb * y + ec;
+                if ea > 0.0 {
+                    lo = lo.max((-r * inv_a[k] - 0.5 - SPAN_EPS).ceil());
+                } else if ea < 0.0 {
+                    hi = hi.min((-r * inv_a[k] - 0.5 + SPAN_EPS).floor());
+                } else if r < 0.0 {
+                    continue 'rows;
+                }
+            }
+            if lo > hi {
+                continue;
+            }
+            let (x0, x1) = (lo as usize, hi as usize + 1);
+            let mut z = dzdx * (x0 as f32 + 0.5) + dzdy * y + z0;
             let row = py * width;
-            let zrow = &mut self.inv_z[row + minx..row + maxx];
-            let frow = &mut self.face_of[row + minx..row + maxx];
+            let zrow = &mut self.inv_z[row + x0..row + x1];
+            let frow = &mut self.face_of[row + x0..row + x1];
             for (zb, fb) in zrow.iter_mut().zip(frow.iter_mut()) {
-                if w0 >= 0.0 && w1 >= 0.0 && w2 >= 0.0 && z > *zb {
+                if z > *zb {
                     *zb = z;
                     *fb = face;
                 }
-                w0 += a0;
-                w1 += a1;
-                w2 += a2;
                 z += dzdx;
             }
         }
     }
 
-    fn shade(&self, scene: &RenderScene, cam: &Camera, rgb: &mut [u8]) {
+    fn shade(&mut self, scene: &RenderScene, cam: &Camera, rgb: &mut [u8]) {
         let falloff = falloff_table();
+        let blocks_w = self.width.div_ceil(2);
+        let n_blocks = blocks_w * self.height.div_ceil(2);
+        let mut block_face = std::mem::take(&mut self.block_face);
+        let mut block_light = std::mem::take(&mut self.block_light);
+        block_face.clear();
+        block_face.resize(n_blocks, NO_FACE);
+        block_light.resize(n_blocks, [0.0; 3]);
         let (right, up, fwd) = cam.basis();
         let c = cam.position;
         let f = self.focal(cam.fov);
@@ -648,19 +676,32 @@ impl Renderer {
                 let ti = (ifloor(u * TEX as f32) as usize & (TEX - 1))
                     + (ifloor(v * TEX as f32) as usize & (TEX - 1)) * TEX;
                 let t = tex[ti];
-                let mut light = [scene.ambient; 3];
-                for (lp, lc) in &scene.lights {
-                    let l = sub(*lp, p);
-                    let ndl = dot(face.normal, l);
-                    if ndl > 0.0 {
-                        let d2 = dot(l, l);
-                        let k = ndl
-                            * falloff[((d2 * FALLOFF_STEPS_PER_M2) as usize).min(FALLOFF_LEN - 1)];
-                        light[0] += lc[0] * k;
-                        light[1] += lc[1] * k;
-                        light[2] += lc[2] * k;
+                // Lighting varies slowly, so it is computed once per 2x2 block (at the
+                // block's top-left pixel) and reused by the block's pixels of the same face.
+                let bi = (py / 2) * blocks_w + px / 2;
+                let light = if px % 2 == 0 && py % 2 == 0 || block_face[bi] != fi {
+                    let mut light = [scene.ambient; 3];
+                    for (lp, lc) in &scene.lights {
+                        let l = sub(*lp, p);
+                        let ndl = dot(face.normal, l);
+                        if ndl > 0.0 {
+                            let d2 = dot(l, l);
+                            let k = ndl
+                                * falloff
+                                    [((d2 * FALLOFF_STEPS_PER_M2) as usize).min(FALLOFF_LEN - 1)];
+                            light[0] += lc[0] * k;
+                            light[1] += lc[1] * k;
+                            light[2] += lc[2] * k;
+                        }
                     }
-                }
+                    if px % 2 == 0 && py % 2 == 0 {
+                        block_face[bi] = fi;
+                        block_light[bi] = light;
+                    }
+                    light
+                } else {
+                    block_light[bi]
+                };
                 let ao = if face.wall_ao {
                     0.72 + 0.28 * (p[1] * 2.0).min(1.0)
                 } else {
@@ -672,6 +713,8 @@ impl Renderer {
                 }
             }
         }
+        self.block_face = block_face;
+        self.block_light = block_light;
     }
 }
 
