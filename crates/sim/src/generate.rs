@@ -2235,3 +2235,13 @@ fn wall_frame(wall: &Wall, s: f32, y: f32) -> Frame {
         y,
     }
 }
+
+/// Every object category that occurs in the 120 built-in rooms, sorted.
+pub fn builtin_categories() -> Vec<String> {
+    let mut cats: Vec<String> = SceneId::all()
+        .flat_map(|id| generate(id).objects.into_iter().map(|o| o.category))
+        .collect();
+    cats.sort();
+    cats.dedup();
+    cats
+}

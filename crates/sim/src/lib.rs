@@ -34,7 +34,7 @@ pub mod task;
 pub mod types;
 
 pub use episodes::{generate_episodes, Episode, EpisodeSet};
-pub use generate::generate;
+pub use generate::{builtin_categories, generate};
 pub use layout::Layout;
 pub use render::{Camera, Frame, Outputs, RenderScene, Renderer, DEFAULT_FOV};
 pub use scene::{NavScene, SceneObject, VisibilityConfig, VisibilityMap};

@@ -117,3 +117,59 @@ impl ExplorationReward {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::{SceneObject, VisibilityMap};
+    use crate::{GridPos, SceneId, StateGraph};
+
+    /// Four states in a line; state 1 sees objects 0 and 1, state 2 sees object 1, state 3 sees 2.
+    fn scene() -> NavScene {
+        let graph = StateGraph::from_positions(&[GridPos::new(0, 0)]);
+        let n = graph.len();
+        let mut per_state = vec![vec![]; n];
+        per_state[1] = vec![0, 1];
+        per_state[2] = vec![1];
+        per_state[3] = vec![2];
+        NavScene {
+            id: SceneId::new(401).unwrap(),
+            name: "t".into(),
+            graph,
+            objects: ["Sink", "SoapBottle", "Toilet", "Mirror"]
+                .iter()
+                .map(|c| SceneObject {
+                    object_id: format!("{c}|+00.00|+00.00|+00.00"),
+                    category: c.to_string(),
+                })
+                .collect(),
+            visibility: VisibilityMap::from_per_state(per_state),
+        }
+    }
+
+    #[test]
+    fn exploration_reward_counts_each_object_once_over_the_rooms_object_count() {
+        let s = scene();
+        let mut r = ExplorationReward::new(&s);
+        let per = 10.0 / 4.0; // N_obj = 4 objects in the room
+        assert_eq!(r.observe(&s, 0), -0.01);
+        assert!((r.observe(&s, 1) - 2.0 * per).abs() < 1e-6); // two new objects at once
+        assert_eq!(r.observe(&s, 2), -0.01); // object 1 again: nothing new
+        assert_eq!(r.observe(&s, 1), -0.01);
+        assert!((r.observe(&s, 3) - per).abs() < 1e-6);
+        assert_eq!(r.found(), 3);
+        assert!((r.fraction_found() - 0.75).abs() < 1e-6);
+    }
+
+    #[test]
+    fn navigation_reward_pays_only_a_done_that_sees_the_target() {
+        let s = scene();
+        let r = NavigationReward::default();
+        let ok = r.evaluate(&s, 1, Action::Done, "Sink");
+        assert_eq!((ok.reward, ok.done, ok.success), (5.0, true, true));
+        let bad = r.evaluate(&s, 2, Action::Done, "Sink");
+        assert_eq!((bad.reward, bad.done, bad.success), (-0.01, true, false));
+        let step = r.evaluate(&s, 1, Action::MoveAhead, "Sink");
+        assert_eq!((step.reward, step.done), (-0.01, false));
+    }
+}
