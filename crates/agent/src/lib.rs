@@ -18,6 +18,12 @@
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+pub mod explore;
+pub use explore::{
+    run_exploration, ExplorationRecord, Explorer, FrontierExplorer, RandomExplorer,
+    EXPLORATION_STEPS,
+};
+
 use navmem_sim::task::NavigationReward;
 use navmem_sim::{Action, NavScene, StateId};
 

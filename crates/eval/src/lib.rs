@@ -199,3 +199,113 @@ mod tests {
         assert_eq!((m.success, m.spl), (100.0, 100.0));
     }
 }
+
+// ----------------------------------------------------------------------------------------
+// Exploration: objects found within the budget, distinct positions visited.
+
+/// Mean exploration figures of one explorer over some runs.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct ExploreMetrics {
+    pub runs: usize,
+    /// Percent of the room's objects seen, mean over runs.
+    pub objects_found: f64,
+    /// Standard deviation of `objects_found` over runs.
+    pub objects_found_std: f64,
+    /// Distinct grid positions visited, mean over runs.
+    pub positions: f64,
+}
+
+impl ExploreMetrics {
+    pub fn of(records: &[(RoomType, navmem_agent::ExplorationRecord)]) -> Self {
+        let n = records.len();
+        if n == 0 {
+            return ExploreMetrics::default();
+        }
+        let found: Vec<f64> = records
+            .iter()
+            .map(|(_, r)| 100.0 * r.fraction_found())
+            .collect();
+        let mean = found.iter().sum::<f64>() / n as f64;
+        let var = found.iter().map(|f| (f - mean).powi(2)).sum::<f64>() / n as f64;
+        ExploreMetrics {
+            runs: n,
+            objects_found: mean,
+            objects_found_std: var.sqrt(),
+            positions: records
+                .iter()
+                .map(|(_, r)| r.positions_visited as f64)
+                .sum::<f64>()
+                / n as f64,
+        }
+    }
+}
+
+/// Exploration figures overall and per room type.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ExploreReport {
+    pub overall: ExploreMetrics,
+    pub by_room_type: BTreeMap<String, ExploreMetrics>,
+}
+
+impl ExploreReport {
+    pub fn new(records: &[(RoomType, navmem_agent::ExplorationRecord)]) -> Self {
+        let mut by_room_type = BTreeMap::new();
+        for rt in RoomType::ALL {
+            let of: Vec<_> = records.iter().filter(|(t, _)| *t == rt).cloned().collect();
+            if !of.is_empty() {
+                by_room_type.insert(rt.name().to_string(), ExploreMetrics::of(&of));
+            }
+        }
+        ExploreReport {
+            overall: ExploreMetrics::of(records),
+            by_room_type,
+        }
+    }
+}
+
+/// Seeded exploration starts: `per_scene` random states at horizon 0 in each scene.
+pub fn exploration_starts(
+    scene: &NavScene,
+    per_scene: usize,
+    seed: u64,
+) -> Vec<navmem_sim::StateId> {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ ((scene.id.number as u64) << 24));
+    let level: Vec<u32> = (0..scene.graph.len() as u32)
+        .filter(|&s| scene.graph.key(s).horizon == 0)
+        .collect();
+    (0..per_scene)
+        .map(|_| level[rng.random_range(0..level.len())])
+        .collect()
+}
+
+/// Run an explorer from every start of every scene (in parallel; deterministic per run).
+pub fn evaluate_exploration<E, F>(
+    scenes: &BTreeMap<String, NavScene>,
+    per_scene: usize,
+    steps: usize,
+    make_explorer: F,
+    seed: u64,
+) -> Vec<(RoomType, navmem_agent::ExplorationRecord)>
+where
+    E: navmem_agent::Explorer,
+    F: Fn() -> E + Sync,
+{
+    let runs: Vec<(&NavScene, navmem_sim::StateId, u64)> = scenes
+        .values()
+        .flat_map(|s| {
+            exploration_starts(s, per_scene, seed)
+                .into_iter()
+                .enumerate()
+                .map(move |(k, st)| (s, st, seed ^ (k as u64) << 8 ^ s.id.number as u64))
+        })
+        .collect();
+    runs.par_iter()
+        .map_init(&make_explorer, |e, &(s, st, run_seed)| {
+            (
+                s.room_type(),
+                navmem_agent::run_exploration(e, s, st, steps, run_seed),
+            )
+        })
+        .collect()
+}
