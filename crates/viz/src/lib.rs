@@ -323,3 +323,130 @@ pub fn birdview(layout: &Layout, overlay: &BirdviewOverlay) -> (RgbImage, MapTra
     draw_text(&mut img, 6, 4, &title, Rgb([0, 0, 0]), 1);
     (img, t)
 }
+
+/// What to draw of a memory graph on a bird's-eye map (the paper's Fig. 2).
+pub struct GraphOverlay<'a> {
+    /// Where each node's state is (its position and heading).
+    pub nodes: &'a [StateKey],
+    /// Edges (a, b, is_shortcut).
+    pub edges: &'a [(usize, usize, bool)],
+    pub target: Option<usize>,
+    /// Relocalisation candidates (green) and their hint nodes (blue) at one step.
+    pub candidates: &'a [usize],
+    pub hints: &'a [usize],
+    /// The agent's true state at that step.
+    pub agent: Option<StateKey>,
+}
+
+/// Draw a memory graph over a bird's-eye map: temporal edges grey, shortcuts blue, nodes
+/// as small dots, the target node orange, candidates green, hints blue, the agent black.
+/// Nodes at the same position are spread slightly by heading so they stay visible.
+pub fn draw_graph(img: &mut RgbImage, t: &MapTransform, g: &GraphOverlay) {
+    let at = |k: &StateKey| {
+        let (x, y) = t.px(k.pos.x(), k.pos.z());
+        let r = (k.rotation as f32).to_radians();
+        (x + 5.0 * r.sin(), y - 5.0 * r.cos())
+    };
+    for &(a, b, shortcut) in g.edges {
+        let (pa, pb) = (at(&g.nodes[a]), at(&g.nodes[b]));
+        let c = if shortcut {
+            Rgb([40, 110, 255])
+        } else {
+            Rgb([140, 140, 140])
+        };
+        draw_line_segment_mut(img, pa, pb, c);
+        if shortcut {
+            draw_line_segment_mut(img, (pa.0 + 1.0, pa.1), (pb.0 + 1.0, pb.1), c);
+        }
+    }
+    for k in g.nodes {
+        let (x, y) = at(k);
+        draw_filled_circle_mut(img, (x as i32, y as i32), 2, Rgb([90, 90, 90]));
+    }
+    let big = |img: &mut RgbImage, n: usize, c: Rgb<u8>, r: i32| {
+        let (x, y) = at(&g.nodes[n]);
+        draw_filled_circle_mut(img, (x as i32, y as i32), r, c);
+    };
+    for &h in g.hints {
+        big(img, h, Rgb([30, 60, 230]), 5);
+    }
+    for &c in g.candidates {
+        big(img, c, Rgb([20, 180, 60]), 5);
+    }
+    if let Some(tn) = g.target {
+        big(img, tn, Rgb([255, 140, 0]), 7);
+    }
+    if let Some(a) = g.agent {
+        let (x, y) = t.px(a.pos.x(), a.pos.z());
+        draw_filled_circle_mut(img, (x as i32, y as i32), 6, Rgb([0, 0, 0]));
+        let r = (a.rotation as f32).to_radians();
+        draw_line_segment_mut(
+            img,
+            (x, y),
+            (x + 14.0 * r.sin(), y - 14.0 * r.cos()),
+            Rgb([0, 0, 0]),
+        );
+    }
+}
+
+/// Write an animated GIF of equally sized frames atomically (`delay_ms` per frame).
+pub fn save_gif(frames: &[RgbImage], delay_ms: u32, path: &Path) -> Result<(), String> {
+    use image::codecs::gif::{GifEncoder, Repeat};
+    use image::{Delay, Frame as GifFrame, RgbaImage};
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| format!("cannot create folder {}: {e}", dir.display()))?;
+    }
+    let tmp = path.with_extension("gif.tmp");
+    {
+        let file = std::fs::File::create(&tmp)
+            .map_err(|e| format!("cannot write {}: {e}", tmp.display()))?;
+        let mut enc = GifEncoder::new_with_speed(std::io::BufWriter::new(file), 10);
+        enc.set_repeat(Repeat::Infinite)
+            .map_err(|e| e.to_string())?;
+        for f in frames {
+            let rgba: RgbaImage = image::DynamicImage::ImageRgb8(f.clone()).to_rgba8();
+            enc.encode_frame(GifFrame::from_parts(
+                rgba,
+                0,
+                0,
+                Delay::from_numer_denom_ms(delay_ms, 1),
+            ))
+            .map_err(|e| format!("cannot encode {}: {e}", tmp.display()))?;
+        }
+    }
+    std::fs::rename(&tmp, path)
+        .map_err(|e| format!("cannot rename {} to {}: {e}", tmp.display(), path.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use navmem_sim::{generate, GridPos, SceneId};
+
+    #[test]
+    fn graph_overlay_and_gif_are_drawn_and_written() {
+        let layout = generate(SceneId::new(401).unwrap());
+        let (mut img, t) = birdview(&layout, &BirdviewOverlay::default());
+        let before = img.clone();
+        let nodes: Vec<StateKey> = (0..4)
+            .map(|i| StateKey::new(GridPos::new(i, 0), 90, 0))
+            .collect();
+        let g = GraphOverlay {
+            nodes: &nodes,
+            edges: &[(0, 1, false), (1, 2, false), (0, 3, true)],
+            target: Some(3),
+            candidates: &[1],
+            hints: &[2],
+            agent: Some(nodes[0]),
+        };
+        draw_graph(&mut img, &t, &g);
+        assert_ne!(img, before);
+        let dir = std::env::temp_dir().join(format!("navmem-viz-{}", std::process::id()));
+        let path = dir.join("a.gif");
+        save_gif(&[img.clone(), before], 200, &path).unwrap();
+        let decoded = image::open(&path).unwrap();
+        assert_eq!(decoded.width(), img.width());
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
