@@ -114,6 +114,35 @@ enum Command {
         episodes: Option<PathBuf>,
         #[arg(long, default_value_t = 0)]
         seed: u64,
+        /// Load the scenes from a SAVN-format dataset folder (as `navmem export` writes) instead of the built-in rooms.
+        #[arg(long)]
+        dataset: Option<PathBuf>,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Write built-in scenes in SAVN's offline format: <out>/FloorPlanN_physics/{graph,grid,visible_object_map}.json [+ images.hdf5].
+    Export {
+        #[arg(short, long)]
+        out: PathBuf,
+        /// Comma-separated scenes, e.g. FloorPlan26,FloorPlan27.
+        #[arg(
+            long,
+            value_delimiter = ',',
+            conflicts_with = "split",
+            required_unless_present = "split"
+        )]
+        scenes: Vec<SceneId>,
+        /// All scenes of a split.
+        #[arg(long)]
+        split: Option<Split>,
+        #[arg(long, default_value = "paper")]
+        scheme: SplitScheme,
+        /// Also render images.hdf5 (one uint8 HxWx3 RGB image per state).
+        #[arg(long)]
+        images: bool,
+        /// Image size WxH for --images.
+        #[arg(long, default_value = "300x300")]
+        size: String,
         #[arg(long)]
         json: bool,
     },
@@ -195,8 +224,32 @@ fn run(cli: Cli) -> Result<()> {
             split,
             episodes,
             seed,
+            dataset,
             json,
-        } => cmd_eval(agent, split, episodes.as_deref(), seed, json),
+        } => cmd_eval(
+            agent,
+            split,
+            episodes.as_deref(),
+            seed,
+            dataset.as_deref(),
+            json,
+        ),
+        Command::Export {
+            out,
+            scenes,
+            split,
+            scheme,
+            images,
+            size,
+            json,
+        } => cmd_export(
+            &out,
+            scenes,
+            split,
+            scheme,
+            images.then_some(size.as_str()),
+            json,
+        ),
         Command::Demo {
             agent,
             episode,
@@ -427,11 +480,14 @@ fn cmd_eval(
     split: Split,
     episodes: Option<&Path>,
     seed: u64,
+    dataset: Option<&Path>,
     json: bool,
 ) -> Result<()> {
     let set = load_episodes(split, episodes)?;
-    let world = World::builtin();
-    let scenes = world.nav_scenes_for(&set.episodes, !json)?;
+    let scenes = match dataset {
+        Some(root) => world::dataset_scenes_for(root, &set.episodes, !json)?,
+        None => World::builtin().nav_scenes_for(&set.episodes, !json)?,
+    };
     let results = match agent {
         AgentKind::Random => evaluate(&scenes, &set.episodes, RandomAgent::default, seed),
         AgentKind::Oracle => evaluate(&scenes, &set.episodes, OracleAgent::default, seed),
@@ -450,6 +506,49 @@ fn cmd_eval(
             agent.name()
         );
         print!("{}", report.table());
+    }
+    Ok(())
+}
+
+fn cmd_export(
+    out: &Path,
+    scenes: Vec<SceneId>,
+    split: Option<Split>,
+    scheme: SplitScheme,
+    images: Option<&str>,
+    json: bool,
+) -> Result<()> {
+    let size = images.map(parse_size).transpose()?;
+    let ids: Vec<SceneId> = match split {
+        Some(sp) => SceneId::all().filter(|s| s.split(scheme) == sp).collect(),
+        None => scenes,
+    };
+    let world = World::builtin();
+    let bar = world::progress_bar(ids.len() as u64, "exporting scenes", !json);
+    let mut rows = Vec::new();
+    for id in ids {
+        bar.set_message(id.name());
+        let layout = world.layout(id);
+        let nav = world.nav_scene(id);
+        let dir = out.join(navmem_data::scene_folder_name(id));
+        navmem_data::export_scene(&nav, Some(&layout), &dir, size)
+            .with_context(|| format!("exporting {id}"))?;
+        rows.push(json!({"scene": id.name(), "dir": dir.display().to_string(), "states": nav.graph.len(), "objects": nav.objects.len(), "images": size.is_some()}));
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    if json {
+        print_json(&json!(rows));
+    } else {
+        for r in &rows {
+            println!(
+                "{} -> {} ({} states, {} objects)",
+                r["scene"].as_str().unwrap_or(""),
+                r["dir"].as_str().unwrap_or(""),
+                r["states"],
+                r["objects"]
+            );
+        }
     }
     Ok(())
 }

@@ -1,4 +1,4 @@
-//! Where scenes come from: the built-in generated rooms (a dataset folder later).
+//! Where scenes come from: the built-in generated rooms or a SAVN-format dataset folder.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -55,6 +55,29 @@ impl World {
         bar.finish_and_clear();
         Ok(out)
     }
+}
+
+/// The scenes the episodes use, loaded from a SAVN-format dataset folder
+/// (`<root>/FloorPlanN_physics` or `<root>/FloorPlanN`), keyed by the episodes' names.
+pub fn dataset_scenes_for(
+    root: &Path,
+    episodes: &[Episode],
+    progress: bool,
+) -> Result<BTreeMap<String, NavScene>> {
+    let mut names: Vec<&str> = episodes.iter().map(|e| e.scene.as_str()).collect();
+    names.sort();
+    names.dedup();
+    let bar = progress_bar(names.len() as u64, "loading scenes", progress);
+    let mut out = BTreeMap::new();
+    for name in names {
+        bar.set_message(name.to_string());
+        let id: SceneId = name.parse().map_err(anyhow::Error::msg)?;
+        let dir = navmem_data::find_scene_dir(root, id)?;
+        out.insert(name.to_string(), navmem_data::load_scene(&dir)?.nav);
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    Ok(out)
 }
 
 pub fn progress_bar(len: u64, what: &str, visible: bool) -> ProgressBar {

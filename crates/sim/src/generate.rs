@@ -2172,7 +2172,7 @@ impl<'r> Builder<'r> {
         }
         if self.maybe(0.5) {
             let mat = Material::new([0.15, 0.45, 0.7], Pattern::Fabric).scaled(5.0);
-            let rug = Item::new("Bathmat", 0.7, 0.45)
+            let rug = Item::new("BathMat", 0.7, 0.45)
                 .slab(0.0, 0.008, mat)
                 .non_blocking();
             self.in_middle(&rug, 20, 0.1);

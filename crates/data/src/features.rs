@@ -1,0 +1,254 @@
+//! The feature cache: the frozen encoder's output for every state of a scene, computed
+//! once and stored compactly (f16) with the encoder's identity, so training and
+//! evaluation read features instead of rendering and encoding images.
+//!
+//! One file per (encoder, scene): `NVFC` magic, a format version, a JSON header (encoder
+//! id, scene, per-state shape, state keys) and the f16 values of all states in the
+//! header's key order. Files are written atomically; a file whose encoder id or state
+//! keys do not match what is asked for is stale and gets rebuilt.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use navmem_sim::StateKey;
+
+const MAGIC: &[u8; 4] = b"NVFC";
+const VERSION: u32 = 1;
+
+/// Why a feature file could not be used.
+#[derive(Debug, thiserror::Error)]
+pub enum FeatureCacheError {
+    #[error("cannot read feature cache {path}: {source}")]
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
+    #[error("feature cache {path} is corrupt: {reason}")]
+    Corrupt { path: String, reason: String },
+}
+
+/// What a feature file holds.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FeatureHeader {
+    pub encoder: String,
+    pub scene: String,
+    /// Shape of one state's features, e.g. [64, 7, 7].
+    pub shape: Vec<usize>,
+    pub keys: Vec<String>,
+}
+
+/// Features of every state of one scene, f16 in memory too (half the RAM of f32).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SceneFeatures {
+    pub header: FeatureHeader,
+    values: Vec<half::f16>,
+}
+
+impl SceneFeatures {
+    /// From f32 values of all states, `keys.len() * prod(shape)` of them, in key order.
+    pub fn from_f32(
+        encoder: &str,
+        scene: &str,
+        shape: &[usize],
+        keys: &[StateKey],
+        values: &[f32],
+    ) -> Self {
+        let per: usize = shape.iter().product();
+        assert_eq!(
+            values.len(),
+            per * keys.len(),
+            "feature count does not match states x shape"
+        );
+        SceneFeatures {
+            header: FeatureHeader {
+                encoder: encoder.to_string(),
+                scene: scene.to_string(),
+                shape: shape.to_vec(),
+                keys: keys.iter().map(|k| k.to_string()).collect(),
+            },
+            values: values.iter().map(|&v| half::f16::from_f32(v)).collect(),
+        }
+    }
+
+    pub fn per_state(&self) -> usize {
+        self.header.shape.iter().product()
+    }
+    pub fn len(&self) -> usize {
+        self.header.keys.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.header.keys.is_empty()
+    }
+
+    /// One state's features as f32 (by its index in the header's key order).
+    pub fn state_f32(&self, i: usize, out: &mut Vec<f32>) {
+        let n = self.per_state();
+        out.clear();
+        out.extend(self.values[i * n..(i + 1) * n].iter().map(|v| v.to_f32()));
+    }
+
+    pub fn raw(&self) -> &[half::f16] {
+        &self.values
+    }
+
+    /// Bytes one state takes on disk and in memory.
+    pub fn bytes_per_state(&self) -> usize {
+        self.per_state() * 2
+    }
+
+    /// Whether this file is what is asked for: same encoder and exactly these states.
+    pub fn matches(&self, encoder: &str, keys: &[StateKey]) -> bool {
+        self.header.encoder == encoder
+            && self.header.keys.len() == keys.len()
+            && self
+                .header
+                .keys
+                .iter()
+                .zip(keys)
+                .all(|(a, b)| *a == b.to_string())
+    }
+
+    pub fn write(&self, path: &Path) -> Result<(), FeatureCacheError> {
+        let io = |source| FeatureCacheError::Io {
+            path: path.display().to_string(),
+            source,
+        };
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(io)?;
+        }
+        let header = serde_json::to_vec(&self.header).expect("header serialises");
+        let tmp = path.with_extension("nvfc.tmp");
+        {
+            let mut f = std::io::BufWriter::new(std::fs::File::create(&tmp).map_err(io)?);
+            f.write_all(MAGIC).map_err(io)?;
+            f.write_all(&VERSION.to_le_bytes()).map_err(io)?;
+            f.write_all(&(header.len() as u64).to_le_bytes())
+                .map_err(io)?;
+            f.write_all(&header).map_err(io)?;
+            let mut bytes = Vec::with_capacity(self.values.len() * 2);
+            for v in &self.values {
+                bytes.extend_from_slice(&v.to_le_bytes());
+            }
+            f.write_all(&bytes).map_err(io)?;
+            f.into_inner()
+                .map_err(|e| io(e.into_error()))?
+                .sync_all()
+                .map_err(io)?;
+        }
+        std::fs::rename(&tmp, path).map_err(io)
+    }
+
+    pub fn read(path: &Path) -> Result<Self, FeatureCacheError> {
+        let p = path.display().to_string();
+        let bytes = std::fs::read(path).map_err(|source| FeatureCacheError::Io {
+            path: p.clone(),
+            source,
+        })?;
+        let corrupt = |reason: &str| FeatureCacheError::Corrupt {
+            path: p.clone(),
+            reason: reason.to_string(),
+        };
+        if bytes.len() < 16 || &bytes[..4] != MAGIC {
+            return Err(corrupt("not a navmem feature file (bad magic)"));
+        }
+        let version = u32::from_le_bytes(bytes[4..8].try_into().expect("4 bytes"));
+        if version != VERSION {
+            return Err(corrupt(&format!(
+                "format version {version}, expected {VERSION}"
+            )));
+        }
+        let hlen = u64::from_le_bytes(bytes[8..16].try_into().expect("8 bytes")) as usize;
+        let body = bytes
+            .get(16..16usize.saturating_add(hlen))
+            .ok_or_else(|| corrupt("truncated header"))?;
+        let header: FeatureHeader =
+            serde_json::from_slice(body).map_err(|e| corrupt(&format!("bad header: {e}")))?;
+        let data = &bytes[16 + hlen..];
+        let per: usize = header.shape.iter().product();
+        let expected = per * header.keys.len() * 2;
+        if data.len() != expected {
+            return Err(corrupt(&format!(
+                "{} bytes of features, expected {expected} ({} states x {:?} x 2)",
+                data.len(),
+                header.keys.len(),
+                header.shape
+            )));
+        }
+        let values = data
+            .chunks_exact(2)
+            .map(|c| half::f16::from_le_bytes([c[0], c[1]]))
+            .collect();
+        Ok(SceneFeatures { header, values })
+    }
+}
+
+/// Where the cache keeps a scene's features for an encoder: `<root>/<encoder>/<scene>.nvfc`.
+pub fn cache_path(root: &Path, encoder: &str, scene: &str) -> PathBuf {
+    let safe: String = encoder
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' || c == '.' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    root.join(safe).join(format!("{scene}.nvfc"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use navmem_sim::GridPos;
+
+    fn keys(n: i32) -> Vec<StateKey> {
+        (0..n)
+            .map(|i| StateKey::new(GridPos::new(i, -i), 45, 0))
+            .collect()
+    }
+
+    #[test]
+    fn round_trip_keeps_values_to_f16_precision() {
+        let k = keys(3);
+        let vals: Vec<f32> = (0..3 * 8).map(|i| i as f32 * 0.37 - 2.0).collect();
+        let f = SceneFeatures::from_f32("enc-1", "FloorPlan1", &[2, 2, 2], &k, &vals);
+        let dir = std::env::temp_dir().join(format!("nvfc-{}", std::process::id()));
+        let p = cache_path(&dir, "enc-1", "FloorPlan1");
+        f.write(&p).unwrap();
+        let g = SceneFeatures::read(&p).unwrap();
+        assert_eq!(f, g);
+        let mut out = Vec::new();
+        g.state_f32(2, &mut out);
+        for (a, b) in out.iter().zip(&vals[16..24]) {
+            assert!((a - b).abs() < 2e-3 * b.abs().max(1.0));
+        }
+        assert!(g.matches("enc-1", &k));
+        assert!(
+            !g.matches("enc-2", &k),
+            "another encoder invalidates the file"
+        );
+        assert!(!g.matches("enc-1", &k[..2]));
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn truncated_or_foreign_files_are_refused_with_their_path() {
+        let dir = std::env::temp_dir().join(format!("nvfc-bad-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("x.nvfc");
+        std::fs::write(&p, b"hello world, not features").unwrap();
+        let e = SceneFeatures::read(&p).unwrap_err().to_string();
+        assert!(e.contains("x.nvfc") && e.contains("magic"), "{e}");
+        let f = SceneFeatures::from_f32("e", "s", &[4], &keys(2), &[0.0; 8]);
+        f.write(&p).unwrap();
+        let mut b = std::fs::read(&p).unwrap();
+        b.truncate(b.len() - 3);
+        std::fs::write(&p, b).unwrap();
+        let e = SceneFeatures::read(&p).unwrap_err().to_string();
+        assert!(e.contains("bytes of features"), "{e}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
