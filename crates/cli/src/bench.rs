@@ -96,3 +96,109 @@ pub fn sim(json_out: bool) -> Result<()> {
     }
     Ok(())
 }
+
+/// `navmem bench memory`: per-episode and per-step cost of the memory graph against its
+/// size, with a small MLP-like head standing in for S_f's pair head (embeddings of 128
+/// values). Graph building scores every pair min_gap apart; the per-step cost is one
+/// batched relocalisation (top-3) plus three next-hop look-ups.
+pub fn memory(json_out: bool) -> Result<()> {
+    use navmem_memory::{hints, MemoryGraph, ShortcutRule, Similarity};
+    use rand::{Rng, SeedableRng};
+
+    /// A pair head of the size S_f's will have: |a - b| and a * b through one layer.
+    struct Head {
+        w: Vec<f32>,
+    }
+    impl Similarity for Head {
+        fn score(&self, a: &[f32], b: &[f32]) -> f32 {
+            let d = a.len();
+            let mut s = 0.0;
+            for i in 0..d {
+                s += self.w[i] * (a[i] - b[i]).abs() + self.w[d + i] * a[i] * b[i];
+            }
+            1.0 / (1.0 + (-s).exp())
+        }
+    }
+    let dim = 128;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+    let head = Head {
+        w: (0..2 * dim).map(|_| rng.random_range(-0.1..0.1)).collect(),
+    };
+    let mut rows = Vec::new();
+    for n in [200usize, 1000, 5000, 20000] {
+        // A random walk in embedding space, so nearby nodes look alike.
+        let mut cur: Vec<f32> = (0..dim).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let emb: Vec<Vec<f32>> = (0..n)
+            .map(|_| {
+                for v in cur.iter_mut() {
+                    *v += rng.random_range(-0.05..0.05);
+                }
+                cur.clone()
+            })
+            .collect();
+        let rule = ShortcutRule {
+            threshold: 0.6,
+            ..Default::default()
+        };
+        let t = Instant::now();
+        let build = if n <= 5000 {
+            let g = MemoryGraph::build(emb.clone(), &head, &rule);
+            Some((t.elapsed().as_secs_f64() * 1e3, g))
+        } else {
+            None
+        };
+        // Larger graphs: temporal edges only for the per-step figures (building 20,000
+        // nodes would score 2e8 pairs).
+        let (build_ms, g) = match build {
+            Some((ms, g)) => (Some(ms), g),
+            None => (
+                None,
+                MemoryGraph::build(
+                    emb.clone(),
+                    &head,
+                    &ShortcutRule {
+                        threshold: 2.0,
+                        ..rule
+                    },
+                ),
+            ),
+        };
+        let t = Instant::now();
+        let routes = g.routes_to(n / 2);
+        let dijkstra_ms = t.elapsed().as_secs_f64() * 1e3;
+        let steps = (2_000_000 / n).clamp(20, 2000);
+        let t = Instant::now();
+        let mut acc = 0usize;
+        for s in 0..steps {
+            acc += hints(&g, &routes, &head, &emb[(s * 7919) % n], 3)[0].next;
+        }
+        std::hint::black_box(acc);
+        let step_us = t.elapsed().as_secs_f64() * 1e6 / steps as f64;
+        rows.push(json!({"nodes": n, "build_ms": build_ms, "shortcuts": g.shortcut_count(), "reverse_dijkstra_ms": dijkstra_ms, "step_us": step_us}));
+    }
+    if json_out {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&json!({"embedding_dim": dim, "rows": rows}))?
+        );
+    } else {
+        println!("navmem bench memory (embedding {dim}, pair head ~4*{dim} flops, one thread)");
+        println!(
+            "{:>7} {:>12} {:>10} {:>14} {:>12}",
+            "nodes", "build ms", "shortcuts", "dijkstra ms", "per step us"
+        );
+        for r in &rows {
+            println!(
+                "{:>7} {:>12} {:>10} {:>14.3} {:>12.1}",
+                r["nodes"].as_u64().unwrap_or(0),
+                r["build_ms"]
+                    .as_f64()
+                    .map_or("-".to_string(), |v| format!("{v:.1}")),
+                r["shortcuts"].as_u64().unwrap_or(0),
+                r["reverse_dijkstra_ms"].as_f64().unwrap_or(0.0),
+                r["step_us"].as_f64().unwrap_or(0.0)
+            );
+        }
+    }
+    Ok(())
+}

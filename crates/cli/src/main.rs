@@ -1,6 +1,7 @@
 //! The `navmem` command: flags and wiring only; the work lives in the library crates.
 
 mod bench;
+mod explore_cmd;
 mod world;
 
 use std::path::{Path, PathBuf};
@@ -158,6 +159,45 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Explore a room for a fixed budget; writes the visited states (JSON) and a bird's-eye map with the route.
+    Explore {
+        scene: SceneId,
+        #[arg(long, value_enum, default_value = "random")]
+        agent: explore_cmd::ExplorerKind,
+        #[arg(long, default_value_t = navmem_agent::EXPLORATION_STEPS)]
+        steps: usize,
+        /// Start state (default: a seeded random state at horizon 0).
+        #[arg(long, allow_hyphen_values = true)]
+        start: Option<StateKey>,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        #[arg(short, long)]
+        out: PathBuf,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Objects found and positions visited by explorers on the rooms of a split.
+    EvalExplore {
+        #[arg(long, default_value = "test")]
+        split: Split,
+        /// Explorers to compare (comma-separated).
+        #[arg(
+            long,
+            value_enum,
+            value_delimiter = ',',
+            default_value = "random,frontier"
+        )]
+        agents: Vec<explore_cmd::ExplorerKind>,
+        /// Seeded starts per room.
+        #[arg(long, default_value_t = 10)]
+        runs: usize,
+        #[arg(long, default_value_t = navmem_agent::EXPLORATION_STEPS)]
+        steps: usize,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        #[arg(long)]
+        json: bool,
+    },
     /// Measure the simulator (render frames/s per core, graph steps/s).
     Bench {
         #[arg(value_enum)]
@@ -176,7 +216,10 @@ enum Command {
 
 #[derive(Clone, Copy, ValueEnum)]
 enum BenchWhat {
+    /// Rendering, stepping and scene building.
     Sim,
+    /// Memory graph building, routes and per-step relocalisation against graph size.
+    Memory,
 }
 
 fn main() {
@@ -256,10 +299,27 @@ fn run(cli: Cli) -> Result<()> {
             out,
             json,
         } => cmd_demo(agent, episode, &out, json),
-        Command::Bench {
-            what: BenchWhat::Sim,
+        Command::Bench { what, json } => match what {
+            BenchWhat::Sim => bench::sim(json),
+            BenchWhat::Memory => bench::memory(json),
+        },
+        Command::Explore {
+            scene,
+            agent,
+            steps,
+            start,
+            seed,
+            out,
             json,
-        } => bench::sim(json),
+        } => explore_cmd::explore(scene, agent, steps, start, seed, &out, json),
+        Command::EvalExplore {
+            split,
+            agents,
+            runs,
+            steps,
+            seed,
+            json,
+        } => explore_cmd::eval_explore(split, &agents, runs, steps, seed, json),
         Command::GenEpisodes { split, out } => cmd_gen_episodes(split, &out),
     }
 }

@@ -137,3 +137,61 @@ fn bad_input_gives_errors_that_name_the_value() {
     assert!(!ok);
     assert!(err.contains("/nonexistent/eps.json"), "{err}");
 }
+
+#[test]
+fn eval_explore_json_reports_every_explorer_in_percent() {
+    let (ok, out, err) = navmem(&["eval-explore", "--split", "val", "--runs", "2", "--json"]);
+    assert!(ok, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    for a in ["random", "frontier"] {
+        let p = v["agents"][a]["objects_found"].as_f64().unwrap();
+        assert!((0.0..=100.0).contains(&p), "{a}: {p}");
+        assert!(v["agents"][a]["positions"].as_f64().unwrap() >= 1.0);
+    }
+    assert!(
+        v["agents"]["frontier"]["objects_found"].as_f64()
+            > v["agents"]["random"]["objects_found"].as_f64()
+    );
+}
+
+#[test]
+fn explore_writes_the_visited_states_and_a_map() {
+    let dir = std::env::temp_dir().join(format!("navmem-explore-{}", std::process::id()));
+    let (ok, out, err) = navmem(&[
+        "explore",
+        "FloorPlan229",
+        "--agent",
+        "frontier",
+        "--steps",
+        "40",
+        "-o",
+        dir.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(ok, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let states: Vec<String> =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("states.json")).unwrap()).unwrap();
+    assert_eq!(states.len(), 41, "start + one state per step");
+    assert_eq!(v["steps"], 40);
+    assert!(image::open(dir.join("birdview.png")).is_ok());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn exported_savn_folders_evaluate_like_the_builtin_world() {
+    let dir = std::env::temp_dir().join(format!("navmem-export-{}", std::process::id()));
+    let (ok, _, err) = navmem(&["export", "--split", "val", "--out", dir.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    let run = |extra: &[&str]| {
+        let mut args = vec![
+            "eval", "--agent", "random", "--split", "val", "--seed", "3", "--json",
+        ];
+        args.extend_from_slice(extra);
+        let (ok, out, err) = navmem(&args);
+        assert!(ok, "{err}");
+        serde_json::from_str::<serde_json::Value>(&out).unwrap()["overall"].clone()
+    };
+    assert_eq!(run(&[]), run(&["--dataset", dir.to_str().unwrap()]));
+    let _ = std::fs::remove_dir_all(&dir);
+}

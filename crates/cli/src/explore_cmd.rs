@@ -1,0 +1,186 @@
+//! `navmem explore` and `navmem eval-explore`: the exploration stage on its own.
+
+use std::path::Path;
+
+use anyhow::{bail, Context, Result};
+use clap::ValueEnum;
+use serde_json::json;
+
+use navmem_agent::{run_exploration, Explorer, FrontierExplorer, RandomExplorer};
+use navmem_eval::{evaluate_exploration, ExploreReport};
+use navmem_sim::{SceneId, Split, SplitScheme, StateKey};
+use navmem_viz::{birdview, BirdviewOverlay};
+
+use crate::world::{self, World};
+
+#[derive(Clone, Copy, ValueEnum, PartialEq, Debug)]
+pub enum ExplorerKind {
+    Random,
+    /// Privileged: walks to the nearest state that shows an unseen object (true map).
+    Frontier,
+}
+
+impl ExplorerKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            ExplorerKind::Random => "random",
+            ExplorerKind::Frontier => "frontier",
+        }
+    }
+    fn make(self) -> Box<dyn Explorer + Send> {
+        match self {
+            ExplorerKind::Random => Box::new(RandomExplorer::default()),
+            ExplorerKind::Frontier => Box::new(FrontierExplorer::default()),
+        }
+    }
+}
+
+struct Boxed(Box<dyn Explorer + Send>);
+impl Explorer for Boxed {
+    fn name(&self) -> &str {
+        self.0.name()
+    }
+    fn begin(&mut self, s: &navmem_sim::NavScene, st: navmem_sim::StateId, seed: u64) {
+        self.0.begin(s, st, seed)
+    }
+    fn act(
+        &mut self,
+        s: &navmem_sim::NavScene,
+        st: navmem_sim::StateId,
+        step: usize,
+        ok: bool,
+    ) -> navmem_sim::Action {
+        self.0.act(s, st, step, ok)
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+pub fn explore(
+    scene: SceneId,
+    agent: ExplorerKind,
+    steps: usize,
+    start: Option<StateKey>,
+    seed: u64,
+    out: &Path,
+    json_out: bool,
+) -> Result<()> {
+    let world = World::builtin();
+    let layout = world.layout(scene);
+    let nav = world.nav_scene(scene);
+    let start_id = match start {
+        Some(k) => nav
+            .state_id(&k)
+            .with_context(|| format!("start {k} is not a state of {scene}"))?,
+        None => navmem_eval::exploration_starts(&nav, 1, seed)[0],
+    };
+    let rec = run_exploration(&mut Boxed(agent.make()), &nav, start_id, steps, seed);
+    let keys: Vec<StateKey> = rec.states.iter().map(|&s| nav.graph.key(s)).collect();
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    let seq = out.join("states.json");
+    world::write_atomic(&seq, serde_json::to_string_pretty(&keys)?.as_bytes())?;
+    let title = format!(
+        "{scene}: {} explorer, {steps} steps: {}/{} objects, {} positions",
+        agent.name(),
+        rec.objects_found,
+        rec.objects_total,
+        rec.positions_visited
+    );
+    let positions = nav.graph.positions().to_vec();
+    let (img, _) = birdview(
+        &layout,
+        &BirdviewOverlay {
+            positions: &positions,
+            path: &keys,
+            highlight: &[],
+            title: Some(title),
+        },
+    );
+    let map = out.join("birdview.png");
+    navmem_viz::save_png(&img, &map).map_err(anyhow::Error::msg)?;
+    let v = json!({
+        "scene": scene.name(), "agent": agent.name(), "steps": steps, "start": keys[0].to_string(),
+        "objects_found": rec.objects_found, "objects_total": rec.objects_total,
+        "objects_found_percent": 100.0 * rec.fraction_found(), "positions": rec.positions_visited,
+        "reward": rec.total_reward, "states_file": seq.display().to_string(), "birdview": map.display().to_string(),
+    });
+    if json_out {
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        println!(
+            "{scene}: the {} explorer saw {}/{} objects ({:.1}%) and visited {} positions in {steps} steps -> {}, {}",
+            agent.name(),
+            rec.objects_found,
+            rec.objects_total,
+            100.0 * rec.fraction_found(),
+            rec.positions_visited,
+            seq.display(),
+            map.display()
+        );
+    }
+    Ok(())
+}
+
+pub fn eval_explore(
+    split: Split,
+    agents: &[ExplorerKind],
+    runs_per_scene: usize,
+    steps: usize,
+    seed: u64,
+    json_out: bool,
+) -> Result<()> {
+    if agents.is_empty() {
+        bail!("no explorer given");
+    }
+    let ids: Vec<SceneId> = SceneId::all()
+        .filter(|s| s.split(SplitScheme::Paper) == split)
+        .collect();
+    let world = World::builtin();
+    let bar = world::progress_bar(ids.len() as u64, "building scenes", !json_out);
+    let scenes: std::collections::BTreeMap<String, navmem_sim::NavScene> = ids
+        .iter()
+        .map(|&id| {
+            let s = world.nav_scene(id);
+            bar.inc(1);
+            (id.name(), s)
+        })
+        .collect();
+    bar.finish_and_clear();
+    let mut reports = serde_json::Map::new();
+    let mut table = String::from("| explorer | room type | runs | objects found % (std) | positions |\n|---|---|---|---|---|\n");
+    for &a in agents {
+        let recs = evaluate_exploration(&scenes, runs_per_scene, steps, || Boxed(a.make()), seed);
+        let r = ExploreReport::new(&recs);
+        for (k, m) in r
+            .by_room_type
+            .iter()
+            .chain(std::iter::once((&"**all**".to_string(), &r.overall)))
+        {
+            table.push_str(&format!(
+                "| {} | {k} | {} | {:.1} ({:.1}) | {:.1} |\n",
+                a.name(),
+                m.runs,
+                m.objects_found,
+                m.objects_found_std,
+                m.positions
+            ));
+        }
+        let mut v = serde_json::to_value(&r.overall)?;
+        v["by_room_type"] = serde_json::to_value(&r.by_room_type)?;
+        if a == ExplorerKind::Frontier {
+            v["privileged"] = json!(true);
+        }
+        reports.insert(a.name().to_string(), v);
+    }
+    if json_out {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(
+                &json!({"split": split.name(), "steps": steps, "runs_per_scene": runs_per_scene, "seed": seed, "agents": reports})
+            )?
+        );
+    } else {
+        println!("exploration on the {split} rooms: {steps} steps, {runs_per_scene} seeded starts per room (frontier is privileged: it uses the true map)\n");
+        print!("{table}");
+    }
+    Ok(())
+}
