@@ -2,6 +2,8 @@
 
 mod bench;
 mod explore_cmd;
+mod features_cmd;
+mod train;
 mod world;
 
 use std::path::{Path, PathBuf};
@@ -159,6 +161,25 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Render and encode every state of the chosen scenes once into the feature cache (reused when current).
+    Features {
+        #[arg(long, value_enum, default_value = "default")]
+        encoder: features_cmd::EncoderKind,
+        /// Weights file (default encoder: the shipped weights; resnet18: required).
+        #[arg(long)]
+        weights: Option<PathBuf>,
+        /// Only the scenes of this split (default: all 120).
+        #[arg(long, conflicts_with = "scenes")]
+        split: Option<Split>,
+        /// Only these scenes (comma-separated).
+        #[arg(long, value_delimiter = ',')]
+        scenes: Vec<SceneId>,
+        /// Cache folder (default: $NAVMEM_CACHE or ~/.cache/navmem/features).
+        #[arg(long)]
+        cache: Option<PathBuf>,
+        #[arg(long)]
+        json: bool,
+    },
     /// Explore a room for a fixed budget; writes the visited states (JSON) and a bird's-eye map with the route.
     Explore {
         scene: SceneId,
@@ -204,6 +225,11 @@ enum Command {
         what: BenchWhat,
         #[arg(long)]
         json: bool,
+    },
+    /// Train a network (`navmem train encoder`: the compact default image encoder).
+    Train {
+        #[command(subcommand)]
+        what: train::TrainWhat,
     },
     /// Regenerate a shipped episode set (maintainers: the files under episodes/).
     GenEpisodes {
@@ -312,6 +338,21 @@ fn run(cli: Cli) -> Result<()> {
             out,
             json,
         } => explore_cmd::explore(scene, agent, steps, start, seed, &out, json),
+        Command::Features {
+            encoder,
+            weights,
+            split,
+            scenes,
+            cache,
+            json,
+        } => features_cmd::run(
+            encoder,
+            weights.as_deref(),
+            split,
+            &scenes,
+            cache.as_deref(),
+            json,
+        ),
         Command::EvalExplore {
             split,
             agents,
@@ -321,6 +362,7 @@ fn run(cli: Cli) -> Result<()> {
             json,
         } => explore_cmd::eval_explore(split, &agents, runs, steps, seed, json),
         Command::GenEpisodes { split, out } => cmd_gen_episodes(split, &out),
+        Command::Train { what } => train::run(what),
     }
 }
 

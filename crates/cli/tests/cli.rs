@@ -195,3 +195,41 @@ fn exported_savn_folders_evaluate_like_the_builtin_world() {
     assert_eq!(run(&[]), run(&["--dataset", dir.to_str().unwrap()]));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn features_are_cached_reused_and_invalidated_by_another_encoder() {
+    let dir = std::env::temp_dir().join(format!("navmem-features-{}", std::process::id()));
+    let cache = dir.join("cache");
+    let run = |extra: &[&str]| {
+        let mut args = vec![
+            "features",
+            "--scenes",
+            "FloorPlan426",
+            "--cache",
+            cache.to_str().unwrap(),
+            "--json",
+        ];
+        args.extend_from_slice(extra);
+        let (ok, out, err) = navmem(&args);
+        assert!(ok, "{err}");
+        serde_json::from_str::<serde_json::Value>(&out).unwrap()
+    };
+    let first = run(&[]);
+    assert_eq!(first["scenes_reused"], 0);
+    assert_eq!(first["bytes_per_state"].as_u64().unwrap() % 2, 0);
+    let second = run(&[]);
+    assert_eq!(second["scenes_reused"], 1);
+    assert_eq!(first["encoder"], second["encoder"]);
+    // Other weights (one value changed) are another encoder: the cache is rebuilt.
+    let shipped = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../weights/encoder_default.safetensors");
+    let mut bytes = std::fs::read(&shipped).unwrap();
+    let last = bytes.len() - 1;
+    bytes[last] ^= 0x01;
+    let other = dir.join("other.safetensors");
+    std::fs::write(&other, bytes).unwrap();
+    let third = run(&["--weights", other.to_str().unwrap()]);
+    assert_eq!(third["scenes_reused"], 0);
+    assert_ne!(third["encoder"], first["encoder"]);
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -1,0 +1,86 @@
+//! # navmem-nn
+//!
+//! Image encoders for navmem on [burn](https://burn.dev) 0.22 (CPU `flex` backend by
+//! default, CUDA behind the `cuda` feature; the backend is chosen at run time by the
+//! [`Device`]):
+//! - [`resnet`]: the exact torchvision ResNet-18 trunk (layer4 output, 512 x 7 x 7 at
+//!   224 x 224), ImageNet normalisation, weights loaded by torchvision key name from
+//!   `.safetensors` or `.pth` ([`weights`]).
+//! - [`compact`]: the compact default CNN (128 x 128 RGB to 32 x 7 x 7), trained in-project
+//!   on rendered images of training rooms ([`train`]), weights shipped in `weights/`.
+//! - [`encoder`]: the [`ImageEncoder`] trait both implement.
+
+pub mod compact;
+pub mod encoder;
+pub mod metrics;
+pub mod resnet;
+pub mod train;
+pub mod weights;
+
+use std::path::PathBuf;
+
+pub use burn::tensor::Device;
+pub use compact::{CompactCnn, CompactConfig};
+pub use encoder::{default_weights_path, CompactEncoder, ImageEncoder, ResNetEncoder};
+pub use resnet::ResNet18;
+pub use train::{train_encoder, EncoderReport, TrainConfig};
+pub use weights::WeightMap;
+
+/// Errors of weight loading and training.
+#[derive(Debug, thiserror::Error)]
+pub enum NnError {
+    #[error("{0}: {1}")]
+    Io(PathBuf, #[source] std::io::Error),
+    #[error("{0}: {1}")]
+    Format(PathBuf, String),
+    #[error("{file}: missing tensor {key:?}")]
+    MissingKey { file: PathBuf, key: String },
+    #[error("{file}: tensor {key:?} has shape {found:?}, expected {expected:?}")]
+    BadShape {
+        file: PathBuf,
+        key: String,
+        expected: Vec<usize>,
+        found: Vec<usize>,
+    },
+    #[error("{0}")]
+    Other(String),
+}
+
+/// The CPU device (burn's `flex` backend), inference mode.
+pub fn cpu_device() -> Device {
+    Device::flex()
+}
+
+/// The device named by `NAVMEM_DEVICE` (`cpu` default; `cuda` / `cuda:N` with the `cuda`
+/// feature).
+pub fn device_from_env() -> Result<Device, NnError> {
+    let name = std::env::var("NAVMEM_DEVICE").unwrap_or_else(|_| "cpu".into());
+    parse_device(&name)
+}
+
+/// `cpu` / `flex`, or `cuda` / `cuda:N` (needs the `cuda` feature).
+pub fn parse_device(name: &str) -> Result<Device, NnError> {
+    match name {
+        "cpu" | "flex" => Ok(Device::flex()),
+        #[cfg(feature = "cuda")]
+        s if s == "cuda" || s.starts_with("cuda:") => {
+            let i: usize = s
+                .strip_prefix("cuda:")
+                .map(|n| {
+                    n.parse()
+                        .map_err(|_| NnError::Other(format!("bad device {s:?}")))
+                })
+                .transpose()?
+                .unwrap_or(0);
+            Ok(Device::cuda(i))
+        }
+        s => Err(NnError::Other(format!(
+            "unknown device {s:?} (expected cpu{})",
+            if cfg!(feature = "cuda") {
+                ", cuda or cuda:N"
+            } else {
+                "; build with --features cuda for cuda"
+            }
+        ))),
+    }
+}

@@ -1,0 +1,163 @@
+//! Throughput of the batched A2C trainer on the exact SAVN network (512x7x7 features,
+//! 300-d embedding, T x B unroll) and batch-1 acting latency, on synthetic features.
+//!
+//!   cargo run --release -p navmem-train --example bench_train -- [threads=2] [updates=10] [T=20] [B=16]
+//!
+//! Compare with ../shared/bench/savn_torch_bench.py (torch 2.15 here: ~870 frames/s for
+//! the update alone at 2 threads, acting ~2 ms).
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use burn::tensor::{Device, Tensor};
+use navmem_data::embeddings::TargetEmbeddings;
+use navmem_data::features::SceneFeatures;
+use navmem_sim::{GridPos, NavScene, SceneId, SceneObject, StateGraph, VisibilityMap};
+use navmem_train::policy::{tensor2, PolicyInput};
+use navmem_train::{A2cConfig, A2cTrainer, EnvScene, FeatureEnv, PolicyConfig};
+use rand::{Rng, SeedableRng};
+
+fn main() {
+    let args: Vec<usize> = std::env::args()
+        .skip(1)
+        .map(|a| a.parse().expect("number"))
+        .collect();
+    let threads = args.first().copied().unwrap_or(2);
+    let updates = args.get(1).copied().unwrap_or(10);
+    let t_len = args.get(2).copied().unwrap_or(20);
+    let b = args.get(3).copied().unwrap_or(16);
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build_global()
+        .unwrap();
+
+    // A synthetic 8 x 8 room (1,024 states) with random 512x7x7 features.
+    let positions: Vec<GridPos> = (0..8)
+        .flat_map(|x| (0..8).map(move |z| GridPos::new(x, z)))
+        .collect();
+    let graph = StateGraph::from_positions(&positions);
+    let per_state: Vec<Vec<u32>> = graph
+        .keys()
+        .iter()
+        .map(|k| {
+            if k.pos.ix == 7 && k.rotation == 90 {
+                vec![0]
+            } else {
+                vec![]
+            }
+        })
+        .collect();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+    let per = 512 * 49;
+    let values: Vec<f32> = (0..graph.len() * per)
+        .map(|_| rng.random::<f32>())
+        .collect();
+    let feats = SceneFeatures::from_f32("random", "bench", &[512, 7, 7], graph.keys(), &values);
+    drop(values);
+    let scene = NavScene {
+        id: SceneId::new(1).unwrap(),
+        name: "bench".into(),
+        graph,
+        objects: vec![SceneObject {
+            object_id: "Fridge|+01.75|+00.00|+00.00".into(),
+            category: "Fridge".into(),
+        }],
+        visibility: VisibilityMap::from_per_state(per_state),
+    };
+    let es = EnvScene::with_targets(scene, feats, &["Fridge"]).unwrap();
+    let emb = TargetEmbeddings::from_table(
+        [(
+            "Fridge".to_string(),
+            (0..300).map(|i| (i as f32).sin()).collect(),
+        )]
+        .into(),
+    );
+    let cfg = A2cConfig {
+        num_envs: b,
+        unroll: t_len,
+        policy: PolicyConfig::savn(),
+        ..Default::default()
+    };
+    let env = FeatureEnv::new(Arc::new(vec![es]), emb, b, 3).unwrap();
+    let mut tr = A2cTrainer::new(cfg, env).unwrap();
+
+    for _ in 0..2 {
+        tr.update().unwrap();
+    }
+    let mut stats = Vec::new();
+    let t0 = Instant::now();
+    for _ in 0..updates {
+        let t = Instant::now();
+        let s = tr.update().unwrap();
+        stats.push((t.elapsed().as_secs_f64(), s));
+    }
+    let wall = t0.elapsed().as_secs_f64();
+    let frames = (updates * t_len * b) as f64;
+    let med = |f: &dyn Fn(&navmem_train::UpdateStats) -> f64| {
+        let mut v: Vec<f64> = stats.iter().map(|(_, s)| f(s)).collect();
+        v.sort_by(|a, b| a.partial_cmp(b).unwrap());
+        v[v.len() / 2] * 1e3
+    };
+    let mut tot: Vec<f64> = stats.iter().map(|(t, _)| *t).collect();
+    tot.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    let (ro, fw, bw, op) = (
+        med(&|s| s.t_rollout),
+        med(&|s| s.t_forward),
+        med(&|s| s.t_backward),
+        med(&|s| s.t_optim),
+    );
+    let upd = fw + bw + op;
+    println!(
+        "navmem-train bench: SAVN network ({} params), T={t_len} x B={b}, {threads} threads",
+        {
+            use burn::module::Module;
+            tr.policy.num_params()
+        }
+    );
+    println!(
+        "full trainer (rollout + update): median {:.1} ms/update, {:.0} frames/s ({:.0} frames/s over {updates} updates)",
+        tot[tot.len() / 2] * 1e3,
+        (t_len * b) as f64 / tot[tot.len() / 2],
+        frames / wall
+    );
+    println!(
+        "  rollout (acting {}x batch-{b} forwards + env) {ro:.1} ms | train forward {fw:.1} ms | backward {bw:.1} ms | clip + Adam {op:.1} ms",
+        t_len + 1
+    );
+    println!(
+        "update alone (forward + backward + optimiser, what the torch script times): {upd:.1} ms, {:.0} frames/s",
+        (t_len * b) as f64 * 1e3 / upd
+    );
+
+    // Acting latency: batch 1, inference device, features given channels-last f32.
+    let actor = tr.actor();
+    let dev = Device::flex();
+    let pc = PolicyConfig::savn();
+    let f: Vec<f32> = (0..per).map(|i| (i % 97) as f32 / 97.0).collect();
+    let mut lat = Vec::new();
+    for i in 0..220 {
+        let t = Instant::now();
+        let x = PolicyInput {
+            features: tensor2(f.clone(), [49, 512], &dev),
+            hints: vec![],
+            target: tensor2(vec![0.1; 300], [1, 300], &dev),
+            prev_action: tensor2(vec![1.0 / 6.0; 6], [1, 6], &dev),
+            keep: None,
+            masks: None,
+        };
+        let o = actor.forward(
+            x,
+            Tensor::zeros([1, pc.hidden], &dev),
+            Tensor::zeros([1, pc.hidden], &dev),
+        );
+        let _l: Vec<f32> = o.logits.into_data().try_to_vec().unwrap();
+        if i >= 20 {
+            lat.push(t.elapsed().as_secs_f64());
+        }
+    }
+    lat.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    println!(
+        "acting latency (batch 1, no autodiff): median {:.3} ms",
+        lat[lat.len() / 2] * 1e3
+    );
+}

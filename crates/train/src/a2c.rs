@@ -1,0 +1,828 @@
+//! Synchronous batched advantage actor-critic (A2C) for the SAVN baseline policy, to read
+//! top to bottom: hyperparameters, the pure return / loss functions, gradient clipping,
+//! then the trainer (rollout -> returns -> one fused forward/backward -> Adam).
+//!
+//! Differences from SAVN's asynchronous A3C, on purpose:
+//! - B episodes step in lock-step and one update covers a T x B unroll (A2C), so the LSTM
+//!   input projection is one matmul over all T x B frames.
+//! - Actions are sampled in an inference pass (no autodiff) and the training pass replays
+//!   the same inputs and dropout masks from the unroll's first hidden state: the gradient is
+//!   the one SAVN's graph would give, except that the previous-action input is a constant
+//!   (SAVN back-propagates through the previous step's softmax; that link is tiny and would
+//!   forbid the fused input projection).
+//! - Episodes longer than T are cut into truncated-BPTT pieces (the hidden state carries
+//!   over, detached); SAVN's 50-step unroll covers a whole 30-step episode. Set `unroll =
+//!   30` for the same.
+//! - The loss is SAVN's per-worker sum over time steps, averaged over the B episodes.
+//! - Hitting the step limit ends the episode without bootstrap (as SAVN's done flag).
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use burn::module::{Module, ModuleVisitor, Param, ParamId};
+use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use burn::tensor::activation::{log_softmax, softmax};
+use burn::tensor::{Device, Int, Tensor, TensorData};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::checkpoint::{Checkpoint, TrainState};
+use crate::env::FeatureEnv;
+use crate::policy::{tensor2, HostMasks, Policy, PolicyConfig, PolicyInput, NUM_ACTIONS};
+use crate::TrainError;
+
+// ---------------------------------------------------------------------------------------
+// Hyperparameters (SAVN's defaults), TOML-loadable.
+// ---------------------------------------------------------------------------------------
+
+/// Everything the trainer needs to know; every field has SAVN's default.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct A2cConfig {
+    /// Parallel episodes B.
+    pub num_envs: usize,
+    /// Steps per update T.
+    pub unroll: usize,
+    pub gamma: f32,
+    /// GAE lambda (SAVN's tau).
+    pub gae_tau: f32,
+    pub entropy_coef: f32,
+    /// Weight of the value loss (the value loss itself is 0.5 (R - V)^2, as SAVN).
+    pub value_coef: f32,
+    /// Global gradient-norm clip.
+    pub max_grad_norm: f32,
+    pub lr: f64,
+    pub beta1: f32,
+    pub beta2: f32,
+    pub adam_eps: f32,
+    pub amsgrad: bool,
+    /// Training step limit per episode.
+    pub step_limit: usize,
+    /// Stop after this many environment frames.
+    pub total_frames: u64,
+    pub seed: u64,
+    /// Write a checkpoint every this many frames (0: only at the end).
+    pub checkpoint_every_frames: u64,
+    /// Print a progress line every this many updates (0: never).
+    pub log_every_updates: u64,
+    pub policy: PolicyConfig,
+}
+
+impl Default for A2cConfig {
+    fn default() -> Self {
+        A2cConfig {
+            num_envs: 16,
+            unroll: 20,
+            gamma: 0.99,
+            gae_tau: 1.0,
+            entropy_coef: 0.01,
+            value_coef: 0.5,
+            max_grad_norm: 100.0,
+            lr: 1e-4,
+            beta1: 0.9,
+            beta2: 0.999,
+            adam_eps: 1e-3,
+            amsgrad: true,
+            step_limit: navmem_sim::task::TRAIN_STEP_LIMIT,
+            total_frames: 5_000_000,
+            seed: 1,
+            checkpoint_every_frames: 200_000,
+            log_every_updates: 0,
+            policy: PolicyConfig::default(),
+        }
+    }
+}
+
+impl A2cConfig {
+    pub fn from_toml(text: &str) -> Result<Self, TrainError> {
+        toml::from_str(text).map_err(|e| TrainError::Config(e.to_string()))
+    }
+    pub fn load(path: &std::path::Path) -> Result<Self, TrainError> {
+        let text =
+            std::fs::read_to_string(path).map_err(|e| TrainError::Io(path.to_path_buf(), e))?;
+        Self::from_toml(&text)
+    }
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("config serialises")
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Returns and advantages.
+// ---------------------------------------------------------------------------------------
+
+/// One episode piece of length T: advantages by GAE and n-step discounted returns (SAVN's
+/// `R`, the value target). `dones[t]`: the episode ended with step t (no bootstrap past
+/// it). `values[t]` = V(s_t); `bootstrap` = V(s_T).
+pub fn gae(
+    rewards: &[f32],
+    values: &[f32],
+    bootstrap: f32,
+    dones: &[bool],
+    gamma: f32,
+    tau: f32,
+) -> (Vec<f32>, Vec<f32>) {
+    let n = rewards.len();
+    assert!(values.len() == n && dones.len() == n);
+    let mut adv = vec![0.0; n];
+    let mut ret = vec![0.0; n];
+    let (mut r, mut g) = (bootstrap, 0.0f32);
+    for t in (0..n).rev() {
+        let next_v = if t + 1 < n { values[t + 1] } else { bootstrap };
+        let live = if dones[t] { 0.0 } else { 1.0 };
+        r = rewards[t] + gamma * live * r;
+        let delta = rewards[t] + gamma * live * next_v - values[t];
+        g = delta + gamma * tau * live * g;
+        adv[t] = g;
+        ret[t] = r;
+    }
+    (adv, ret)
+}
+
+/// [`gae`] over a time-major T x B batch.
+#[allow(clippy::too_many_arguments)]
+pub fn gae_batch(
+    rewards: &[f32],
+    values: &[f32],
+    bootstrap: &[f32],
+    dones: &[bool],
+    t_len: usize,
+    b: usize,
+    gamma: f32,
+    tau: f32,
+) -> (Vec<f32>, Vec<f32>) {
+    let mut adv = vec![0.0; t_len * b];
+    let mut ret = vec![0.0; t_len * b];
+    for e in 0..b {
+        let col = |v: &[f32]| (0..t_len).map(|t| v[t * b + e]).collect::<Vec<f32>>();
+        let d: Vec<bool> = (0..t_len).map(|t| dones[t * b + e]).collect();
+        let (a, r) = gae(&col(rewards), &col(values), bootstrap[e], &d, gamma, tau);
+        for t in 0..t_len {
+            adv[t * b + e] = a[t];
+            ret[t * b + e] = r[t];
+        }
+    }
+    (adv, ret)
+}
+
+// ---------------------------------------------------------------------------------------
+// Loss pieces.
+// ---------------------------------------------------------------------------------------
+
+/// The loss terms, each summed over the frames and divided by `per` (the number of
+/// episodes B): policy = -sum(log pi(a) A), value = sum 0.5 (R - V)^2, entropy = sum H.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct LossParts {
+    pub policy: f32,
+    pub value: f32,
+    pub entropy: f32,
+    pub total: f32,
+}
+
+/// Host reference of [`loss_tensor`] (tests, and the definition).
+pub fn loss_host(
+    logits: &[f32],
+    actions: &[usize],
+    adv: &[f32],
+    ret: &[f32],
+    values: &[f32],
+    per: usize,
+    value_coef: f32,
+    entropy_coef: f32,
+) -> LossParts {
+    let mut lp = LossParts::default();
+    for (i, row) in logits.chunks(NUM_ACTIONS).enumerate() {
+        let m = row.iter().cloned().fold(f32::NEG_INFINITY, f32::max);
+        let lse = m + row.iter().map(|v| (v - m).exp()).sum::<f32>().ln();
+        let logp: Vec<f32> = row.iter().map(|v| v - lse).collect();
+        lp.policy -= logp[actions[i]] * adv[i];
+        lp.entropy -= logp.iter().map(|l| l.exp() * l).sum::<f32>();
+        lp.value += 0.5 * (ret[i] - values[i]).powi(2);
+    }
+    let d = per as f32;
+    lp.policy /= d;
+    lp.value /= d;
+    lp.entropy /= d;
+    lp.total = lp.policy + value_coef * lp.value - entropy_coef * lp.entropy;
+    lp
+}
+
+/// The A2C loss as a tensor (scalar) plus its parts: policy + value_coef * value -
+/// entropy_coef * entropy, as [`loss_host`].
+#[allow(clippy::too_many_arguments)]
+pub fn loss_tensor(
+    logits: Tensor<2>,
+    values: Tensor<1>,
+    actions: &[usize],
+    adv: &[f32],
+    ret: &[f32],
+    per: usize,
+    value_coef: f32,
+    entropy_coef: f32,
+) -> (Tensor<1>, [Tensor<1>; 3]) {
+    let device = logits.device();
+    let n = actions.len();
+    let logp = log_softmax(logits, 1);
+    let idx = Tensor::<2, Int>::from_data(
+        TensorData::new(
+            actions.iter().map(|&a| a as i64).collect::<Vec<_>>(),
+            [n, 1],
+        ),
+        &device,
+    );
+    let chosen: Tensor<1> = logp.clone().gather(1, idx).reshape([n]);
+    let adv_t = Tensor::<1>::from_data(TensorData::new(adv.to_vec(), [n]), &device);
+    let ret_t = Tensor::<1>::from_data(TensorData::new(ret.to_vec(), [n]), &device);
+    let d = 1.0 / per as f32;
+    let policy = (chosen * adv_t).sum().mul_scalar(-d);
+    let entropy = (logp.clone().exp() * logp).sum().mul_scalar(-d);
+    let value = (ret_t - values).powi_scalar(2).sum().mul_scalar(0.5 * d);
+    let total = policy.clone() + value.clone().mul_scalar(value_coef)
+        - entropy.clone().mul_scalar(entropy_coef);
+    (total, [policy, value, entropy])
+}
+
+// ---------------------------------------------------------------------------------------
+// Global gradient-norm clipping (burn's built-in clipping is per tensor).
+// ---------------------------------------------------------------------------------------
+
+struct GradNorm<'a> {
+    grads: &'a GradientsParams,
+    sq: Vec<Tensor<1>>,
+}
+
+impl ModuleVisitor for GradNorm<'_> {
+    fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+        if let Some(g) = self.grads.get::<D>(param.id) {
+            self.sq.push(g.powi_scalar(2).sum());
+        }
+    }
+}
+
+struct GradScale<'a> {
+    grads: &'a mut GradientsParams,
+    scale: f32,
+    ids: Vec<ParamId>,
+}
+
+impl ModuleVisitor for GradScale<'_> {
+    fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+        if let Some(g) = self.grads.remove::<D>(param.id) {
+            self.grads.register(param.id, g.mul_scalar(self.scale));
+            self.ids.push(param.id);
+        }
+    }
+}
+
+/// The global L2 norm of all gradients of `module`.
+pub fn grad_norm<M: Module>(module: &M, grads: &GradientsParams) -> f32 {
+    let mut v = GradNorm {
+        grads,
+        sq: Vec::new(),
+    };
+    module.visit(&mut v);
+    if v.sq.is_empty() {
+        return 0.0;
+    }
+    Tensor::cat(v.sq, 0).sum().into_scalar::<f32>().sqrt()
+}
+
+/// Scale all gradients so that their global norm is at most `max_norm` (torch's
+/// `clip_grad_norm_`); returns the norm before clipping.
+pub fn clip_grad_norm<M: Module>(module: &M, grads: &mut GradientsParams, max_norm: f32) -> f32 {
+    let norm = grad_norm(module, grads);
+    let coef = max_norm / (norm + 1e-6);
+    if norm.is_finite() && coef < 1.0 {
+        let mut v = GradScale {
+            grads,
+            scale: coef,
+            ids: Vec::new(),
+        };
+        module.visit(&mut v);
+    }
+    norm
+}
+
+// ---------------------------------------------------------------------------------------
+// The trainer.
+// ---------------------------------------------------------------------------------------
+
+/// Figures of one update.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+pub struct UpdateStats {
+    pub loss: LossParts,
+    pub grad_norm: f32,
+    /// Episodes finished in this update, their successes and summed returns.
+    pub episodes: u64,
+    pub successes: u64,
+    pub reward_sum: f64,
+    /// Seconds: rollout (acting + env), training forward, backward, optimiser.
+    pub t_rollout: f64,
+    pub t_forward: f64,
+    pub t_backward: f64,
+    pub t_optim: f64,
+}
+
+/// Frames of an unroll as host buffers (time-major).
+#[derive(Default)]
+struct Rollout {
+    feats: Vec<f32>,
+    target: Vec<f32>,
+    prev: Vec<f32>,
+    keep: Vec<f32>,
+    masks: HostMasks,
+    actions: Vec<usize>,
+    rewards: Vec<f32>,
+    dones: Vec<bool>,
+    values: Vec<f32>,
+}
+
+/// The batched A2C trainer: policy on the autodiff device, B episodes, hidden states.
+pub struct A2cTrainer {
+    pub cfg: A2cConfig,
+    pub policy: Policy,
+    pub env: FeatureEnv,
+    pub state: TrainState,
+    optim: ModuleOptimizer,
+    device: Device,
+    rng: ChaCha8Rng,
+    /// Hidden / cell state of each slot, `[B * hidden]` host copies.
+    h: Vec<f32>,
+    c: Vec<f32>,
+    /// Whether each slot's next frame starts a new episode.
+    starts: Vec<bool>,
+}
+
+/// Softmax probabilities to a sampled action index.
+fn sample(probs: &[f32], rng: &mut ChaCha8Rng) -> usize {
+    let u: f32 = rng.random();
+    let mut acc = 0.0;
+    for (i, p) in probs.iter().enumerate() {
+        acc += p;
+        if u < acc {
+            return i;
+        }
+    }
+    probs.len() - 1
+}
+
+impl A2cTrainer {
+    /// A fresh policy (seeded) on the CPU autodiff device.
+    pub fn new(cfg: A2cConfig, env: FeatureEnv) -> Result<Self, TrainError> {
+        let device = Device::flex().autodiff();
+        let policy = Policy::init(&cfg.policy, cfg.seed, &device);
+        let state = TrainState {
+            seed: cfg.seed,
+            ..Default::default()
+        };
+        Self::with_policy(cfg, env, policy, state, device)
+    }
+
+    /// Continue from a checkpoint (weights and counters; the optimiser restarts).
+    pub fn resume(cfg: A2cConfig, env: FeatureEnv, ck: &Checkpoint) -> Result<Self, TrainError> {
+        let device = Device::flex().autodiff();
+        let policy = ck.policy(&device)?;
+        Self::with_policy(cfg, env, policy, ck.state.clone(), device)
+    }
+
+    fn with_policy(
+        mut cfg: A2cConfig,
+        mut env: FeatureEnv,
+        policy: Policy,
+        state: TrainState,
+        device: Device,
+    ) -> Result<Self, TrainError> {
+        cfg.policy = policy.config.clone();
+        if env.feature_shape() != cfg.policy.feature_shape
+            || env.embed_dim() != cfg.policy.embed_dim
+        {
+            return Err(TrainError::Config(format!(
+                "environment gives {:?} features and {}-d embeddings, the policy wants {:?} and {}",
+                env.feature_shape(),
+                env.embed_dim(),
+                cfg.policy.feature_shape,
+                cfg.policy.embed_dim
+            )));
+        }
+        if cfg.policy.hints.is_some() {
+            return Err(TrainError::Config(
+                "the A2C trainer drives the baseline (no hint maps); issue 7 adds hints".into(),
+            ));
+        }
+        if env.num_envs() != cfg.num_envs {
+            return Err(TrainError::Config(format!(
+                "environment has {} slots, config num_envs = {}",
+                env.num_envs(),
+                cfg.num_envs
+            )));
+        }
+        env.step_limit = cfg.step_limit;
+        let optim = AdamConfig::new()
+            .with_beta_1(cfg.beta1)
+            .with_beta_2(cfg.beta2)
+            .with_epsilon(cfg.adam_eps)
+            .with_amsgrad(cfg.amsgrad)
+            .init();
+        let b = cfg.num_envs;
+        let hd = cfg.policy.hidden;
+        // The RNG stream depends on the seed and how far training got (resume-safe).
+        let rng = ChaCha8Rng::seed_from_u64(state.seed ^ state.updates.wrapping_mul(0x9e37_79b9));
+        Ok(A2cTrainer {
+            cfg,
+            policy,
+            env,
+            state,
+            optim,
+            device,
+            rng,
+            h: vec![0.0; b * hd],
+            c: vec![0.0; b * hd],
+            starts: vec![true; b],
+        })
+    }
+
+    /// One update: T steps of B episodes, then one gradient step.
+    pub fn update(&mut self) -> Result<UpdateStats, TrainError> {
+        let (t_len, b) = (self.cfg.unroll, self.cfg.num_envs);
+        let pc = self.cfg.policy.clone();
+        let hd = pc.hidden;
+        let mut st = UpdateStats::default();
+
+        // 1. Rollout with the inference copy of the policy (no autodiff).
+        let t0 = Instant::now();
+        let actor = self.policy.valid();
+        let idev = Device::flex();
+        let h0 = self.h.clone();
+        let c0 = self.c.clone();
+        let mut ro = Rollout::default();
+        let (mut h, mut c) = (
+            tensor2(h0.clone(), [b, hd], &idev),
+            tensor2(c0.clone(), [b, hd], &idev),
+        );
+        let mut bootstrap = vec![0.0; b];
+        for t in 0..=t_len {
+            let (mut f, mut tg, mut pv) = (Vec::new(), Vec::new(), Vec::new());
+            self.env.observe(&mut f, &mut tg, &mut pv);
+            let keep: Vec<f32> = self
+                .starts
+                .iter()
+                .map(|&s| if s { 0.0 } else { 1.0 })
+                .collect();
+            let masks = (t < t_len).then(|| HostMasks::draw(&pc, b, &mut self.rng));
+            let input = PolicyInput {
+                features: tensor2(f.clone(), [b * pc.positions(), pc.channels()], &idev),
+                hints: vec![],
+                target: tensor2(tg.clone(), [b, pc.embed_dim], &idev),
+                prev_action: tensor2(pv.clone(), [b, NUM_ACTIONS], &idev),
+                keep: Some(tensor2(keep.clone(), [b, 1], &idev)),
+                masks: masks.as_ref().map(|m| m.to_device(&pc, b, &idev)),
+            };
+            let out = actor.forward(input, h.clone(), c.clone());
+            let values: Vec<f32> = out.values.into_data().try_to_vec::<f32>().expect("f32");
+            if t == t_len {
+                bootstrap = values;
+                break;
+            }
+            h = out.h;
+            c = out.c;
+            let probs: Vec<f32> = softmax(out.logits, 1)
+                .into_data()
+                .try_to_vec::<f32>()
+                .expect("f32");
+            let actions: Vec<usize> = probs
+                .chunks(NUM_ACTIONS)
+                .map(|p| sample(p, &mut self.rng))
+                .collect();
+            let res = self.env.step(&actions, &probs);
+            ro.feats.extend(f);
+            ro.target.extend(tg);
+            ro.prev.extend(pv);
+            ro.keep.extend(keep);
+            ro.masks.extend(masks.as_ref().expect("drawn for t < T"));
+            ro.values.extend(values);
+            ro.actions.extend(&actions);
+            for (i, r) in res.iter().enumerate() {
+                ro.rewards.push(r.reward);
+                ro.dones.push(r.done);
+                self.starts[i] = r.done;
+                if let Some(e) = r.end {
+                    st.episodes += 1;
+                    st.successes += e.success as u64;
+                    st.reward_sum += e.reward as f64;
+                }
+            }
+        }
+        // Hidden state for the next unroll (zeroed later through `keep` where a new
+        // episode starts).
+        self.h = h.into_data().try_to_vec::<f32>().expect("f32");
+        self.c = c.into_data().try_to_vec::<f32>().expect("f32");
+        st.t_rollout = t0.elapsed().as_secs_f64();
+
+        // 2. Advantages and returns.
+        let (adv, ret) = gae_batch(
+            &ro.rewards,
+            &ro.values,
+            &bootstrap,
+            &ro.dones,
+            t_len,
+            b,
+            self.cfg.gamma,
+            self.cfg.gae_tau,
+        );
+
+        // 3. Training pass over the whole unroll, replaying inputs and dropout masks.
+        let t1 = Instant::now();
+        let dev = &self.device;
+        let n = t_len * b;
+        let input = PolicyInput {
+            features: tensor2(ro.feats, [n * pc.positions(), pc.channels()], dev),
+            hints: vec![],
+            target: tensor2(ro.target, [n, pc.embed_dim], dev),
+            prev_action: tensor2(ro.prev, [n, NUM_ACTIONS], dev),
+            keep: Some(tensor2(ro.keep, [n, 1], dev)),
+            masks: Some(ro.masks.to_device(&pc, n, dev)),
+        };
+        let out = self
+            .policy
+            .forward(input, tensor2(h0, [b, hd], dev), tensor2(c0, [b, hd], dev));
+        let (loss, [lp, lv, le]) = loss_tensor(
+            out.logits,
+            out.values,
+            &ro.actions,
+            &adv,
+            &ret,
+            b,
+            self.cfg.value_coef,
+            self.cfg.entropy_coef,
+        );
+        st.t_forward = t1.elapsed().as_secs_f64();
+        let t2 = Instant::now();
+        let raw = loss.backward();
+        let total: f32 = loss.into_scalar();
+        st.loss = LossParts {
+            policy: lp.into_scalar(),
+            value: lv.into_scalar(),
+            entropy: le.into_scalar(),
+            total,
+        };
+        let mut grads = GradientsParams::from_grads(raw, &self.policy);
+        st.t_backward = t2.elapsed().as_secs_f64();
+        if !total.is_finite() {
+            return Err(self.non_finite(format!("loss is {total}")));
+        }
+
+        // 4. Global-norm clipping and Adam.
+        let t3 = Instant::now();
+        st.grad_norm = clip_grad_norm(&self.policy, &mut grads, self.cfg.max_grad_norm);
+        if !st.grad_norm.is_finite() {
+            return Err(self.non_finite(format!("gradient norm is {}", st.grad_norm)));
+        }
+        let policy = std::mem::replace(&mut self.policy, Policy::placeholder());
+        self.policy = self.optim.step(self.cfg.lr, policy, grads);
+        st.t_optim = t3.elapsed().as_secs_f64();
+
+        self.state.frames += n as u64;
+        self.state.updates += 1;
+        self.state.episodes += st.episodes;
+        self.state.successes += st.successes;
+        Ok(st)
+    }
+
+    fn non_finite(&self, what: String) -> TrainError {
+        TrainError::NonFinite {
+            what,
+            update: self.state.updates,
+            frames: self.state.frames,
+        }
+    }
+
+    /// The current weights and counters (refuses non-finite weights).
+    pub fn checkpoint(&self) -> Result<Checkpoint, TrainError> {
+        let ck = Checkpoint::from_policy(&self.policy, self.state.clone());
+        if let Some(k) = ck.first_non_finite() {
+            return Err(self.non_finite(format!("weight tensor {k} has NaN/inf")));
+        }
+        Ok(ck)
+    }
+
+    /// Train until `total_frames`, writing checkpoints to `out` (atomically; the last good
+    /// one stays when training stops on NaN/inf). Returns the per-update figures.
+    pub fn train(&mut self, out: Option<&PathBuf>) -> Result<Vec<UpdateStats>, TrainError> {
+        let mut log = Vec::new();
+        let mut next_ck = self.state.frames + self.cfg.checkpoint_every_frames;
+        let t0 = Instant::now();
+        let f0 = self.state.frames;
+        while self.state.frames < self.cfg.total_frames {
+            let st = self.update()?;
+            if self.cfg.log_every_updates > 0
+                && self.state.updates % self.cfg.log_every_updates == 0
+            {
+                let last: Vec<&UpdateStats> = log
+                    .iter()
+                    .rev()
+                    .take(self.cfg.log_every_updates as usize)
+                    .collect();
+                let eps: u64 = last.iter().map(|s| s.episodes).sum::<u64>() + st.episodes;
+                let suc: u64 = last.iter().map(|s| s.successes).sum::<u64>() + st.successes;
+                let rew: f64 = last.iter().map(|s| s.reward_sum).sum::<f64>() + st.reward_sum;
+                eprintln!(
+                    "frames {:>8} | {:>6.0} frames/s | episodes {:>5} success {:.3} reward {:+.3} | loss {:+.3} (pi {:+.3} v {:.3} H {:.3}) | |g| {:.2}",
+                    self.state.frames,
+                    (self.state.frames - f0) as f64 / t0.elapsed().as_secs_f64(),
+                    eps,
+                    suc as f64 / eps.max(1) as f64,
+                    rew / eps.max(1) as f64,
+                    st.loss.total,
+                    st.loss.policy,
+                    st.loss.value,
+                    st.loss.entropy,
+                    st.grad_norm
+                );
+            }
+            log.push(st);
+            if let Some(dir) = out {
+                if self.cfg.checkpoint_every_frames > 0 && self.state.frames >= next_ck {
+                    self.checkpoint()?.save(&dir.join("last.safetensors"))?;
+                    next_ck = self.state.frames + self.cfg.checkpoint_every_frames;
+                }
+            }
+        }
+        if let Some(dir) = out {
+            self.checkpoint()?.save(&dir.join("last.safetensors"))?;
+        }
+        Ok(log)
+    }
+
+    /// Inference-mode copy of the policy (batch-1 acting, evaluation).
+    pub fn actor(&self) -> Policy {
+        self.policy.valid()
+    }
+
+    /// Per-step sampling RNG draw for tests.
+    pub fn rng_u64(&mut self) -> u64 {
+        self.rng.random()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gae_matches_hand_computed_values() {
+        // rewards r = [1, 0, 2], V = [0.5, 0.4, 0.3], V(s_3) = 1, no dones, gamma 0.9.
+        let (adv, ret) = gae(
+            &[1.0, 0.0, 2.0],
+            &[0.5, 0.4, 0.3],
+            1.0,
+            &[false; 3],
+            0.9,
+            1.0,
+        );
+        // returns: R2 = 2 + .9*1 = 2.9; R1 = 0 + .9*2.9 = 2.61; R0 = 1 + .9*2.61 = 3.349.
+        let want_ret = [3.349, 2.61, 2.9];
+        // tau = 1: advantages = R - V.
+        let want_adv = [2.849, 2.21, 2.6];
+        for i in 0..3 {
+            assert!((ret[i] - want_ret[i]).abs() < 1e-5, "{ret:?}");
+            assert!((adv[i] - want_adv[i]).abs() < 1e-5, "{adv:?}");
+        }
+        // tau = 0.5: delta = [1 + .36 - .5, 0 + .27 - .4, 2 + .9 - .3] = [.86, -.13, 2.6];
+        // A2 = 2.6; A1 = -.13 + .45*2.6 = 1.04; A0 = .86 + .45*1.04 = 1.328.
+        let (adv, ret2) = gae(
+            &[1.0, 0.0, 2.0],
+            &[0.5, 0.4, 0.3],
+            1.0,
+            &[false; 3],
+            0.9,
+            0.5,
+        );
+        for (a, w) in adv.iter().zip([1.328, 1.04, 2.6]) {
+            assert!((a - w).abs() < 1e-5, "{adv:?}");
+        }
+        assert_eq!(ret, ret2);
+    }
+
+    #[test]
+    fn gae_stops_at_episode_ends() {
+        // Episode ends at step 1 (Done, reward 5): nothing flows back across it.
+        let (adv, ret) = gae(
+            &[-0.01, 5.0, -0.01],
+            &[1.0, 2.0, 0.5],
+            3.0,
+            &[false, true, false],
+            0.99,
+            1.0,
+        );
+        // R2 = -.01 + .99*3 = 2.96; R1 = 5; R0 = -.01 + .99*5 = 4.94.
+        for (r, w) in ret.iter().zip([4.94, 5.0, 2.96]) {
+            assert!((r - w).abs() < 1e-5, "{ret:?}");
+        }
+        for (a, w) in adv.iter().zip([3.94, 3.0, 2.46]) {
+            assert!((a - w).abs() < 1e-5, "{adv:?}");
+        }
+        // The batch version is the same per column.
+        let (ab, rb) = gae_batch(
+            &[-0.01, 0.0, 5.0, 0.0, -0.01, 0.0],
+            &[1.0, 0.0, 2.0, 0.0, 0.5, 0.0],
+            &[3.0, 0.0],
+            &[false, false, true, false, false, false],
+            3,
+            2,
+            0.99,
+            1.0,
+        );
+        assert_eq!((ab[0], ab[2], ab[4]), (adv[0], adv[1], adv[2]));
+        assert_eq!((rb[0], rb[2], rb[4]), (ret[0], ret[1], ret[2]));
+    }
+
+    #[test]
+    fn loss_matches_hand_computed_values_and_the_tensor_version() {
+        // Two frames, uniform logits over 6 actions: log p = -ln 6, entropy ln 6 each.
+        let logits = vec![0.0; 12];
+        let lp = loss_host(
+            &logits,
+            &[0, 5],
+            &[1.0, -2.0],
+            &[1.0, 0.0],
+            &[0.5, 1.0],
+            1,
+            0.5,
+            0.01,
+        );
+        let l6 = 6f32.ln();
+        // policy = -(-l6*1 + -l6*-2) = -l6; value = .5*(.25 + 1) = .625; entropy = 2 l6.
+        assert!((lp.policy + l6).abs() < 1e-5);
+        assert!((lp.value - 0.625).abs() < 1e-6);
+        assert!((lp.entropy - 2.0 * l6).abs() < 1e-5);
+        assert!((lp.total - (-l6 + 0.3125 - 0.02 * l6)).abs() < 1e-5);
+        // Non-uniform logits, per = 2: tensor version equals the host version.
+        let logits: Vec<f32> = (0..12).map(|i| (i as f32 * 0.37).sin()).collect();
+        let dev = Device::flex();
+        let h = loss_host(
+            &logits,
+            &[2, 4],
+            &[0.3, -1.1],
+            &[2.0, 1.0],
+            &[0.1, 0.7],
+            2,
+            0.5,
+            0.01,
+        );
+        let (tot, [p, v, e]) = loss_tensor(
+            tensor2(logits, [2, 6], &dev),
+            Tensor::from_data(TensorData::new(vec![0.1f32, 0.7], [2]), &dev),
+            &[2, 4],
+            &[0.3, -1.1],
+            &[2.0, 1.0],
+            2,
+            0.5,
+            0.01,
+        );
+        for (a, b) in [
+            (tot.into_scalar::<f32>(), h.total),
+            (p.into_scalar::<f32>(), h.policy),
+            (v.into_scalar::<f32>(), h.value),
+            (e.into_scalar::<f32>(), h.entropy),
+        ] {
+            assert!((a - b).abs() < 1e-5, "{a} vs {b}");
+        }
+    }
+
+    #[test]
+    fn global_norm_clipping_scales_all_gradients_together() {
+        let dev = Device::flex().autodiff();
+        let cfg = PolicyConfig {
+            feature_shape: [2, 1, 1],
+            embed_dim: 2,
+            hidden: 4,
+            ..Default::default()
+        };
+        let pol = Policy::init(&cfg, 3, &dev);
+        // Loss = 1000 * sum of the critic weights: gradient 1000 on 4 entries -> norm 2000.
+        let loss = pol.critic_w.val().sum().mul_scalar(1000.0);
+        let mut grads = GradientsParams::from_grads(loss.backward(), &pol);
+        let before = clip_grad_norm(&pol, &mut grads, 100.0);
+        assert!((before - 2000.0).abs() < 1e-2, "{before}");
+        let after = grad_norm(&pol, &grads);
+        assert!((after - 100.0).abs() < 1e-2, "{after}");
+    }
+
+    #[test]
+    fn config_round_trips_through_toml_with_savn_defaults() {
+        let c = A2cConfig::default();
+        assert_eq!(
+            (c.gamma, c.gae_tau, c.entropy_coef, c.max_grad_norm),
+            (0.99, 1.0, 0.01, 100.0)
+        );
+        assert_eq!((c.lr, c.adam_eps, c.amsgrad), (1e-4, 1e-3, true));
+        let back = A2cConfig::from_toml(&c.to_toml()).unwrap();
+        assert_eq!(back, c);
+        let partial = A2cConfig::from_toml("num_envs = 4\n[policy]\nembed_dim = 300\n").unwrap();
+        assert_eq!(partial.num_envs, 4);
+        assert_eq!(partial.policy.embed_dim, 300);
+        assert_eq!(partial.unroll, 20);
+        assert!(A2cConfig::from_toml("bogus = 1").is_err());
+    }
+}

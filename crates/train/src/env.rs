@@ -1,0 +1,301 @@
+//! `FeatureEnv`: B parallel navigation episodes over feature-cached scenes.
+//!
+//! Episodes as in SAVN's training: each slot cycles through the room types (in its own
+//! shuffled order), picks a random scene of that type and a random target of the type
+//! present (reachable) in it, starts at a random state at horizon 0 from which the target
+//! can be seen, and runs up to the 30-step training limit. The observation is the current
+//! state's features (channels-last f32, converted from the f16 cache once per frame), the
+//! target embedding and the previous step's action probabilities (zeros at episode start).
+
+use std::sync::Arc;
+
+use navmem_data::embeddings::TargetEmbeddings;
+use navmem_data::features::SceneFeatures;
+use navmem_sim::task::{NavigationReward, TRAIN_STEP_LIMIT};
+use navmem_sim::{Action, NavScene, RoomType, StateId};
+use rand::seq::SliceRandom;
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+
+use crate::policy::{chw_to_hwc, NUM_ACTIONS};
+use crate::TrainError;
+
+/// One scene with its features and the distances to each of its reachable targets.
+#[derive(Debug, Clone)]
+pub struct EnvScene {
+    pub scene: NavScene,
+    pub features: SceneFeatures,
+    /// Feature row of each state id.
+    row: Vec<u32>,
+    /// (target, BFS distance from every state, start states: horizon 0 and finite distance).
+    targets: Vec<(String, Vec<u32>, Vec<StateId>)>,
+}
+
+impl EnvScene {
+    /// Pair a scene with its features (matched by state key) and find its targets among
+    /// the room type's target categories.
+    pub fn new(scene: NavScene, features: SceneFeatures) -> Result<Self, TrainError> {
+        let index: std::collections::HashMap<&str, u32> = features
+            .header
+            .keys
+            .iter()
+            .enumerate()
+            .map(|(i, k)| (k.as_str(), i as u32))
+            .collect();
+        let mut row = Vec::with_capacity(scene.graph.len());
+        for k in scene.graph.keys() {
+            let key = k.to_string();
+            row.push(*index.get(key.as_str()).ok_or_else(|| {
+                TrainError::Data(format!(
+                    "{}: state {key} has no cached features ({} cached states)",
+                    scene.name,
+                    features.len()
+                ))
+            })?);
+        }
+        let mut targets = Vec::new();
+        for t in scene.room_type().targets() {
+            let dist = scene.distances_to_category(t);
+            let starts: Vec<StateId> = (0..scene.graph.len() as StateId)
+                .filter(|&s| scene.graph.key(s).horizon == 0 && dist[s as usize] != u32::MAX)
+                .collect();
+            if !starts.is_empty() {
+                targets.push((t.to_string(), dist, starts));
+            }
+        }
+        Ok(EnvScene {
+            scene,
+            features,
+            row,
+            targets,
+        })
+    }
+
+    /// Same, with explicit targets (tests, custom tasks).
+    pub fn with_targets(
+        scene: NavScene,
+        features: SceneFeatures,
+        targets: &[&str],
+    ) -> Result<Self, TrainError> {
+        let mut s = Self::new(scene, features)?;
+        s.targets.clear();
+        for t in targets {
+            let dist = s.scene.distances_to_category(t);
+            let starts: Vec<StateId> = (0..s.scene.graph.len() as StateId)
+                .filter(|&st| s.scene.graph.key(st).horizon == 0 && dist[st as usize] != u32::MAX)
+                .collect();
+            if !starts.is_empty() {
+                s.targets.push((t.to_string(), dist, starts));
+            }
+        }
+        Ok(s)
+    }
+
+    pub fn num_targets(&self) -> usize {
+        self.targets.len()
+    }
+}
+
+/// One running episode.
+#[derive(Debug, Clone)]
+struct Slot {
+    scene: usize,
+    target: usize,
+    state: StateId,
+    steps: usize,
+    ret: f32,
+    prev: [f32; NUM_ACTIONS],
+    /// Room-type cycle of this slot.
+    cycle: Vec<usize>,
+    cycle_pos: usize,
+    optimal: u32,
+}
+
+/// A finished episode.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EpisodeEnd {
+    pub success: bool,
+    pub reward: f32,
+    pub length: usize,
+    /// Optimal length L (actions including the Done).
+    pub optimal: u32,
+}
+
+/// What one batched step returns per slot.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepResult {
+    pub reward: f32,
+    /// The episode ended with this step (Done or the step limit); the slot has already
+    /// started a new episode.
+    pub done: bool,
+    pub end: Option<EpisodeEnd>,
+}
+
+/// B parallel episodes over feature-cached scenes.
+pub struct FeatureEnv {
+    scenes: Arc<Vec<EnvScene>>,
+    /// Scene indices per room type that has scenes with targets (RoomType::ALL order).
+    by_type: Vec<Vec<usize>>,
+    embeddings: TargetEmbeddings,
+    pub reward: NavigationReward,
+    pub step_limit: usize,
+    slots: Vec<Slot>,
+    rng: ChaCha8Rng,
+    shape: [usize; 3],
+}
+
+impl FeatureEnv {
+    pub fn new(
+        scenes: Arc<Vec<EnvScene>>,
+        embeddings: TargetEmbeddings,
+        num_envs: usize,
+        seed: u64,
+    ) -> Result<Self, TrainError> {
+        use rand::SeedableRng;
+        let first = scenes
+            .first()
+            .ok_or_else(|| TrainError::Data("no training scenes".into()))?;
+        let shape: [usize; 3] = first
+            .features
+            .header
+            .shape
+            .clone()
+            .try_into()
+            .map_err(|_| TrainError::Data("features are not C x H x W".into()))?;
+        for s in scenes.iter() {
+            if s.features.header.shape != shape {
+                return Err(TrainError::Data(format!(
+                    "{}: feature shape {:?}, expected {shape:?}",
+                    s.scene.name, s.features.header.shape
+                )));
+            }
+            for (t, _, _) in &s.targets {
+                embeddings
+                    .get(t)
+                    .map_err(|e| TrainError::Data(e.to_string()))?;
+            }
+        }
+        let by_type: Vec<Vec<usize>> = RoomType::ALL
+            .iter()
+            .map(|&rt| {
+                (0..scenes.len())
+                    .filter(|&i| scenes[i].scene.room_type() == rt && !scenes[i].targets.is_empty())
+                    .collect::<Vec<_>>()
+            })
+            .filter(|v| !v.is_empty())
+            .collect();
+        if by_type.is_empty() {
+            return Err(TrainError::Data("no scene has a reachable target".into()));
+        }
+        let mut env = FeatureEnv {
+            scenes,
+            by_type,
+            embeddings,
+            reward: NavigationReward::default(),
+            step_limit: TRAIN_STEP_LIMIT,
+            slots: Vec::new(),
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            shape,
+        };
+        for _ in 0..num_envs {
+            let mut cycle: Vec<usize> = (0..env.by_type.len()).collect();
+            cycle.shuffle(&mut env.rng);
+            let mut slot = Slot {
+                scene: 0,
+                target: 0,
+                state: 0,
+                steps: 0,
+                ret: 0.0,
+                prev: [0.0; NUM_ACTIONS],
+                cycle,
+                cycle_pos: 0,
+                optimal: 0,
+            };
+            env.reset_slot(&mut slot);
+            env.slots.push(slot);
+        }
+        Ok(env)
+    }
+
+    fn reset_slot(&mut self, slot: &mut Slot) {
+        let rt = slot.cycle[slot.cycle_pos];
+        slot.cycle_pos = (slot.cycle_pos + 1) % slot.cycle.len();
+        let list = &self.by_type[rt];
+        slot.scene = list[self.rng.random_range(0..list.len())];
+        let sc = &self.scenes[slot.scene];
+        slot.target = self.rng.random_range(0..sc.targets.len());
+        let (_, dist, starts) = &sc.targets[slot.target];
+        slot.state = starts[self.rng.random_range(0..starts.len())];
+        slot.optimal = dist[slot.state as usize] + 1;
+        slot.steps = 0;
+        slot.ret = 0.0;
+        slot.prev = [0.0; NUM_ACTIONS];
+    }
+
+    pub fn num_envs(&self) -> usize {
+        self.slots.len()
+    }
+    pub fn feature_shape(&self) -> [usize; 3] {
+        self.shape
+    }
+    pub fn embed_dim(&self) -> usize {
+        self.embeddings.dim()
+    }
+    /// Scenes per room type in use.
+    pub fn room_types(&self) -> usize {
+        self.by_type.len()
+    }
+
+    /// Append the current observation of every slot: features `[B * H * W, C]`
+    /// channels-last, target embeddings `[B, E]`, previous action probabilities `[B, 6]`.
+    pub fn observe(&self, feats: &mut Vec<f32>, target: &mut Vec<f32>, prev: &mut Vec<f32>) {
+        let [c, h, w] = self.shape;
+        let per = c * h * w;
+        for s in &self.slots {
+            let sc = &self.scenes[s.scene];
+            let r = sc.row[s.state as usize] as usize;
+            chw_to_hwc(&sc.features.raw()[r * per..(r + 1) * per], c, h * w, feats);
+            target.extend_from_slice(
+                self.embeddings
+                    .get(&sc.targets[s.target].0)
+                    .expect("checked at construction"),
+            );
+            prev.extend_from_slice(&s.prev);
+        }
+    }
+
+    /// Apply one action per slot (with the probabilities it was drawn from, the next
+    /// observation's previous-action input). Finished slots start a new episode at once.
+    pub fn step(&mut self, actions: &[usize], probs: &[f32]) -> Vec<StepResult> {
+        let mut out = Vec::with_capacity(self.slots.len());
+        let mut slots = std::mem::take(&mut self.slots);
+        for (i, slot) in slots.iter_mut().enumerate() {
+            let action = Action::from_index(actions[i]).expect("action index");
+            let sc = &self.scenes[slot.scene];
+            let target = &sc.targets[slot.target].0;
+            let o = self.reward.evaluate(&sc.scene, slot.state, action, target);
+            slot.state = sc.scene.graph.step(slot.state, action).state;
+            slot.steps += 1;
+            slot.ret += o.reward;
+            slot.prev
+                .copy_from_slice(&probs[i * NUM_ACTIONS..(i + 1) * NUM_ACTIONS]);
+            let done = o.done || slot.steps >= self.step_limit;
+            let end = done.then_some(EpisodeEnd {
+                success: o.success,
+                reward: slot.ret,
+                length: slot.steps,
+                optimal: slot.optimal,
+            });
+            if done {
+                self.reset_slot(slot);
+            }
+            out.push(StepResult {
+                reward: o.reward,
+                done,
+                end,
+            });
+        }
+        self.slots = slots;
+        out
+    }
+}

@@ -1,0 +1,37 @@
+//! # navmem-train
+//!
+//! The no-memory baseline of issue 5: SAVN's non-adaptive A3C navigation policy
+//! ([`policy`]), a synchronous batched advantage actor-critic trainer over feature-cached
+//! scenes ([`a2c`], stepping [`env::FeatureEnv`]) and atomic safetensors checkpoints
+//! ([`checkpoint`]). burn 0.22 on the CPU `flex` backend.
+
+pub mod a2c;
+pub mod checkpoint;
+pub mod env;
+pub mod policy;
+
+use std::path::PathBuf;
+
+pub use a2c::{gae, A2cConfig, A2cTrainer, LossParts, UpdateStats};
+pub use checkpoint::{Checkpoint, TrainState};
+pub use env::{EnvScene, FeatureEnv};
+pub use policy::{HintConfig, Policy, PolicyConfig, PolicyInput};
+
+/// Errors of training.
+#[derive(Debug, thiserror::Error)]
+pub enum TrainError {
+    #[error("{0}: {1}")]
+    Io(PathBuf, #[source] std::io::Error),
+    #[error("bad training config: {0}")]
+    Config(String),
+    #[error("training data: {0}")]
+    Data(String),
+    #[error("training stopped: {what} at update {update} ({frames} frames); the last good checkpoint is kept")]
+    NonFinite {
+        what: String,
+        update: u64,
+        frames: u64,
+    },
+    #[error(transparent)]
+    Nn(#[from] navmem_nn::NnError),
+}

@@ -1,0 +1,714 @@
+//! The SAVN baseline policy (the non-adaptive A3C model of conventions.md), written for
+//! speed on CPU:
+//!
+//! - image branch: 1x1 conv C -> 64, ReLU, dropout 0.25;
+//! - target branch: embedding (E) -> linear 64, ReLU, tiled over H x W;
+//! - previous-action branch: previous step's action probabilities (6) -> linear 10, ReLU,
+//!   tiled over H x W;
+//! - concatenation (138 channels) -> 1x1 conv to 64, ReLU, dropout, flatten (64 H W);
+//! - LSTMCell(64 H W, 512) -> actor linear(512, 6) and critic linear(512, 1).
+//!
+//! Optional hint branch (for the memory policy, issue 7): K extra feature maps of the same
+//! shape as the image, each through a 1x1 conv C -> 64 + ReLU + dropout (weights shared by
+//! the K hints or one conv each), concatenated before the 1x1 fusion conv.
+//!
+//! Implementation notes (same function, cheaper arithmetic):
+//! - Features are channels-last rows `[N * H * W, C]`, so every 1x1 conv is one matmul.
+//! - The tiled target / action channels are constant over H x W, so their share of the
+//!   fusion conv is computed once per sample (`[N, 64]`) and broadcast-added, instead of
+//!   tiling 74 channels and convolving them 49 times.
+//! - The flatten is position-major (`p * 64 + c`), torch's is channel-major (`c * 49 + p`):
+//!   the LSTM input weights differ by a fixed row permutation only.
+//! - The LSTM input projection of the whole unroll is ONE matmul (`x @ W_ih` for T x B
+//!   rows); each step does one `h @ W_hh` with the four gates fused (torch order i, f, g, o).
+//! - Dropout masks are inputs (drawn by the caller), so the training pass replays exactly
+//!   the masks the acting pass used; no mask means evaluation mode.
+
+use std::collections::BTreeMap;
+
+use burn::module::{Module, Param};
+use burn::tensor::activation::{relu, sigmoid, tanh};
+use burn::tensor::{Device, Tensor, TensorData};
+use navmem_nn::compact::to_named;
+use navmem_nn::weights::{NamedTensor, WeightMap};
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+/// Number of actions (SAVN's order).
+pub const NUM_ACTIONS: usize = 6;
+
+/// How the K hint maps are processed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct HintConfig {
+    /// Number of hint feature maps (issue 7: 3).
+    pub count: usize,
+    /// One 1x1 conv shared by all hints (else one conv per hint).
+    pub shared: bool,
+}
+
+/// Architecture of the policy.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct PolicyConfig {
+    /// [C, H, W] of one state's features (default encoder 32x7x7; SAVN ResNet-18 512x7x7).
+    pub feature_shape: [usize; 3],
+    /// Target embedding size (built-in GloVe 50; SAVN 300).
+    pub embed_dim: usize,
+    pub image_channels: usize,
+    pub target_channels: usize,
+    pub action_channels: usize,
+    pub fused_channels: usize,
+    pub hidden: usize,
+    pub dropout: f32,
+    /// Extra hint branch; `None` for the baseline.
+    pub hints: Option<HintConfig>,
+}
+
+impl Default for PolicyConfig {
+    fn default() -> Self {
+        PolicyConfig {
+            feature_shape: [32, 7, 7],
+            embed_dim: 50,
+            image_channels: 64,
+            target_channels: 64,
+            action_channels: 10,
+            fused_channels: 64,
+            hidden: 512,
+            dropout: 0.25,
+            hints: None,
+        }
+    }
+}
+
+impl PolicyConfig {
+    /// The exact SAVN network: 512x7x7 ResNet-18 features, 300-d GloVe.
+    pub fn savn() -> Self {
+        PolicyConfig {
+            feature_shape: [512, 7, 7],
+            embed_dim: 300,
+            ..Default::default()
+        }
+    }
+    /// H * W.
+    pub fn positions(&self) -> usize {
+        self.feature_shape[1] * self.feature_shape[2]
+    }
+    pub fn channels(&self) -> usize {
+        self.feature_shape[0]
+    }
+    pub fn num_hints(&self) -> usize {
+        self.hints.map_or(0, |h| h.count)
+    }
+    /// Input channels of the fusion conv: image + hints + target + action.
+    pub fn fusion_in(&self) -> usize {
+        self.image_channels * (1 + self.num_hints()) + self.target_channels + self.action_channels
+    }
+    pub fn lstm_in(&self) -> usize {
+        self.fused_channels * self.positions()
+    }
+}
+
+/// The policy's parameters. Weights are stored `[in, out]` (x @ W); biases 1-D.
+#[derive(Module, Debug)]
+pub struct Policy {
+    pub conv1_w: Param<Tensor<2>>,
+    pub conv1_b: Param<Tensor<1>>,
+    /// Hint convs: none, one (shared) or K.
+    pub hint_w: Vec<Param<Tensor<2>>>,
+    pub hint_b: Vec<Param<Tensor<1>>>,
+    pub glove_w: Param<Tensor<2>>,
+    pub glove_b: Param<Tensor<1>>,
+    pub action_w: Param<Tensor<2>>,
+    pub action_b: Param<Tensor<1>>,
+    /// Rows: image channels, then each hint's channels, then target, then action.
+    pub point_w: Param<Tensor<2>>,
+    pub point_b: Param<Tensor<1>>,
+    /// `[64 H W, 4 * hidden]`, gates i, f, g, o.
+    pub w_ih: Param<Tensor<2>>,
+    pub w_hh: Param<Tensor<2>>,
+    /// b_ih + b_hh (one bias: they only ever appear summed).
+    pub lstm_b: Param<Tensor<1>>,
+    pub actor_w: Param<Tensor<2>>,
+    pub actor_b: Param<Tensor<1>>,
+    pub critic_w: Param<Tensor<2>>,
+    pub critic_b: Param<Tensor<1>>,
+    #[module(skip)]
+    pub config: PolicyConfig,
+}
+
+/// Inputs of one forward pass over N = T x B frames, time-major (row `t * B + b`).
+pub struct PolicyInput {
+    /// `[N * H * W, C]` channels-last features.
+    pub features: Tensor<2>,
+    /// K tensors like `features`.
+    pub hints: Vec<Tensor<2>>,
+    /// `[N, E]`.
+    pub target: Tensor<2>,
+    /// `[N, 6]` previous action probabilities.
+    pub prev_action: Tensor<2>,
+    /// `[N, 1]`: 0 where an episode starts at this frame (the hidden state is zeroed
+    /// before the step), else 1. `None`: no resets inside the unroll.
+    pub keep: Option<Tensor<2>>,
+    /// Dropout masks (values 0 or 1 / keep-probability); `None` = evaluation mode.
+    pub masks: Option<DropoutMasks>,
+}
+
+/// Dropout masks of one forward pass.
+pub struct DropoutMasks {
+    /// `[N * H * W, 64]` after the image conv.
+    pub image: Tensor<2>,
+    /// One per hint, like `image`.
+    pub hints: Vec<Tensor<2>>,
+    /// `[N * H * W, 64]` after the fusion conv.
+    pub fused: Tensor<2>,
+}
+
+/// Host-side dropout masks for N frames, to replay in the training pass.
+#[derive(Debug, Clone, Default)]
+pub struct HostMasks {
+    pub image: Vec<f32>,
+    pub hints: Vec<Vec<f32>>,
+    pub fused: Vec<f32>,
+}
+
+impl HostMasks {
+    /// Fresh Bernoulli masks for `n` frames.
+    pub fn draw(cfg: &PolicyConfig, n: usize, rng: &mut ChaCha8Rng) -> Self {
+        let keep = 1.0 - cfg.dropout;
+        let scale = 1.0 / keep;
+        let mut gen = |len: usize| -> Vec<f32> {
+            (0..len)
+                .map(|_| {
+                    if rng.random::<f32>() < keep {
+                        scale
+                    } else {
+                        0.0
+                    }
+                })
+                .collect()
+        };
+        let p = cfg.positions();
+        let image = gen(n * p * cfg.image_channels);
+        let hints = (0..cfg.num_hints())
+            .map(|_| gen(n * p * cfg.image_channels))
+            .collect();
+        let fused = gen(n * p * cfg.fused_channels);
+        HostMasks {
+            image,
+            hints,
+            fused,
+        }
+    }
+
+    /// Append another set (the next time step).
+    pub fn extend(&mut self, o: &HostMasks) {
+        self.image.extend_from_slice(&o.image);
+        if self.hints.is_empty() {
+            self.hints = vec![Vec::new(); o.hints.len()];
+        }
+        for (a, b) in self.hints.iter_mut().zip(&o.hints) {
+            a.extend_from_slice(b);
+        }
+        self.fused.extend_from_slice(&o.fused);
+    }
+
+    pub fn to_device(&self, cfg: &PolicyConfig, n: usize, device: &Device) -> DropoutMasks {
+        let rows = n * cfg.positions();
+        DropoutMasks {
+            image: tensor2(self.image.clone(), [rows, cfg.image_channels], device),
+            hints: self
+                .hints
+                .iter()
+                .map(|h| tensor2(h.clone(), [rows, cfg.image_channels], device))
+                .collect(),
+            fused: tensor2(self.fused.clone(), [rows, cfg.fused_channels], device),
+        }
+    }
+}
+
+/// Outputs of a forward pass.
+pub struct PolicyOutput {
+    /// `[N, 6]`.
+    pub logits: Tensor<2>,
+    /// `[N]`.
+    pub values: Tensor<1>,
+    /// Final hidden and cell state, `[B, hidden]`.
+    pub h: Tensor<2>,
+    pub c: Tensor<2>,
+}
+
+/// A 2-D tensor from host values.
+pub fn tensor2(v: Vec<f32>, shape: [usize; 2], device: &Device) -> Tensor<2> {
+    Tensor::from_data(TensorData::new(v, shape), device)
+}
+
+fn tensor1(v: Vec<f32>, device: &Device) -> Tensor<1> {
+    let n = v.len();
+    Tensor::from_data(TensorData::new(v, [n]), device)
+}
+
+fn uniform(rng: &mut ChaCha8Rng, n: usize, bound: f32) -> Vec<f32> {
+    (0..n)
+        .map(|_| (rng.random::<f32>() * 2.0 - 1.0) * bound)
+        .collect()
+}
+
+fn normal(rng: &mut ChaCha8Rng) -> f32 {
+    // Box-Muller.
+    let u1: f32 = rng.random::<f32>().max(1e-12);
+    let u2: f32 = rng.random();
+    (-2.0 * u1.ln()).sqrt() * (2.0 * std::f32::consts::PI * u2).cos()
+}
+
+/// SAVN's `weights_init`: Xavier-uniform `[in, out]` weights, zero biases.
+fn xavier(
+    rng: &mut ChaCha8Rng,
+    fan_in: usize,
+    fan_out: usize,
+    gain: f32,
+    device: &Device,
+) -> (Param<Tensor<2>>, Param<Tensor<1>>) {
+    let bound = gain * (6.0 / (fan_in + fan_out) as f32).sqrt();
+    (
+        Param::from_tensor(tensor2(
+            uniform(rng, fan_in * fan_out, bound),
+            [fan_in, fan_out],
+            device,
+        )),
+        Param::from_tensor(tensor1(vec![0.0; fan_out], device)),
+    )
+}
+
+/// SAVN's `norm_col_init`: Gaussian weights, each output unit's weight vector scaled to
+/// norm `std`; zero bias.
+fn norm_col(
+    rng: &mut ChaCha8Rng,
+    fan_in: usize,
+    fan_out: usize,
+    std: f32,
+    device: &Device,
+) -> (Param<Tensor<2>>, Param<Tensor<1>>) {
+    let mut w: Vec<f32> = (0..fan_in * fan_out).map(|_| normal(rng)).collect();
+    for o in 0..fan_out {
+        let n: f32 = (0..fan_in)
+            .map(|i| w[i * fan_out + o].powi(2))
+            .sum::<f32>()
+            .sqrt();
+        for i in 0..fan_in {
+            w[i * fan_out + o] *= std / n.max(1e-12);
+        }
+    }
+    (
+        Param::from_tensor(tensor2(w, [fan_in, fan_out], device)),
+        Param::from_tensor(tensor1(vec![0.0; fan_out], device)),
+    )
+}
+
+impl Policy {
+    /// SAVN's initialisation (Xavier-uniform convs / linears with zero biases, the image conv
+    /// scaled by the ReLU gain, actor columns of norm 0.01, critic of norm 1, LSTM weights
+    /// uniform +-1/sqrt(hidden) with zero biases), deterministic from `seed`.
+    pub fn init(cfg: &PolicyConfig, seed: u64, device: &Device) -> Self {
+        use rand::SeedableRng;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let c = cfg.channels();
+        let (conv1_w, conv1_b) = xavier(&mut rng, c, cfg.image_channels, 2f32.sqrt(), device);
+        let n_hint_convs = match cfg.hints {
+            None => 0,
+            Some(h) if h.shared => 1,
+            Some(h) => h.count,
+        };
+        let (mut hint_w, mut hint_b) = (Vec::new(), Vec::new());
+        for _ in 0..n_hint_convs {
+            let (w, b) = xavier(&mut rng, c, cfg.image_channels, 2f32.sqrt(), device);
+            hint_w.push(w);
+            hint_b.push(b);
+        }
+        let (glove_w, glove_b) = xavier(&mut rng, cfg.embed_dim, cfg.target_channels, 1.0, device);
+        let (action_w, action_b) = xavier(&mut rng, NUM_ACTIONS, cfg.action_channels, 1.0, device);
+        let (point_w, point_b) = xavier(&mut rng, cfg.fusion_in(), cfg.fused_channels, 1.0, device);
+        let hd = cfg.hidden;
+        let k = 1.0 / (hd as f32).sqrt();
+        let w_ih = Param::from_tensor(tensor2(
+            uniform(&mut rng, cfg.lstm_in() * 4 * hd, k),
+            [cfg.lstm_in(), 4 * hd],
+            device,
+        ));
+        let w_hh = Param::from_tensor(tensor2(
+            uniform(&mut rng, hd * 4 * hd, k),
+            [hd, 4 * hd],
+            device,
+        ));
+        let lstm_b = Param::from_tensor(tensor1(vec![0.0; 4 * hd], device));
+        let (actor_w, actor_b) = norm_col(&mut rng, hd, NUM_ACTIONS, 0.01, device);
+        let (critic_w, critic_b) = norm_col(&mut rng, hd, 1, 1.0, device);
+        Policy {
+            conv1_w,
+            conv1_b,
+            hint_w,
+            hint_b,
+            glove_w,
+            glove_b,
+            action_w,
+            action_b,
+            point_w,
+            point_b,
+            w_ih,
+            w_hh,
+            lstm_b,
+            actor_w,
+            actor_b,
+            critic_w,
+            critic_b,
+            config: cfg.clone(),
+        }
+    }
+
+    /// A tiny stand-in (to move the real policy through the optimiser by value).
+    pub fn placeholder() -> Self {
+        let cfg = PolicyConfig {
+            feature_shape: [1, 1, 1],
+            embed_dim: 1,
+            image_channels: 1,
+            target_channels: 1,
+            action_channels: 1,
+            fused_channels: 1,
+            hidden: 1,
+            ..Default::default()
+        };
+        Policy::init(&cfg, 0, &Device::flex())
+    }
+
+    /// Forward over N = T x B frames (time-major) from the state `(h0, c0)` of `[B, hidden]`.
+    pub fn forward(&self, x: PolicyInput, h0: Tensor<2>, c0: Tensor<2>) -> PolicyOutput {
+        let cfg = &self.config;
+        let [b, hd] = h0.dims();
+        let n = x.target.dims()[0];
+        let t_len = n / b;
+        assert_eq!(t_len * b, n, "frames are not a multiple of the batch");
+        let p = cfg.positions();
+        let ic = cfg.image_channels;
+        let fc = cfg.fused_channels;
+        let kh = cfg.num_hints();
+
+        // Image branch: 1x1 conv as a matmul over channels-last rows.
+        let mut img =
+            relu(x.features.matmul(self.conv1_w.val()) + self.conv1_b.val().unsqueeze_dim(0));
+        if let Some(m) = &x.masks {
+            img = img * m.image.clone();
+        }
+        let pw = self.point_w.val();
+        let mut fused = img.matmul(pw.clone().slice([0..ic, 0..fc]));
+        // Hint branch.
+        for (i, hint) in x.hints.into_iter().enumerate() {
+            let j = if self.hint_w.len() == 1 { 0 } else { i };
+            let mut hv =
+                relu(hint.matmul(self.hint_w[j].val()) + self.hint_b[j].val().unsqueeze_dim(0));
+            if let Some(m) = &x.masks {
+                hv = hv * m.hints[i].clone();
+            }
+            let r0 = ic * (1 + i);
+            fused = fused + hv.matmul(pw.clone().slice([r0..r0 + ic, 0..fc]));
+        }
+        // Target and previous-action branches: constant over H x W, so their part of the
+        // fusion conv is computed per frame and broadcast.
+        let tv = relu(x.target.matmul(self.glove_w.val()) + self.glove_b.val().unsqueeze_dim(0));
+        let av =
+            relu(x.prev_action.matmul(self.action_w.val()) + self.action_b.val().unsqueeze_dim(0));
+        let r_t = ic * (1 + kh);
+        let r_a = r_t + cfg.target_channels;
+        let ctx = tv.matmul(pw.clone().slice([r_t..r_a, 0..fc]))
+            + av.matmul(pw.slice([r_a..r_a + cfg.action_channels, 0..fc]))
+            + self.point_b.val().unsqueeze_dim(0);
+        let fused3: Tensor<3> = fused.reshape([n, p, fc]) + ctx.unsqueeze_dim::<3>(1);
+        let mut fused = relu(fused3).reshape([n * p, fc]);
+        if let Some(m) = &x.masks {
+            fused = fused * m.fused.clone();
+        }
+        let xin = fused.reshape([n, p * fc]);
+
+        // LSTM: one input projection for all T steps, one fused-gate matmul per step.
+        let xp = (xin.matmul(self.w_ih.val()) + self.lstm_b.val().unsqueeze_dim(0)).reshape([
+            t_len,
+            b,
+            4 * hd,
+        ]);
+        let w_hh = self.w_hh.val();
+        let keep = x.keep.map(|k| k.reshape([t_len, b, 1]));
+        let (mut h, mut c) = (h0, c0);
+        let mut hs = Vec::with_capacity(t_len);
+        for t in 0..t_len {
+            if let Some(k) = &keep {
+                let kt: Tensor<2> = k.clone().slice([t..t + 1, 0..b, 0..1]).reshape([b, 1]);
+                h = h * kt.clone();
+                c = c * kt;
+            }
+            let g: Tensor<2> = xp
+                .clone()
+                .slice([t..t + 1, 0..b, 0..4 * hd])
+                .reshape([b, 4 * hd])
+                + h.matmul(w_hh.clone());
+            let ifo = sigmoid(g.clone());
+            let i_g = ifo.clone().slice([0..b, 0..hd]);
+            let f_g = ifo.clone().slice([0..b, hd..2 * hd]);
+            let o_g = ifo.slice([0..b, 3 * hd..4 * hd]);
+            let g_g = tanh(g.slice([0..b, 2 * hd..3 * hd]));
+            c = f_g * c + i_g * g_g;
+            h = o_g * tanh(c.clone());
+            hs.push(h.clone());
+        }
+        let hall = if hs.len() == 1 {
+            hs.pop().unwrap()
+        } else {
+            Tensor::cat(hs, 0)
+        };
+        let logits = hall.clone().matmul(self.actor_w.val()) + self.actor_b.val().unsqueeze_dim(0);
+        let values: Tensor<1> =
+            (hall.matmul(self.critic_w.val()) + self.critic_b.val().unsqueeze_dim(0)).reshape([n]);
+        PolicyOutput {
+            logits,
+            values,
+            h,
+            c,
+        }
+    }
+
+    /// The parameters by name (burn layout `[in, out]`), for checkpoints.
+    pub fn named_tensors(&self) -> BTreeMap<String, NamedTensor> {
+        let mut m = BTreeMap::new();
+        let mut put2 = |k: &str, p: &Param<Tensor<2>>| {
+            m.insert(k.to_string(), to_named(p.val()));
+        };
+        put2("conv1.weight", &self.conv1_w);
+        put2("glove.weight", &self.glove_w);
+        put2("action.weight", &self.action_w);
+        put2("pointwise.weight", &self.point_w);
+        put2("lstm.weight_ih", &self.w_ih);
+        put2("lstm.weight_hh", &self.w_hh);
+        put2("actor.weight", &self.actor_w);
+        put2("critic.weight", &self.critic_w);
+        for (i, w) in self.hint_w.iter().enumerate() {
+            put2(&format!("hint.{i}.weight"), w);
+        }
+        let mut put1 = |k: &str, p: &Param<Tensor<1>>| {
+            m.insert(k.to_string(), to_named(p.val()));
+        };
+        put1("conv1.bias", &self.conv1_b);
+        put1("glove.bias", &self.glove_b);
+        put1("action.bias", &self.action_b);
+        put1("pointwise.bias", &self.point_b);
+        put1("lstm.bias", &self.lstm_b);
+        put1("actor.bias", &self.actor_b);
+        put1("critic.bias", &self.critic_b);
+        for (i, b) in self.hint_b.iter().enumerate() {
+            put1(&format!("hint.{i}.bias"), b);
+        }
+        m
+    }
+
+    /// The policy from named tensors (as [`Policy::named_tensors`] writes them).
+    pub fn from_weights(
+        wm: &WeightMap,
+        cfg: &PolicyConfig,
+        device: &Device,
+    ) -> Result<Self, navmem_nn::NnError> {
+        let w2 = |k: &str, s: [usize; 2]| -> Result<Param<Tensor<2>>, navmem_nn::NnError> {
+            Ok(Param::from_tensor(tensor2(
+                wm.get(k, &s)?.to_vec(),
+                s,
+                device,
+            )))
+        };
+        let w1 = |k: &str, n: usize| -> Result<Param<Tensor<1>>, navmem_nn::NnError> {
+            Ok(Param::from_tensor(tensor1(
+                wm.get(k, &[n])?.to_vec(),
+                device,
+            )))
+        };
+        let (c, ic, hd) = (cfg.channels(), cfg.image_channels, cfg.hidden);
+        let n_hint_convs = match cfg.hints {
+            None => 0,
+            Some(h) if h.shared => 1,
+            Some(h) => h.count,
+        };
+        let mut hint_w = Vec::new();
+        let mut hint_b = Vec::new();
+        for i in 0..n_hint_convs {
+            hint_w.push(w2(&format!("hint.{i}.weight"), [c, ic])?);
+            hint_b.push(w1(&format!("hint.{i}.bias"), ic)?);
+        }
+        Ok(Policy {
+            conv1_w: w2("conv1.weight", [c, ic])?,
+            conv1_b: w1("conv1.bias", ic)?,
+            hint_w,
+            hint_b,
+            glove_w: w2("glove.weight", [cfg.embed_dim, cfg.target_channels])?,
+            glove_b: w1("glove.bias", cfg.target_channels)?,
+            action_w: w2("action.weight", [NUM_ACTIONS, cfg.action_channels])?,
+            action_b: w1("action.bias", cfg.action_channels)?,
+            point_w: w2("pointwise.weight", [cfg.fusion_in(), cfg.fused_channels])?,
+            point_b: w1("pointwise.bias", cfg.fused_channels)?,
+            w_ih: w2("lstm.weight_ih", [cfg.lstm_in(), 4 * hd])?,
+            w_hh: w2("lstm.weight_hh", [hd, 4 * hd])?,
+            lstm_b: w1("lstm.bias", 4 * hd)?,
+            actor_w: w2("actor.weight", [hd, NUM_ACTIONS])?,
+            actor_b: w1("actor.bias", NUM_ACTIONS)?,
+            critic_w: w2("critic.weight", [hd, 1])?,
+            critic_b: w1("critic.bias", 1)?,
+            config: cfg.clone(),
+        })
+    }
+}
+
+/// Convert one state's CHW features (f16 cache order) to channels-last rows, appending.
+pub fn chw_to_hwc(src: &[half::f16], c: usize, p: usize, out: &mut Vec<f32>) {
+    debug_assert_eq!(src.len(), c * p);
+    let start = out.len();
+    out.resize(start + c * p, 0.0);
+    let dst = &mut out[start..];
+    for ch in 0..c {
+        let row = &src[ch * p..(ch + 1) * p];
+        for (pos, v) in row.iter().enumerate() {
+            dst[pos * c + ch] = v.to_f32();
+        }
+    }
+}
+
+/// Same for f32 sources.
+pub fn chw_to_hwc_f32(src: &[f32], c: usize, p: usize, out: &mut Vec<f32>) {
+    let start = out.len();
+    out.resize(start + c * p, 0.0);
+    let dst = &mut out[start..];
+    for ch in 0..c {
+        for pos in 0..p {
+            dst[pos * c + ch] = src[ch * p + pos];
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn small() -> PolicyConfig {
+        PolicyConfig {
+            feature_shape: [4, 2, 2],
+            embed_dim: 3,
+            hidden: 8,
+            ..Default::default()
+        }
+    }
+
+    fn input(cfg: &PolicyConfig, n: usize, dev: &Device) -> PolicyInput {
+        let p = cfg.positions();
+        let c = cfg.channels();
+        PolicyInput {
+            features: tensor2(
+                (0..n * p * c)
+                    .map(|i| ((i * 7) % 11) as f32 / 11.0)
+                    .collect(),
+                [n * p, c],
+                dev,
+            ),
+            hints: (0..cfg.num_hints())
+                .map(|k| tensor2(vec![0.1 * k as f32; n * p * c], [n * p, c], dev))
+                .collect(),
+            target: tensor2(vec![0.5; n * cfg.embed_dim], [n, cfg.embed_dim], dev),
+            prev_action: tensor2(vec![1.0 / 6.0; n * 6], [n, 6], dev),
+            keep: None,
+            masks: None,
+        }
+    }
+
+    #[test]
+    fn unrolled_forward_equals_step_by_step() {
+        let dev = Device::flex();
+        let cfg = small();
+        let pol = Policy::init(&cfg, 1, &dev);
+        let (t, b) = (3, 2);
+        let zeros = || Tensor::<2>::zeros([b, cfg.hidden], &dev);
+        let full = pol.forward(input(&cfg, t * b, &dev), zeros(), zeros());
+        let all: Vec<f32> = full.logits.into_data().try_to_vec::<f32>().unwrap();
+        // Step by step with the same inputs.
+        let (mut h, mut c) = (zeros(), zeros());
+        let mut steps = Vec::new();
+        let inp = input(&cfg, t * b, &dev);
+        let rows = b * cfg.positions();
+        for s in 0..t {
+            let x = PolicyInput {
+                features: inp.features.clone().slice([s * rows..(s + 1) * rows, 0..4]),
+                hints: vec![],
+                target: inp.target.clone().slice([s * b..(s + 1) * b, 0..3]),
+                prev_action: inp.prev_action.clone().slice([s * b..(s + 1) * b, 0..6]),
+                keep: None,
+                masks: None,
+            };
+            let o = pol.forward(x, h, c);
+            h = o.h;
+            c = o.c;
+            steps.extend(o.logits.into_data().try_to_vec::<f32>().unwrap());
+        }
+        for (a, b) in all.iter().zip(&steps) {
+            assert!((a - b).abs() < 1e-5, "{a} vs {b}");
+        }
+    }
+
+    #[test]
+    fn hint_branch_shapes_and_weights_round_trip() {
+        let dev = Device::flex();
+        for shared in [true, false] {
+            let cfg = PolicyConfig {
+                hints: Some(HintConfig { count: 3, shared }),
+                ..small()
+            };
+            let pol = Policy::init(&cfg, 2, &dev);
+            assert_eq!(pol.hint_w.len(), if shared { 1 } else { 3 });
+            let o = pol.forward(
+                input(&cfg, 2, &dev),
+                Tensor::zeros([2, 8], &dev),
+                Tensor::zeros([2, 8], &dev),
+            );
+            assert_eq!(o.logits.dims(), [2, 6]);
+            assert_eq!(o.values.dims(), [2]);
+        }
+    }
+
+    #[test]
+    fn savn_network_has_the_expected_parameter_count() {
+        // torch's SAVN model: 7.54M parameters (two LSTM bias vectors: +2048 here merged).
+        let cfg = PolicyConfig::savn();
+        let dev = Device::flex();
+        let pol = Policy::init(&cfg, 0, &dev);
+        let n = pol.num_params();
+        let torch = 512 * 64
+            + 64
+            + 300 * 64
+            + 64
+            + 6 * 10
+            + 10
+            + 138 * 64
+            + 64
+            + 3136 * 2048
+            + 512 * 2048
+            + 2 * 2048
+            + 512 * 6
+            + 6
+            + 512
+            + 1;
+        assert_eq!(n + 2048, torch);
+        assert!((7_500_000..7_600_000).contains(&torch));
+    }
+
+    #[test]
+    fn hwc_conversion() {
+        let src: Vec<f32> = (0..6).map(|v| v as f32).collect(); // C=2, P=3
+        let mut out = Vec::new();
+        chw_to_hwc_f32(&src, 2, 3, &mut out);
+        assert_eq!(out, vec![0.0, 3.0, 1.0, 4.0, 2.0, 5.0]);
+        let h: Vec<half::f16> = src.iter().map(|&v| half::f16::from_f32(v)).collect();
+        let mut out2 = Vec::new();
+        chw_to_hwc(&h, 2, 3, &mut out2);
+        assert_eq!(out, out2);
+    }
+}

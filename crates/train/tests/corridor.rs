@@ -1,0 +1,184 @@
+//! A tiny corridor world where training must learn, and checkpoint round trips.
+
+use std::sync::Arc;
+
+use burn::tensor::{Device, Tensor};
+use navmem_data::embeddings::TargetEmbeddings;
+use navmem_data::features::SceneFeatures;
+use navmem_sim::{GridPos, NavScene, SceneId, SceneObject, StateGraph, VisibilityMap};
+use navmem_train::policy::{tensor2, PolicyInput};
+use navmem_train::{A2cConfig, A2cTrainer, Checkpoint, EnvScene, FeatureEnv, PolicyConfig};
+use rand::{Rng, SeedableRng};
+
+const FEAT: usize = 8;
+
+/// A 1 x 6 corridor along +x; the Fridge at the +x end is visible only from the last
+/// position looking along the corridor (heading 90). Random features per state.
+fn corridor() -> EnvScene {
+    let positions: Vec<GridPos> = (0..6).map(|i| GridPos::new(i, 0)).collect();
+    let graph = StateGraph::from_positions(&positions);
+    let per_state: Vec<Vec<u32>> = graph
+        .keys()
+        .iter()
+        .map(|k| {
+            if k.pos.ix == 5 && k.rotation == 90 {
+                vec![0]
+            } else {
+                vec![]
+            }
+        })
+        .collect();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    let values: Vec<f32> = (0..graph.len() * FEAT)
+        .map(|_| rng.random::<f32>())
+        .collect();
+    let feats = SceneFeatures::from_f32("random", "corridor", &[FEAT, 1, 1], graph.keys(), &values);
+    let scene = NavScene {
+        id: SceneId::new(1).unwrap(),
+        name: "corridor".into(),
+        graph,
+        objects: vec![SceneObject {
+            object_id: "Fridge|+01.25|+00.00|+00.00".into(),
+            category: "Fridge".into(),
+        }],
+        visibility: VisibilityMap::from_per_state(per_state),
+    };
+    EnvScene::with_targets(scene, feats, &["Fridge"]).unwrap()
+}
+
+fn embeddings() -> TargetEmbeddings {
+    TargetEmbeddings::from_table([("Fridge".to_string(), vec![1.0, -1.0, 0.5])].into())
+}
+
+fn config(frames: u64) -> A2cConfig {
+    A2cConfig {
+        num_envs: 16,
+        unroll: 10,
+        lr: 3e-3,
+        total_frames: frames,
+        seed: 5,
+        checkpoint_every_frames: 0,
+        policy: PolicyConfig {
+            feature_shape: [FEAT, 1, 1],
+            embed_dim: 3,
+            image_channels: 16,
+            target_channels: 8,
+            action_channels: 4,
+            fused_channels: 16,
+            hidden: 32,
+            dropout: 0.0,
+            hints: None,
+        },
+        ..Default::default()
+    }
+}
+
+fn trainer(frames: u64) -> A2cTrainer {
+    let cfg = config(frames);
+    let env = FeatureEnv::new(Arc::new(vec![corridor()]), embeddings(), cfg.num_envs, 11).unwrap();
+    A2cTrainer::new(cfg, env).unwrap()
+}
+
+#[test]
+fn a2c_learns_the_corridor() {
+    let mut tr = trainer(
+        std::env::var("CORRIDOR_FRAMES")
+            .map(|v| v.parse().unwrap())
+            .unwrap_or(200_000),
+    );
+    tr.cfg.log_every_updates = std::env::var("CORRIDOR_LOG")
+        .map(|v| v.parse().unwrap())
+        .unwrap_or(0);
+    let t = std::time::Instant::now();
+    let log = tr.train(None).unwrap();
+    let rate = |s: &[navmem_train::UpdateStats]| {
+        let e: u64 = s.iter().map(|u| u.episodes).sum();
+        s.iter().map(|u| u.successes).sum::<u64>() as f64 / e.max(1) as f64
+    };
+    let first = rate(&log[..20]);
+    let last = rate(&log[log.len() - 40..]);
+    eprintln!(
+        "corridor: success {first:.2} -> {last:.2} in {} frames, {:.1} s",
+        tr.state.frames,
+        t.elapsed().as_secs_f64()
+    );
+    assert!(last > 0.8, "success {first:.2} -> {last:.2}");
+    assert!(last > first + 0.3);
+}
+
+#[test]
+fn checkpoint_save_load_resume_round_trip() {
+    let dir = std::env::temp_dir().join(format!("navmem-train-ck-{}", std::process::id()));
+    let mut tr = trainer(1_000);
+    for _ in 0..3 {
+        tr.update().unwrap();
+    }
+    tr.state.best_val_success = Some(0.25);
+    let ck = tr.checkpoint().unwrap();
+    let path = dir.join("last.safetensors");
+    ck.save(&path).unwrap();
+    let back = Checkpoint::load(&path).unwrap();
+    assert_eq!(back, ck);
+    assert_eq!(back.state.frames, 3 * 160);
+    assert_eq!(back.state.updates, 3);
+    // f16 export loads too, values within f16 precision.
+    let p16 = dir.join("ship.safetensors");
+    ck.save_f16(&p16).unwrap();
+    let half = Checkpoint::load(&p16).unwrap();
+    for (k, t) in &ck.tensors {
+        for (a, b) in t.data.iter().zip(&half.tensors[k].data) {
+            assert!((a - b).abs() <= 1e-3 * a.abs().max(1.0), "{k}");
+        }
+    }
+    assert!(std::fs::metadata(&p16).unwrap().len() < std::fs::metadata(&path).unwrap().len());
+
+    // The loaded policy computes the same outputs.
+    let dev = Device::flex();
+    let (a, b) = (tr.actor(), back.policy(&dev).unwrap());
+    let x = || PolicyInput {
+        features: tensor2(
+            (0..2 * FEAT).map(|i| i as f32 * 0.1).collect(),
+            [2, FEAT],
+            &dev,
+        ),
+        hints: vec![],
+        target: tensor2(vec![1.0, -1.0, 0.5, 1.0, -1.0, 0.5], [2, 3], &dev),
+        prev_action: tensor2(vec![1.0 / 6.0; 12], [2, 6], &dev),
+        keep: None,
+        masks: None,
+    };
+    let z = || Tensor::<2>::zeros([2, 32], &dev);
+    let la: Vec<f32> = a
+        .forward(x(), z(), z())
+        .logits
+        .into_data()
+        .try_to_vec()
+        .unwrap();
+    let lb: Vec<f32> = b
+        .forward(x(), z(), z())
+        .logits
+        .into_data()
+        .try_to_vec()
+        .unwrap();
+    assert_eq!(la, lb);
+
+    // Resume: counters continue from the checkpoint.
+    let cfg = config(1_000);
+    let env = FeatureEnv::new(Arc::new(vec![corridor()]), embeddings(), cfg.num_envs, 11).unwrap();
+    let mut resumed = A2cTrainer::resume(cfg, env, &back).unwrap();
+    assert_eq!(resumed.state, ck.state);
+    resumed.update().unwrap();
+    assert_eq!(resumed.state.frames, 4 * 160);
+    assert_eq!(resumed.state.best_val_success, Some(0.25));
+
+    // A non-finite weight: the checkpoint is refused and the last good file stays.
+    let mut bad = ck.clone();
+    bad.tensors.get_mut("actor.weight").unwrap().data[0] = f32::NAN;
+    let err = bad.save(&path).unwrap_err().to_string();
+    assert!(
+        err.contains("NaN") && err.contains("last good checkpoint"),
+        "{err}"
+    );
+    assert_eq!(Checkpoint::load(&path).unwrap(), ck);
+    std::fs::remove_dir_all(&dir).ok();
+}
