@@ -125,11 +125,12 @@ fn textures() -> &'static [[f32; TEX * TEX]] {
     T.get_or_init(build_textures)
 }
 
-/// floor() for values well inside i32 range, without a libm call.
+/// Texel column of a texture coordinate (tiles repeat): floor(u * TEX) mod TEX. The
+/// offset, a multiple of TEX, keeps the truncating conversion a floor for any coordinate
+/// a room can have (|u * TEX| < 8192), with no libm call or branch.
 #[inline(always)]
-fn ifloor(x: f32) -> i32 {
-    let i = x as i32;
-    i - ((i as f32) > x) as i32
+fn tex_index(u: f32) -> usize {
+    ((u * TEX as f32 + 8192.0) as u32 as usize) & (TEX - 1)
 }
 
 fn grow_rect(r: &crate::layout::Rect, e: f32) -> crate::layout::Rect {
@@ -639,6 +640,9 @@ impl Renderer {
 
     fn shade(&mut self, scene: &RenderScene, cam: &Camera, rgb: &mut [u8]) {
         let falloff = falloff_table();
+        let gamma: &[u8; 1024] = self.gamma[..]
+            .try_into()
+            .expect("gamma table has 1024 entries");
         let blocks_w = self.width.div_ceil(2);
         let n_blocks = blocks_w * self.height.div_ceil(2);
         let mut block_face = std::mem::take(&mut self.block_face);
@@ -673,8 +677,7 @@ impl Renderer {
                 let tex = &scene.textures[m.pattern as usize];
                 let u = dot(p, face.tu) * m.scale;
                 let v = dot(p, face.tv) * m.scale;
-                let ti = (ifloor(u * TEX as f32) as usize & (TEX - 1))
-                    + (ifloor(v * TEX as f32) as usize & (TEX - 1)) * TEX;
+                let ti = tex_index(u) + tex_index(v) * TEX;
                 let t = tex[ti];
                 // Lighting varies slowly, so it is computed once per 2x2 block (at the
                 // block's top-left pixel) and reused by the block's pixels of the same face.
@@ -709,7 +712,8 @@ impl Renderer {
                 };
                 for k in 0..3 {
                     let lin = m.color[k] * t * (light[k] * ao * 0.62 + m.emission);
-                    o[k] = self.gamma[(lin.clamp(0.0, 1.0) * 1023.0) as usize];
+                    // The mask lets the compiler drop the bounds check of the 1024-entry table.
+                    o[k] = gamma[((lin.clamp(0.0, 1.0) * 1023.0) as u32 as usize) & 1023];
                 }
             }
         }
