@@ -1,6 +1,7 @@
 //! The `navmem` command: flags and wiring only; the work lives in the library crates.
 
 mod bench;
+mod dataset_cmd;
 mod explore_cmd;
 mod features_cmd;
 mod train;
@@ -34,13 +35,13 @@ struct Cli {
 }
 
 #[derive(Clone, Copy, ValueEnum)]
-enum AgentKind {
+pub(crate) enum AgentKind {
     Random,
     Oracle,
 }
 
 impl AgentKind {
-    fn name(self) -> &'static str {
+    pub(crate) fn name(self) -> &'static str {
         match self {
             AgentKind::Random => "random",
             AgentKind::Oracle => "oracle",
@@ -67,6 +68,9 @@ enum Command {
         room_type: Option<RoomType>,
         #[arg(long, default_value = "paper")]
         scheme: SplitScheme,
+        /// List the scene folders of a SAVN-format dataset instead of the built-in rooms.
+        #[arg(long)]
+        dataset: Option<PathBuf>,
         #[arg(long)]
         json: bool,
     },
@@ -83,6 +87,9 @@ enum Command {
         fov: f32,
         #[arg(long, value_enum, default_value = "rgb")]
         view: View,
+        /// Show the stored image of a SAVN-format dataset folder (its images.hdf5) instead of rendering.
+        #[arg(long)]
+        dataset: Option<PathBuf>,
         #[arg(short, long)]
         out: PathBuf,
         #[arg(long)]
@@ -103,6 +110,9 @@ enum Command {
         agent: AgentKind,
         #[arg(long, default_value = "test")]
         split: Split,
+        /// Map a SAVN-format dataset scene (positions and objects from its files) instead of a built-in room.
+        #[arg(long)]
+        dataset: Option<PathBuf>,
         #[arg(long)]
         json: bool,
     },
@@ -268,10 +278,28 @@ fn run(cli: Cli) -> Result<()> {
             split,
             room_type,
             scheme,
+            dataset: Some(dir),
+            json,
+        } => dataset_cmd::scenes(&dir, split, room_type, scheme, json),
+        Command::Scenes {
+            split,
+            room_type,
+            scheme,
+            dataset: None,
             json,
         } => cmd_scenes(split, room_type, scheme, json),
         Command::Render {
             scene,
+            dataset: Some(dir),
+            state,
+            view,
+            out,
+            json,
+            ..
+        } => dataset_cmd::render(&dir, scene, state, view == View::Rgb, &out, json),
+        Command::Render {
+            scene,
+            dataset: None,
             state,
             size,
             fov,
@@ -286,6 +314,26 @@ fn run(cli: Cli) -> Result<()> {
             episode,
             agent,
             split,
+            dataset: Some(dir),
+            json,
+        } => dataset_cmd::birdview(
+            &dir,
+            scene,
+            &out,
+            path.as_deref(),
+            episode,
+            agent,
+            split,
+            json,
+        ),
+        Command::Birdview {
+            scene,
+            out,
+            path,
+            episode,
+            agent,
+            split,
+            dataset: None,
             json,
         } => cmd_birdview(scene, &out, path.as_deref(), episode, agent, split, json),
         Command::Eval {
@@ -384,16 +432,21 @@ fn cmd_scenes(
         .filter(|s| room_type.is_none_or(|t| s.room_type() == t))
         .collect();
     let rows = world::scene_summaries(&ids, scheme);
+    print_scene_rows(&rows, json)
+}
+
+/// The `scenes` table or JSON list (shared by built-in rooms and dataset folders).
+pub(crate) fn print_scene_rows(rows: &[world::SceneSummary], json: bool) -> Result<()> {
     if json {
-        print_json(&serde_json::to_value(&rows)?);
+        print_json(&serde_json::to_value(rows)?);
     } else {
         println!(
-            "{:<14} {:<11} {:<6} {:>9} {:>7} {:>8}  targets present",
+            "{:<20} {:<11} {:<6} {:>9} {:>7} {:>8}  targets present",
             "scene", "type", "split", "positions", "states", "objects"
         );
-        for r in &rows {
+        for r in rows {
             println!(
-                "{:<14} {:<11} {:<6} {:>9} {:>7} {:>8}  {}",
+                "{:<20} {:<11} {:<6} {:>9} {:>7} {:>8}  {}",
                 r.name,
                 r.room_type,
                 r.split,
@@ -471,7 +524,7 @@ fn cmd_render(
     Ok(())
 }
 
-fn load_episodes(split: Split, file: Option<&Path>) -> Result<EpisodeSet> {
+pub(crate) fn load_episodes(split: Split, file: Option<&Path>) -> Result<EpisodeSet> {
     let path = file
         .map(Path::to_path_buf)
         .unwrap_or_else(|| world::shipped_episodes(split));
@@ -551,7 +604,7 @@ fn cmd_birdview(
     Ok(())
 }
 
-fn play(
+pub(crate) fn play(
     nav: &navmem_sim::NavScene,
     ep: &navmem_sim::Episode,
     agent: AgentKind,

@@ -233,3 +233,60 @@ fn features_are_cached_reused_and_invalidated_by_another_encoder() {
     assert_ne!(third["encoder"], first["encoder"]);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn scenes_render_and_birdview_read_a_dataset_folder() {
+    let dir = std::env::temp_dir().join(format!("navmem-ds-{}", std::process::id()));
+    let d = dir.to_str().unwrap();
+    let (ok, _, err) = navmem(&[
+        "export",
+        "--scenes",
+        "FloorPlan426",
+        "--images",
+        "--size",
+        "32x24",
+        "--out",
+        d,
+    ]);
+    assert!(ok, "{err}");
+    let (ok, out, err) = navmem(&["scenes", "--dataset", d, "--json"]);
+    assert!(ok, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v[0]["name"], "FloorPlan426_physics");
+    assert_eq!(v[0]["room_type"], "Bathroom");
+    let png = dir.join("view.png");
+    let (ok, _, err) = navmem(&[
+        "render",
+        "FloorPlan426",
+        "--dataset",
+        d,
+        "-o",
+        png.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let img = image::open(&png).unwrap();
+    assert_eq!((img.width(), img.height()), (32, 24));
+    let (ok, _, err) = navmem(&[
+        "render",
+        "FloorPlan426",
+        "--dataset",
+        d,
+        "--view",
+        "depth",
+        "-o",
+        png.to_str().unwrap(),
+    ]);
+    assert!(!ok && err.contains("RGB"), "{err}");
+    let map = dir.join("map.png");
+    let (ok, _, err) = navmem(&[
+        "birdview",
+        "FloorPlan426",
+        "--dataset",
+        d,
+        "-o",
+        map.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    assert!(image::open(&map).is_ok());
+    let _ = std::fs::remove_dir_all(&dir);
+}

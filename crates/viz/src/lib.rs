@@ -450,3 +450,90 @@ mod tests {
         let _ = std::fs::remove_dir_all(&dir);
     }
 }
+
+/// A bird's-eye map of a scene known only from its state graph and objectIds (a SAVN
+/// dataset folder has no geometry): reachable positions, objects at the positions their
+/// ids give (labelled), and an optional path.
+pub fn positions_birdview(
+    positions: &[navmem_sim::GridPos],
+    objects: &[(String, f32, f32)],
+    path: &[StateKey],
+    highlight: &[&str],
+    title: &str,
+) -> RgbImage {
+    let xs = positions
+        .iter()
+        .map(|p| p.x())
+        .chain(objects.iter().map(|o| o.1));
+    let zs = positions
+        .iter()
+        .map(|p| p.z())
+        .chain(objects.iter().map(|o| o.2));
+    let (x0, x1) = xs.fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), v| {
+        (a.min(v), b.max(v))
+    });
+    let (z0, z1) = zs.fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), v| {
+        (a.min(v), b.max(v))
+    });
+    let (x0, z0, x1, z1) = if x0.is_finite() {
+        (x0 - 0.5, z0 - 0.5, x1 + 0.5, z1 + 0.5)
+    } else {
+        (0.0, 0.0, 1.0, 1.0)
+    };
+    let px_per_m = 110.0;
+    let margin = 24.0;
+    let t = MapTransform {
+        x0,
+        z1,
+        px_per_m,
+        margin,
+    };
+    let w = ((x1 - x0) * px_per_m + 2.0 * margin) as u32;
+    let h = ((z1 - z0) * px_per_m + 2.0 * margin + 16.0) as u32;
+    let mut img = RgbImage::from_pixel(w, h, Rgb([255, 255, 255]));
+    for p in positions {
+        let (x, y) = t.px(p.x(), p.z());
+        draw_filled_rect_mut(
+            &mut img,
+            PxRect::at(x as i32 - 13, y as i32 - 13).of_size(27, 27),
+            Rgb([235, 232, 225]),
+        );
+    }
+    for p in positions {
+        let (x, y) = t.px(p.x(), p.z());
+        draw_filled_circle_mut(&mut img, (x as i32, y as i32), 2, Rgb([40, 90, 230]));
+    }
+    for w in path.windows(2) {
+        let (a, b) = (
+            t.px(w[0].pos.x(), w[0].pos.z()),
+            t.px(w[1].pos.x(), w[1].pos.z()),
+        );
+        draw_line_segment_mut(&mut img, a, b, Rgb([220, 30, 30]));
+    }
+    let mut taken: Vec<(i32, i32, i32)> = Vec::new();
+    for (cat, x, z) in objects {
+        let (px, py) = t.px(*x, *z);
+        draw_filled_circle_mut(&mut img, (px as i32, py as i32), 3, Rgb([60, 60, 60]));
+        let width = cat.len() as i32 * 8;
+        let lx = px as i32 - width / 2;
+        let mut ly = py as i32 + 4;
+        for _ in 0..6 {
+            if !taken
+                .iter()
+                .any(|&(tx, ty, tw)| (ly - ty).abs() < 10 && lx < tx + tw && tx < lx + width)
+            {
+                break;
+            }
+            ly += 10;
+        }
+        taken.push((lx, ly, width));
+        let c = if highlight.contains(&cat.as_str()) {
+            Rgb([220, 0, 0])
+        } else {
+            Rgb([0, 0, 0])
+        };
+        draw_label(&mut img, lx, ly, cat, c);
+    }
+    draw_text(&mut img, 6, 4, title, Rgb([0, 0, 0]), 1);
+    img
+}

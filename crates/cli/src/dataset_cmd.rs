@@ -1,0 +1,175 @@
+//! `scenes`, `render` and `birdview` on a SAVN-format dataset folder (`--dataset DIR`).
+
+use std::path::Path;
+
+use anyhow::{bail, Context, Result};
+use serde_json::json;
+
+use navmem_sim::{RoomType, SceneId, Split, SplitScheme, StateKey};
+
+use crate::world::SceneSummary;
+use crate::{load_episodes, play, AgentKind};
+
+pub fn scenes(
+    dir: &Path,
+    split: Option<Split>,
+    room_type: Option<RoomType>,
+    scheme: SplitScheme,
+    json_out: bool,
+) -> Result<()> {
+    let mut rows = Vec::new();
+    for (id, folder) in navmem_data::list_scene_dirs(dir)? {
+        if split.is_some_and(|s| id.split(scheme) != s)
+            || room_type.is_some_and(|t| id.room_type() != t)
+        {
+            continue;
+        }
+        let nav = navmem_data::load_scene(&folder)?.nav;
+        let targets = id
+            .room_type()
+            .targets()
+            .iter()
+            .filter(|t| nav.objects.iter().any(|o| o.category == **t))
+            .map(|t| t.to_string())
+            .collect();
+        rows.push(SceneSummary {
+            name: nav.name.clone(),
+            room_type: id.room_type().to_string(),
+            split: id.split(scheme).to_string(),
+            positions: nav.graph.positions().len(),
+            states: nav.graph.len(),
+            objects: nav.objects.len(),
+            targets_present: targets,
+        });
+    }
+    crate::print_scene_rows(&rows, json_out)
+}
+
+fn scene_folder(dir: &Path, scene: SceneId) -> Result<navmem_data::SceneFolder> {
+    let folder = navmem_data::find_scene_dir(dir, scene)?;
+    Ok(navmem_data::load_scene(&folder)?)
+}
+
+pub fn render(
+    dir: &Path,
+    scene: SceneId,
+    state: Option<StateKey>,
+    rgb_view: bool,
+    out: &Path,
+    json_out: bool,
+) -> Result<()> {
+    if !rgb_view {
+        bail!("a dataset folder stores RGB images only: use --view rgb with --dataset");
+    }
+    let sf = scene_folder(dir, scene)?;
+    let key = state.unwrap_or_else(|| sf.nav.graph.key(0));
+    let s = sf.nav.state_id(&key).with_context(|| {
+        format!(
+            "state {key} is not a node of {}",
+            sf.dir.join("graph.json").display()
+        )
+    })?;
+    let images = sf.read_images()?;
+    let shape = &images.shape;
+    if shape.len() != 3 || shape[2] != 3 {
+        bail!(
+            "{}: images have shape {shape:?}, expected HxWx3",
+            sf.dir.join(navmem_data::IMAGES_FILE).display()
+        );
+    }
+    let img = image::RgbImage::from_raw(shape[1] as u32, shape[0] as u32, images.get(s).to_vec())
+        .context("image size")?;
+    navmem_viz::save_png(&img, out).map_err(anyhow::Error::msg)?;
+    if json_out {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(
+                &json!({"scene": sf.nav.name, "state": key.to_string(), "width": shape[1], "height": shape[0], "file": out.display().to_string()})
+            )?
+        );
+    } else {
+        println!("{} {key} (stored image) -> {}", sf.nav.name, out.display());
+    }
+    Ok(())
+}
+
+#[allow(clippy::too_many_arguments)]
+pub fn birdview(
+    dir: &Path,
+    scene: SceneId,
+    out: &Path,
+    path: Option<&Path>,
+    episode: Option<usize>,
+    agent: AgentKind,
+    split: Split,
+    json_out: bool,
+) -> Result<()> {
+    let sf = scene_folder(dir, scene)?;
+    let nav = &sf.nav;
+    let mut route: Vec<StateKey> = Vec::new();
+    let mut highlight = Vec::new();
+    let mut title = format!("{} ({}, dataset)", nav.name, scene.room_type());
+    if let Some(p) = path {
+        let text = std::fs::read_to_string(p)
+            .with_context(|| format!("cannot read path file {}", p.display()))?;
+        route = serde_json::from_str(&text)
+            .with_context(|| format!("{}: expected a JSON list of state keys", p.display()))?;
+    }
+    if let Some(id) = episode {
+        let set = load_episodes(split, None)?;
+        let ep = set
+            .episodes
+            .get(id)
+            .with_context(|| format!("no episode {id} in the {split} set"))?;
+        if ep.scene.parse::<SceneId>().ok() != Some(scene) {
+            bail!(
+                "episode {id} of the {split} set is in {}, not {scene}",
+                ep.scene
+            );
+        }
+        let (rec, _) = play(nav, ep, agent, 0)?;
+        route = rec.states.iter().map(|&s| nav.graph.key(s)).collect();
+        highlight.push(ep.target.clone());
+        title = format!(
+            "{}: {} -> {} ({}, {} steps, L={})",
+            nav.name,
+            agent.name(),
+            ep.target,
+            if rec.success { "success" } else { "failure" },
+            rec.path_length(),
+            ep.optimal_length
+        );
+    }
+    // Object positions from their AI2-THOR objectIds (Type|x|y|z).
+    let objects: Vec<(String, f32, f32)> = nav
+        .objects
+        .iter()
+        .filter_map(|o| {
+            let f: Vec<&str> = o.object_id.split('|').collect();
+            Some((
+                o.category.clone(),
+                f.get(1)?.parse().ok()?,
+                f.get(3)?.parse().ok()?,
+            ))
+        })
+        .collect();
+    let hl: Vec<&str> = highlight.iter().map(String::as_str).collect();
+    let img = navmem_viz::positions_birdview(nav.graph.positions(), &objects, &route, &hl, &title);
+    navmem_viz::save_png(&img, out).map_err(anyhow::Error::msg)?;
+    if json_out {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(
+                &json!({"scene": nav.name, "positions": nav.graph.positions().len(), "path_states": route.len(), "file": out.display().to_string()})
+            )?
+        );
+    } else {
+        println!(
+            "{}: {} reachable positions -> {}",
+            nav.name,
+            nav.graph.positions().len(),
+            out.display()
+        );
+    }
+    Ok(())
+}
