@@ -261,3 +261,70 @@ pub fn write_images(
 pub fn images_path(dir: &Path) -> PathBuf {
     dir.join(crate::IMAGES_FILE)
 }
+
+/// Read SAVN's `glove_map<D>d.hdf5`: one float vector dataset per object type name at the
+/// root (float32, or float64 converted), all of one length.
+pub fn read_named_vectors(path: &Path) -> Result<std::collections::BTreeMap<String, Vec<f32>>> {
+    let file = open(path)?;
+    let names = file.member_names().map_err(|e| h5err(path, None, e))?;
+    let mut out = std::collections::BTreeMap::new();
+    let mut len: Option<usize> = None;
+    for name in names {
+        let ds = file
+            .dataset(&name)
+            .map_err(|e| h5err(path, Some(&name), e))?;
+        let values: Vec<f32> = match ds.read_raw::<f32>() {
+            Ok(v) => v,
+            Err(_) => ds
+                .read_raw::<f64>()
+                .map_err(|e| h5err(path, Some(&name), e))?
+                .into_iter()
+                .map(|x| x as f32)
+                .collect(),
+        };
+        if values.is_empty()
+            || len.is_some_and(|l| l != values.len())
+            || values.iter().any(|v| !v.is_finite())
+        {
+            return Err(DataError::BadShape {
+                path: path.to_path_buf(),
+                key: name.clone(),
+                shape: ds.shape(),
+                expected: format!(
+                    "a finite vector of {} values",
+                    len.map_or("the same number of".to_string(), |l| l.to_string())
+                ),
+            });
+        }
+        len = Some(values.len());
+        out.insert(name, values);
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod glove_map_tests {
+    use super::*;
+
+    #[test]
+    fn savn_glove_map_loads_as_target_embeddings() {
+        let dir = std::env::temp_dir().join(format!("navmem-glove-map-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("glove_map300d.hdf5");
+        {
+            // Written the way h5py writes SAVN's file: one root dataset per type name.
+            let f = hdf5::File::create(&path).unwrap();
+            for (i, name) in ["Fridge", "GarbageCan", "Toaster"].iter().enumerate() {
+                let v: Vec<f32> = (0..300).map(|k| (i * 300 + k) as f32 * 1e-3).collect();
+                f.new_dataset_builder().with_data(&v).create(*name).unwrap();
+            }
+        }
+        let table = read_named_vectors(&path).unwrap();
+        assert_eq!(table.len(), 3);
+        let emb = crate::embeddings::TargetEmbeddings::from_table(table);
+        assert_eq!(emb.dim(), 300);
+        assert!((emb.get("garbage can").unwrap()[1] - 0.301).abs() < 1e-6);
+        assert!(emb.get("Sofa").unwrap_err().to_string().contains("Fridge"));
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}

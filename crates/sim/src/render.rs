@@ -93,9 +93,26 @@ struct Face {
     wall_ao: bool,
 }
 
+/// What shading needs of a face, precomputed and compact (one cache line): texture axes
+/// already scaled to texels, colour already scaled by the light gain, emission colour.
+#[derive(Clone, Copy)]
+struct Shade {
+    tu: [f32; 3],
+    tv: [f32; 3],
+    normal: [f32; 3],
+    color: [f32; 3],
+    emit: [f32; 3],
+    pattern: u8,
+    wall_ao: bool,
+}
+
+/// Light gain of the diffuse term (keeps lit walls below saturation).
+const LIGHT_GAIN: f32 = 0.62;
+
 /// The faces, materials and lights of a room, ready to draw from any camera.
 pub struct RenderScene {
     faces: Vec<Face>,
+    shades: Vec<Shade>,
     materials: Vec<Material>,
     lights: Vec<([f32; 3], [f32; 3])>,
     ambient: f32,
@@ -125,12 +142,12 @@ fn textures() -> &'static [[f32; TEX * TEX]] {
     T.get_or_init(build_textures)
 }
 
-/// Texel column of a texture coordinate (tiles repeat): floor(u * TEX) mod TEX. The
+/// Texel column of a coordinate already in texels (tiles repeat): floor(x) mod TEX. The
 /// offset, a multiple of TEX, keeps the truncating conversion a floor for any coordinate
-/// a room can have (|u * TEX| < 8192), with no libm call or branch.
+/// a room can have (|x| < 8192), with no libm call or branch.
 #[inline(always)]
-fn tex_index(u: f32) -> usize {
-    ((u * TEX as f32 + 8192.0) as u32 as usize) & (TEX - 1)
+fn tex_index(x: f32) -> usize {
+    ((x + 8192.0) as u32 as usize) & (TEX - 1)
 }
 
 fn grow_rect(r: &crate::layout::Rect, e: f32) -> crate::layout::Rect {
@@ -148,6 +165,7 @@ impl RenderScene {
     pub fn new(layout: &Layout) -> Self {
         let mut rs = RenderScene {
             faces: Vec::new(),
+            shades: Vec::new(),
             materials: Vec::new(),
             lights: layout
                 .lights
@@ -236,6 +254,23 @@ impl RenderScene {
                 rs.shape(&p.shape, m, o.id);
             }
         }
+        rs.shades = rs
+            .faces
+            .iter()
+            .map(|f| {
+                let m = rs.materials[f.material as usize];
+                let k = m.scale * TEX as f32;
+                Shade {
+                    tu: f.tu.map(|x| x * k),
+                    tv: f.tv.map(|x| x * k),
+                    normal: f.normal,
+                    color: m.color.map(|c| c * LIGHT_GAIN),
+                    emit: m.color.map(|c| c * m.emission),
+                    pattern: m.pattern as u8,
+                    wall_ao: f.wall_ao,
+                }
+            })
+            .collect();
         rs
     }
 
@@ -665,7 +700,7 @@ impl Renderer {
                     o.copy_from_slice(&[0, 0, 0]);
                     continue;
                 }
-                let face = &scene.faces[fi as usize];
+                let face = &scene.shades[fi as usize];
                 let z = 1.0 / self.inv_z[i];
                 let rx = (px as f32 + 0.5 - cx) / f;
                 let p = [
@@ -673,12 +708,8 @@ impl Renderer {
                     c[1] + z * (fwd[1] + rx * right[1] + ry * up[1]),
                     c[2] + z * (fwd[2] + rx * right[2] + ry * up[2]),
                 ];
-                let m = &scene.materials[face.material as usize];
-                let tex = &scene.textures[m.pattern as usize];
-                let u = dot(p, face.tu) * m.scale;
-                let v = dot(p, face.tv) * m.scale;
-                let ti = tex_index(u) + tex_index(v) * TEX;
-                let t = tex[ti];
+                let tex = &scene.textures[face.pattern as usize];
+                let t = tex[tex_index(dot(p, face.tu)) + tex_index(dot(p, face.tv)) * TEX];
                 // Lighting varies slowly, so it is computed once per 2x2 block (at the
                 // block's top-left pixel) and reused by the block's pixels of the same face.
                 let bi = (py / 2) * blocks_w + px / 2;
@@ -711,7 +742,7 @@ impl Renderer {
                     1.0
                 };
                 for k in 0..3 {
-                    let lin = m.color[k] * t * (light[k] * ao * 0.62 + m.emission);
+                    let lin = t * (face.color[k] * light[k] * ao + face.emit[k]);
                     // The mask lets the compiler drop the bounds check of the 1024-entry table.
                     o[k] = gamma[((lin.clamp(0.0, 1.0) * 1023.0) as u32 as usize) & 1023];
                 }
