@@ -8,7 +8,7 @@ use serde_json::json;
 use navmem_sim::{RoomType, SceneId, Split, SplitScheme, StateKey};
 
 use crate::world::SceneSummary;
-use crate::{load_episodes, play, AgentKind};
+use crate::{route_overlay, AgentKind, RouteOverlay};
 
 pub fn scenes(
     dir: &Path,
@@ -106,40 +106,12 @@ pub fn birdview(
 ) -> Result<()> {
     let sf = scene_folder(dir, scene)?;
     let nav = &sf.nav;
-    let mut route: Vec<StateKey> = Vec::new();
-    let mut highlight = Vec::new();
-    let mut title = format!("{} ({}, dataset)", nav.name, scene.room_type());
-    if let Some(p) = path {
-        let text = std::fs::read_to_string(p)
-            .with_context(|| format!("cannot read path file {}", p.display()))?;
-        route = serde_json::from_str(&text)
-            .with_context(|| format!("{}: expected a JSON list of state keys", p.display()))?;
-    }
-    if let Some(id) = episode {
-        let set = load_episodes(split, None)?;
-        let ep = set
-            .episodes
-            .get(id)
-            .with_context(|| format!("no episode {id} in the {split} set"))?;
-        if ep.scene.parse::<SceneId>().ok() != Some(scene) {
-            bail!(
-                "episode {id} of the {split} set is in {}, not {scene}",
-                ep.scene
-            );
-        }
-        let (rec, _) = play(nav, ep, agent, 0)?;
-        route = rec.states.iter().map(|&s| nav.graph.key(s)).collect();
-        highlight.push(ep.target.clone());
-        title = format!(
-            "{}: {} -> {} ({}, {} steps, L={})",
-            nav.name,
-            agent.name(),
-            ep.target,
-            if rec.success { "success" } else { "failure" },
-            rec.path_length(),
-            ep.optimal_length
-        );
-    }
+    let RouteOverlay {
+        route,
+        highlight,
+        title,
+    } = route_overlay(nav, scene, path, episode, agent, split)?;
+    let title = title.unwrap_or_else(|| format!("{} ({}, dataset)", nav.name, scene.room_type()));
     // Object positions from their AI2-THOR objectIds (Type|x|y|z).
     let objects: Vec<(String, f32, f32)> = nav
         .objects

@@ -543,42 +543,12 @@ fn cmd_birdview(
     let world = World::builtin();
     let layout = world.layout(scene);
     let positions = world::reachable_positions(&layout);
-    let mut route: Vec<StateKey> = Vec::new();
-    let mut highlight: Vec<String> = Vec::new();
-    let mut title = None;
-    if let Some(p) = path {
-        let text = std::fs::read_to_string(p)
-            .with_context(|| format!("cannot read path file {}", p.display()))?;
-        route = serde_json::from_str(&text)
-            .with_context(|| format!("{}: expected a JSON list of state keys", p.display()))?;
-    }
-    if let Some(id) = episode {
-        let set = load_episodes(split, None)?;
-        let ep = set.episodes.get(id).with_context(|| {
-            format!(
-                "no episode {id} in the {split} set ({} episodes)",
-                set.episodes.len()
-            )
-        })?;
-        if ep.scene != scene.name() {
-            bail!(
-                "episode {id} of the {split} set is in {}, not {scene}",
-                ep.scene
-            );
-        }
-        let nav = world.nav_scene(scene);
-        let (rec, _) = play(&nav, ep, agent, 0)?;
-        route = rec.states.iter().map(|&s| nav.graph.key(s)).collect();
-        highlight.push(ep.target.clone());
-        title = Some(format!(
-            "{scene}: {} -> {} ({}, {} steps, L={})",
-            agent.name(),
-            ep.target,
-            if rec.success { "success" } else { "failure" },
-            rec.path_length(),
-            ep.optimal_length
-        ));
-    }
+    let nav = world.nav_scene(scene);
+    let RouteOverlay {
+        route,
+        highlight,
+        title,
+    } = route_overlay(&nav, scene, path, episode, agent, split)?;
     let hl: Vec<&str> = highlight.iter().map(String::as_str).collect();
     let (img, _) = birdview(
         &layout,
@@ -602,6 +572,71 @@ fn cmd_birdview(
         );
     }
     Ok(())
+}
+
+/// A route to draw on a map: from a file of state keys, or played from a shipped episode.
+pub(crate) struct RouteOverlay {
+    pub route: Vec<StateKey>,
+    pub highlight: Vec<String>,
+    pub title: Option<String>,
+}
+
+pub(crate) fn route_overlay(
+    nav: &navmem_sim::NavScene,
+    scene: SceneId,
+    path: Option<&Path>,
+    episode: Option<usize>,
+    agent: AgentKind,
+    split: Split,
+) -> Result<RouteOverlay> {
+    let mut out = RouteOverlay {
+        route: Vec::new(),
+        highlight: Vec::new(),
+        title: None,
+    };
+    if let Some(p) = path {
+        let text = std::fs::read_to_string(p)
+            .with_context(|| format!("cannot read path file {}", p.display()))?;
+        out.route = serde_json::from_str(&text)
+            .with_context(|| format!("{}: expected a JSON list of state keys", p.display()))?;
+    }
+    if let Some(id) = episode {
+        let set = load_episodes(split, None)?;
+        let ep = set.episodes.get(id).with_context(|| {
+            format!(
+                "no episode {id} in the {split} set ({} episodes)",
+                set.episodes.len()
+            )
+        })?;
+        if ep.scene.parse::<SceneId>().ok() != Some(scene) {
+            bail!(
+                "episode {id} of the {split} set is in {}, not {scene}",
+                ep.scene
+            );
+        }
+        let (rec, _) = play(nav, ep, agent, 0)?;
+        out.route = rec.states.iter().map(|&s| nav.graph.key(s)).collect();
+        out.highlight.push(ep.target.clone());
+        out.title = Some(episode_title(&nav.name, agent, ep, &rec));
+    }
+    Ok(out)
+}
+
+/// "FloorPlan26: oracle -> Bowl (success, 10 steps, L=10)".
+pub(crate) fn episode_title(
+    scene: &str,
+    agent: AgentKind,
+    ep: &navmem_sim::Episode,
+    rec: &navmem_agent::EpisodeRecord,
+) -> String {
+    format!(
+        "{scene}: {} -> {} ({}, {} steps, L={})",
+        agent.name(),
+        ep.target,
+        if rec.success { "success" } else { "failure" },
+        rec.path_length(),
+        ep.optimal_length
+    )
 }
 
 pub(crate) fn play(
@@ -724,14 +759,7 @@ fn cmd_demo(agent: AgentKind, episode: usize, out: &Path, json: bool) -> Result<
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     let route: Vec<StateKey> = rec.states.iter().map(|&s| nav.graph.key(s)).collect();
     let positions = nav.graph.positions().to_vec();
-    let title = format!(
-        "{scene}: {} -> {} ({}, {} steps, L={})",
-        agent.name(),
-        ep.target,
-        if rec.success { "success" } else { "failure" },
-        rec.path_length(),
-        ep.optimal_length
-    );
+    let title = episode_title(&scene.name(), agent, ep, &rec);
     let hl = [ep.target.as_str()];
     let (map, _) = birdview(
         &layout,

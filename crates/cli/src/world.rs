@@ -38,10 +38,7 @@ impl World {
         episodes: &[Episode],
         progress: bool,
     ) -> Result<BTreeMap<String, NavScene>> {
-        let mut names: Vec<&str> = episodes.iter().map(|e| e.scene.as_str()).collect();
-        names.sort();
-        names.dedup();
-        let ids: Vec<SceneId> = names
+        let ids: Vec<SceneId> = episode_scene_names(episodes)
             .iter()
             .map(|n| n.parse::<SceneId>().map_err(anyhow::Error::msg))
             .collect::<Result<_>>()?;
@@ -57,6 +54,14 @@ impl World {
     }
 }
 
+/// The distinct scene names of some episodes, sorted.
+fn episode_scene_names(episodes: &[Episode]) -> Vec<&str> {
+    let mut names: Vec<&str> = episodes.iter().map(|e| e.scene.as_str()).collect();
+    names.sort();
+    names.dedup();
+    names
+}
+
 /// The scenes the episodes use, loaded from a SAVN-format dataset folder
 /// (`<root>/FloorPlanN_physics` or `<root>/FloorPlanN`), keyed by the episodes' names.
 pub fn dataset_scenes_for(
@@ -64,9 +69,7 @@ pub fn dataset_scenes_for(
     episodes: &[Episode],
     progress: bool,
 ) -> Result<BTreeMap<String, NavScene>> {
-    let mut names: Vec<&str> = episodes.iter().map(|e| e.scene.as_str()).collect();
-    names.sort();
-    names.dedup();
+    let names = episode_scene_names(episodes);
     let bar = progress_bar(names.len() as u64, "loading scenes", progress);
     let mut out = BTreeMap::new();
     for name in names {
