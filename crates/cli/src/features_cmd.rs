@@ -150,3 +150,38 @@ pub fn run(
     }
     Ok(())
 }
+
+/// `navmem features --dataset DIR`: a SAVN dataset's own feature files (e.g.
+/// `resnet18_featuremap.hdf5`) are used as they are: read, checked against the scene's
+/// graph (every state present, one shape) and reported, never re-encoded.
+pub fn dataset(dir: &Path, file: &str, json_out: bool) -> Result<()> {
+    let t = Instant::now();
+    let mut rows = Vec::new();
+    for (_, folder) in navmem_data::list_scene_dirs(dir)? {
+        let sf = navmem_data::load_scene(&folder)?;
+        let f = sf.read_features(file, None)?;
+        rows.push(json!({
+            "scene": sf.nav.name, "states": f.len(), "shape": f.shape,
+            "bytes_per_state": f.per_state() * 4, "file": folder.join(file).display().to_string(),
+        }));
+    }
+    let v = json!({"dataset": dir.display().to_string(), "file": file, "scenes": rows, "seconds": t.elapsed().as_secs_f64()});
+    if json_out {
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        for r in &rows {
+            println!(
+                "{}: {} states x {} (float32, used as stored)",
+                r["scene"].as_str().unwrap_or(""),
+                r["states"],
+                r["shape"]
+            );
+        }
+        println!(
+            "{} scenes read in {:.2} s",
+            rows.len(),
+            t.elapsed().as_secs_f64()
+        );
+    }
+    Ok(())
+}

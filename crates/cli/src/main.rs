@@ -187,6 +187,12 @@ enum Command {
         /// Cache folder (default: $NAVMEM_CACHE or ~/.cache/navmem/features).
         #[arg(long)]
         cache: Option<PathBuf>,
+        /// A SAVN-format dataset: its feature files are used as they are (read and checked, not re-encoded).
+        #[arg(long)]
+        dataset: Option<PathBuf>,
+        /// The dataset's feature file in each scene folder.
+        #[arg(long, default_value = navmem_data::RESNET18_FEATURES_FILE)]
+        file: String,
         #[arg(long)]
         json: bool,
     },
@@ -387,12 +393,20 @@ fn run(cli: Cli) -> Result<()> {
             json,
         } => explore_cmd::explore(scene, agent, steps, start, seed, &out, json),
         Command::Features {
+            dataset: Some(dir),
+            file,
+            json,
+            ..
+        } => features_cmd::dataset(&dir, &file, json),
+        Command::Features {
             encoder,
             weights,
             split,
             scenes,
             cache,
             json,
+            dataset: None,
+            ..
         } => features_cmd::run(
             encoder,
             weights.as_deref(),

@@ -290,3 +290,45 @@ fn scenes_render_and_birdview_read_a_dataset_folder() {
     assert!(image::open(&map).is_ok());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn dataset_feature_files_are_used_as_they_are() {
+    let dir = std::env::temp_dir().join(format!("navmem-dsf-{}", std::process::id()));
+    let d = dir.to_str().unwrap();
+    let (ok, _, err) = navmem(&["export", "--scenes", "FloorPlan427", "--out", d]);
+    assert!(ok, "{err}");
+    // A SAVN-style feature file: float32 (1, 8, 2, 2) per state key.
+    let folder = dir.join("FloorPlan427_physics");
+    let scene = navmem_data::load_scene(&folder).unwrap();
+    let keys = scene.nav.graph.keys().to_vec();
+    let data: Vec<f32> = (0..keys.len() * 32).map(|i| i as f32 * 0.5).collect();
+    navmem_data::h5::write_features(
+        &folder.join("resnet18_featuremap.hdf5"),
+        &keys,
+        &[1, 8, 2, 2],
+        &data,
+    )
+    .unwrap();
+    // This test process wrote the file through the HDF5 library, whose file lock can
+    // outlive the write within the process; the reading child must not wait on it.
+    let out = Command::new(env!("CARGO_BIN_EXE_navmem"))
+        .args(["features", "--dataset", d, "--json"])
+        .env("HDF5_USE_FILE_LOCKING", "FALSE")
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(
+        v["scenes"][0]["states"].as_u64().unwrap() as usize,
+        keys.len()
+    );
+    assert_eq!(v["scenes"][0]["shape"], serde_json::json!([1, 8, 2, 2]));
+    // A missing file is an error naming it.
+    let (ok, _, err) = navmem(&["features", "--dataset", d, "--file", "nope.hdf5"]);
+    assert!(!ok && err.contains("nope.hdf5"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
