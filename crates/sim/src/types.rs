@@ -9,6 +9,8 @@ use serde::{Deserialize, Serialize};
 pub const GRID_STEP: f32 = 0.25;
 /// Rotation step of RotateLeft / RotateRight in degrees.
 pub const ROTATION_STEP: u16 = 45;
+/// Largest |x| or |z| a state key may have, in metres.
+pub const MAX_COORDINATE: f64 = 10_000.0;
 /// Camera horizons (degrees below level) the agent can take.
 pub const HORIZONS: [u8; 2] = [0, 30];
 
@@ -310,6 +312,13 @@ impl FromStr for StateKey {
         let z = num(parts[1], "z")?;
         let rot = num(parts[2], "rotation")?;
         let hor = num(parts[3], "horizon")?;
+        // Rooms are metres across: far-out coordinates are corrupt input, and refusing them
+        // keeps grid arithmetic (i32 steps) far from overflow.
+        if x.abs() > MAX_COORDINATE || z.abs() > MAX_COORDINATE {
+            return Err(err(&format!(
+                "position is more than {MAX_COORDINATE} m from the origin"
+            )));
+        }
         let on_grid =
             |v: f64| ((v / GRID_STEP as f64) - (v / GRID_STEP as f64).round()).abs() < 0.05;
         if !on_grid(x) || !on_grid(z) {
@@ -494,6 +503,8 @@ mod tests {
     #[test]
     fn bad_state_keys_are_refused_with_the_key() {
         for bad in [
+            "1e308|0|0|0",
+            "0|-1e12|0|0",
             "1|2|3",
             "a|0|0|0",
             "0.10|0|0|0",
