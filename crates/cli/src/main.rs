@@ -235,7 +235,7 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Measure the simulator (render frames/s per core, graph steps/s).
+    /// Benchmarks: `sim` (render frames/s per core, graph steps/s, scene builds) and `memory` (memory-graph cost against its size).
     Bench {
         #[arg(value_enum)]
         what: BenchWhat,
