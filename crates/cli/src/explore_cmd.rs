@@ -77,7 +77,7 @@ pub fn explore(
     let keys: Vec<StateKey> = rec.states.iter().map(|&s| nav.graph.key(s)).collect();
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     let seq = out.join("states.json");
-    world::write_atomic(&seq, serde_json::to_string_pretty(&keys)?.as_bytes())?;
+    navmem_data::write_atomic(&seq, serde_json::to_string_pretty(&keys)?.as_bytes())?;
     let title = format!(
         "{scene}: {} explorer, {steps} steps: {}/{} objects, {} positions",
         agent.name(),

@@ -808,7 +808,7 @@ fn cmd_demo(agent: AgentKind, episode: usize, out: &Path, json: bool) -> Result<
     )
     .map_err(anyhow::Error::msg)?;
     let path_file = out.join("path.json");
-    world::write_atomic(&path_file, serde_json::to_string_pretty(&route)?.as_bytes())?;
+    navmem_data::write_atomic(&path_file, serde_json::to_string_pretty(&route)?.as_bytes())?;
     let result = json!({
         "scene": scene.name(),
         "target": ep.target,
@@ -852,7 +852,7 @@ fn cmd_demo(agent: AgentKind, episode: usize, out: &Path, json: bool) -> Result<
 
 fn cmd_gen_episodes(split: Split, out: &Path) -> Result<()> {
     let set = world::generate_episode_set(split, true)?;
-    world::write_atomic(out, set.to_json().as_bytes())?;
+    navmem_data::write_atomic(out, set.to_json().as_bytes())?;
     println!(
         "{} episodes of the {split} split -> {}",
         set.episodes.len(),

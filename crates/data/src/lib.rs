@@ -212,13 +212,17 @@ pub(crate) fn temp_path(path: &Path) -> PathBuf {
     path.with_file_name(format!(".{name}.tmp{}", std::process::id()))
 }
 
-/// Write a file atomically: a temporary file beside it, then rename.
+/// Write a file atomically: a temporary file beside it, then rename. The parent folder is
+/// created if needed.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let tmp = temp_path(path);
     let werr = |p: &Path, source| DataError::Write {
         path: p.to_path_buf(),
         source,
     };
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| werr(dir, e))?;
+    }
     std::fs::write(&tmp, bytes).map_err(|e| werr(&tmp, e))?;
     std::fs::rename(&tmp, path).map_err(|e| {
         let _ = std::fs::remove_file(&tmp);
