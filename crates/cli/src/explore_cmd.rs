@@ -15,6 +15,8 @@ use crate::world::{self, World};
 
 #[derive(Clone, Copy, ValueEnum, PartialEq, Debug)]
 pub enum ExplorerKind {
+    /// The trained exploration policy (weights/explorer.safetensors unless --checkpoint).
+    Explorer,
     Random,
     /// Privileged: walks to the nearest state that shows an unseen object (true map).
     Frontier,
@@ -23,14 +25,45 @@ pub enum ExplorerKind {
 impl ExplorerKind {
     pub fn name(self) -> &'static str {
         match self {
+            ExplorerKind::Explorer => "explorer",
             ExplorerKind::Random => "random",
             ExplorerKind::Frontier => "frontier",
         }
     }
-    fn make(self) -> Box<dyn Explorer + Send> {
+}
+
+/// Builds explorers; the learned one carries its policy and the scenes' features.
+#[derive(Clone)]
+pub enum ExplorerMaker {
+    Random,
+    Frontier,
+    Learned(navmem_train::PolicyAgent),
+}
+
+impl ExplorerMaker {
+    /// `ids`: the scenes the learned explorer will see (their features are loaded).
+    pub fn new(
+        kind: ExplorerKind,
+        checkpoint: Option<&Path>,
+        ids: &[SceneId],
+        greedy: bool,
+        progress: bool,
+    ) -> Result<Self> {
+        Ok(match kind {
+            ExplorerKind::Random => ExplorerMaker::Random,
+            ExplorerKind::Frontier => ExplorerMaker::Frontier,
+            ExplorerKind::Explorer => {
+                let (a, _) =
+                    crate::train::policy_agent("explorer", checkpoint, ids, greedy, progress)?;
+                ExplorerMaker::Learned(a)
+            }
+        })
+    }
+    fn make(&self) -> Box<dyn Explorer + Send> {
         match self {
-            ExplorerKind::Random => Box::new(RandomExplorer::default()),
-            ExplorerKind::Frontier => Box::new(FrontierExplorer::default()),
+            ExplorerMaker::Random => Box::new(RandomExplorer::default()),
+            ExplorerMaker::Frontier => Box::new(FrontierExplorer::default()),
+            ExplorerMaker::Learned(a) => Box::new(a.clone()),
         }
     }
 }
@@ -58,6 +91,7 @@ impl Explorer for Boxed {
 pub fn explore(
     scene: SceneId,
     agent: ExplorerKind,
+    checkpoint: Option<&Path>,
     steps: usize,
     start: Option<StateKey>,
     seed: u64,
@@ -73,17 +107,20 @@ pub fn explore(
             .with_context(|| format!("start {k} is not a state of {scene}"))?,
         None => navmem_eval::exploration_starts(&nav, 1, seed)[0],
     };
-    let rec = run_exploration(&mut Boxed(agent.make()), &nav, start_id, steps, seed);
+    let maker = ExplorerMaker::new(agent, checkpoint, &[scene], false, false)?;
+    let rec = run_exploration(&mut Boxed(maker.make()), &nav, start_id, steps, seed);
     let keys: Vec<StateKey> = rec.states.iter().map(|&s| nav.graph.key(s)).collect();
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     let seq = out.join("states.json");
     navmem_data::write_atomic(&seq, serde_json::to_string_pretty(&keys)?.as_bytes())?;
+    let label = match agent {
+        ExplorerKind::Explorer => "learned",
+        ExplorerKind::Random => "random",
+        ExplorerKind::Frontier => "frontier",
+    };
     let title = format!(
-        "{scene}: {} explorer, {steps} steps: {}/{} objects, {} positions",
-        agent.name(),
-        rec.objects_found,
-        rec.objects_total,
-        rec.positions_visited
+        "{scene} {label} explorer: {}/{} objects, {} cells",
+        rec.objects_found, rec.objects_total, rec.positions_visited
     );
     let positions = nav.graph.positions().to_vec();
     let (img, _) = birdview(
@@ -107,8 +144,7 @@ pub fn explore(
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         println!(
-            "{scene}: the {} explorer saw {}/{} objects ({:.1}%) and visited {} positions in {steps} steps -> {}, {}",
-            agent.name(),
+            "{scene}: the {label} explorer saw {}/{} objects ({:.1}%) and visited {} positions in {steps} steps -> {}, {}",
             rec.objects_found,
             rec.objects_total,
             100.0 * rec.fraction_found(),
@@ -123,6 +159,7 @@ pub fn explore(
 pub fn eval_explore(
     split: Split,
     agents: &[ExplorerKind],
+    checkpoint: Option<&Path>,
     runs_per_scene: usize,
     steps: usize,
     seed: u64,
@@ -148,7 +185,10 @@ pub fn eval_explore(
     let mut reports = serde_json::Map::new();
     let mut table = String::from("| explorer | room type | runs | objects found % (std) | positions |\n|---|---|---|---|---|\n");
     for &a in agents {
-        let recs = evaluate_exploration(&scenes, runs_per_scene, steps, || Boxed(a.make()), seed);
+        let maker =
+            std::sync::Mutex::new(ExplorerMaker::new(a, checkpoint, &ids, false, !json_out)?);
+        let make = || Boxed(maker.lock().expect("explorer maker").make());
+        let recs = evaluate_exploration(&scenes, runs_per_scene, steps, make, seed);
         let r = ExploreReport::new(&recs);
         for (k, m) in r
             .by_room_type

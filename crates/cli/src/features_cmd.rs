@@ -185,3 +185,35 @@ pub fn dataset(dir: &Path, file: &str, json_out: bool) -> Result<()> {
     }
     Ok(())
 }
+
+/// Scenes with their default-encoder features from the cache (built where missing or
+/// stale), for the trainers and the learned agents.
+pub fn env_scenes(
+    ids: &[SceneId],
+    cache: Option<&Path>,
+    progress: bool,
+) -> Result<Vec<navmem_train::EnvScene>> {
+    let enc = load_encoder(EncoderKind::Default, None)?;
+    let root = cache
+        .map(Path::to_path_buf)
+        .unwrap_or_else(default_cache_root);
+    let world = World::builtin();
+    let bar = world::progress_bar(ids.len() as u64, "loading scenes + features", progress);
+    let mut out = Vec::with_capacity(ids.len());
+    for &id in ids {
+        bar.set_message(id.name());
+        let (f, _) = scene_features(&world, enc.as_ref(), &root, id)?;
+        let nav = world.nav_scene(id);
+        out.push(navmem_train::EnvScene::new(nav, f).with_context(|| id.name())?);
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    Ok(out)
+}
+
+/// The ids of a split's scenes (paper split).
+pub fn split_ids(split: Split) -> Vec<SceneId> {
+    SceneId::all()
+        .filter(|s| s.split(SplitScheme::Paper) == split)
+        .collect()
+}

@@ -38,6 +38,8 @@ struct Cli {
 pub(crate) enum AgentKind {
     Random,
     Oracle,
+    /// The trained no-memory baseline (SAVN's A3C LSTM; --checkpoint, default the shipped weights/baseline.safetensors).
+    Baseline,
 }
 
 impl AgentKind {
@@ -45,6 +47,7 @@ impl AgentKind {
         match self {
             AgentKind::Random => "random",
             AgentKind::Oracle => "oracle",
+            AgentKind::Baseline => "baseline",
         }
     }
 }
@@ -127,6 +130,15 @@ enum Command {
         episodes: Option<PathBuf>,
         #[arg(long, default_value_t = 0)]
         seed: u64,
+        /// Evaluate with this many seeds (seed, seed+1, ...) and report mean and std.
+        #[arg(long, default_value_t = 1)]
+        seeds: u64,
+        /// Learned agents: policy checkpoint (default: the shipped one under weights/).
+        #[arg(long)]
+        checkpoint: Option<PathBuf>,
+        /// Learned agents: take the most probable action instead of sampling (SAVN samples).
+        #[arg(long)]
+        greedy: bool,
         /// Load the scenes from a SAVN-format dataset folder (as `navmem export` writes) instead of the built-in rooms.
         #[arg(long)]
         dataset: Option<PathBuf>,
@@ -161,7 +173,7 @@ enum Command {
     },
     /// One episode in a test room: the agent navigates to the target; prints the result and writes pictures.
     Demo {
-        #[arg(long, value_enum, default_value = "oracle")]
+        #[arg(long, value_enum, default_value = "baseline")]
         agent: AgentKind,
         /// Shipped test episode to play (13: a kitchen, Bowl, optimal length 10).
         #[arg(long, default_value_t = 13)]
@@ -201,6 +213,9 @@ enum Command {
         scene: SceneId,
         #[arg(long, value_enum, default_value = "random")]
         agent: explore_cmd::ExplorerKind,
+        /// --agent explorer: policy checkpoint (default: weights/explorer.safetensors).
+        #[arg(long)]
+        checkpoint: Option<PathBuf>,
         #[arg(long, default_value_t = navmem_agent::EXPLORATION_STEPS)]
         steps: usize,
         /// Start state (default: a seeded random state at horizon 0).
@@ -225,6 +240,9 @@ enum Command {
             default_value = "random,frontier"
         )]
         agents: Vec<explore_cmd::ExplorerKind>,
+        /// The learned explorer's checkpoint (default: weights/explorer.safetensors).
+        #[arg(long)]
+        checkpoint: Option<PathBuf>,
         /// Seeded starts per room.
         #[arg(long, default_value_t = 10)]
         runs: usize,
@@ -347,13 +365,17 @@ fn run(cli: Cli) -> Result<()> {
             split,
             episodes,
             seed,
+            seeds,
+            checkpoint,
+            greedy,
             dataset,
             json,
         } => cmd_eval(
             agent,
             split,
             episodes.as_deref(),
-            seed,
+            seed..seed + seeds.max(1),
+            LearnedOpts { checkpoint, greedy },
             dataset.as_deref(),
             json,
         ),
@@ -386,12 +408,22 @@ fn run(cli: Cli) -> Result<()> {
         Command::Explore {
             scene,
             agent,
+            checkpoint,
             steps,
             start,
             seed,
             out,
             json,
-        } => explore_cmd::explore(scene, agent, steps, start, seed, &out, json),
+        } => explore_cmd::explore(
+            scene,
+            agent,
+            checkpoint.as_deref(),
+            steps,
+            start,
+            seed,
+            &out,
+            json,
+        ),
         Command::Features {
             dataset: Some(dir),
             file,
@@ -418,11 +450,20 @@ fn run(cli: Cli) -> Result<()> {
         Command::EvalExplore {
             split,
             agents,
+            checkpoint,
             runs,
             steps,
             seed,
             json,
-        } => explore_cmd::eval_explore(split, &agents, runs, steps, seed, json),
+        } => explore_cmd::eval_explore(
+            split,
+            &agents,
+            checkpoint.as_deref(),
+            runs,
+            steps,
+            seed,
+            json,
+        ),
         Command::GenEpisodes { split, out } => cmd_gen_episodes(split, &out),
         Command::Train { what } => train::run(what),
     }
@@ -675,15 +716,39 @@ pub(crate) fn play(
     let rec = match agent {
         AgentKind::Random => run_episode(&mut RandomAgent::default(), &spec),
         AgentKind::Oracle => run_episode(&mut OracleAgent::default(), &spec),
+        AgentKind::Baseline => {
+            let id: SceneId = ep.scene.parse().map_err(anyhow::Error::msg)?;
+            let (mut a, _) = train::policy_agent("baseline", None, &[id], false, false)?;
+            run_episode(&mut a, &spec)
+        }
     };
     Ok((rec, ()))
+}
+
+/// Options of the learned agents.
+#[derive(Clone, Default)]
+pub(crate) struct LearnedOpts {
+    pub checkpoint: Option<PathBuf>,
+    pub greedy: bool,
+}
+
+/// The scene ids named by episodes.
+fn episode_scene_ids(eps: &[navmem_sim::Episode]) -> Result<Vec<SceneId>> {
+    let mut ids: Vec<SceneId> = eps
+        .iter()
+        .map(|e| e.scene.parse().map_err(anyhow::Error::msg))
+        .collect::<Result<_>>()?;
+    ids.sort();
+    ids.dedup();
+    Ok(ids)
 }
 
 fn cmd_eval(
     agent: AgentKind,
     split: Split,
     episodes: Option<&Path>,
-    seed: u64,
+    seeds: std::ops::Range<u64>,
+    learned: LearnedOpts,
     dataset: Option<&Path>,
     json: bool,
 ) -> Result<()> {
@@ -692,24 +757,67 @@ fn cmd_eval(
         Some(root) => world::dataset_scenes_for(root, &set.episodes, !json)?,
         None => World::builtin().nav_scenes_for(&set.episodes, !json)?,
     };
-    let results = match agent {
-        AgentKind::Random => evaluate(&scenes, &set.episodes, RandomAgent::default, seed),
-        AgentKind::Oracle => evaluate(&scenes, &set.episodes, OracleAgent::default, seed),
+    let bank = match agent {
+        AgentKind::Baseline => {
+            if dataset.is_some() {
+                bail!("--agent baseline reads the built-in feature cache; --dataset is not supported for learned agents yet");
+            }
+            Some(train::policy_agent(
+                "baseline",
+                learned.checkpoint.as_deref(),
+                &episode_scene_ids(&set.episodes)?,
+                learned.greedy,
+                !json,
+            )?)
+        }
+        _ => None,
+    };
+    let mut reports = Vec::new();
+    for seed in seeds.clone() {
+        let outcomes: Vec<EpisodeOutcome> = match agent {
+            AgentKind::Random => evaluate(&scenes, &set.episodes, RandomAgent::default, seed),
+            AgentKind::Oracle => evaluate(&scenes, &set.episodes, OracleAgent::default, seed),
+            AgentKind::Baseline => {
+                let (proto, _) = bank.as_ref().expect("loaded above");
+                let proto = std::sync::Mutex::new(proto.clone());
+                evaluate(
+                    &scenes,
+                    &set.episodes,
+                    || proto.lock().expect("agent").clone(),
+                    seed,
+                )
+            }
+        }
+        .map_err(anyhow::Error::msg)?
+        .into_iter()
+        .map(|(o, _)| o)
+        .collect();
+        reports.push(Report::new(agent.name(), &outcomes));
     }
-    .map_err(anyhow::Error::msg)?;
-    let outcomes: Vec<EpisodeOutcome> = results.iter().map(|(o, _)| *o).collect();
-    let report = Report::new(agent.name(), &outcomes);
+    let summary = navmem_eval::SeedSummary::new(seeds.clone().collect(), reports);
+    let mode = if learned.greedy { ", greedy" } else { "" };
     if json {
-        let mut v = serde_json::to_value(&report)?;
+        let mut v = serde_json::to_value(&summary.mean)?;
         v["split"] = json!(split.name());
-        v["seed"] = json!(seed);
+        v["seed"] = json!(seeds.start);
+        v["seeds"] = json!(summary.seeds);
+        v["std"] = serde_json::to_value(&summary.std)?;
+        v["per_seed"] = serde_json::to_value(&summary.per_seed)?;
         print_json(&v);
+    } else if summary.seeds.len() == 1 {
+        println!(
+            "agent {} on the {split} episodes (seed {}{mode}):\n",
+            agent.name(),
+            seeds.start
+        );
+        print!("{}", summary.mean.table());
     } else {
         println!(
-            "agent {} on the {split} episodes (seed {seed}):\n",
-            agent.name()
+            "agent {} on the {split} episodes, mean ± std over seeds {:?}{mode}:\n",
+            agent.name(),
+            summary.seeds
         );
-        print!("{}", report.table());
+        print!("{}", summary.table());
     }
     Ok(())
 }

@@ -1,9 +1,55 @@
 //! `navmem train ...`: training commands (wiring only; the work is in navmem-nn).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
-use anyhow::Result;
-use clap::Subcommand;
+use anyhow::{bail, Context, Result};
+use clap::{Args, Subcommand};
+use serde_json::json;
+
+use navmem_data::embeddings::TargetEmbeddings;
+use navmem_sim::{Episode, Split};
+use navmem_train::run::{self, RunOptions, Validation};
+use navmem_train::{
+    evaluate_explorer, evaluate_policy, A2cConfig, A2cTrainer, ActionChoice, Checkpoint,
+    ExploreEnv, FeatureEnv, PolicyConfig, SceneBank, TrainError,
+};
+
+use crate::features_cmd::{env_scenes, split_ids};
+
+/// Options shared by the policy trainers (baseline, explorer).
+#[derive(Args, Debug, Clone)]
+pub struct PolicyTrainArgs {
+    /// A2C configuration (TOML; every field optional, defaults are SAVN's).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Frame budget (overrides the config's total_frames).
+    #[arg(long)]
+    pub frames: Option<u64>,
+    /// Run folder: config.toml, metrics.jsonl, last/best.safetensors, learning_curve.png.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Continue the run in --out from its last checkpoint.
+    #[arg(long)]
+    pub resume: bool,
+    /// Learning rate (overrides the config).
+    #[arg(long)]
+    pub lr: Option<f64>,
+    /// Parallel episodes (overrides the config).
+    #[arg(long)]
+    pub num_envs: Option<usize>,
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Validate and checkpoint every this many frames (overrides the config).
+    #[arg(long)]
+    pub checkpoint_every: Option<u64>,
+    /// Feature cache folder (default: $NAVMEM_CACHE or ~/.cache/navmem/features).
+    #[arg(long)]
+    pub cache: Option<PathBuf>,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
 
 #[derive(Subcommand)]
 pub enum TrainWhat {
@@ -25,10 +71,249 @@ pub enum TrainWhat {
         #[arg(long)]
         json: bool,
     },
+    /// Train the no-memory baseline (SAVN's A3C LSTM navigation policy, synchronous
+    /// batched A2C) on the training rooms, validating on val episodes.
+    Baseline {
+        #[command(flatten)]
+        args: PolicyTrainArgs,
+        /// Validation episodes (an even sample of the shipped val episodes).
+        #[arg(long, default_value_t = 200)]
+        val_episodes: usize,
+    },
+    /// Train the exploration policy (the baseline network without the target branch,
+    /// reward Eq. 1, 200-step runs) on the training rooms, validating on the val rooms.
+    Explorer {
+        #[command(flatten)]
+        args: PolicyTrainArgs,
+        /// Seeded validation runs per val room.
+        #[arg(long, default_value_t = 2)]
+        val_runs: usize,
+    },
+}
+
+/// Where a policy's shipped checkpoint lives (`weights/<name>.safetensors`).
+pub fn shipped_checkpoint(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../weights")
+        .join(format!("{name}.safetensors"))
+}
+
+/// Defaults, then the TOML file, then the flags.
+fn build_config(a: &PolicyTrainArgs, mut base: A2cConfig) -> Result<A2cConfig> {
+    if let Some(p) = &a.config {
+        base = A2cConfig::load(p).with_context(|| format!("config {}", p.display()))?;
+    }
+    if let Some(f) = a.frames {
+        base.total_frames = f;
+    }
+    if let Some(lr) = a.lr {
+        base.lr = lr;
+    }
+    if let Some(n) = a.num_envs {
+        base.num_envs = n;
+    }
+    if let Some(s) = a.seed {
+        base.seed = s;
+    }
+    if let Some(c) = a.checkpoint_every {
+        base.checkpoint_every_frames = c;
+    }
+    if base.num_envs == 0 || base.unroll == 0 || !(base.lr > 0.0) {
+        bail!(
+            "bad config: num_envs {} unroll {} lr {} (all must be positive)",
+            base.num_envs,
+            base.unroll,
+            base.lr
+        );
+    }
+    Ok(base)
+}
+
+/// An even sample of `n` episodes (all when n >= len).
+fn sample_episodes(eps: &[Episode], n: usize) -> Vec<Episode> {
+    if n >= eps.len() {
+        return eps.to_vec();
+    }
+    (0..n).map(|i| eps[i * eps.len() / n].clone()).collect()
+}
+
+/// The trainer: fresh, or resumed from `out/last.safetensors`. The environment's RNG is
+/// re-seeded from the frame count so a resumed run does not replay the same episodes.
+fn trainer<E: navmem_train::TrainEnv>(
+    cfg: A2cConfig,
+    out: &Path,
+    resume: bool,
+    make_env: impl FnOnce(u64) -> Result<E>,
+) -> Result<A2cTrainer<E>> {
+    if resume {
+        if !run::can_resume(out) {
+            bail!(
+                "--resume: {} holds no {} to resume from",
+                out.display(),
+                run::LAST
+            );
+        }
+        let ck = run::prepare_resume(out)?;
+        let env = make_env(cfg.seed ^ ck.state.frames)?;
+        eprintln!(
+            "resuming {} at {} frames ({} updates)",
+            out.display(),
+            ck.state.frames,
+            ck.state.updates
+        );
+        return Ok(A2cTrainer::resume(cfg, env, &ck)?);
+    }
+    if run::can_resume(out) {
+        bail!(
+            "{} already holds a run ({}); pass --resume to continue it or choose another --out",
+            out.display(),
+            run::LAST
+        );
+    }
+    let env = make_env(cfg.seed)?;
+    Ok(A2cTrainer::new(cfg, env)?)
+}
+
+/// After a run: the best checkpoint also as f16 (`best_f16.safetensors`, what ships).
+fn finish(out: &Path, summary: &run::RunSummary, json_out: bool) -> Result<()> {
+    let best = out.join(run::BEST);
+    let f16 = out.join("best_f16.safetensors");
+    if best.exists() {
+        Checkpoint::load(&best)?.save_f16(&f16)?;
+    }
+    let v = json!({"summary": summary, "out": out.display().to_string(),
+                   "best": best.display().to_string(), "best_f16": f16.display().to_string()});
+    if json_out {
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        println!(
+            "{} frames in {:.0} s ({:.0} frames/s); best validation score {}; {} (f16 copy {})",
+            summary.frames,
+            summary.seconds,
+            summary.frames_per_second,
+            summary
+                .best_score
+                .map_or("-".to_string(), |s| format!("{s:.2}")),
+            best.display(),
+            f16.display()
+        );
+    }
+    Ok(())
+}
+
+fn train_baseline(a: PolicyTrainArgs, val_episodes: usize) -> Result<()> {
+    let cfg = build_config(&a, A2cConfig::default())?;
+    let out = a
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("runs/baseline"));
+    let emb = builtin_embeddings();
+    let train = Arc::new(env_scenes(
+        &split_ids(Split::Train),
+        a.cache.as_deref(),
+        !a.json,
+    )?);
+    let val_set = crate::load_episodes(Split::Val, None)?;
+    let val_eps = sample_episodes(&val_set.episodes, val_episodes);
+    let val_bank = SceneBank::new(Arc::new(env_scenes(
+        &split_ids(Split::Val),
+        a.cache.as_deref(),
+        !a.json,
+    )?));
+    let (b, e2) = (cfg.num_envs, emb.clone());
+    let mut tr = trainer(cfg, &out, a.resume, |seed| {
+        Ok(FeatureEnv::new(train.clone(), e2, b, seed)?)
+    })?;
+    let opts = RunOptions {
+        out: out.clone(),
+        label: "baseline".into(),
+        log_every_updates: 10,
+        score_name: "val success %".into(),
+        train_figure: "success",
+        progress: !a.json,
+    };
+    let mut validate = |p: &navmem_train::Policy| -> Result<Validation, TrainError> {
+        let outs = evaluate_policy(
+            "baseline",
+            p,
+            &val_bank,
+            &emb,
+            &val_eps,
+            ActionChoice::Sample,
+            0,
+        )
+        .map_err(TrainError::Data)?;
+        let m = navmem_eval::Metrics::of(&outs);
+        Ok(Validation {
+            score: m.success,
+            figures: serde_json::to_value(m).expect("json"),
+        })
+    };
+    let summary = run::run(&mut tr, &opts, &mut validate)?;
+    finish(&out, &summary, a.json)
+}
+
+fn train_explorer(a: PolicyTrainArgs, val_runs: usize) -> Result<()> {
+    let base = A2cConfig {
+        step_limit: navmem_agent::EXPLORATION_STEPS,
+        total_frames: 2_000_000,
+        policy: PolicyConfig::explorer(),
+        ..Default::default()
+    };
+    let cfg = build_config(&a, base)?;
+    if cfg.policy.has_target() {
+        bail!("the explorer has no target branch: set policy.target_channels = 0 and policy.embed_dim = 0");
+    }
+    let out = a
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("runs/explorer"));
+    let train = Arc::new(env_scenes(
+        &split_ids(Split::Train),
+        a.cache.as_deref(),
+        !a.json,
+    )?);
+    let val_bank = SceneBank::new(Arc::new(env_scenes(
+        &split_ids(Split::Val),
+        a.cache.as_deref(),
+        !a.json,
+    )?));
+    let b = cfg.num_envs;
+    let steps = cfg.step_limit;
+    let mut tr = trainer(cfg, &out, a.resume, |seed| {
+        Ok(ExploreEnv::new(train.clone(), b, seed)?)
+    })?;
+    let opts = RunOptions {
+        out: out.clone(),
+        label: "explorer".into(),
+        log_every_updates: 10,
+        score_name: "val objects found %".into(),
+        train_figure: "found",
+        progress: !a.json,
+    };
+    let mut validate = |p: &navmem_train::Policy| -> Result<Validation, TrainError> {
+        let r = evaluate_explorer(
+            "explorer",
+            p,
+            &val_bank,
+            val_runs,
+            steps,
+            ActionChoice::Sample,
+            0,
+        );
+        Ok(Validation {
+            score: r.overall.objects_found,
+            figures: serde_json::to_value(&r).expect("json"),
+        })
+    };
+    let summary = run::run(&mut tr, &opts, &mut validate)?;
+    finish(&out, &summary, a.json)
 }
 
 pub fn run(what: TrainWhat) -> Result<()> {
     match what {
+        TrainWhat::Baseline { args, val_episodes } => train_baseline(args, val_episodes),
+        TrainWhat::Explorer { args, val_runs } => train_explorer(args, val_runs),
         TrainWhat::Encoder {
             images,
             epochs,
@@ -82,4 +367,58 @@ pub fn run(what: TrainWhat) -> Result<()> {
             Ok(())
         }
     }
+}
+
+/// GloVe vectors of every built-in object category (the targets are among them).
+pub fn builtin_embeddings() -> TargetEmbeddings {
+    let cats: Vec<String> = navmem_sim::generate::builtin_categories()
+        .into_iter()
+        .map(|c| c.to_string())
+        .collect();
+    TargetEmbeddings::builtin(&cats)
+}
+
+/// A trained policy from `checkpoint` (default: the shipped `weights/<name>.safetensors`),
+/// on the inference device.
+pub fn load_policy(name: &str, checkpoint: Option<&Path>) -> Result<navmem_train::Policy> {
+    let path = checkpoint
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| shipped_checkpoint(name));
+    if !path.exists() {
+        bail!(
+            "no {name} checkpoint at {} (train one with `navmem train {name}` and pass --checkpoint OUT/best.safetensors)",
+            path.display()
+        );
+    }
+    let ck = Checkpoint::load(&path)?;
+    Ok(ck.inference_policy()?)
+}
+
+/// The policy as an agent over the features of `ids` (from the cache, built if missing).
+pub fn policy_agent(
+    name: &str,
+    checkpoint: Option<&Path>,
+    ids: &[navmem_sim::SceneId],
+    greedy: bool,
+    progress: bool,
+) -> Result<(navmem_train::PolicyAgent, SceneBank)> {
+    let policy = load_policy(name, checkpoint)?;
+    let bank = SceneBank::new(Arc::new(env_scenes(ids, None, progress)?));
+    let shape = bank.scenes[0].features.header.shape.clone();
+    if shape[..] != policy.config.feature_shape[..] {
+        bail!(
+            "the {name} policy wants {:?} features, the cache has {shape:?}",
+            policy.config.feature_shape
+        );
+    }
+    let emb = policy.config.has_target().then(builtin_embeddings);
+    let choice = if greedy {
+        ActionChoice::Greedy
+    } else {
+        ActionChoice::Sample
+    };
+    Ok((
+        navmem_train::PolicyAgent::new(name, policy, bank.clone(), emb, choice),
+        bank,
+    ))
 }

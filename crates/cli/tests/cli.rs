@@ -332,3 +332,94 @@ fn dataset_feature_files_are_used_as_they_are() {
     assert!(!ok && err.contains("nope.hdf5"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The first `n` shipped test episodes as an episode file.
+fn few_test_episodes(dir: &std::path::Path, n: usize) -> std::path::PathBuf {
+    let shipped = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../episodes/test.json");
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(shipped).unwrap()).unwrap();
+    let eps = v["episodes"].as_array().unwrap()[..n].to_vec();
+    v["episodes"] = serde_json::Value::Array(eps);
+    std::fs::create_dir_all(dir).unwrap();
+    let path = dir.join("episodes.json");
+    std::fs::write(&path, v.to_string()).unwrap();
+    path
+}
+
+#[test]
+fn shipped_baseline_evaluates_over_seeds_deterministically() {
+    let dir = std::env::temp_dir().join(format!("navmem-baseline-{}", std::process::id()));
+    let eps = few_test_episodes(&dir, 6);
+    let cache = dir.join("cache");
+    let run = || {
+        let out = Command::new(env!("CARGO_BIN_EXE_navmem"))
+            .args([
+                "eval", "--agent", "baseline", "--split", "test", "--seeds", "2", "--json",
+            ])
+            .arg("--episodes")
+            .arg(&eps)
+            .env("NAVMEM_CACHE", &cache)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap()
+    };
+    let a = run();
+    assert_eq!(a["seeds"], serde_json::json!([0, 1]));
+    assert_eq!(a["overall"]["episodes"], 6);
+    assert_eq!(a["per_seed"].as_array().unwrap().len(), 2);
+    let s = a["overall"]["success"].as_f64().unwrap();
+    assert!((0.0..=100.0).contains(&s));
+    assert!(a["std"]["overall"]["success"].as_f64().unwrap() >= 0.0);
+    assert_eq!(a, run(), "same seeds, same figures");
+    // A checkpoint that is not a policy is refused with its name.
+    let bad = dir.join("bad.safetensors");
+    std::fs::write(&bad, b"not a checkpoint").unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_navmem"))
+        .args(["eval", "--agent", "baseline", "--checkpoint"])
+        .arg(&bad)
+        .arg("--episodes")
+        .arg(&eps)
+        .env("NAVMEM_CACHE", &cache)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("bad.safetensors"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn shipped_explorer_explores_with_a_map_and_states() {
+    let dir = std::env::temp_dir().join(format!("navmem-explorer-{}", std::process::id()));
+    let out = Command::new(env!("CARGO_BIN_EXE_navmem"))
+        .args([
+            "explore",
+            "FloorPlan28",
+            "--agent",
+            "explorer",
+            "--steps",
+            "50",
+            "--json",
+            "-o",
+        ])
+        .arg(&dir)
+        .env("NAVMEM_CACHE", dir.join("cache"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["agent"], "explorer");
+    let states: Vec<String> =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("states.json")).unwrap()).unwrap();
+    assert_eq!(states.len(), 51);
+    assert!(image::open(dir.join("birdview.png")).is_ok());
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -113,6 +113,96 @@ impl Report {
     }
 }
 
+/// Mean and standard deviation of the same agent's reports over several seeds.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SeedSummary {
+    pub agent: String,
+    pub seeds: Vec<u64>,
+    pub mean: Report,
+    /// Population standard deviation over the seeds (0 for one seed).
+    pub std: Report,
+    pub per_seed: Vec<Report>,
+}
+
+impl SeedSummary {
+    pub fn new(seeds: Vec<u64>, per_seed: Vec<Report>) -> Self {
+        assert_eq!(seeds.len(), per_seed.len(), "one report per seed");
+        assert!(!per_seed.is_empty(), "at least one seed");
+        let n = per_seed.len() as f64;
+        let stat = |get: &dyn Fn(&Report) -> Option<Metrics>| -> (Metrics, Metrics) {
+            let ms: Vec<Metrics> = per_seed.iter().filter_map(get).collect();
+            let f = |pick: fn(&Metrics) -> f64| {
+                let mean = ms.iter().map(pick).sum::<f64>() / n;
+                let var = ms.iter().map(|m| (pick(m) - mean).powi(2)).sum::<f64>() / n;
+                (mean, var.sqrt())
+            };
+            let (s, ss) = f(|m| m.success);
+            let (p, ps) = f(|m| m.spl);
+            let (s5, ss5) = f(|m| m.success_l5);
+            let (p5, ps5) = f(|m| m.spl_l5);
+            let base = ms[0];
+            (
+                Metrics {
+                    success: s,
+                    spl: p,
+                    success_l5: s5,
+                    spl_l5: p5,
+                    ..base
+                },
+                Metrics {
+                    success: ss,
+                    spl: ps,
+                    success_l5: ss5,
+                    spl_l5: ps5,
+                    ..base
+                },
+            )
+        };
+        let (mo, so) = stat(&|r| Some(r.overall));
+        let (mut mb, mut sb) = (BTreeMap::new(), BTreeMap::new());
+        for k in per_seed[0].by_room_type.keys() {
+            let (m, s) = stat(&|r| r.by_room_type.get(k).copied());
+            mb.insert(k.clone(), m);
+            sb.insert(k.clone(), s);
+        }
+        let agent = per_seed[0].agent.clone();
+        SeedSummary {
+            mean: Report {
+                agent: agent.clone(),
+                overall: mo,
+                by_room_type: mb,
+            },
+            std: Report {
+                agent: agent.clone(),
+                overall: so,
+                by_room_type: sb,
+            },
+            agent,
+            seeds,
+            per_seed,
+        }
+    }
+
+    /// Markdown table of mean ± std per room type and overall.
+    pub fn table(&self) -> String {
+        let mut s = String::from(
+            "| room type | episodes | Success | SPL | episodes L>=5 | Success L>=5 | SPL L>=5 |\n|---|---|---|---|---|---|---|\n",
+        );
+        let row = |name: &str, m: &Metrics, d: &Metrics| {
+            format!(
+                "| {name} | {} | {:.2} ± {:.2} | {:.2} ± {:.2} | {} | {:.2} ± {:.2} | {:.2} ± {:.2} |\n",
+                m.episodes, m.success, d.success, m.spl, d.spl, m.episodes_l5, m.success_l5,
+                d.success_l5, m.spl_l5, d.spl_l5
+            )
+        };
+        for (k, m) in &self.mean.by_room_type {
+            s.push_str(&row(k, m, &self.std.by_room_type[k]));
+        }
+        s.push_str(&row("**all**", &self.mean.overall, &self.std.overall));
+        s
+    }
+}
+
 /// Play every episode with a fresh agent from `make_agent`, in parallel. The agent's
 /// randomness in episode i is seeded by (seed, i), so results do not depend on threads.
 pub fn evaluate<A, F>(
@@ -191,6 +281,18 @@ mod tests {
         assert_eq!(m.episodes_l5, 3);
         assert!((m.success_l5 - 200.0 / 3.0).abs() < 1e-9);
         assert!((m.spl_l5 - 100.0 * 1.5 / 3.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn seed_summary_has_mean_and_population_std() {
+        let a = Report::new("x", &[o(true, 4, 4), o(false, 6, 9)]); // 50 % success
+        let b = Report::new("x", &[o(true, 4, 4), o(true, 6, 12)]); // 100 %
+        let s = SeedSummary::new(vec![0, 1], vec![a, b]);
+        assert!((s.mean.overall.success - 75.0).abs() < 1e-9);
+        assert!((s.std.overall.success - 25.0).abs() < 1e-9);
+        // SPL: seed 0 = (1 + 0) / 2 = 50; seed 1 = (1 + 0.5) / 2 = 75.
+        assert!((s.mean.overall.spl - 62.5).abs() < 1e-9);
+        assert!(s.table().contains("75.00 ± 25.00"));
     }
 
     #[test]

@@ -140,7 +140,7 @@ fn main() {
         let x = PolicyInput {
             features: tensor2(f.clone(), [49, 512], &dev),
             hints: vec![],
-            target: tensor2(vec![0.1; 300], [1, 300], &dev),
+            target: Some(tensor2(vec![0.1; 300], [1, 300], &dev)),
             prev_action: tensor2(vec![1.0 / 6.0; 6], [1, 6], &dev),
             keep: None,
             masks: None,

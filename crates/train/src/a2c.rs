@@ -28,7 +28,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::checkpoint::{Checkpoint, TrainState};
-use crate::env::FeatureEnv;
+use crate::env::{FeatureEnv, TrainEnv};
 use crate::policy::{tensor2, HostMasks, Policy, PolicyConfig, PolicyInput, NUM_ACTIONS};
 use crate::TrainError;
 
@@ -317,6 +317,8 @@ pub struct UpdateStats {
     pub episodes: u64,
     pub successes: u64,
     pub reward_sum: f64,
+    /// Exploration: summed fraction of objects found over the finished runs.
+    pub found_sum: f64,
     /// Seconds: rollout (acting + env), training forward, backward, optimiser.
     pub t_rollout: f64,
     pub t_forward: f64,
@@ -339,10 +341,12 @@ struct Rollout {
 }
 
 /// The batched A2C trainer: policy on the autodiff device, B episodes, hidden states.
-pub struct A2cTrainer {
+/// Generic over the environment: navigation ([`FeatureEnv`], the default) or exploration
+/// ([`crate::env::ExploreEnv`]).
+pub struct A2cTrainer<E: TrainEnv = FeatureEnv> {
     pub cfg: A2cConfig,
     pub policy: Policy,
-    pub env: FeatureEnv,
+    pub env: E,
     pub state: TrainState,
     optim: ModuleOptimizer,
     device: Device,
@@ -367,9 +371,9 @@ fn sample(probs: &[f32], rng: &mut ChaCha8Rng) -> usize {
     probs.len() - 1
 }
 
-impl A2cTrainer {
+impl<E: TrainEnv> A2cTrainer<E> {
     /// A fresh policy (seeded) on the CPU autodiff device.
-    pub fn new(cfg: A2cConfig, env: FeatureEnv) -> Result<Self, TrainError> {
+    pub fn new(cfg: A2cConfig, env: E) -> Result<Self, TrainError> {
         let device = Device::flex().autodiff();
         let policy = Policy::init(&cfg.policy, cfg.seed, &device);
         let state = TrainState {
@@ -380,7 +384,7 @@ impl A2cTrainer {
     }
 
     /// Continue from a checkpoint (weights and counters; the optimiser restarts).
-    pub fn resume(cfg: A2cConfig, env: FeatureEnv, ck: &Checkpoint) -> Result<Self, TrainError> {
+    pub fn resume(cfg: A2cConfig, env: E, ck: &Checkpoint) -> Result<Self, TrainError> {
         let device = Device::flex().autodiff();
         let policy = ck.policy(&device)?;
         Self::with_policy(cfg, env, policy, ck.state.clone(), device)
@@ -388,7 +392,7 @@ impl A2cTrainer {
 
     fn with_policy(
         mut cfg: A2cConfig,
-        mut env: FeatureEnv,
+        mut env: E,
         policy: Policy,
         state: TrainState,
         device: Device,
@@ -417,7 +421,7 @@ impl A2cTrainer {
                 cfg.num_envs
             )));
         }
-        env.step_limit = cfg.step_limit;
+        env.set_step_limit(cfg.step_limit);
         let optim = AdamConfig::new()
             .with_beta_1(cfg.beta1)
             .with_beta_2(cfg.beta2)
@@ -473,7 +477,9 @@ impl A2cTrainer {
             let input = PolicyInput {
                 features: tensor2(f.clone(), [b * pc.positions(), pc.channels()], &idev),
                 hints: vec![],
-                target: tensor2(tg.clone(), [b, pc.embed_dim], &idev),
+                target: pc
+                    .has_target()
+                    .then(|| tensor2(tg.clone(), [b, pc.embed_dim], &idev)),
                 prev_action: tensor2(pv.clone(), [b, NUM_ACTIONS], &idev),
                 keep: Some(tensor2(keep.clone(), [b, 1], &idev)),
                 masks: masks.as_ref().map(|m| m.to_device(&pc, b, &idev)),
@@ -510,6 +516,7 @@ impl A2cTrainer {
                     st.episodes += 1;
                     st.successes += e.success as u64;
                     st.reward_sum += e.reward as f64;
+                    st.found_sum += e.objects_found as f64;
                 }
             }
         }
@@ -538,7 +545,9 @@ impl A2cTrainer {
         let input = PolicyInput {
             features: tensor2(ro.feats, [n * pc.positions(), pc.channels()], dev),
             hints: vec![],
-            target: tensor2(ro.target, [n, pc.embed_dim], dev),
+            target: pc
+                .has_target()
+                .then(|| tensor2(ro.target, [n, pc.embed_dim], dev)),
             prev_action: tensor2(ro.prev, [n, NUM_ACTIONS], dev),
             keep: Some(tensor2(ro.keep, [n, 1], dev)),
             masks: Some(ro.masks.to_device(&pc, n, dev)),

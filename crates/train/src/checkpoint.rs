@@ -128,4 +128,9 @@ impl Checkpoint {
         };
         Ok(Policy::from_weights(&wm, &self.config, device)?)
     }
+
+    /// The policy on the plain CPU device (acting and evaluation).
+    pub fn inference_policy(&self) -> Result<Policy, TrainError> {
+        self.policy(&Device::flex())
+    }
 }

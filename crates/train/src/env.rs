@@ -11,7 +11,7 @@ use std::sync::Arc;
 
 use navmem_data::embeddings::TargetEmbeddings;
 use navmem_data::features::SceneFeatures;
-use navmem_sim::task::{NavigationReward, TRAIN_STEP_LIMIT};
+use navmem_sim::task::{ExplorationReward, NavigationReward, TRAIN_STEP_LIMIT};
 use navmem_sim::{Action, NavScene, RoomType, StateId};
 use rand::seq::SliceRandom;
 use rand::Rng;
@@ -94,6 +94,16 @@ impl EnvScene {
     pub fn num_targets(&self) -> usize {
         self.targets.len()
     }
+
+    /// Append state `s`'s features as channels-last f32 rows `[H * W, C]`.
+    pub fn features_hwc(&self, s: StateId, out: &mut Vec<f32>) {
+        let [c, h, w]: [usize; 3] = self.features.header.shape[..]
+            .try_into()
+            .expect("C x H x W features (checked by the environments)");
+        let per = c * h * w;
+        let r = self.row[s as usize] as usize;
+        chw_to_hwc(&self.features.raw()[r * per..(r + 1) * per], c, h * w, out);
+    }
 }
 
 /// One running episode.
@@ -117,8 +127,10 @@ pub struct EpisodeEnd {
     pub success: bool,
     pub reward: f32,
     pub length: usize,
-    /// Optimal length L (actions including the Done).
+    /// Optimal length L (actions including the Done); 0 for exploration runs.
     pub optimal: u32,
+    /// Exploration runs: the fraction of the room's objects seen (0 for navigation).
+    pub objects_found: f32,
 }
 
 /// What one batched step returns per slot.
@@ -129,6 +141,23 @@ pub struct StepResult {
     /// started a new episode.
     pub done: bool,
     pub end: Option<EpisodeEnd>,
+}
+
+/// What the trainer needs of an environment: B slots that step in lock-step, each
+/// restarting a new episode by itself when one ends. Navigation ([`FeatureEnv`]) and
+/// exploration ([`ExploreEnv`]) share the trainer through it.
+pub trait TrainEnv {
+    fn num_envs(&self) -> usize;
+    /// [C, H, W] of one observation's features.
+    fn feature_shape(&self) -> [usize; 3];
+    /// Target embedding size (0: no target input).
+    fn embed_dim(&self) -> usize;
+    fn set_step_limit(&mut self, steps: usize);
+    /// Append every slot's observation: features `[B * H * W, C]` channels-last, target
+    /// embeddings `[B, E]` (nothing when E = 0), previous action probabilities `[B, 6]`.
+    fn observe(&self, feats: &mut Vec<f32>, target: &mut Vec<f32>, prev: &mut Vec<f32>);
+    /// Apply one action per slot (with the probabilities it was drawn from).
+    fn step(&mut self, actions: &[usize], probs: &[f32]) -> Vec<StepResult>;
 }
 
 /// B parallel episodes over feature-cached scenes.
@@ -152,38 +181,15 @@ impl FeatureEnv {
         seed: u64,
     ) -> Result<Self, TrainError> {
         use rand::SeedableRng;
-        let first = scenes
-            .first()
-            .ok_or_else(|| TrainError::Data("no training scenes".into()))?;
-        let shape: [usize; 3] = first
-            .features
-            .header
-            .shape
-            .clone()
-            .try_into()
-            .map_err(|_| TrainError::Data("features are not C x H x W".into()))?;
+        let shape = common_shape(&scenes)?;
         for s in scenes.iter() {
-            if s.features.header.shape != shape {
-                return Err(TrainError::Data(format!(
-                    "{}: feature shape {:?}, expected {shape:?}",
-                    s.scene.name, s.features.header.shape
-                )));
-            }
             for (t, _, _) in &s.targets {
                 embeddings
                     .get(t)
                     .map_err(|e| TrainError::Data(e.to_string()))?;
             }
         }
-        let by_type: Vec<Vec<usize>> = RoomType::ALL
-            .iter()
-            .map(|&rt| {
-                (0..scenes.len())
-                    .filter(|&i| scenes[i].scene.room_type() == rt && !scenes[i].targets.is_empty())
-                    .collect::<Vec<_>>()
-            })
-            .filter(|v| !v.is_empty())
-            .collect();
+        let by_type = scenes_by_type(&scenes, |s| !s.targets.is_empty());
         if by_type.is_empty() {
             return Err(TrainError::Data("no scene has a reachable target".into()));
         }
@@ -232,29 +238,31 @@ impl FeatureEnv {
         slot.prev = [0.0; NUM_ACTIONS];
     }
 
-    pub fn num_envs(&self) -> usize {
-        self.slots.len()
-    }
-    pub fn feature_shape(&self) -> [usize; 3] {
-        self.shape
-    }
-    pub fn embed_dim(&self) -> usize {
-        self.embeddings.dim()
-    }
     /// Scenes per room type in use.
     pub fn room_types(&self) -> usize {
         self.by_type.len()
     }
+}
 
+impl TrainEnv for FeatureEnv {
+    fn num_envs(&self) -> usize {
+        self.slots.len()
+    }
+    fn feature_shape(&self) -> [usize; 3] {
+        self.shape
+    }
+    fn embed_dim(&self) -> usize {
+        self.embeddings.dim()
+    }
+    fn set_step_limit(&mut self, steps: usize) {
+        self.step_limit = steps;
+    }
     /// Append the current observation of every slot: features `[B * H * W, C]`
     /// channels-last, target embeddings `[B, E]`, previous action probabilities `[B, 6]`.
-    pub fn observe(&self, feats: &mut Vec<f32>, target: &mut Vec<f32>, prev: &mut Vec<f32>) {
-        let [c, h, w] = self.shape;
-        let per = c * h * w;
+    fn observe(&self, feats: &mut Vec<f32>, target: &mut Vec<f32>, prev: &mut Vec<f32>) {
         for s in &self.slots {
             let sc = &self.scenes[s.scene];
-            let r = sc.row[s.state as usize] as usize;
-            chw_to_hwc(&sc.features.raw()[r * per..(r + 1) * per], c, h * w, feats);
+            sc.features_hwc(s.state, feats);
             target.extend_from_slice(
                 self.embeddings
                     .get(&sc.targets[s.target].0)
@@ -266,7 +274,7 @@ impl FeatureEnv {
 
     /// Apply one action per slot (with the probabilities it was drawn from, the next
     /// observation's previous-action input). Finished slots start a new episode at once.
-    pub fn step(&mut self, actions: &[usize], probs: &[f32]) -> Vec<StepResult> {
+    fn step(&mut self, actions: &[usize], probs: &[f32]) -> Vec<StepResult> {
         let mut out = Vec::with_capacity(self.slots.len());
         let mut slots = std::mem::take(&mut self.slots);
         for (i, slot) in slots.iter_mut().enumerate() {
@@ -285,6 +293,7 @@ impl FeatureEnv {
                 reward: slot.ret,
                 length: slot.steps,
                 optimal: slot.optimal,
+                objects_found: 0.0,
             });
             if done {
                 self.reset_slot(slot);
@@ -296,6 +305,164 @@ impl FeatureEnv {
             });
         }
         self.slots = slots;
+        out
+    }
+}
+
+/// Indices of the scenes passing `keep`, grouped by room type (RoomType::ALL order,
+/// types without scenes left out): the room-type cycle of SAVN's training.
+fn scenes_by_type(scenes: &[EnvScene], keep: impl Fn(&EnvScene) -> bool) -> Vec<Vec<usize>> {
+    RoomType::ALL
+        .iter()
+        .map(|&rt| {
+            (0..scenes.len())
+                .filter(|&i| scenes[i].scene.room_type() == rt && keep(&scenes[i]))
+                .collect::<Vec<_>>()
+        })
+        .filter(|v| !v.is_empty())
+        .collect()
+}
+
+/// The feature shape shared by all scenes, or an error naming the odd one.
+fn common_shape(scenes: &[EnvScene]) -> Result<[usize; 3], TrainError> {
+    let first = scenes
+        .first()
+        .ok_or_else(|| TrainError::Data("no training scenes".into()))?;
+    let shape: [usize; 3] = first.features.header.shape[..]
+        .try_into()
+        .map_err(|_| TrainError::Data("features are not C x H x W".into()))?;
+    for s in scenes {
+        if s.features.header.shape != shape {
+            return Err(TrainError::Data(format!(
+                "{}: feature shape {:?}, expected {shape:?}",
+                s.scene.name, s.features.header.shape
+            )));
+        }
+    }
+    Ok(shape)
+}
+
+/// One running exploration.
+struct ExploreSlot {
+    scene: usize,
+    state: StateId,
+    steps: usize,
+    ret: f32,
+    prev: [f32; NUM_ACTIONS],
+    reward: ExplorationReward,
+    cycle: Vec<usize>,
+    cycle_pos: usize,
+}
+
+/// B parallel exploration runs (issue 6, paper Sec. 3.3.1): no target; the reward is
+/// Eq. 1 (+10 / N_obj for each object seen for the first time in this run, else -0.01);
+/// each run lasts `step_limit` steps (200). Done is a no-op that costs a step, as in
+/// [`navmem_agent::run_exploration`]. Runs start at a random horizon-0 state of a random
+/// room of the next type of the slot's cycle. Objects in view at the start count as seen.
+pub struct ExploreEnv {
+    scenes: Arc<Vec<EnvScene>>,
+    by_type: Vec<Vec<usize>>,
+    pub step_limit: usize,
+    slots: Vec<ExploreSlot>,
+    rng: ChaCha8Rng,
+    shape: [usize; 3],
+}
+
+impl ExploreEnv {
+    pub fn new(scenes: Arc<Vec<EnvScene>>, num_envs: usize, seed: u64) -> Result<Self, TrainError> {
+        use rand::SeedableRng;
+        let shape = common_shape(&scenes)?;
+        let by_type = scenes_by_type(&scenes, |_| true);
+        let mut env = ExploreEnv {
+            scenes,
+            by_type,
+            step_limit: navmem_agent::EXPLORATION_STEPS,
+            slots: Vec::new(),
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            shape,
+        };
+        for _ in 0..num_envs {
+            let mut cycle: Vec<usize> = (0..env.by_type.len()).collect();
+            cycle.shuffle(&mut env.rng);
+            let slot = env.new_run(cycle, 0);
+            env.slots.push(slot);
+        }
+        Ok(env)
+    }
+
+    fn new_run(&mut self, cycle: Vec<usize>, cycle_pos: usize) -> ExploreSlot {
+        let list = &self.by_type[cycle[cycle_pos]];
+        let scene = list[self.rng.random_range(0..list.len())];
+        let sc = &self.scenes[scene].scene;
+        let starts: Vec<StateId> = (0..sc.graph.len() as StateId)
+            .filter(|&s| sc.graph.key(s).horizon == 0)
+            .collect();
+        let state = starts[self.rng.random_range(0..starts.len())];
+        let mut reward = ExplorationReward::new(sc);
+        reward.observe(sc, state);
+        ExploreSlot {
+            scene,
+            state,
+            steps: 0,
+            ret: 0.0,
+            prev: [0.0; NUM_ACTIONS],
+            reward,
+            cycle_pos: (cycle_pos + 1) % cycle.len(),
+            cycle,
+        }
+    }
+}
+
+impl TrainEnv for ExploreEnv {
+    fn num_envs(&self) -> usize {
+        self.slots.len()
+    }
+    fn feature_shape(&self) -> [usize; 3] {
+        self.shape
+    }
+    fn embed_dim(&self) -> usize {
+        0
+    }
+    fn set_step_limit(&mut self, steps: usize) {
+        self.step_limit = steps;
+    }
+    fn observe(&self, feats: &mut Vec<f32>, _target: &mut Vec<f32>, prev: &mut Vec<f32>) {
+        for s in &self.slots {
+            self.scenes[s.scene].features_hwc(s.state, feats);
+            prev.extend_from_slice(&s.prev);
+        }
+    }
+    fn step(&mut self, actions: &[usize], probs: &[f32]) -> Vec<StepResult> {
+        let mut out = Vec::with_capacity(self.slots.len());
+        for i in 0..self.slots.len() {
+            let action = Action::from_index(actions[i]).expect("action index");
+            let slot = &mut self.slots[i];
+            let sc = &self.scenes[slot.scene].scene;
+            slot.state = sc.graph.step(slot.state, action).state;
+            let r = slot.reward.observe(sc, slot.state);
+            slot.steps += 1;
+            slot.ret += r;
+            slot.prev
+                .copy_from_slice(&probs[i * NUM_ACTIONS..(i + 1) * NUM_ACTIONS]);
+            let done = slot.steps >= self.step_limit;
+            let end = done.then(|| EpisodeEnd {
+                success: false,
+                reward: slot.ret,
+                length: slot.steps,
+                optimal: 0,
+                objects_found: slot.reward.found() as f32 / sc.objects.len().max(1) as f32,
+            });
+            if done {
+                let cycle = std::mem::take(&mut slot.cycle);
+                let pos = slot.cycle_pos;
+                self.slots[i] = self.new_run(cycle, pos);
+            }
+            out.push(StepResult {
+                reward: r,
+                done,
+                end,
+            });
+        }
         out
     }
 }

@@ -3,18 +3,24 @@
 //! The no-memory baseline of issue 5: SAVN's non-adaptive A3C navigation policy
 //! ([`policy`]), a synchronous batched advantage actor-critic trainer over feature-cached
 //! scenes ([`a2c`], stepping [`env::FeatureEnv`]) and atomic safetensors checkpoints
-//! ([`checkpoint`]). burn 0.22 on the CPU `flex` backend.
+//! ([`checkpoint`]). burn 0.22 on the CPU `flex` backend. The same trainer drives the
+//! exploration policy of issue 6 ([`env::ExploreEnv`]); [`run`] is the on-disk training
+//! run (metrics, validation, best / last checkpoints, resume, learning curve) and
+//! [`agent`] turns a trained policy into an agent or explorer.
 
 pub mod a2c;
+pub mod agent;
 pub mod checkpoint;
 pub mod env;
 pub mod policy;
+pub mod run;
 
 use std::path::PathBuf;
 
 pub use a2c::{gae, A2cConfig, A2cTrainer, LossParts, UpdateStats};
+pub use agent::{evaluate_explorer, evaluate_policy, ActionChoice, PolicyAgent, SceneBank};
 pub use checkpoint::{Checkpoint, TrainState};
-pub use env::{EnvScene, FeatureEnv};
+pub use env::{EnvScene, ExploreEnv, FeatureEnv, TrainEnv};
 pub use policy::{HintConfig, Policy, PolicyConfig, PolicyInput};
 
 /// Errors of training.

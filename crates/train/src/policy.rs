@@ -90,6 +90,18 @@ impl PolicyConfig {
             ..Default::default()
         }
     }
+    /// The exploration policy (issue 6): the baseline without the target branch.
+    pub fn explorer() -> Self {
+        PolicyConfig {
+            embed_dim: 0,
+            target_channels: 0,
+            ..Default::default()
+        }
+    }
+    /// Whether the network has the target-embedding branch.
+    pub fn has_target(&self) -> bool {
+        self.target_channels > 0
+    }
     /// H * W.
     pub fn positions(&self) -> usize {
         self.feature_shape[1] * self.feature_shape[2]
@@ -117,8 +129,9 @@ pub struct Policy {
     /// Hint convs: none, one (shared) or K.
     pub hint_w: Vec<Param<Tensor<2>>>,
     pub hint_b: Vec<Param<Tensor<1>>>,
-    pub glove_w: Param<Tensor<2>>,
-    pub glove_b: Param<Tensor<1>>,
+    /// Target branch; `None` when `target_channels == 0` (the explorer has no target).
+    pub glove_w: Option<Param<Tensor<2>>>,
+    pub glove_b: Option<Param<Tensor<1>>>,
     pub action_w: Param<Tensor<2>>,
     pub action_b: Param<Tensor<1>>,
     /// Rows: image channels, then each hint's channels, then target, then action.
@@ -143,8 +156,8 @@ pub struct PolicyInput {
     pub features: Tensor<2>,
     /// K tensors like `features`.
     pub hints: Vec<Tensor<2>>,
-    /// `[N, E]`.
-    pub target: Tensor<2>,
+    /// `[N, E]`; `None` for a policy without the target branch.
+    pub target: Option<Tensor<2>>,
     /// `[N, 6]` previous action probabilities.
     pub prev_action: Tensor<2>,
     /// `[N, 1]`: 0 where an episode starts at this frame (the hidden state is zeroed
@@ -325,7 +338,12 @@ impl Policy {
             hint_w.push(w);
             hint_b.push(b);
         }
-        let (glove_w, glove_b) = xavier(&mut rng, cfg.embed_dim, cfg.target_channels, 1.0, device);
+        let (glove_w, glove_b) = if cfg.has_target() {
+            let (w, b) = xavier(&mut rng, cfg.embed_dim, cfg.target_channels, 1.0, device);
+            (Some(w), Some(b))
+        } else {
+            (None, None)
+        };
         let (action_w, action_b) = xavier(&mut rng, NUM_ACTIONS, cfg.action_channels, 1.0, device);
         let (point_w, point_b) = xavier(&mut rng, cfg.fusion_in(), cfg.fused_channels, 1.0, device);
         let hd = cfg.hidden;
@@ -384,7 +402,7 @@ impl Policy {
     pub fn forward(&self, x: PolicyInput, h0: Tensor<2>, c0: Tensor<2>) -> PolicyOutput {
         let cfg = &self.config;
         let [b, hd] = h0.dims();
-        let n = x.target.dims()[0];
+        let n = x.prev_action.dims()[0];
         let t_len = n / b;
         assert_eq!(t_len * b, n, "frames are not a multiple of the batch");
         let p = cfg.positions();
@@ -413,14 +431,19 @@ impl Policy {
         }
         // Target and previous-action branches: constant over H x W, so their part of the
         // fusion conv is computed per frame and broadcast.
-        let tv = relu(x.target.matmul(self.glove_w.val()) + self.glove_b.val().unsqueeze_dim(0));
         let av =
             relu(x.prev_action.matmul(self.action_w.val()) + self.action_b.val().unsqueeze_dim(0));
         let r_t = ic * (1 + kh);
         let r_a = r_t + cfg.target_channels;
-        let ctx = tv.matmul(pw.clone().slice([r_t..r_a, 0..fc]))
-            + av.matmul(pw.slice([r_a..r_a + cfg.action_channels, 0..fc]))
+        let mut ctx = av.matmul(pw.clone().slice([r_a..r_a + cfg.action_channels, 0..fc]))
             + self.point_b.val().unsqueeze_dim(0);
+        if let (Some(gw), Some(gb)) = (&self.glove_w, &self.glove_b) {
+            let target = x
+                .target
+                .expect("a policy with a target branch needs the target input");
+            let tv = relu(target.matmul(gw.val()) + gb.val().unsqueeze_dim(0));
+            ctx = ctx + tv.matmul(pw.slice([r_t..r_a, 0..fc]));
+        }
         let fused3: Tensor<3> = fused.reshape([n, p, fc]) + ctx.unsqueeze_dim::<3>(1);
         let mut fused = relu(fused3).reshape([n * p, fc]);
         if let Some(m) = &x.masks {
@@ -481,7 +504,9 @@ impl Policy {
             m.insert(k.to_string(), to_named(p.val()));
         };
         put2("conv1.weight", &self.conv1_w);
-        put2("glove.weight", &self.glove_w);
+        if let Some(w) = &self.glove_w {
+            put2("glove.weight", w);
+        }
         put2("action.weight", &self.action_w);
         put2("pointwise.weight", &self.point_w);
         put2("lstm.weight_ih", &self.w_ih);
@@ -495,7 +520,9 @@ impl Policy {
             m.insert(k.to_string(), to_named(p.val()));
         };
         put1("conv1.bias", &self.conv1_b);
-        put1("glove.bias", &self.glove_b);
+        if let Some(b) = &self.glove_b {
+            put1("glove.bias", b);
+        }
         put1("action.bias", &self.action_b);
         put1("pointwise.bias", &self.point_b);
         put1("lstm.bias", &self.lstm_b);
@@ -543,8 +570,14 @@ impl Policy {
             conv1_b: w1("conv1.bias", ic)?,
             hint_w,
             hint_b,
-            glove_w: w2("glove.weight", [cfg.embed_dim, cfg.target_channels])?,
-            glove_b: w1("glove.bias", cfg.target_channels)?,
+            glove_w: cfg
+                .has_target()
+                .then(|| w2("glove.weight", [cfg.embed_dim, cfg.target_channels]))
+                .transpose()?,
+            glove_b: cfg
+                .has_target()
+                .then(|| w1("glove.bias", cfg.target_channels))
+                .transpose()?,
             action_w: w2("action.weight", [NUM_ACTIONS, cfg.action_channels])?,
             action_b: w1("action.bias", cfg.action_channels)?,
             point_w: w2("pointwise.weight", [cfg.fusion_in(), cfg.fused_channels])?,
@@ -614,7 +647,11 @@ mod tests {
             hints: (0..cfg.num_hints())
                 .map(|k| tensor2(vec![0.1 * k as f32; n * p * c], [n * p, c], dev))
                 .collect(),
-            target: tensor2(vec![0.5; n * cfg.embed_dim], [n, cfg.embed_dim], dev),
+            target: Some(tensor2(
+                vec![0.5; n * cfg.embed_dim],
+                [n, cfg.embed_dim],
+                dev,
+            )),
             prev_action: tensor2(vec![1.0 / 6.0; n * 6], [n, 6], dev),
             keep: None,
             masks: None,
@@ -639,7 +676,10 @@ mod tests {
             let x = PolicyInput {
                 features: inp.features.clone().slice([s * rows..(s + 1) * rows, 0..4]),
                 hints: vec![],
-                target: inp.target.clone().slice([s * b..(s + 1) * b, 0..3]),
+                target: inp
+                    .target
+                    .clone()
+                    .map(|t| t.slice([s * b..(s + 1) * b, 0..3])),
                 prev_action: inp.prev_action.clone().slice([s * b..(s + 1) * b, 0..6]),
                 keep: None,
                 masks: None,
@@ -672,6 +712,35 @@ mod tests {
             assert_eq!(o.logits.dims(), [2, 6]);
             assert_eq!(o.values.dims(), [2]);
         }
+    }
+
+    #[test]
+    fn explorer_has_no_target_branch_and_round_trips() {
+        let dev = Device::flex();
+        let cfg = PolicyConfig {
+            embed_dim: 0,
+            target_channels: 0,
+            ..small()
+        };
+        let pol = Policy::init(&cfg, 3, &dev);
+        let named = pol.named_tensors();
+        assert!(
+            !named.keys().any(|k| k.starts_with("glove")),
+            "{:?}",
+            named.keys()
+        );
+        let mut x = input(&cfg, 2, &dev);
+        x.target = None;
+        let o = pol.forward(x, Tensor::zeros([2, 8], &dev), Tensor::zeros([2, 8], &dev));
+        assert_eq!(o.logits.dims(), [2, 6]);
+        let wm = WeightMap {
+            path: "test".into(),
+            tensors: named.into_iter().collect(),
+            metadata: Default::default(),
+            hash: 0,
+        };
+        let back = Policy::from_weights(&wm, &cfg, &dev).unwrap();
+        assert_eq!(back.named_tensors(), pol.named_tensors());
     }
 
     #[test]

@@ -4,6 +4,8 @@
 //! bird's-eye maps of a room (reachable positions, furniture, labelled objects, a path),
 //! in the style of the paper's Fig. 4. PNG files are written atomically.
 
+pub mod plot;
+
 use std::path::Path;
 
 use image::{Rgb, RgbImage};

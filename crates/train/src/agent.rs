@@ -1,0 +1,269 @@
+//! Trained policies as agents: [`PolicyAgent`] plays navigation episodes (the baseline,
+//! a [`navmem_agent::Agent`]) or explorations (the explorer, a
+//! [`navmem_agent::Explorer`]) from cached features, one batch-1 forward per step with
+//! the LSTM state carried across steps. Actions are sampled from the policy's softmax as
+//! SAVN evaluates, or taken greedily (argmax) on request.
+
+use std::collections::HashMap;
+use std::sync::Arc;
+
+use burn::tensor::activation::softmax;
+use burn::tensor::{Device, Tensor};
+use navmem_agent::{Agent, EpisodeContext, Explorer, Observation};
+use navmem_data::embeddings::TargetEmbeddings;
+use navmem_sim::{Action, NavScene, StateId};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::env::EnvScene;
+use crate::policy::{tensor2, Policy, PolicyInput, NUM_ACTIONS};
+
+/// Scenes with their cached features, found by scene name.
+#[derive(Clone)]
+pub struct SceneBank {
+    pub scenes: Arc<Vec<EnvScene>>,
+    index: HashMap<String, usize>,
+}
+
+impl SceneBank {
+    pub fn new(scenes: Arc<Vec<EnvScene>>) -> Self {
+        let index = scenes
+            .iter()
+            .enumerate()
+            .map(|(i, s)| (s.scene.name.clone(), i))
+            .collect();
+        SceneBank { scenes, index }
+    }
+    pub fn get(&self, name: &str) -> Option<&EnvScene> {
+        self.index.get(name).map(|&i| &self.scenes[i])
+    }
+    /// The scenes as the evaluators take them.
+    pub fn nav_scenes(&self) -> std::collections::BTreeMap<String, NavScene> {
+        self.scenes
+            .iter()
+            .map(|s| (s.scene.name.clone(), s.scene.clone()))
+            .collect()
+    }
+}
+
+/// How a policy picks its action from the softmax.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ActionChoice {
+    /// Sample (SAVN's evaluation).
+    Sample,
+    /// Argmax.
+    Greedy,
+}
+
+/// A trained policy driving an agent or an explorer.
+pub struct PolicyAgent {
+    name: String,
+    policy: Policy,
+    bank: SceneBank,
+    embeddings: Option<TargetEmbeddings>,
+    choice: ActionChoice,
+    device: Device,
+    rng: ChaCha8Rng,
+    scene: Option<usize>,
+    target: Vec<f32>,
+    prev: [f32; NUM_ACTIONS],
+    h: Tensor<2>,
+    c: Tensor<2>,
+    feats: Vec<f32>,
+}
+
+impl Clone for PolicyAgent {
+    fn clone(&self) -> Self {
+        PolicyAgent::new(
+            &self.name,
+            self.policy.clone(),
+            self.bank.clone(),
+            self.embeddings.clone(),
+            self.choice,
+        )
+    }
+}
+
+impl PolicyAgent {
+    /// `policy` should be an inference copy (`Policy::valid()` or loaded on a plain
+    /// device). Navigation needs `embeddings`; the explorer has no target.
+    pub fn new(
+        name: &str,
+        policy: Policy,
+        bank: SceneBank,
+        embeddings: Option<TargetEmbeddings>,
+        choice: ActionChoice,
+    ) -> Self {
+        let device = Device::flex();
+        let hd = policy.config.hidden;
+        PolicyAgent {
+            name: name.to_string(),
+            policy,
+            bank,
+            embeddings,
+            choice,
+            rng: ChaCha8Rng::seed_from_u64(0),
+            scene: None,
+            target: Vec::new(),
+            prev: [0.0; NUM_ACTIONS],
+            h: Tensor::zeros([1, hd], &device),
+            c: Tensor::zeros([1, hd], &device),
+            feats: Vec::new(),
+            device,
+        }
+    }
+
+    fn reset(&mut self, scene: &NavScene, seed: u64) {
+        self.scene = self.bank.index.get(&scene.name).copied();
+        assert!(
+            self.scene.is_some(),
+            "{}: no cached features for scene {} (load its features first)",
+            self.name,
+            scene.name
+        );
+        self.rng = ChaCha8Rng::seed_from_u64(seed);
+        self.prev = [0.0; NUM_ACTIONS];
+        let hd = self.policy.config.hidden;
+        self.h = Tensor::zeros([1, hd], &self.device);
+        self.c = Tensor::zeros([1, hd], &self.device);
+    }
+
+    /// One forward step from state `s`: the action probabilities.
+    pub fn probabilities(&mut self, s: StateId) -> Vec<f32> {
+        let cfg = &self.policy.config;
+        let es = &self.bank.scenes[self.scene.expect("begin() was called")];
+        self.feats.clear();
+        es.features_hwc(s, &mut self.feats);
+        let dev = &self.device;
+        let input = PolicyInput {
+            features: tensor2(self.feats.clone(), [cfg.positions(), cfg.channels()], dev),
+            hints: vec![],
+            target: cfg
+                .has_target()
+                .then(|| tensor2(self.target.clone(), [1, cfg.embed_dim], dev)),
+            prev_action: tensor2(self.prev.to_vec(), [1, NUM_ACTIONS], dev),
+            keep: None,
+            masks: None,
+        };
+        let out = self.policy.forward(input, self.h.clone(), self.c.clone());
+        self.h = out.h;
+        self.c = out.c;
+        let probs: Vec<f32> = softmax(out.logits, 1)
+            .into_data()
+            .try_to_vec::<f32>()
+            .expect("f32");
+        self.prev.copy_from_slice(&probs);
+        probs
+    }
+
+    fn choose(&mut self, probs: &[f32]) -> Action {
+        let i = match self.choice {
+            ActionChoice::Greedy => probs
+                .iter()
+                .enumerate()
+                .max_by(|a, b| a.1.total_cmp(b.1))
+                .map(|(i, _)| i)
+                .unwrap_or(0),
+            ActionChoice::Sample => {
+                let u: f32 = self.rng.random();
+                let mut acc = 0.0;
+                let mut pick = probs.len() - 1;
+                for (i, p) in probs.iter().enumerate() {
+                    acc += p;
+                    if u < acc {
+                        pick = i;
+                        break;
+                    }
+                }
+                pick
+            }
+        };
+        Action::from_index(i).expect("six actions")
+    }
+}
+
+impl Agent for PolicyAgent {
+    fn name(&self) -> &str {
+        &self.name
+    }
+    fn begin(&mut self, ctx: &EpisodeContext) {
+        self.reset(ctx.scene, ctx.seed);
+        let emb = self
+            .embeddings
+            .as_ref()
+            .expect("a navigation policy needs target embeddings");
+        self.target = emb
+            .get(ctx.target)
+            .unwrap_or_else(|e| panic!("{}: {e}", self.name))
+            .to_vec();
+    }
+    fn act(&mut self, obs: &Observation) -> Action {
+        let p = self.probabilities(obs.state);
+        self.choose(&p)
+    }
+}
+
+impl Explorer for PolicyAgent {
+    fn name(&self) -> &str {
+        &self.name
+    }
+    fn begin(&mut self, scene: &NavScene, _start: StateId, seed: u64) {
+        self.reset(scene, seed);
+        self.target.clear();
+    }
+    fn act(&mut self, _scene: &NavScene, state: StateId, _step: usize, _ok: bool) -> Action {
+        let p = self.probabilities(state);
+        self.choose(&p)
+    }
+}
+
+/// Navigation figures of a policy on fixed episodes (validation and evaluation):
+/// the per-episode outcomes, played in parallel, deterministic for a seed.
+pub fn evaluate_policy(
+    name: &str,
+    policy: &Policy,
+    bank: &SceneBank,
+    embeddings: &TargetEmbeddings,
+    episodes: &[navmem_sim::Episode],
+    choice: ActionChoice,
+    seed: u64,
+) -> Result<Vec<navmem_eval::EpisodeOutcome>, String> {
+    let scenes = bank.nav_scenes();
+    let proto = PolicyAgent::new(
+        name,
+        policy.clone(),
+        bank.clone(),
+        Some(embeddings.clone()),
+        choice,
+    );
+    let proto = std::sync::Mutex::new(proto);
+    let make = || proto.lock().expect("agent prototype").clone();
+    Ok(navmem_eval::evaluate(&scenes, episodes, make, seed)?
+        .into_iter()
+        .map(|(o, _)| o)
+        .collect())
+}
+
+/// Exploration figures of an explorer policy: `per_scene` seeded runs of `steps` steps in
+/// every scene of the bank.
+pub fn evaluate_explorer(
+    name: &str,
+    policy: &Policy,
+    bank: &SceneBank,
+    per_scene: usize,
+    steps: usize,
+    choice: ActionChoice,
+    seed: u64,
+) -> navmem_eval::ExploreReport {
+    let scenes = bank.nav_scenes();
+    let proto = std::sync::Mutex::new(PolicyAgent::new(
+        name,
+        policy.clone(),
+        bank.clone(),
+        None,
+        choice,
+    ));
+    let make = || proto.lock().expect("agent prototype").clone();
+    let recs = navmem_eval::evaluate_exploration(&scenes, per_scene, steps, make, seed);
+    navmem_eval::ExploreReport::new(&recs)
+}

@@ -1,0 +1,287 @@
+//! A training run on disk, shared by every policy trainer (baseline, explorer, memory):
+//!
+//! ```text
+//! OUT/config.toml         the A2C configuration of the run
+//! OUT/metrics.jsonl       one row per log interval ("train") and per validation ("val")
+//! OUT/last.safetensors    the latest checkpoint (every `checkpoint_every_frames`)
+//! OUT/best.safetensors    the checkpoint with the best validation score so far
+//! OUT/learning_curve.png  training and validation curves, redrawn at each validation
+//! ```
+//!
+//! At every checkpoint interval the run validates, keeps `best` when the score improved,
+//! then writes `last` (all atomically). `resume` starts from `last`, drops the metrics
+//! rows written after it (they belong to frames that will be replayed) and goes on; a
+//! kill loses at most one checkpoint interval. Adam's moments are not saved: they restart
+//! on resume (a short warm-up; the weights and counters are exact).
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+use serde_json::{json, Value};
+
+use crate::a2c::{A2cTrainer, UpdateStats};
+use crate::checkpoint::Checkpoint;
+use crate::env::TrainEnv;
+use crate::policy::Policy;
+use crate::TrainError;
+
+pub const METRICS_FILE: &str = "metrics.jsonl";
+pub const LAST: &str = "last.safetensors";
+pub const BEST: &str = "best.safetensors";
+pub const CURVE: &str = "learning_curve.png";
+pub const CONFIG: &str = "config.toml";
+
+/// What a validation pass found: `score` (higher is better) picks the best checkpoint;
+/// `figures` go to the metrics log as they are.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Validation {
+    pub score: f64,
+    pub figures: Value,
+}
+
+/// How a run logs.
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    pub out: PathBuf,
+    /// Name in the progress bar and on the curve ("baseline", "explorer").
+    pub label: String,
+    /// A metrics row every this many updates.
+    pub log_every_updates: u64,
+    /// Name and unit of the score (for the curve), e.g. "val success %".
+    pub score_name: String,
+    /// Training figure to plot beside the score: "success" or "found".
+    pub train_figure: &'static str,
+    pub progress: bool,
+}
+
+/// The run's outcome.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunSummary {
+    pub frames: u64,
+    pub updates: u64,
+    pub seconds: f64,
+    pub frames_per_second: f64,
+    pub best_score: Option<f64>,
+    pub last_validation: Option<Validation>,
+}
+
+/// Metrics rows of `out` (empty when none).
+pub fn read_metrics(out: &Path) -> Result<Vec<Value>, TrainError> {
+    let path = out.join(METRICS_FILE);
+    if !path.exists() {
+        return Ok(Vec::new());
+    }
+    let text = std::fs::read_to_string(&path).map_err(|e| TrainError::Io(path.clone(), e))?;
+    let mut rows = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        if line.trim().is_empty() {
+            continue;
+        }
+        match serde_json::from_str::<Value>(line) {
+            Ok(v) => rows.push(v),
+            // A kill can cut the last line short; anything else is corruption.
+            Err(_) if i + 1 == text.lines().count() => break,
+            Err(e) => {
+                return Err(TrainError::Data(format!(
+                    "{}: line {}: {e}",
+                    path.display(),
+                    i + 1
+                )))
+            }
+        }
+    }
+    Ok(rows)
+}
+
+fn append(out: &Path, row: &Value) -> Result<(), TrainError> {
+    let path = out.join(METRICS_FILE);
+    let mut f = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&path)
+        .map_err(|e| TrainError::Io(path.clone(), e))?;
+    writeln!(f, "{row}").map_err(|e| TrainError::Io(path.clone(), e))
+}
+
+/// Keep only the rows up to `frames` (resume), rewriting the log atomically.
+fn truncate_metrics(out: &Path, frames: u64) -> Result<(), TrainError> {
+    let rows = read_metrics(out)?;
+    let kept: String = rows
+        .iter()
+        .filter(|r| r["frames"].as_u64().unwrap_or(0) <= frames)
+        .map(|r| format!("{r}\n"))
+        .collect();
+    navmem_nn::weights::write_atomic(&out.join(METRICS_FILE), kept.as_bytes())?;
+    Ok(())
+}
+
+/// Draw the learning curve of a metrics log.
+pub fn plot_metrics(rows: &[Value], opts: &RunOptions) -> Result<(), TrainError> {
+    use navmem_viz::plot::{moving_average, save_charts, Chart, Series, PALETTE};
+    let pick = |kind: &str, key: &str| -> Vec<(f64, f64)> {
+        rows.iter()
+            .filter(|r| r["kind"] == kind)
+            .filter_map(|r| Some((r["frames"].as_f64()?, r[key].as_f64()?)))
+            .collect()
+    };
+    let tf = opts.train_figure;
+    let train = moving_average(&pick("train", tf), 10);
+    let val = pick("val", "score");
+    let reward = moving_average(&pick("train", "reward"), 10);
+    let charts = vec![
+        Chart {
+            title: format!("{}: {}", opts.label, opts.score_name),
+            x_label: "frames".into(),
+            series: vec![
+                Series {
+                    label: format!("train {tf} % (moving avg)"),
+                    color: PALETTE[0],
+                    points: train.iter().map(|&(x, y)| (x, 100.0 * y)).collect(),
+                    dots: false,
+                },
+                Series {
+                    label: opts.score_name.clone(),
+                    color: PALETTE[1],
+                    points: val,
+                    dots: true,
+                },
+            ],
+            y_range: None,
+        },
+        Chart {
+            title: format!("{}: training episode return", opts.label),
+            x_label: "frames".into(),
+            series: vec![Series {
+                label: "return (moving avg)".into(),
+                color: PALETTE[2],
+                points: reward,
+                dots: false,
+            }],
+            y_range: None,
+        },
+    ];
+    save_charts(&charts, &opts.out.join(CURVE)).map_err(TrainError::Data)
+}
+
+/// Whether `out` holds a run to resume.
+pub fn can_resume(out: &Path) -> bool {
+    out.join(LAST).exists()
+}
+
+/// The checkpoint to resume from, with the metrics log cut back to it.
+pub fn prepare_resume(out: &Path) -> Result<Checkpoint, TrainError> {
+    let ck = Checkpoint::load(&out.join(LAST))?;
+    truncate_metrics(out, ck.state.frames)?;
+    Ok(ck)
+}
+
+/// Train until the config's frame budget, validating and checkpointing on the way.
+pub fn run<E: TrainEnv>(
+    trainer: &mut A2cTrainer<E>,
+    opts: &RunOptions,
+    validate: &mut dyn FnMut(&Policy) -> Result<Validation, TrainError>,
+) -> Result<RunSummary, TrainError> {
+    let out = &opts.out;
+    std::fs::create_dir_all(out).map_err(|e| TrainError::Io(out.clone(), e))?;
+    navmem_nn::weights::write_atomic(&out.join(CONFIG), trainer.cfg.to_toml().as_bytes())?;
+    let total = trainer.cfg.total_frames;
+    let every = trainer.cfg.checkpoint_every_frames.max(1);
+    let bar = if opts.progress {
+        indicatif::ProgressBar::new(total)
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{prefix} [{elapsed_precise}] {wide_bar} {pos}/{len} frames ({per_sec}, eta {eta}) {msg}",
+        )
+        .expect("template")
+        .progress_chars("=> "),
+    );
+    bar.set_prefix(opts.label.clone());
+    bar.set_position(trainer.state.frames);
+
+    let t0 = Instant::now();
+    let f0 = trainer.state.frames;
+    let mut window: Vec<UpdateStats> = Vec::new();
+    let mut t_window = Instant::now();
+    let mut next_ck = (trainer.state.frames / every + 1) * every;
+    let mut last_val = None;
+    while trainer.state.frames < total {
+        let st = trainer.update()?;
+        window.push(st);
+        bar.set_position(trainer.state.frames);
+        if window.len() as u64 >= opts.log_every_updates.max(1) {
+            let eps: u64 = window.iter().map(|s| s.episodes).sum();
+            let n = eps.max(1) as f64;
+            let frames_w = (window.len() * trainer.cfg.unroll * trainer.cfg.num_envs) as f64;
+            let last = window.last().expect("non-empty");
+            let row = json!({
+                "kind": "train",
+                "frames": trainer.state.frames,
+                "updates": trainer.state.updates,
+                "seconds": t0.elapsed().as_secs_f64(),
+                "fps": frames_w / t_window.elapsed().as_secs_f64(),
+                "episodes": eps,
+                "success": window.iter().map(|s| s.successes).sum::<u64>() as f64 / n,
+                "found": window.iter().map(|s| s.found_sum).sum::<f64>() / n,
+                "reward": window.iter().map(|s| s.reward_sum).sum::<f64>() / n,
+                "loss": last.loss.total,
+                "policy_loss": last.loss.policy,
+                "value_loss": last.loss.value,
+                "entropy": last.loss.entropy,
+                "grad_norm": last.grad_norm,
+            });
+            bar.set_message(format!(
+                "{} {:.1}% return {:+.2} H {:.2}",
+                opts.train_figure,
+                100.0 * row[opts.train_figure].as_f64().unwrap_or(0.0),
+                row["reward"].as_f64().unwrap_or(0.0),
+                last.loss.entropy
+            ));
+            append(out, &row)?;
+            window.clear();
+            t_window = Instant::now();
+        }
+        if trainer.state.frames >= next_ck || trainer.state.frames >= total {
+            next_ck = (trainer.state.frames / every + 1) * every;
+            let ck = trainer.checkpoint()?;
+            let v = validate(&trainer.actor())?;
+            let better = trainer.state.best_val_success.is_none_or(|b| v.score > b);
+            if better {
+                trainer.state.best_val_success = Some(v.score);
+                let mut best = ck.clone();
+                best.state.best_val_success = Some(v.score);
+                best.save(&out.join(BEST))?;
+            }
+            append(
+                out,
+                &json!({"kind": "val", "frames": trainer.state.frames, "score": v.score,
+                        "best": better, "figures": v.figures}),
+            )?;
+            trainer.checkpoint()?.save(&out.join(LAST))?;
+            plot_metrics(&read_metrics(out)?, opts)?;
+            bar.println(format!(
+                "{} frames {}: {} {:.2}{}",
+                opts.label,
+                trainer.state.frames,
+                opts.score_name,
+                v.score,
+                if better { " (best)" } else { "" }
+            ));
+            last_val = Some(v);
+        }
+    }
+    bar.finish_and_clear();
+    let secs = t0.elapsed().as_secs_f64();
+    Ok(RunSummary {
+        frames: trainer.state.frames,
+        updates: trainer.state.updates,
+        seconds: secs,
+        frames_per_second: (trainer.state.frames - f0) as f64 / secs.max(1e-9),
+        best_score: trainer.state.best_val_success,
+        last_validation: last_val,
+    })
+}
