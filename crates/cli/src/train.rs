@@ -80,6 +80,22 @@ pub enum TrainWhat {
         #[arg(long, default_value_t = 200)]
         val_episodes: usize,
     },
+    /// Train S_f, the place-similarity network (siamese; self-supervised from random walks
+    /// in the training rooms: < 2 steps apart along the walk = same place), and report
+    /// precision / recall / ROC-AUC and place retrieval on the val rooms.
+    Similarity {
+        #[command(flatten)]
+        sim: SimilarityArgs,
+        /// Label pairs by the simulator's true shortest-path distance instead of the walk.
+        #[arg(long)]
+        true_distance: bool,
+    },
+    /// Train S_o, the object-to-image network (is an object of the target word visible in
+    /// this state?), on the visible-object maps of the training rooms; AUC on val.
+    ObjectSimilarity {
+        #[command(flatten)]
+        sim: SimilarityArgs,
+    },
     /// Train the exploration policy (the baseline network without the target branch,
     /// reward Eq. 1, 200-step runs) on the training rooms, validating on the val rooms.
     Explorer {
@@ -89,6 +105,97 @@ pub enum TrainWhat {
         #[arg(long, default_value_t = 2)]
         val_runs: usize,
     },
+}
+
+/// Options of the S_f / S_o trainers.
+#[derive(Args, Debug, Clone)]
+pub struct SimilarityArgs {
+    #[arg(long, default_value_t = navmem_nn::similarity::SimilarityConfig::default().steps)]
+    pub steps: usize,
+    #[arg(long, default_value_t = navmem_nn::similarity::SimilarityConfig::default().lr)]
+    pub lr: f64,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Weights file (default: the shipped weights/sf.safetensors or weights/so.safetensors).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    #[arg(long)]
+    pub cache: Option<PathBuf>,
+    #[arg(long)]
+    pub json: bool,
+}
+
+impl SimilarityArgs {
+    fn config(&self) -> navmem_nn::similarity::SimilarityConfig {
+        navmem_nn::similarity::SimilarityConfig {
+            steps: self.steps,
+            lr: self.lr,
+            seed: self.seed,
+            progress: !self.json,
+            ..Default::default()
+        }
+    }
+    fn banks(&self) -> Result<(SceneBank, SceneBank)> {
+        let load = |sp| -> Result<SceneBank> {
+            Ok(SceneBank::new(Arc::new(env_scenes(
+                &split_ids(sp),
+                self.cache.as_deref(),
+                !self.json,
+            )?)))
+        };
+        Ok((load(Split::Train)?, load(Split::Val)?))
+    }
+}
+
+fn train_similarity(a: SimilarityArgs, true_distance: bool) -> Result<()> {
+    use navmem_nn::similarity::{train_place, LabelRule};
+    let mut cfg = a.config();
+    if true_distance {
+        cfg.rule = LabelRule::TrueDistance;
+    }
+    let out = a.out.clone().unwrap_or_else(|| shipped_checkpoint("sf"));
+    let (train, val) = a.banks()?;
+    let r = train_place(&train, &val, &cfg, &out)?;
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+    } else {
+        println!(
+            "S_f ({} parameters, {:?} labels, {} training pairs, {:.0} s) on the val rooms, {} pairs: ROC-AUC {:.3}, precision {:.3}, recall {:.3} at 0.5; AUC against true distance < 2: {:.3}",
+            r.parameters, r.rule, r.train_pairs, r.seconds, r.val_pairs, r.auc, r.precision, r.recall, r.auc_true_distance
+        );
+        println!(
+            "place retrieval ({} queries): best-scoring other state within 1 step {:.1}%, within 2 {:.1}%; weights {}",
+            r.retrieval_queries,
+            100.0 * r.retrieval_within1,
+            100.0 * r.retrieval_within2,
+            r.weights_file
+        );
+    }
+    Ok(())
+}
+
+fn train_object_similarity(a: SimilarityArgs) -> Result<()> {
+    let cfg = a.config();
+    let out = a.out.clone().unwrap_or_else(|| shipped_checkpoint("so"));
+    let (train, val) = a.banks()?;
+    let emb = builtin_embeddings();
+    let words: std::collections::BTreeMap<String, Vec<f32>> = emb
+        .names()
+        .map(|n| (n.to_string(), emb.get(n).expect("listed").to_vec()))
+        .collect();
+    let r = navmem_nn::similarity::train_object(&train, &val, &words, &cfg, &out)?;
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+    } else {
+        println!(
+            "S_o ({} parameters, {:.0} s) on the val rooms, {} state x target pairs: ROC-AUC {:.3}, mean per-category AUC {:.3}; the top-scoring state sees the target in {:.1}% of (room, target) cases; weights {}",
+            r.parameters, r.seconds, r.val_pairs, r.auc, r.mean_category_auc, 100.0 * r.top1_sees_target, r.weights_file
+        );
+        for (k, v) in &r.per_category_auc {
+            println!("  {k}: AUC {v:.3}");
+        }
+    }
+    Ok(())
 }
 
 /// Where a policy's shipped checkpoint lives (`weights/<name>.safetensors`).
@@ -314,6 +421,8 @@ pub fn run(what: TrainWhat) -> Result<()> {
     match what {
         TrainWhat::Baseline { args, val_episodes } => train_baseline(args, val_episodes),
         TrainWhat::Explorer { args, val_runs } => train_explorer(args, val_runs),
+        TrainWhat::Similarity { sim, true_distance } => train_similarity(sim, true_distance),
+        TrainWhat::ObjectSimilarity { sim } => train_object_similarity(sim),
         TrainWhat::Encoder {
             images,
             epochs,

@@ -14,6 +14,7 @@ pub mod compact;
 pub mod encoder;
 pub mod metrics;
 pub mod resnet;
+pub mod similarity;
 pub mod train;
 pub mod weights;
 

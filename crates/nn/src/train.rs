@@ -314,7 +314,7 @@ fn scenes_of(split: Split, limit: Option<usize>) -> Vec<SceneId> {
     }
 }
 
-fn bar(show: bool, len: u64, msg: &str) -> ProgressBar {
+pub(crate) fn bar(show: bool, len: u64, msg: &str) -> ProgressBar {
     if !show {
         return ProgressBar::hidden();
     }

@@ -267,3 +267,21 @@ pub fn evaluate_explorer(
     let recs = navmem_eval::evaluate_exploration(&scenes, per_scene, steps, make, seed);
     navmem_eval::ExploreReport::new(&recs)
 }
+
+/// The bank as S_f / S_o training data: flattened channels-last feature maps.
+impl navmem_nn::similarity::FeatureSource for SceneBank {
+    fn dim(&self) -> usize {
+        self.scenes
+            .first()
+            .map_or(0, |s| s.features.header.shape.iter().product())
+    }
+    fn num_scenes(&self) -> usize {
+        self.scenes.len()
+    }
+    fn scene(&self, i: usize) -> &NavScene {
+        &self.scenes[i].scene
+    }
+    fn features(&self, i: usize, s: StateId, out: &mut Vec<f32>) {
+        self.scenes[i].features_hwc(s, out);
+    }
+}
