@@ -4,6 +4,7 @@ mod bench;
 mod dataset_cmd;
 mod explore_cmd;
 mod features_cmd;
+mod memory_cmd;
 mod train;
 mod world;
 
@@ -253,6 +254,32 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Map-memory diagnostics against the simulator's ground truth: per episode the
+    /// learned explorer explores, the S_f graph is built, S_o picks the target node and the
+    /// start is relocalised; reports shortcut precision, target-node and relocalisation
+    /// accuracy and how often the route hint points closer to the target.
+    EvalMemory {
+        #[arg(long, default_value = "test")]
+        split: Split,
+        /// Episodes (an even sample of the split's shipped episodes).
+        #[arg(long, default_value_t = 200)]
+        episodes: usize,
+        /// S_f score for a shortcut.
+        #[arg(long, default_value_t = navmem_memory::ShortcutRule::default().threshold)]
+        threshold: f32,
+        /// Minimum steps apart along the exploration for a shortcut.
+        #[arg(long, default_value_t = navmem_memory::ShortcutRule::default().min_gap)]
+        min_gap: usize,
+        #[arg(long, default_value_t = navmem_agent::EXPLORATION_STEPS)]
+        steps: usize,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Explorer checkpoint (default: weights/explorer.safetensors).
+        #[arg(long)]
+        checkpoint: Option<PathBuf>,
+        #[arg(long)]
+        json: bool,
+    },
     /// Benchmarks: `sim` (render frames/s per core, graph steps/s, scene builds) and `memory` (memory-graph cost against its size).
     Bench {
         #[arg(value_enum)]
@@ -462,6 +489,28 @@ fn run(cli: Cli) -> Result<()> {
             runs,
             steps,
             seed,
+            json,
+        ),
+        Command::EvalMemory {
+            split,
+            episodes,
+            threshold,
+            min_gap,
+            steps,
+            seed,
+            checkpoint,
+            json,
+        } => memory_cmd::run(
+            split,
+            episodes,
+            navmem_memory::ShortcutRule {
+                threshold,
+                min_gap,
+                ..Default::default()
+            },
+            steps,
+            seed,
+            checkpoint.as_deref(),
             json,
         ),
         Command::GenEpisodes { split, out } => cmd_gen_episodes(split, &out),

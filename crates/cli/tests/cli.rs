@@ -423,3 +423,25 @@ fn shipped_explorer_explores_with_a_map_and_states() {
     assert!(image::open(dir.join("birdview.png")).is_ok());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn memory_diagnostics_report_percentages() {
+    let dir = std::env::temp_dir().join(format!("navmem-evalmem-{}", std::process::id()));
+    let out = Command::new(env!("CARGO_BIN_EXE_navmem"))
+        .args(["eval-memory", "--episodes", "3", "--steps", "40", "--json"])
+        .env("NAVMEM_CACHE", dir.join("cache"))
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let d = &v["diagnostics"];
+    assert_eq!(d["episodes"], 3);
+    assert_eq!(d["mean_nodes"], 41.0, "start + one node per step");
+    for k in ["shortcut_precision", "target_node_accuracy", "reloc_top1_within1", "reloc_top3_within2", "hint_closer"] {
+        let p = d[k].as_f64().unwrap();
+        assert!((0.0..=100.0).contains(&p), "{k}: {p}");
+    }
+    // Top-3 relocalisation can only be as good as the best explored state allows.
+    assert!(d["reloc_top3_within1"].as_f64() <= d["reloc_possible_within1"].as_f64());
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -12,6 +12,7 @@ pub mod a2c;
 pub mod agent;
 pub mod checkpoint;
 pub mod env;
+pub mod memory_nav;
 pub mod policy;
 pub mod run;
 

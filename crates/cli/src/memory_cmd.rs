@@ -1,0 +1,100 @@
+//! `navmem eval-memory`: ground-truth diagnostics of the map memory on test episodes
+//! (shortcut precision, target-node accuracy, relocalisation, hint quality), with the
+//! shipped explorer, S_f and S_o.
+
+use std::path::Path;
+use std::sync::{Arc, Mutex};
+
+use anyhow::{Context, Result};
+use rayon::prelude::*;
+use serde_json::json;
+
+use navmem_memory::ShortcutRule;
+use navmem_nn::similarity::{ObjectNet, PlaceNet};
+use navmem_sim::Split;
+use navmem_train::memory_nav::{check_episode, MemoryCheck, MemoryDiagnostics, PlaceSimilarity};
+
+use crate::features_cmd::env_scenes;
+use crate::train::{builtin_embeddings, shipped_checkpoint};
+
+#[allow(clippy::too_many_arguments)]
+pub fn run(
+    split: Split,
+    episodes: usize,
+    rule: ShortcutRule,
+    steps: usize,
+    seed: u64,
+    explorer_ck: Option<&Path>,
+    json_out: bool,
+) -> Result<()> {
+    let set = crate::load_episodes(split, None)?;
+    let n = episodes.min(set.episodes.len()).max(1);
+    let eps: Vec<_> = (0..n)
+        .map(|i| set.episodes[i * set.episodes.len() / n].clone())
+        .collect();
+    let mut ids: Vec<navmem_sim::SceneId> = eps
+        .iter()
+        .map(|e| e.scene.parse().map_err(anyhow::Error::msg))
+        .collect::<Result<_>>()?;
+    ids.sort();
+    ids.dedup();
+    let bank = navmem_train::SceneBank::new(Arc::new(env_scenes(&ids, None, !json_out)?));
+    let explorer = crate::train::load_policy("explorer", explorer_ck)?;
+    let proto = Mutex::new(navmem_train::PolicyAgent::new(
+        "explorer",
+        explorer,
+        bank.clone(),
+        None,
+        navmem_train::ActionChoice::Sample,
+    ));
+    let dev = navmem_nn::Device::flex();
+    let sf_path = shipped_checkpoint("sf");
+    let so_path = shipped_checkpoint("so");
+    let sf = PlaceSimilarity::new(
+        PlaceNet::load(&sf_path, &dev).with_context(|| format!("S_f {}", sf_path.display()))?,
+    );
+    let so = ObjectNet::load(&so_path, &dev).with_context(|| format!("S_o {}", so_path.display()))?;
+    let emb = builtin_embeddings();
+    let bar = crate::world::progress_bar(eps.len() as u64, "explore + build + check", !json_out);
+    let checks: Vec<MemoryCheck> = eps
+        .par_iter()
+        .map_init(
+            || proto.lock().expect("explorer").clone(),
+            |ex, ep| {
+                let word = emb.get(&ep.target).map_err(|e| anyhow::anyhow!("{e}"))?;
+                let c = check_episode(ep, &bank, ex, &sf, &so, word, &rule, steps, seed)
+                    .map_err(anyhow::Error::msg)?;
+                bar.inc(1);
+                Ok(c)
+            },
+        )
+        .collect::<Result<_>>()?;
+    bar.finish_and_clear();
+    let d = MemoryDiagnostics::of(&checks);
+    if json_out {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&json!({"split": split.name(), "steps": steps, "seed": seed, "rule": rule, "diagnostics": d}))?
+        );
+        return Ok(());
+    }
+    println!(
+        "memory diagnostics on {} {split} episodes: learned explorer {steps} steps, S_f shortcuts (threshold {}, min gap {}, per node {:?}), S_o target node\n",
+        d.episodes, rule.threshold, rule.min_gap, rule.per_node
+    );
+    println!("| measure | value |\n|---|---|");
+    for (k, v) in [
+        ("nodes per graph", format!("{:.0}", d.mean_nodes)),
+        ("shortcuts per graph", format!("{:.1}", d.mean_shortcuts)),
+        ("shortcut precision (true distance < 2)", format!("{:.1}%", d.shortcut_precision)),
+        ("target seen during exploration", format!("{:.1}%", d.target_seen_in_exploration)),
+        ("target node (S_o) sees the target", format!("{:.1}%", d.target_node_accuracy)),
+        ("relocalisation top-1 within 1 / 2 steps", format!("{:.1}% / {:.1}%", d.reloc_top1_within1, d.reloc_top1_within2)),
+        ("relocalisation any of top-3 within 1 / 2 steps", format!("{:.1}% / {:.1}%", d.reloc_top3_within1, d.reloc_top3_within2)),
+        ("some explored state within 1 / 2 steps of the start (ceiling)", format!("{:.1}% / {:.1}%", d.reloc_possible_within1, d.reloc_possible_within2)),
+        ("top-1 hint's next node truly closer to the target", format!("{:.1}%", d.hint_closer)),
+    ] {
+        println!("| {k} | {v} |");
+    }
+    Ok(())
+}
