@@ -176,8 +176,8 @@ enum Command {
     Demo {
         #[arg(long, value_enum, default_value = "baseline")]
         agent: AgentKind,
-        /// Shipped test episode to play (13: a kitchen, Bowl, optimal length 10).
-        #[arg(long, default_value_t = 13)]
+        /// Shipped test episode to play (753: bathroom FloorPlan426, SoapBottle, optimal length 6).
+        #[arg(long, default_value_t = 753)]
         episode: usize,
         #[arg(long, default_value = "demo")]
         out: PathBuf,

@@ -53,7 +53,8 @@ pub fn run(
     let sf = PlaceSimilarity::new(
         PlaceNet::load(&sf_path, &dev).with_context(|| format!("S_f {}", sf_path.display()))?,
     );
-    let so = ObjectNet::load(&so_path, &dev).with_context(|| format!("S_o {}", so_path.display()))?;
+    let so =
+        ObjectNet::load(&so_path, &dev).with_context(|| format!("S_o {}", so_path.display()))?;
     let emb = builtin_embeddings();
     let bar = crate::world::progress_bar(eps.len() as u64, "explore + build + check", !json_out);
     let checks: Vec<MemoryCheck> = eps
@@ -74,7 +75,9 @@ pub fn run(
     if json_out {
         println!(
             "{}",
-            serde_json::to_string_pretty(&json!({"split": split.name(), "steps": steps, "seed": seed, "rule": rule, "diagnostics": d}))?
+            serde_json::to_string_pretty(
+                &json!({"split": split.name(), "steps": steps, "seed": seed, "rule": rule, "diagnostics": d})
+            )?
         );
         return Ok(());
     }
@@ -86,13 +89,43 @@ pub fn run(
     for (k, v) in [
         ("nodes per graph", format!("{:.0}", d.mean_nodes)),
         ("shortcuts per graph", format!("{:.1}", d.mean_shortcuts)),
-        ("shortcut precision (true distance < 2)", format!("{:.1}%", d.shortcut_precision)),
-        ("target seen during exploration", format!("{:.1}%", d.target_seen_in_exploration)),
-        ("target node (S_o) sees the target", format!("{:.1}%", d.target_node_accuracy)),
-        ("relocalisation top-1 within 1 / 2 steps", format!("{:.1}% / {:.1}%", d.reloc_top1_within1, d.reloc_top1_within2)),
-        ("relocalisation any of top-3 within 1 / 2 steps", format!("{:.1}% / {:.1}%", d.reloc_top3_within1, d.reloc_top3_within2)),
-        ("some explored state within 1 / 2 steps of the start (ceiling)", format!("{:.1}% / {:.1}%", d.reloc_possible_within1, d.reloc_possible_within2)),
-        ("top-1 hint's next node truly closer to the target", format!("{:.1}%", d.hint_closer)),
+        (
+            "shortcut precision (true distance < 2)",
+            format!("{:.1}%", d.shortcut_precision),
+        ),
+        (
+            "target seen during exploration",
+            format!("{:.1}%", d.target_seen_in_exploration),
+        ),
+        (
+            "target node (S_o) sees the target",
+            format!("{:.1}%", d.target_node_accuracy),
+        ),
+        (
+            "relocalisation top-1 within 1 / 2 steps",
+            format!(
+                "{:.1}% / {:.1}%",
+                d.reloc_top1_within1, d.reloc_top1_within2
+            ),
+        ),
+        (
+            "relocalisation any of top-3 within 1 / 2 steps",
+            format!(
+                "{:.1}% / {:.1}%",
+                d.reloc_top3_within1, d.reloc_top3_within2
+            ),
+        ),
+        (
+            "some explored state within 1 / 2 steps of the start (ceiling)",
+            format!(
+                "{:.1}% / {:.1}%",
+                d.reloc_possible_within1, d.reloc_possible_within2
+            ),
+        ),
+        (
+            "top-1 hint's next node truly closer to the target",
+            format!("{:.1}%", d.hint_closer),
+        ),
     ] {
         println!("| {k} | {v} |");
     }

@@ -309,7 +309,15 @@ fn finish(out: &Path, summary: &run::RunSummary, json_out: bool) -> Result<()> {
 }
 
 fn train_baseline(a: PolicyTrainArgs, val_episodes: usize) -> Result<()> {
-    let cfg = build_config(&a, A2cConfig::default())?;
+    // The measured budget and learning rate of the shipped checkpoint (README); the
+    // rest is SAVN's.
+    let base = A2cConfig {
+        total_frames: 1_200_000,
+        lr: 1e-3,
+        checkpoint_every_frames: 100_000,
+        ..Default::default()
+    };
+    let cfg = build_config(&a, base)?;
     let out = a
         .out
         .clone()
@@ -363,7 +371,9 @@ fn train_baseline(a: PolicyTrainArgs, val_episodes: usize) -> Result<()> {
 fn train_explorer(a: PolicyTrainArgs, val_runs: usize) -> Result<()> {
     let base = A2cConfig {
         step_limit: navmem_agent::EXPLORATION_STEPS,
-        total_frames: 2_000_000,
+        total_frames: 500_000,
+        lr: 1e-3,
+        checkpoint_every_frames: 50_000,
         policy: PolicyConfig::explorer(),
         ..Default::default()
     };

@@ -432,12 +432,22 @@ fn memory_diagnostics_report_percentages() {
         .env("NAVMEM_CACHE", dir.join("cache"))
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let d = &v["diagnostics"];
     assert_eq!(d["episodes"], 3);
     assert_eq!(d["mean_nodes"], 41.0, "start + one node per step");
-    for k in ["shortcut_precision", "target_node_accuracy", "reloc_top1_within1", "reloc_top3_within2", "hint_closer"] {
+    for k in [
+        "shortcut_precision",
+        "target_node_accuracy",
+        "reloc_top1_within1",
+        "reloc_top3_within2",
+        "hint_closer",
+    ] {
         let p = d[k].as_f64().unwrap();
         assert!((0.0..=100.0).contains(&p), "{k}: {p}");
     }

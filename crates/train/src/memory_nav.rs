@@ -190,7 +190,11 @@ pub fn check_episode(
         target_node_correct: dist_t[nodes[target] as usize] == 0,
         reloc_top1_distance: top1,
         reloc_top3_distance: top3,
-        nearest_node_distance: nodes.iter().map(|&s| from_start_to(s)).min().unwrap_or(u32::MAX),
+        nearest_node_distance: nodes
+            .iter()
+            .map(|&s| from_start_to(s))
+            .min()
+            .unwrap_or(u32::MAX),
         hint_closer: dist_t[nodes[hs[0].next] as usize] < dist_t[start as usize],
     })
 }
