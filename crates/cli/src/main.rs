@@ -238,7 +238,7 @@ enum Command {
             long,
             value_enum,
             value_delimiter = ',',
-            default_value = "random,frontier"
+            default_value = "explorer,random,frontier"
         )]
         agents: Vec<explore_cmd::ExplorerKind>,
         /// The learned explorer's checkpoint (default: weights/explorer.safetensors).

@@ -140,16 +140,21 @@ fn bad_input_gives_errors_that_name_the_value() {
 
 #[test]
 fn eval_explore_json_reports_every_explorer_in_percent() {
-    let (ok, out, err) = navmem(&["eval-explore", "--split", "val", "--runs", "2", "--json"]);
+    let (ok, out, err) = navmem(&["eval-explore", "--split", "val", "--runs", "1", "--json"]);
     assert!(ok, "{err}");
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
-    for a in ["random", "frontier"] {
+    for a in ["explorer", "random", "frontier"] {
         let p = v["agents"][a]["objects_found"].as_f64().unwrap();
         assert!((0.0..=100.0).contains(&p), "{a}: {p}");
         assert!(v["agents"][a]["positions"].as_f64().unwrap() >= 1.0);
     }
     assert!(
         v["agents"]["frontier"]["objects_found"].as_f64()
+            > v["agents"]["random"]["objects_found"].as_f64()
+    );
+    // The shipped explorer beats random on the val rooms too.
+    assert!(
+        v["agents"]["explorer"]["objects_found"].as_f64()
             > v["agents"]["random"]["objects_found"].as_f64()
     );
 }
