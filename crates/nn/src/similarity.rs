@@ -274,9 +274,9 @@ fn sample_pairs(
 
 /// Shortest-path steps between two states, the shorter direction.
 pub fn true_distance(scene: &NavScene, a: StateId, b: StateId) -> u32 {
-    let to_b = scene.graph.distances_to(&[b]);
-    let to_a = scene.graph.distances_to(&[a]);
-    to_b[a as usize].min(to_a[b as usize])
+    let from_a = scene.graph.distances_from(a);
+    let from_b = scene.graph.distances_from(b);
+    from_a[b as usize].min(from_b[a as usize])
 }
 
 /// Training settings of S_f and S_o.
@@ -293,6 +293,14 @@ pub struct SimilarityConfig {
     /// Validation pairs / queries.
     pub val_pairs: usize,
     pub progress: bool,
+}
+
+impl SimilarityConfig {
+    /// Cosine decay from `lr` over `steps`, floored at 2% of it.
+    fn cosine_lr(&self, step: usize) -> f64 {
+        let frac = step as f64 / self.steps as f64;
+        (self.lr * 0.5 * (1.0 + (std::f64::consts::PI * frac).cos())).max(self.lr * 0.02)
+    }
 }
 
 impl Default for SimilarityConfig {
@@ -382,9 +390,7 @@ pub fn train_place(
         let loss = bce(logits, Tensor::from_data(TensorData::new(y, [n]), &device));
         let grads = GradientsParams::from_grads(loss.backward(), &net);
         ema = 0.98 * ema + 0.02 * loss.into_scalar::<f32>() as f64;
-        let frac = step as f64 / cfg.steps as f64;
-        let lr = cfg.lr * 0.5 * (1.0 + (std::f64::consts::PI * frac).cos());
-        net = optim.step(lr.max(cfg.lr * 0.02), net, grads);
+        net = optim.step(cfg.cosine_lr(step), net, grads);
         bar.set_prefix(format!("bce {ema:.3}"));
         bar.inc(1);
     }
@@ -623,9 +629,7 @@ pub fn train_object(
         let loss = bce(logits, Tensor::from_data(TensorData::new(y, [n]), &device));
         let grads = GradientsParams::from_grads(loss.backward(), &net);
         ema = 0.98 * ema + 0.02 * loss.into_scalar::<f32>() as f64;
-        let frac = step as f64 / cfg.steps as f64;
-        let lr = cfg.lr * 0.5 * (1.0 + (std::f64::consts::PI * frac).cos());
-        net = optim.step(lr.max(cfg.lr * 0.02), net, grads);
+        net = optim.step(cfg.cosine_lr(step), net, grads);
         bar.set_prefix(format!("bce {ema:.3}"));
         bar.inc(1);
     }

@@ -9,7 +9,7 @@
 //! error, and nearest-neighbour place retrieval (is the most similar other state of the same
 //! room within 1 / 2 actions?) against raw-pixel and random-network baselines.
 
-use std::collections::{BTreeMap, HashMap, VecDeque};
+use std::collections::{BTreeMap, HashMap};
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -380,24 +380,6 @@ fn mean_auc(
     (per, if cnt > 0 { sum / cnt as f64 } else { f64::NAN }, cnt)
 }
 
-/// BFS distances (actions) from `s` to every state.
-fn distances_from(scene: &NavScene, s: StateId) -> Vec<u32> {
-    let mut dist = vec![u32::MAX; scene.graph.len()];
-    let mut q = VecDeque::new();
-    dist[s as usize] = 0;
-    q.push_back(s);
-    while let Some(u) = q.pop_front() {
-        let d = dist[u as usize] + 1;
-        for (_, v) in scene.graph.successors(u) {
-            if dist[v as usize] == u32::MAX {
-                dist[v as usize] = d;
-                q.push_back(v);
-            }
-        }
-    }
-    dist
-}
-
 /// 16x16 RGB thumbnails, mean-centred per image.
 fn thumbnails(rgb: &[u8], n: usize, size: usize) -> Vec<f32> {
     let t = 16;
@@ -648,7 +630,7 @@ pub fn train_encoder(cfg: &TrainConfig) -> Result<EncoderReport, NnError> {
             .par_iter()
             .map(|&q| {
                 // Either direction counts: the state one step behind sees nearly the same view.
-                let from = distances_from(scene, q);
+                let from = scene.graph.distances_from(q);
                 let to = scene.graph.distances_to(&[q]);
                 let dist: Vec<u32> = from.iter().zip(&to).map(|(a, b)| *a.min(b)).collect();
                 let qi = q as usize;

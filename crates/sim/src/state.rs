@@ -173,6 +173,25 @@ impl StateGraph {
         pred
     }
 
+    /// Number of actions from `s` to every state (BFS along the transitions);
+    /// `u32::MAX` where unreachable.
+    pub fn distances_from(&self, s: StateId) -> Vec<u32> {
+        let mut dist = vec![u32::MAX; self.len()];
+        let mut q = VecDeque::new();
+        dist[s as usize] = 0;
+        q.push_back(s);
+        while let Some(u) = q.pop_front() {
+            let d = dist[u as usize] + 1;
+            for (_, v) in self.successors(u) {
+                if dist[v as usize] == u32::MAX {
+                    dist[v as usize] = d;
+                    q.push_back(v);
+                }
+            }
+        }
+        dist
+    }
+
     /// Number of actions from every state to the nearest goal state (BFS on the reversed
     /// graph); `u32::MAX` where no goal can be reached.
     pub fn distances_to(&self, goals: &[StateId]) -> Vec<u32> {
@@ -274,6 +293,21 @@ mod tests {
             g.key(g.step(s, Action::MoveAhead).state).pos,
             GridPos::new(1, 1)
         );
+    }
+
+    #[test]
+    fn forward_distances_are_the_reverse_bfs_read_the_other_way() {
+        let g = corridor();
+        for s in 0..g.len() as StateId {
+            let from = g.distances_from(s);
+            for t in (0..g.len() as StateId).step_by(7) {
+                assert_eq!(
+                    from[t as usize],
+                    g.distances_to(&[t])[s as usize],
+                    "{s} -> {t}"
+                );
+            }
+        }
     }
 
     #[test]

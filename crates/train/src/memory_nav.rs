@@ -173,8 +173,12 @@ pub fn check_episode(
     es.features_hwc(start, &mut q);
     let qe = sf.embed(&q).pop().expect("one embedding");
     let hs = hints(&graph, &routes, sf, &qe, 3);
-    let to_start = sc.graph.distances_to(&[start]);
-    let from_start_to = |s: StateId| true_distance(sc, start, s).min(to_start[s as usize]);
+    // Steps between the start and any state, the shorter direction (two BFS per episode).
+    let (to_start, from_start) = (
+        sc.graph.distances_to(&[start]),
+        sc.graph.distances_from(start),
+    );
+    let from_start_to = |s: StateId| to_start[s as usize].min(from_start[s as usize]);
     let top1 = from_start_to(nodes[hs[0].candidate]);
     let top3 = hs
         .iter()
