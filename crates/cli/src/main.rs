@@ -1,7 +1,9 @@
 //! The `navmem` command: flags and wiring only; the work lives in the library crates.
 
+mod agents;
 mod bench;
 mod dataset_cmd;
+mod demo_cmd;
 mod explore_cmd;
 mod features_cmd;
 mod memory_cmd;
@@ -14,7 +16,7 @@ use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand, ValueEnum};
 use serde_json::json;
 
-use navmem_agent::{run_episode, EpisodeSpec, OracleAgent, RandomAgent};
+use navmem_agent::{run_episode, EpisodeSpec};
 use navmem_eval::{evaluate, EpisodeOutcome, Report};
 use navmem_sim::render::Outputs;
 use navmem_sim::{
@@ -41,6 +43,10 @@ pub(crate) enum AgentKind {
     Oracle,
     /// The trained no-memory baseline (SAVN's A3C LSTM; --checkpoint, default the shipped weights/baseline.safetensors).
     Baseline,
+    /// The paper's method: the explorer explores 200 steps, the map memory is built, the memory policy navigates with its hints (--checkpoint, default weights/memory.safetensors).
+    Memory,
+    /// The map memory with a classical SPTM-style planner instead of the policy: relocalise, follow the route, replay the exploration's actions.
+    Planner,
 }
 
 impl AgentKind {
@@ -49,6 +55,8 @@ impl AgentKind {
             AgentKind::Random => "random",
             AgentKind::Oracle => "oracle",
             AgentKind::Baseline => "baseline",
+            AgentKind::Memory => "memory",
+            AgentKind::Planner => "planner",
         }
     }
 }
@@ -143,6 +151,9 @@ enum Command {
         /// Load the scenes from a SAVN-format dataset folder (as `navmem export` writes) instead of the built-in rooms.
         #[arg(long)]
         dataset: Option<PathBuf>,
+        /// --agent memory / planner: skip the baseline and random rows of Table 1.
+        #[arg(long)]
+        alone: bool,
         #[arg(long)]
         json: bool,
     },
@@ -396,6 +407,7 @@ fn run(cli: Cli) -> Result<()> {
             checkpoint,
             greedy,
             dataset,
+            alone,
             json,
         } => cmd_eval(
             agent,
@@ -404,6 +416,7 @@ fn run(cli: Cli) -> Result<()> {
             seed..seed + seeds.max(1),
             LearnedOpts { checkpoint, greedy },
             dataset.as_deref(),
+            alone,
             json,
         ),
         Command::Export {
@@ -748,7 +761,7 @@ pub(crate) fn play(
     ep: &navmem_sim::Episode,
     agent: AgentKind,
     seed: u64,
-) -> Result<(navmem_agent::EpisodeRecord, ())> {
+) -> Result<(navmem_agent::EpisodeRecord, agents::AnyAgent)> {
     let start = nav.state_id(&ep.start).with_context(|| {
         format!(
             "episode {}: start {} is not a state of {}",
@@ -762,16 +775,15 @@ pub(crate) fn play(
         max_steps: ep.room_type.eval_step_limit(),
         seed,
     };
-    let rec = match agent {
-        AgentKind::Random => run_episode(&mut RandomAgent::default(), &spec),
-        AgentKind::Oracle => run_episode(&mut OracleAgent::default(), &spec),
-        AgentKind::Baseline => {
-            let id: SceneId = ep.scene.parse().map_err(anyhow::Error::msg)?;
-            let (mut a, _) = train::policy_agent("baseline", None, &[id], false, false)?;
-            run_episode(&mut a, &spec)
-        }
+    let bank = if agent.learned() {
+        let id: SceneId = ep.scene.parse().map_err(anyhow::Error::msg)?;
+        Some(agents::feature_bank(&[id], false)?)
+    } else {
+        None
     };
-    Ok((rec, ()))
+    let mut a = agents::make_agent(agent, bank.as_ref(), None, false)?;
+    let rec = run_episode(&mut a, &spec);
+    Ok((rec, a))
 }
 
 /// Options of the learned agents.
@@ -792,6 +804,7 @@ fn episode_scene_ids(eps: &[navmem_sim::Episode]) -> Result<Vec<SceneId>> {
     Ok(ids)
 }
 
+#[allow(clippy::too_many_arguments)]
 fn cmd_eval(
     agent: AgentKind,
     split: Split,
@@ -799,6 +812,7 @@ fn cmd_eval(
     seeds: std::ops::Range<u64>,
     learned: LearnedOpts,
     dataset: Option<&Path>,
+    alone: bool,
     json: bool,
 ) -> Result<()> {
     let set = load_episodes(split, episodes)?;
@@ -806,67 +820,104 @@ fn cmd_eval(
         Some(root) => world::dataset_scenes_for(root, &set.episodes, !json)?,
         None => World::builtin().nav_scenes_for(&set.episodes, !json)?,
     };
-    let bank = match agent {
-        AgentKind::Baseline => {
-            if dataset.is_some() {
-                bail!("--agent baseline reads the built-in feature cache; --dataset is not supported for learned agents yet");
-            }
-            Some(train::policy_agent(
-                "baseline",
-                learned.checkpoint.as_deref(),
-                &episode_scene_ids(&set.episodes)?,
-                learned.greedy,
-                !json,
-            )?)
-        }
-        _ => None,
-    };
-    let mut reports = Vec::new();
-    for seed in seeds.clone() {
-        let outcomes: Vec<EpisodeOutcome> = match agent {
-            AgentKind::Random => evaluate(&scenes, &set.episodes, RandomAgent::default, seed),
-            AgentKind::Oracle => evaluate(&scenes, &set.episodes, OracleAgent::default, seed),
-            AgentKind::Baseline => {
-                let (proto, _) = bank.as_ref().expect("loaded above");
-                let proto = std::sync::Mutex::new(proto.clone());
-                evaluate(
-                    &scenes,
-                    &set.episodes,
-                    || proto.lock().expect("agent").clone(),
-                    seed,
-                )
-            }
-        }
-        .map_err(anyhow::Error::msg)?
-        .into_iter()
-        .map(|(o, _)| o)
-        .collect();
-        reports.push(Report::new(agent.name(), &outcomes));
+    // The memory agents are judged against the baseline and random on the same episodes
+    // and seeds (the paper's Table 1).
+    let mut kinds = vec![agent];
+    if matches!(agent, AgentKind::Memory | AgentKind::Planner) && !alone {
+        kinds.extend([AgentKind::Baseline, AgentKind::Random]);
     }
-    let summary = navmem_eval::SeedSummary::new(seeds.clone().collect(), reports);
+    let bank = if kinds.iter().any(|k| k.learned()) {
+        if dataset.is_some() {
+            bail!("--agent {}: learned agents read the built-in feature cache; --dataset is not supported for them yet", agent.name());
+        }
+        Some(agents::feature_bank(
+            &episode_scene_ids(&set.episodes)?,
+            !json,
+        )?)
+    } else {
+        None
+    };
+    let mut summaries = Vec::new();
+    for (i, &kind) in kinds.iter().enumerate() {
+        // --checkpoint and --greedy apply to the named agent only.
+        let (ck, greedy) = if i == 0 {
+            (learned.checkpoint.as_deref(), learned.greedy)
+        } else {
+            (None, false)
+        };
+        let proto = std::sync::Mutex::new(agents::make_agent(kind, bank.as_ref(), ck, greedy)?);
+        let mut reports = Vec::new();
+        for seed in seeds.clone() {
+            let t0 = std::time::Instant::now();
+            let outcomes: Vec<EpisodeOutcome> = evaluate(
+                &scenes,
+                &set.episodes,
+                || proto.lock().expect("agent").clone(),
+                seed,
+            )
+            .map_err(anyhow::Error::msg)?
+            .into_iter()
+            .map(|(o, _)| o)
+            .collect();
+            if !json {
+                eprintln!(
+                    "{} seed {seed}: {} episodes in {:.0} s",
+                    kind.name(),
+                    outcomes.len(),
+                    t0.elapsed().as_secs_f64()
+                );
+            }
+            reports.push(Report::new(kind.name(), &outcomes));
+        }
+        summaries.push(navmem_eval::SeedSummary::new(
+            seeds.clone().collect(),
+            reports,
+        ));
+    }
     let mode = if learned.greedy { ", greedy" } else { "" };
     if json {
-        let mut v = serde_json::to_value(&summary.mean)?;
-        v["split"] = json!(split.name());
-        v["seed"] = json!(seeds.start);
-        v["seeds"] = json!(summary.seeds);
-        v["std"] = serde_json::to_value(&summary.std)?;
-        v["per_seed"] = serde_json::to_value(&summary.per_seed)?;
+        let per_agent = |summary: &navmem_eval::SeedSummary| -> Result<serde_json::Value> {
+            let mut v = serde_json::to_value(&summary.mean)?;
+            v["split"] = json!(split.name());
+            v["seed"] = json!(seeds.start);
+            v["seeds"] = json!(summary.seeds);
+            v["std"] = serde_json::to_value(&summary.std)?;
+            v["per_seed"] = serde_json::to_value(&summary.per_seed)?;
+            Ok(v)
+        };
+        let mut v = per_agent(&summaries[0])?;
+        if summaries.len() > 1 {
+            let mut others = serde_json::Map::new();
+            for s in &summaries[1..] {
+                others.insert(s.agent.clone(), per_agent(s)?);
+            }
+            v["compared"] = serde_json::Value::Object(others);
+        }
         print_json(&v);
-    } else if summary.seeds.len() == 1 {
+        return Ok(());
+    }
+    for summary in &summaries {
+        if summary.seeds.len() == 1 {
+            println!(
+                "agent {} on the {split} episodes (seed {}{mode}):\n",
+                summary.agent, seeds.start
+            );
+            print!("{}", summary.mean.table());
+        } else {
+            println!(
+                "agent {} on the {split} episodes, mean ± std over seeds {:?}{mode}:\n",
+                summary.agent, summary.seeds
+            );
+            print!("{}", summary.table());
+        }
+        println!();
+    }
+    if summaries.len() > 1 {
         println!(
-            "agent {} on the {split} episodes (seed {}{mode}):\n",
-            agent.name(),
-            seeds.start
+            "Table 1 ({split} episodes, {} seed(s)):\n\n{}",
+            seeds.end - seeds.start,
+            navmem_eval::table1(&summaries)
         );
-        print!("{}", summary.mean.table());
-    } else {
-        println!(
-            "agent {} on the {split} episodes, mean ± std over seeds {:?}{mode}:\n",
-            agent.name(),
-            summary.seeds
-        );
-        print!("{}", summary.table());
     }
     Ok(())
 }
@@ -926,7 +977,7 @@ fn cmd_demo(agent: AgentKind, episode: usize, out: &Path, json: bool) -> Result<
     let world = World::builtin();
     let layout = world.layout(scene);
     let nav = world.nav_scene(scene);
-    let (rec, _) = play(&nav, ep, agent, 0)?;
+    let (rec, played) = play(&nav, ep, agent, 0)?;
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     let route: Vec<StateKey> = rec.states.iter().map(|&s| nav.graph.key(s)).collect();
     let positions = nav.graph.positions().to_vec();
@@ -938,7 +989,7 @@ fn cmd_demo(agent: AgentKind, episode: usize, out: &Path, json: bool) -> Result<
             positions: &positions,
             path: &route,
             highlight: &hl,
-            title: Some(title),
+            title: Some(title.clone()),
         },
     );
     let map_file = out.join("birdview.png");
@@ -966,6 +1017,26 @@ fn cmd_demo(agent: AgentKind, episode: usize, out: &Path, json: bool) -> Result<
     .map_err(anyhow::Error::msg)?;
     let path_file = out.join("path.json");
     navmem_data::write_atomic(&path_file, serde_json::to_string_pretty(&route)?.as_bytes())?;
+    let mut pictures = vec![
+        map_file.display().to_string(),
+        views_file.display().to_string(),
+    ];
+    let mut memory = serde_json::Value::Null;
+    if let agents::AnyAgent::Memory(m) = &played {
+        let mp = demo_cmd::memory_pictures(
+            &layout,
+            &nav,
+            m,
+            &route,
+            &rec.actions,
+            &ep.target,
+            &title,
+            out,
+        )?;
+        pictures.extend(mp.files.iter().map(|f| f.display().to_string()));
+        memory = json!({"exploration_steps": navmem_agent::EXPLORATION_STEPS, "nodes": mp.nodes,
+                        "shortcuts": mp.shortcuts, "target_node_sees_target": mp.target_node_sees_target});
+    }
     let result = json!({
         "scene": scene.name(),
         "target": ep.target,
@@ -975,7 +1046,8 @@ fn cmd_demo(agent: AgentKind, episode: usize, out: &Path, json: bool) -> Result<
         "path_length": rec.path_length(),
         "optimal_length": ep.optimal_length,
         "actions": rec.actions.iter().map(|a| a.name()).collect::<Vec<_>>(),
-        "pictures": [map_file.display().to_string(), views_file.display().to_string()],
+        "memory": memory,
+        "pictures": pictures,
     });
     if json {
         print_json(&result);
@@ -998,10 +1070,26 @@ fn cmd_demo(agent: AgentKind, episode: usize, out: &Path, json: bool) -> Result<
                 .collect::<Vec<_>>()
                 .join(" ")
         );
+        if !memory.is_null() {
+            println!(
+                "memory: explored {} steps first (not counted in the path); graph of {} nodes, {} shortcuts; the S_o target node {} the {}",
+                memory["exploration_steps"], memory["nodes"], memory["shortcuts"],
+                if memory["target_node_sees_target"] == true { "sees" } else { "does not see" },
+                ep.target
+            );
+        }
         println!(
-            "pictures: {} (map with path), {} (first-person start | end)",
+            "pictures: {} (map with path), {} (first-person start | end){}",
             map_file.display(),
-            views_file.display()
+            views_file.display(),
+            if pictures.len() > 2 {
+                format!(
+                    ", {} (memory graph, Fig. 2), {} (episode)",
+                    pictures[2], pictures[3]
+                )
+            } else {
+                String::new()
+            }
         );
     }
     Ok(())

@@ -96,6 +96,24 @@ pub enum TrainWhat {
         #[command(flatten)]
         sim: SimilarityArgs,
     },
+    /// Train the memory-guided navigation policy (paper Fig. 3b: the baseline network plus
+    /// a branch for the features of the 3 next-step nodes of the map memory), with the
+    /// baseline's trainer, budget and episodes; graphs come from a pool of explorations of
+    /// each training room by the trained explorer. Validation runs the whole pipeline
+    /// (explore 200 steps, build, navigate) on val episodes.
+    Memory {
+        #[command(flatten)]
+        args: PolicyTrainArgs,
+        /// Validation episodes (an even sample of the shipped val episodes).
+        #[arg(long, default_value_t = 200)]
+        val_episodes: usize,
+        /// Explorations per training room in the graph pool.
+        #[arg(long, default_value_t = 4)]
+        pool: usize,
+        /// Explorer checkpoint (default: the shipped weights/explorer.safetensors).
+        #[arg(long)]
+        explorer: Option<PathBuf>,
+    },
     /// Train the exploration policy (the baseline network without the target branch,
     /// reward Eq. 1, 200-step runs) on the training rooms, validating on the val rooms.
     Explorer {
@@ -427,8 +445,174 @@ fn train_explorer(a: PolicyTrainArgs, val_runs: usize) -> Result<()> {
     finish(&out, &summary, a.json)
 }
 
+/// S_f, S_o (shipped weights) and the default graph rule of the navigation stage.
+pub fn memory_tools() -> Result<navmem_train::MemoryTools> {
+    use navmem_nn::similarity::{ObjectNet, PlaceNet};
+    let dev = navmem_nn::Device::flex();
+    let (sf_path, so_path) = (shipped_checkpoint("sf"), shipped_checkpoint("so"));
+    Ok(navmem_train::MemoryTools {
+        sf: navmem_train::memory_nav::PlaceSimilarity::new(
+            PlaceNet::load(&sf_path, &dev).with_context(|| format!("S_f {}", sf_path.display()))?,
+        ),
+        so: ObjectNet::load(&so_path, &dev)
+            .with_context(|| format!("S_o {}", so_path.display()))?,
+        rule: navmem_memory::ShortcutRule::default(),
+        steps: navmem_agent::EXPLORATION_STEPS,
+    })
+}
+
+/// The memory policy's architecture: the baseline plus 3 hint maps through one shared
+/// 1x1 conv (each hint keeps its own rows of the fusion conv, so their order counts).
+pub fn memory_policy_config() -> PolicyConfig {
+    PolicyConfig {
+        hints: Some(navmem_train::HintConfig {
+            count: 3,
+            shared: true,
+        }),
+        ..Default::default()
+    }
+}
+
+/// The whole memory pipeline as an agent over `bank`: explorer, graph, memory policy.
+pub fn memory_agent(
+    policy: navmem_train::Policy,
+    explorer: navmem_train::Policy,
+    bank: &SceneBank,
+    tools: Arc<navmem_train::MemoryTools>,
+    choice: ActionChoice,
+) -> navmem_train::MemoryAgent {
+    let emb = builtin_embeddings();
+    let nav =
+        navmem_train::PolicyAgent::new("memory", policy, bank.clone(), Some(emb.clone()), choice);
+    let ex = navmem_train::PolicyAgent::new(
+        "explorer",
+        explorer,
+        bank.clone(),
+        None,
+        ActionChoice::Sample,
+    );
+    navmem_train::MemoryAgent::new(nav, ex, tools, bank.clone(), emb)
+}
+
+fn train_memory(
+    a: PolicyTrainArgs,
+    val_episodes: usize,
+    per_scene: usize,
+    explorer_ck: Option<&Path>,
+) -> Result<()> {
+    use navmem_train::{MemoryEnv, MemoryPool};
+    // The baseline's budget, learning rate and episodes (a fair comparison).
+    let base = A2cConfig {
+        total_frames: 1_200_000,
+        lr: 1e-3,
+        checkpoint_every_frames: 100_000,
+        policy: memory_policy_config(),
+        ..Default::default()
+    };
+    let cfg = build_config(&a, base)?;
+    let k = cfg.policy.num_hints();
+    if k == 0 {
+        bail!(
+            "the memory policy needs hint maps: set policy.hints = {{ count = 3, shared = true }}"
+        );
+    }
+    if per_scene == 0 {
+        bail!("--pool must be at least 1 exploration per room");
+    }
+    let out = a
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("runs/memory"));
+    let emb = builtin_embeddings();
+    let train = Arc::new(env_scenes(
+        &split_ids(Split::Train),
+        a.cache.as_deref(),
+        !a.json,
+    )?);
+    let val_set = crate::load_episodes(Split::Val, None)?;
+    let val_eps = sample_episodes(&val_set.episodes, val_episodes);
+    let val_bank = SceneBank::new(Arc::new(env_scenes(
+        &split_ids(Split::Val),
+        a.cache.as_deref(),
+        !a.json,
+    )?));
+    let tools = Arc::new(memory_tools()?);
+    let explorer = load_policy("explorer", explorer_ck)?;
+    let train_bank = SceneBank::new(train.clone());
+    let ex_agent = navmem_train::PolicyAgent::new(
+        "explorer",
+        explorer.clone(),
+        train_bank,
+        None,
+        ActionChoice::Sample,
+    );
+    let t0 = std::time::Instant::now();
+    let bar =
+        crate::world::progress_bar(train.len() as u64, "exploring the training rooms", !a.json);
+    let tick = || bar.inc(1);
+    let pool = Arc::new(MemoryPool::build(
+        &train,
+        &ex_agent,
+        &tools,
+        &emb,
+        per_scene,
+        cfg.seed,
+        Some(&tick),
+    )?);
+    bar.finish_and_clear();
+    eprintln!(
+        "graph pool: {per_scene} explorations x {} training rooms in {:.0} s",
+        train.len(),
+        t0.elapsed().as_secs_f64()
+    );
+    let (b, e2) = (cfg.num_envs, emb.clone());
+    let (p2, t2) = (pool.clone(), tools.clone());
+    let mut tr = trainer(cfg, &out, a.resume, |seed| {
+        let nav = FeatureEnv::new(train.clone(), e2, b, seed)?;
+        Ok(MemoryEnv::new(nav, p2, t2, k, seed)?)
+    })?;
+    let opts = RunOptions {
+        out: out.clone(),
+        label: "memory".into(),
+        log_every_updates: 10,
+        score_name: "val success %".into(),
+        train_figure: "success",
+        progress: !a.json,
+    };
+    let mut validate = |p: &navmem_train::Policy| -> Result<Validation, TrainError> {
+        let proto = std::sync::Mutex::new(memory_agent(
+            p.clone(),
+            explorer.clone(),
+            &val_bank,
+            tools.clone(),
+            ActionChoice::Sample,
+        ));
+        let outs = navmem_eval::evaluate(
+            &val_bank.nav_scenes(),
+            &val_eps,
+            || proto.lock().expect("agent").clone(),
+            0,
+        )
+        .map_err(TrainError::Data)?;
+        let outs: Vec<_> = outs.into_iter().map(|(o, _)| o).collect();
+        let m = navmem_eval::Metrics::of(&outs);
+        Ok(Validation {
+            score: m.success,
+            figures: serde_json::to_value(m).expect("json"),
+        })
+    };
+    let summary = run::run(&mut tr, &opts, &mut validate)?;
+    finish(&out, &summary, a.json)
+}
+
 pub fn run(what: TrainWhat) -> Result<()> {
     match what {
+        TrainWhat::Memory {
+            args,
+            val_episodes,
+            pool,
+            explorer,
+        } => train_memory(args, val_episodes, pool, explorer.as_deref()),
         TrainWhat::Baseline { args, val_episodes } => train_baseline(args, val_episodes),
         TrainWhat::Explorer { args, val_runs } => train_explorer(args, val_runs),
         TrainWhat::Similarity { sim, true_distance } => train_similarity(sim, true_distance),

@@ -203,6 +203,30 @@ impl SeedSummary {
     }
 }
 
+/// The paper's Table 1: one row per agent, SPL and Success over all episodes and over
+/// those with L >= 5, mean ± std over seeds.
+pub fn table1(summaries: &[SeedSummary]) -> String {
+    let mut s = String::from(
+        "| method | SPL (all) | Success (all) | SPL (L>=5) | Success (L>=5) |\n|---|---|---|---|---|\n",
+    );
+    for r in summaries {
+        let (m, d) = (&r.mean.overall, &r.std.overall);
+        s.push_str(&format!(
+            "| {} | {:.2} ± {:.2} | {:.2} ± {:.2} | {:.2} ± {:.2} | {:.2} ± {:.2} |\n",
+            r.agent,
+            m.spl,
+            d.spl,
+            m.success,
+            d.success,
+            m.spl_l5,
+            d.spl_l5,
+            m.success_l5,
+            d.success_l5
+        ));
+    }
+    s
+}
+
 /// Play every episode with a fresh agent from `make_agent`, in parallel. The agent's
 /// randomness in episode i is seeded by (seed, i), so results do not depend on threads.
 pub fn evaluate<A, F>(

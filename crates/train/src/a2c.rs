@@ -330,6 +330,8 @@ pub struct UpdateStats {
 #[derive(Default)]
 struct Rollout {
     feats: Vec<f32>,
+    /// One buffer per hint map, laid out like `feats`.
+    hints: Vec<Vec<f32>>,
     target: Vec<f32>,
     prev: Vec<f32>,
     keep: Vec<f32>,
@@ -409,10 +411,12 @@ impl<E: TrainEnv> A2cTrainer<E> {
                 cfg.policy.embed_dim
             )));
         }
-        if cfg.policy.hints.is_some() {
-            return Err(TrainError::Config(
-                "the A2C trainer drives the baseline (no hint maps); issue 7 adds hints".into(),
-            ));
+        if env.num_hints() != cfg.policy.num_hints() {
+            return Err(TrainError::Config(format!(
+                "environment gives {} hint maps per step, the policy wants {}",
+                env.num_hints(),
+                cfg.policy.num_hints()
+            )));
         }
         if env.num_envs() != cfg.num_envs {
             return Err(TrainError::Config(format!(
@@ -459,7 +463,12 @@ impl<E: TrainEnv> A2cTrainer<E> {
         let idev = Device::flex();
         let h0 = self.h.clone();
         let c0 = self.c.clone();
-        let mut ro = Rollout::default();
+        let kh = pc.num_hints();
+        let mut ro = Rollout {
+            hints: vec![Vec::new(); kh],
+            ..Default::default()
+        };
+        let rows = b * pc.positions();
         let (mut h, mut c) = (
             tensor2(h0.clone(), [b, hd], &idev),
             tensor2(c0.clone(), [b, hd], &idev),
@@ -468,6 +477,8 @@ impl<E: TrainEnv> A2cTrainer<E> {
         for t in 0..=t_len {
             let (mut f, mut tg, mut pv) = (Vec::new(), Vec::new(), Vec::new());
             self.env.observe(&mut f, &mut tg, &mut pv);
+            let mut hv = vec![Vec::new(); kh];
+            self.env.observe_hints(&mut hv);
             let keep: Vec<f32> = self
                 .starts
                 .iter()
@@ -475,8 +486,11 @@ impl<E: TrainEnv> A2cTrainer<E> {
                 .collect();
             let masks = (t < t_len).then(|| HostMasks::draw(&pc, b, &mut self.rng));
             let input = PolicyInput {
-                features: tensor2(f.clone(), [b * pc.positions(), pc.channels()], &idev),
-                hints: vec![],
+                features: tensor2(f.clone(), [rows, pc.channels()], &idev),
+                hints: hv
+                    .iter()
+                    .map(|v| tensor2(v.clone(), [rows, pc.channels()], &idev))
+                    .collect(),
                 target: pc
                     .has_target()
                     .then(|| tensor2(tg.clone(), [b, pc.embed_dim], &idev)),
@@ -502,6 +516,9 @@ impl<E: TrainEnv> A2cTrainer<E> {
                 .collect();
             let res = self.env.step(&actions, &probs);
             ro.feats.extend(f);
+            for (k, v) in hv.into_iter().enumerate() {
+                ro.hints[k].extend(v);
+            }
             ro.target.extend(tg);
             ro.prev.extend(pv);
             ro.keep.extend(keep);
@@ -544,7 +561,11 @@ impl<E: TrainEnv> A2cTrainer<E> {
         let n = t_len * b;
         let input = PolicyInput {
             features: tensor2(ro.feats, [n * pc.positions(), pc.channels()], dev),
-            hints: vec![],
+            hints: ro
+                .hints
+                .into_iter()
+                .map(|v| tensor2(v, [n * pc.positions(), pc.channels()], dev))
+                .collect(),
             target: pc
                 .has_target()
                 .then(|| tensor2(ro.target, [n, pc.embed_dim], dev)),

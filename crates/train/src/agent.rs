@@ -34,6 +34,9 @@ impl SceneBank {
             .collect();
         SceneBank { scenes, index }
     }
+    pub fn index_of(&self, name: &str) -> Option<usize> {
+        self.index.get(name).copied()
+    }
     pub fn get(&self, name: &str) -> Option<&EnvScene> {
         self.index.get(name).map(|&i| &self.scenes[i])
     }
@@ -113,7 +116,7 @@ impl PolicyAgent {
         }
     }
 
-    fn reset(&mut self, scene: &NavScene, seed: u64) {
+    pub(crate) fn reset(&mut self, scene: &NavScene, seed: u64) {
         self.scene = self.bank.index.get(&scene.name).copied();
         assert!(
             self.scene.is_some(),
@@ -128,16 +131,43 @@ impl PolicyAgent {
         self.c = Tensor::zeros([1, hd], &self.device);
     }
 
+    /// Hint maps the policy takes per step (0 for the baseline and the explorer).
+    pub fn num_hints(&self) -> usize {
+        self.policy.config.num_hints()
+    }
+
     /// One forward step from state `s`: the action probabilities.
     pub fn probabilities(&mut self, s: StateId) -> Vec<f32> {
+        self.probabilities_with_hints(s, &[])
+    }
+
+    /// One forward step from state `s` with the features of the `hints` states as the
+    /// hint maps (the memory policy; as many as the policy has hint inputs).
+    pub fn probabilities_with_hints(&mut self, s: StateId, hints: &[StateId]) -> Vec<f32> {
         let cfg = &self.policy.config;
+        assert_eq!(
+            hints.len(),
+            cfg.num_hints(),
+            "{}: the policy takes {} hint maps",
+            self.name,
+            cfg.num_hints()
+        );
         let es = &self.bank.scenes[self.scene.expect("begin() was called")];
         self.feats.clear();
         es.features_hwc(s, &mut self.feats);
         let dev = &self.device;
+        let shape = [cfg.positions(), cfg.channels()];
+        let hint_maps = hints
+            .iter()
+            .map(|&h| {
+                let mut v = Vec::with_capacity(shape[0] * shape[1]);
+                es.features_hwc(h, &mut v);
+                tensor2(v, shape, dev)
+            })
+            .collect();
         let input = PolicyInput {
-            features: tensor2(self.feats.clone(), [cfg.positions(), cfg.channels()], dev),
-            hints: vec![],
+            features: tensor2(self.feats.clone(), shape, dev),
+            hints: hint_maps,
             target: cfg
                 .has_target()
                 .then(|| tensor2(self.target.clone(), [1, cfg.embed_dim], dev)),
@@ -156,7 +186,7 @@ impl PolicyAgent {
         probs
     }
 
-    fn choose(&mut self, probs: &[f32]) -> Action {
+    pub(crate) fn choose(&mut self, probs: &[f32]) -> Action {
         let i = match self.choice {
             ActionChoice::Greedy => probs
                 .iter()

@@ -94,6 +94,10 @@ impl EnvScene {
     pub fn num_targets(&self) -> usize {
         self.targets.len()
     }
+    /// Name of target `i` (the index the environments and memory pools use).
+    pub fn target_name(&self, i: usize) -> &str {
+        &self.targets[i].0
+    }
 
     /// Append state `s`'s features as channels-last f32 rows `[H * W, C]`.
     pub fn features_hwc(&self, s: StateId, out: &mut Vec<f32>) {
@@ -158,6 +162,14 @@ pub trait TrainEnv {
     fn observe(&self, feats: &mut Vec<f32>, target: &mut Vec<f32>, prev: &mut Vec<f32>);
     /// Apply one action per slot (with the probabilities it was drawn from).
     fn step(&mut self, actions: &[usize], probs: &[f32]) -> Vec<StepResult>;
+    /// Hint maps per observation (the memory policy's next-node features; 0 for others).
+    fn num_hints(&self) -> usize {
+        0
+    }
+    /// Append every slot's hint maps of the current observation: `out[k]` gets hint k of
+    /// all slots, `[B * H * W, C]` channels-last like the features. `&mut` so an
+    /// environment can cache relocalisations.
+    fn observe_hints(&mut self, _out: &mut [Vec<f32>]) {}
 }
 
 /// B parallel episodes over feature-cached scenes.
@@ -236,6 +248,16 @@ impl FeatureEnv {
         slot.steps = 0;
         slot.ret = 0.0;
         slot.prev = [0.0; NUM_ACTIONS];
+    }
+
+    /// Slot `i`'s running episode: (scene index, target index, current state).
+    pub fn slot(&self, i: usize) -> (usize, usize, StateId) {
+        let s = &self.slots[i];
+        (s.scene, s.target, s.state)
+    }
+
+    pub fn scenes(&self) -> &Arc<Vec<EnvScene>> {
+        &self.scenes
     }
 
     /// Scenes per room type in use.

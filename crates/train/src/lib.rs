@@ -12,6 +12,7 @@ pub mod a2c;
 pub mod agent;
 pub mod checkpoint;
 pub mod env;
+pub mod memory_env;
 pub mod memory_nav;
 pub mod policy;
 pub mod run;
@@ -22,6 +23,8 @@ pub use a2c::{gae, A2cConfig, A2cTrainer, LossParts, UpdateStats};
 pub use agent::{evaluate_explorer, evaluate_policy, ActionChoice, PolicyAgent, SceneBank};
 pub use checkpoint::{Checkpoint, TrainState};
 pub use env::{EnvScene, ExploreEnv, FeatureEnv, TrainEnv};
+pub use memory_env::{MemoryEnv, MemoryPool};
+pub use memory_nav::{MemoryAgent, MemoryTools, PlannerAgent};
 pub use policy::{HintConfig, Policy, PolicyConfig, PolicyInput};
 
 /// Errors of training.

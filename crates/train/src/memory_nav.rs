@@ -4,15 +4,19 @@
 //! node, the relocalisation and the route hints are, measured against the simulator's
 //! ground truth.
 
+use std::sync::Arc;
+
 use burn::tensor::activation::sigmoid;
 use burn::tensor::{Device, Tensor, TensorData};
-use navmem_agent::{run_exploration, Explorer};
-use navmem_memory::{hints, MemoryGraph, ShortcutRule, Similarity};
+use navmem_agent::{run_exploration, Agent, EpisodeContext, Explorer, Observation};
+use navmem_data::embeddings::TargetEmbeddings;
+use navmem_memory::{hints, Hint, MemoryGraph, Routes, ShortcutRule, Similarity};
 use navmem_nn::similarity::{true_distance, ObjectNet, PlaceNet, PLACE_EMBED};
-use navmem_sim::{Episode, StateId};
+use navmem_sim::{Action, Episode, StateId};
 use serde::{Deserialize, Serialize};
 
-use crate::agent::SceneBank;
+use crate::agent::{PolicyAgent, SceneBank};
+use crate::env::EnvScene;
 
 /// S_f over node embeddings (computed once per node by [`PlaceNet::embed_all`]).
 pub struct PlaceSimilarity {
@@ -37,6 +41,13 @@ impl PlaceSimilarity {
     }
 }
 
+impl PlaceSimilarity {
+    /// Scores of one embedding against every node embedding (one batched pass).
+    pub fn score_all_nodes(&self, query: &[f32], nodes: &[Vec<f32>]) -> Vec<f32> {
+        Similarity::score_all(self, query, nodes)
+    }
+}
+
 impl Similarity for PlaceSimilarity {
     fn score(&self, a: &[f32], b: &[f32]) -> f32 {
         self.net.score_one_to_many(a, b, &self.device)[0]
@@ -55,6 +66,315 @@ impl Similarity for PlaceSimilarity {
             .into_data()
             .try_to_vec::<f32>()
             .expect("f32")
+    }
+}
+
+/// One exploration of a room as a map memory: node i is the i-th visited state (the start
+/// first), `actions[i]` led from node i to node i + 1.
+#[derive(Debug, Clone)]
+pub struct ExplorationMap {
+    pub nodes: Vec<StateId>,
+    pub actions: Vec<Action>,
+    pub graph: MemoryGraph,
+}
+
+impl ExplorationMap {
+    /// Run `explorer` for `steps` steps from `start` and build the graph with S_f.
+    #[allow(clippy::too_many_arguments)]
+    pub fn explore(
+        es: &EnvScene,
+        explorer: &mut dyn Explorer,
+        start: StateId,
+        sf: &PlaceSimilarity,
+        rule: &ShortcutRule,
+        steps: usize,
+        seed: u64,
+    ) -> Self {
+        let rec = run_exploration(explorer, &es.scene, start, steps, seed);
+        Self::from_walk(es, rec.states, rec.actions, sf, rule)
+    }
+
+    /// The map of a given walk (`actions.len() + 1 == states.len()`).
+    pub fn from_walk(
+        es: &EnvScene,
+        states: Vec<StateId>,
+        actions: Vec<Action>,
+        sf: &PlaceSimilarity,
+        rule: &ShortcutRule,
+    ) -> Self {
+        let emb = sf.embed(&features_of(es, &states));
+        ExplorationMap {
+            graph: MemoryGraph::build(emb, sf, rule),
+            nodes: states,
+            actions,
+        }
+    }
+
+    /// The target node: the node S_o scores highest for the target word.
+    pub fn target_node(&self, es: &EnvScene, so: &ObjectNet, word: &[f32]) -> usize {
+        let scores = so.score_states(&features_of(es, &self.nodes), word, &Device::flex());
+        MemoryGraph::best_node(&scores).expect("an exploration has at least its start")
+    }
+}
+
+/// Flattened channels-last features of `states`.
+fn features_of(es: &EnvScene, states: &[StateId]) -> Vec<f32> {
+    let mut feats = Vec::new();
+    for &s in states {
+        es.features_hwc(s, &mut feats);
+    }
+    feats
+}
+
+/// The S_f embedding of the view at state `s`.
+pub fn view_embedding(es: &EnvScene, sf: &PlaceSimilarity, s: StateId) -> Vec<f32> {
+    sf.embed(&features_of(es, &[s]))
+        .pop()
+        .expect("one embedding")
+}
+
+/// The states of the `k` hint nodes (next node on the route from each of the top-k
+/// relocalisation candidates), padded with the last one when the graph is smaller.
+pub fn hint_states(map: &ExplorationMap, hs: &[Hint], k: usize) -> Vec<StateId> {
+    let mut out: Vec<StateId> = hs.iter().map(|h| map.nodes[h.next]).collect();
+    let last = *out.last().unwrap_or(&map.nodes[0]);
+    out.resize(k, last);
+    out
+}
+
+/// The networks and rules of the navigation stage, shared (read-only) by agents.
+pub struct MemoryTools {
+    pub sf: PlaceSimilarity,
+    pub so: ObjectNet,
+    pub rule: ShortcutRule,
+    /// Exploration budget (200).
+    pub steps: usize,
+}
+
+/// What the memory did at one navigation step (for pictures and diagnostics).
+#[derive(Debug, Clone)]
+pub struct MemoryStep {
+    pub state: StateId,
+    pub hints: Vec<Hint>,
+}
+
+/// The memory-guided agent of the paper (Algorithm 0): at the start of an episode the
+/// explorer explores the room for `steps` steps, the graph is built with S_f and the
+/// target node chosen by S_o; at each step the view is relocalised to the top-k nodes and
+/// the features of the next node on each route feed the memory policy's hint branch.
+/// Exploration steps do not count in the navigation path.
+pub struct MemoryAgent {
+    nav: PolicyAgent,
+    explorer: PolicyAgent,
+    tools: Arc<MemoryTools>,
+    bank: SceneBank,
+    embeddings: TargetEmbeddings,
+    k: usize,
+    episode: Option<(usize, ExplorationMap, usize, Routes)>,
+    /// This episode's exploration map, target node and per-step hints.
+    pub trace: Vec<MemoryStep>,
+}
+
+impl Clone for MemoryAgent {
+    fn clone(&self) -> Self {
+        MemoryAgent::new(
+            self.nav.clone(),
+            self.explorer.clone(),
+            self.tools.clone(),
+            self.bank.clone(),
+            self.embeddings.clone(),
+        )
+    }
+}
+
+impl MemoryAgent {
+    /// `nav` is a policy with hint inputs, `explorer` the exploration policy, both over
+    /// `bank`'s scenes.
+    pub fn new(
+        nav: PolicyAgent,
+        explorer: PolicyAgent,
+        tools: Arc<MemoryTools>,
+        bank: SceneBank,
+        embeddings: TargetEmbeddings,
+    ) -> Self {
+        let k = nav.num_hints().max(1);
+        MemoryAgent {
+            nav,
+            explorer,
+            tools,
+            bank,
+            embeddings,
+            k,
+            episode: None,
+            trace: Vec::new(),
+        }
+    }
+
+    /// This episode's map and target node (after `begin`).
+    pub fn map(&self) -> Option<(&ExplorationMap, usize)> {
+        self.episode.as_ref().map(|(_, m, t, _)| (m, *t))
+    }
+}
+
+/// Explore the episode's room and build its memory (shared by the memory agents).
+fn begin_memory(
+    bank: &SceneBank,
+    explorer: &mut PolicyAgent,
+    tools: &MemoryTools,
+    embeddings: &TargetEmbeddings,
+    ctx: &EpisodeContext,
+) -> (usize, ExplorationMap, usize, Routes) {
+    let si = bank
+        .index_of(&ctx.scene.name)
+        .unwrap_or_else(|| panic!("memory agent: no cached features for {}", ctx.scene.name));
+    let es = &bank.scenes[si];
+    let xs = navmem_eval::exploration_starts(&es.scene, 1, ctx.seed)[0];
+    let map = ExplorationMap::explore(
+        es,
+        explorer,
+        xs,
+        &tools.sf,
+        &tools.rule,
+        tools.steps,
+        ctx.seed,
+    );
+    let word = embeddings
+        .get(ctx.target)
+        .unwrap_or_else(|e| panic!("memory agent: {e}"));
+    let target = map.target_node(es, &tools.so, word);
+    let routes = map.graph.routes_to(target);
+    (si, map, target, routes)
+}
+
+impl Agent for MemoryAgent {
+    fn name(&self) -> &str {
+        "memory"
+    }
+    fn begin(&mut self, ctx: &EpisodeContext) {
+        self.episode = Some(begin_memory(
+            &self.bank,
+            &mut self.explorer,
+            &self.tools,
+            &self.embeddings,
+            ctx,
+        ));
+        self.trace.clear();
+        Agent::begin(&mut self.nav, ctx);
+    }
+    fn act(&mut self, obs: &Observation) -> Action {
+        let (si, map, _, routes) = self.episode.as_ref().expect("begin() was called");
+        let es = &self.bank.scenes[*si];
+        let q = view_embedding(es, &self.tools.sf, obs.state);
+        let hs = hints(&map.graph, routes, &self.tools.sf, &q, self.k);
+        let states = hint_states(map, &hs, self.k);
+        self.trace.push(MemoryStep {
+            state: obs.state,
+            hints: hs,
+        });
+        let p = self.nav.probabilities_with_hints(obs.state, &states);
+        self.nav.choose(&p)
+    }
+}
+
+/// The classical planner of SPTM, without a learned policy (issue 7, item 6): relocalise
+/// the view to the top-1 node, follow the graph's shortest route to the target node and
+/// replay the exploration's action along the first temporal edge of the route that moves
+/// (a temporal edge walked backwards takes the inverse action; a MoveAhead walked
+/// backwards starts turning round). Done when the top-1 node is the target node.
+pub struct PlannerAgent {
+    explorer: PolicyAgent,
+    tools: Arc<MemoryTools>,
+    bank: SceneBank,
+    embeddings: TargetEmbeddings,
+    episode: Option<(usize, ExplorationMap, usize, Routes)>,
+}
+
+impl Clone for PlannerAgent {
+    fn clone(&self) -> Self {
+        PlannerAgent::new(
+            self.explorer.clone(),
+            self.tools.clone(),
+            self.bank.clone(),
+            self.embeddings.clone(),
+        )
+    }
+}
+
+impl PlannerAgent {
+    pub fn new(
+        explorer: PolicyAgent,
+        tools: Arc<MemoryTools>,
+        bank: SceneBank,
+        embeddings: TargetEmbeddings,
+    ) -> Self {
+        PlannerAgent {
+            explorer,
+            tools,
+            bank,
+            embeddings,
+            episode: None,
+        }
+    }
+}
+
+/// The action that undoes `a` (MoveAhead has none in one step: start turning round).
+fn inverse(a: Action) -> Action {
+    match a {
+        Action::MoveAhead => Action::RotateRight,
+        Action::RotateLeft => Action::RotateRight,
+        Action::RotateRight => Action::RotateLeft,
+        Action::LookUp => Action::LookDown,
+        Action::LookDown => Action::LookUp,
+        Action::Done => Action::Done,
+    }
+}
+
+/// The planner's action from node `c` along `routes` (None: at the target).
+pub fn planner_action(map: &ExplorationMap, routes: &Routes, c: usize) -> Option<Action> {
+    let mut u = c;
+    // A route visits each node at most once.
+    for _ in 0..map.nodes.len() {
+        if u == routes.target {
+            return None;
+        }
+        let v = routes.next_hop(u);
+        if v == u {
+            // Unreachable from here: keep exploring.
+            return Some(Action::RotateRight);
+        }
+        if map.nodes[u] != map.nodes[v] {
+            if v == u + 1 {
+                return Some(map.actions[u]);
+            }
+            if v + 1 == u {
+                return Some(inverse(map.actions[v]));
+            }
+        }
+        // A shortcut (same place) or a step that did not move: go on along the route.
+        u = v;
+    }
+    None
+}
+
+impl Agent for PlannerAgent {
+    fn name(&self) -> &str {
+        "planner"
+    }
+    fn begin(&mut self, ctx: &EpisodeContext) {
+        self.episode = Some(begin_memory(
+            &self.bank,
+            &mut self.explorer,
+            &self.tools,
+            &self.embeddings,
+            ctx,
+        ));
+    }
+    fn act(&mut self, obs: &Observation) -> Action {
+        let (si, map, _, routes) = self.episode.as_ref().expect("begin() was called");
+        let es = &self.bank.scenes[*si];
+        let q = view_embedding(es, &self.tools.sf, obs.state);
+        let c = map.graph.relocalize(&self.tools.sf, &q, 1)[0].0;
+        planner_action(map, routes, c).unwrap_or(Action::Done)
     }
 }
 
@@ -147,14 +467,8 @@ pub fn check_episode(
         .state_id(&ep.start)
         .ok_or_else(|| format!("episode {}: start {} not in {}", ep.id, ep.start, ep.scene))?;
     let xs = navmem_eval::exploration_starts(sc, 1, seed ^ ep.id as u64)[0];
-    let rec = run_exploration(explorer, sc, xs, steps, seed ^ ep.id as u64);
-    let nodes: Vec<StateId> = rec.states.clone();
-    let mut feats = Vec::new();
-    for &s in &nodes {
-        es.features_hwc(s, &mut feats);
-    }
-    let emb = sf.embed(&feats);
-    let graph = MemoryGraph::build(emb, sf, rule);
+    let map = ExplorationMap::explore(es, explorer, xs, sf, rule, steps, seed ^ ep.id as u64);
+    let (nodes, graph) = (&map.nodes, &map.graph);
     let shortcuts: Vec<(usize, usize)> = graph
         .edges()
         .into_iter()
@@ -166,13 +480,10 @@ pub fn check_episode(
         .filter(|&&(a, b)| true_distance(sc, nodes[a], nodes[b]) < 2)
         .count();
     let dist_t = sc.distances_to_category(&ep.target);
-    let so_scores = so.score_states(&feats, word, &Device::flex());
-    let target = MemoryGraph::best_node(&so_scores).ok_or("empty exploration")?;
+    let target = map.target_node(es, so, word);
     let routes = graph.routes_to(target);
-    let mut q = Vec::new();
-    es.features_hwc(start, &mut q);
-    let qe = sf.embed(&q).pop().expect("one embedding");
-    let hs = hints(&graph, &routes, sf, &qe, 3);
+    let qe = view_embedding(es, sf, start);
+    let hs = hints(graph, &routes, sf, &qe, 3);
     // Steps between the start and any state, the shorter direction (two BFS per episode).
     let (to_start, from_start) = (
         sc.graph.distances_to(&[start]),

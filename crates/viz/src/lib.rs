@@ -111,6 +111,40 @@ pub fn draw_text(img: &mut RgbImage, x: i32, y: i32, text: &str, color: Rgb<u8>,
     }
 }
 
+/// The image with a white strip of text lines below it, wrapped at word boundaries to the
+/// image width (8 px per character).
+pub fn caption(img: &RgbImage, lines: &[String]) -> RgbImage {
+    let per_line = ((img.width().saturating_sub(8)) / 8).max(8) as usize;
+    let mut wrapped = Vec::new();
+    for l in lines {
+        let mut cur = String::new();
+        for word in l.split(' ') {
+            if !cur.is_empty() && cur.len() + 1 + word.len() > per_line {
+                wrapped.push(std::mem::take(&mut cur));
+            }
+            if !cur.is_empty() {
+                cur.push(' ');
+            }
+            cur.push_str(word);
+        }
+        wrapped.push(cur);
+    }
+    let h = img.height() + 6 + 11 * wrapped.len() as u32;
+    let mut out = RgbImage::from_pixel(img.width(), h, Rgb([255, 255, 255]));
+    image::imageops::overlay(&mut out, img, 0, 0);
+    for (i, l) in wrapped.iter().enumerate() {
+        draw_text(
+            &mut out,
+            4,
+            (img.height() + 4 + 11 * i as u32) as i32,
+            l,
+            Rgb([0, 0, 0]),
+            1,
+        );
+    }
+    out
+}
+
 /// Text with a white halo so it reads on any background.
 fn draw_label(img: &mut RgbImage, x: i32, y: i32, text: &str, color: Rgb<u8>) {
     for (dx, dy) in [(-1, 0), (1, 0), (0, -1), (0, 1)] {

@@ -1,0 +1,269 @@
+//! The memory pipeline on a toy room: the graph pool, the hint maps of `MemoryEnv` against
+//! a direct computation, A2C training with hints and its checkpoint, the memory agent's
+//! determinism, and the SPTM-style planner's actions on a hand-made walk.
+
+use std::sync::Arc;
+
+use navmem_agent::{run_episode, EpisodeSpec};
+use navmem_data::embeddings::TargetEmbeddings;
+use navmem_data::features::SceneFeatures;
+use navmem_memory::{hints, ShortcutRule};
+use navmem_nn::similarity::{ObjectNet, PlaceNet};
+use navmem_nn::Device;
+use navmem_sim::{Action, GridPos, NavScene, SceneId, SceneObject, StateGraph, VisibilityMap};
+use navmem_train::memory_nav::{planner_action, view_embedding, ExplorationMap, PlaceSimilarity};
+use navmem_train::{
+    A2cConfig, A2cTrainer, ActionChoice, Checkpoint, EnvScene, FeatureEnv, HintConfig, MemoryAgent,
+    MemoryEnv, MemoryPool, MemoryTools, Policy, PolicyAgent, PolicyConfig, SceneBank, TrainEnv,
+};
+use rand::{Rng, SeedableRng};
+
+const FEAT: usize = 8;
+
+fn env_scene() -> EnvScene {
+    let positions: Vec<GridPos> = (0..4)
+        .flat_map(|x| (0..3).map(move |z| GridPos::new(x, z)))
+        .collect();
+    let graph = StateGraph::from_positions(&positions);
+    let per_state: Vec<Vec<u32>> = graph
+        .keys()
+        .iter()
+        .map(|k| {
+            if k.horizon == 0 && k.rotation == 90 && k.pos.ix == 3 {
+                vec![0]
+            } else {
+                vec![]
+            }
+        })
+        .collect();
+    let scene = NavScene {
+        id: SceneId::new(1).unwrap(),
+        name: "FloorPlan1".into(),
+        graph,
+        objects: vec![SceneObject {
+            object_id: "Fridge|+03.00|+00.00|+00.00".into(),
+            category: "Fridge".into(),
+        }],
+        visibility: VisibilityMap::from_per_state(per_state),
+    };
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+    let values: Vec<f32> = (0..scene.graph.len() * FEAT)
+        .map(|_| rng.random())
+        .collect();
+    let f = SceneFeatures::from_f32(
+        "random",
+        "FloorPlan1",
+        &[FEAT, 1, 1],
+        scene.graph.keys(),
+        &values,
+    );
+    EnvScene::with_targets(scene, f, &["Fridge"]).unwrap()
+}
+
+fn embeddings() -> TargetEmbeddings {
+    TargetEmbeddings::from_table([("Fridge".to_string(), vec![1.0, -1.0, 0.5])].into())
+}
+
+fn policy(target: bool, hints: usize) -> PolicyConfig {
+    PolicyConfig {
+        feature_shape: [FEAT, 1, 1],
+        embed_dim: if target { 3 } else { 0 },
+        image_channels: 8,
+        target_channels: if target { 4 } else { 0 },
+        action_channels: 4,
+        fused_channels: 8,
+        hidden: 16,
+        dropout: 0.0,
+        hints: (hints > 0).then_some(HintConfig {
+            count: hints,
+            shared: true,
+        }),
+    }
+}
+
+fn tools(steps: usize) -> MemoryTools {
+    let dev = Device::flex();
+    MemoryTools {
+        sf: PlaceSimilarity::new(PlaceNet::init(FEAT, &dev)),
+        so: ObjectNet::init(FEAT, 3, &dev),
+        rule: ShortcutRule::default(),
+        steps,
+    }
+}
+
+fn explorer(bank: &SceneBank) -> PolicyAgent {
+    let p = Policy::init(&policy(false, 0), 4, &Device::flex());
+    PolicyAgent::new("explorer", p, bank.clone(), None, ActionChoice::Sample)
+}
+
+fn setup(
+    steps: usize,
+) -> (
+    Arc<Vec<EnvScene>>,
+    SceneBank,
+    Arc<MemoryTools>,
+    Arc<MemoryPool>,
+) {
+    let scenes = Arc::new(vec![env_scene()]);
+    let bank = SceneBank::new(scenes.clone());
+    let tools = Arc::new(tools(steps));
+    let pool = Arc::new(
+        MemoryPool::build(&scenes, &explorer(&bank), &tools, &embeddings(), 3, 7, None).unwrap(),
+    );
+    (scenes, bank, tools, pool)
+}
+
+#[test]
+fn pool_holds_the_explorations_and_hint_maps_are_the_next_nodes_features() {
+    let (scenes, _, tools, pool) = setup(20);
+    assert_eq!(pool.maps.len(), 1);
+    assert_eq!(pool.maps[0].len(), 3);
+    for pm in &pool.maps[0] {
+        assert_eq!(
+            pm.map.nodes.len(),
+            21,
+            "start + one node per exploration step"
+        );
+        assert_eq!(pm.map.actions.len(), 20);
+        assert_eq!(pm.routes.len(), 1, "one route table per target");
+    }
+    let nav = FeatureEnv::new(scenes.clone(), embeddings(), 4, 11).unwrap();
+    let mut env = MemoryEnv::new(nav, pool.clone(), tools.clone(), 3, 11).unwrap();
+    assert_eq!(env.num_hints(), 3);
+    for _ in 0..15 {
+        let mut out = vec![Vec::new(); 3];
+        env.observe_hints(&mut out);
+        for o in &out {
+            assert_eq!(o.len(), 4 * FEAT, "B x H x W rows of C channels");
+        }
+        for i in 0..4 {
+            // Direct computation: relocalise with S_f, then the reverse-Dijkstra next hop.
+            let ((scene, target, state), m) = env.slot(i);
+            let pm = &pool.maps[scene][m];
+            let es = &scenes[scene];
+            let q = view_embedding(es, &tools.sf, state);
+            let hs = hints(&pm.map.graph, &pm.routes[target], &tools.sf, &q, 3);
+            for (k, h) in hs.iter().enumerate() {
+                let mut want = Vec::new();
+                es.features_hwc(pm.map.nodes[h.next], &mut want);
+                assert_eq!(&out[k][i * FEAT..(i + 1) * FEAT], &want[..]);
+            }
+        }
+        let actions: Vec<usize> = (0..4).map(|i| i % 5).collect();
+        env.step(&actions, &[1.0 / 6.0; 24]);
+    }
+}
+
+#[test]
+fn a2c_trains_a_memory_policy_and_its_checkpoint_keeps_the_hint_branch() {
+    let (scenes, bank, tools, pool) = setup(12);
+    let cfg = A2cConfig {
+        num_envs: 4,
+        unroll: 5,
+        total_frames: 60,
+        policy: policy(true, 3),
+        ..Default::default()
+    };
+    let nav = FeatureEnv::new(scenes.clone(), embeddings(), 4, 1).unwrap();
+    let env = MemoryEnv::new(nav, pool.clone(), tools.clone(), 3, 1).unwrap();
+    let mut tr = A2cTrainer::new(cfg.clone(), env).unwrap();
+    for _ in 0..3 {
+        let st = tr.update().unwrap();
+        assert!(st.loss.total.is_finite() && st.grad_norm.is_finite());
+    }
+    // A policy without hints is refused by an environment that gives them.
+    let nav = FeatureEnv::new(scenes.clone(), embeddings(), 4, 1).unwrap();
+    let env = MemoryEnv::new(nav, pool.clone(), tools.clone(), 3, 1).unwrap();
+    let bad = A2cConfig {
+        policy: policy(true, 0),
+        ..cfg
+    };
+    assert!(A2cTrainer::new(bad, env).is_err());
+
+    let dir = std::env::temp_dir().join(format!("navmem-memory-ck-{}", std::process::id()));
+    let path = dir.join("m.safetensors");
+    tr.checkpoint().unwrap().save(&path).unwrap();
+    let p = Checkpoint::load(&path).unwrap().inference_policy().unwrap();
+    assert_eq!(p.config.num_hints(), 3);
+    let _ = std::fs::remove_dir_all(&dir);
+
+    // The whole pipeline as an agent: explore, build, navigate; same seed, same episode.
+    let nav = PolicyAgent::new(
+        "memory",
+        p,
+        bank.clone(),
+        Some(embeddings()),
+        ActionChoice::Sample,
+    );
+    let mut agent = MemoryAgent::new(
+        nav,
+        explorer(&bank),
+        tools.clone(),
+        bank.clone(),
+        embeddings(),
+    );
+    let scene = &scenes[0].scene;
+    let spec = EpisodeSpec {
+        scene,
+        start: 0,
+        target: "Fridge",
+        max_steps: 25,
+        seed: 5,
+    };
+    let a = run_episode(&mut agent, &spec);
+    let (map, _) = agent.map().expect("explored");
+    assert_eq!(map.nodes.len(), 13);
+    assert_eq!(
+        agent.trace.len(),
+        a.actions.len(),
+        "one memory step per action"
+    );
+    let b = run_episode(&mut agent.clone(), &spec);
+    assert_eq!(a.actions, b.actions);
+}
+
+#[test]
+fn planner_replays_the_walk_forwards_and_inverts_it_backwards() {
+    let es = env_scene();
+    let g = &es.scene.graph;
+    let s0 = (0..g.len() as u32)
+        .find(|&s| {
+            g.key(s).horizon == 0 && g.key(s).rotation == 90 && g.key(s).pos == GridPos::new(0, 0)
+        })
+        .unwrap();
+    let s1 = g.step(s0, Action::MoveAhead).state;
+    let s2 = g.step(s1, Action::RotateRight).state;
+    let s3 = g.step(s2, Action::LookDown).state;
+    assert!(s1 != s0 && s2 != s1 && s3 != s2);
+    let tools = tools(3);
+    // No shortcuts: routes follow the walk.
+    let rule = ShortcutRule {
+        threshold: 2.0,
+        ..Default::default()
+    };
+    let map = ExplorationMap::from_walk(
+        &es,
+        vec![s0, s1, s2, s3],
+        vec![Action::MoveAhead, Action::RotateRight, Action::LookDown],
+        &tools.sf,
+        &rule,
+    );
+    assert_eq!(map.graph.shortcut_count(), 0);
+    let to_end = map.graph.routes_to(3);
+    assert_eq!(planner_action(&map, &to_end, 0), Some(Action::MoveAhead));
+    assert_eq!(planner_action(&map, &to_end, 1), Some(Action::RotateRight));
+    assert_eq!(planner_action(&map, &to_end, 2), Some(Action::LookDown));
+    assert_eq!(
+        planner_action(&map, &to_end, 3),
+        None,
+        "at the target: Done"
+    );
+    let to_start = map.graph.routes_to(0);
+    assert_eq!(planner_action(&map, &to_start, 3), Some(Action::LookUp));
+    assert_eq!(planner_action(&map, &to_start, 2), Some(Action::RotateLeft));
+    // MoveAhead cannot be undone in one action: start turning round.
+    assert_eq!(
+        planner_action(&map, &to_start, 1),
+        Some(Action::RotateRight)
+    );
+}
