@@ -7,6 +7,7 @@ mod demo_cmd;
 mod explore_cmd;
 mod features_cmd;
 mod memory_cmd;
+mod report_cmd;
 mod train;
 mod world;
 
@@ -33,6 +34,9 @@ use world::World;
     about = "Target-driven visual navigation with an environment map memory"
 )]
 struct Cli {
+    /// Folder of the default checkpoints (explorer, sf, so, baseline, memory .safetensors) instead of the shipped weights/.
+    #[arg(long, global = true)]
+    weights: Option<PathBuf>,
     #[command(subcommand)]
     command: Command,
 }
@@ -154,6 +158,32 @@ enum Command {
         /// --agent memory / planner: skip the baseline and random rows of Table 1.
         #[arg(long)]
         alone: bool,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Evaluate memory, baseline, random and the planner on the test episodes and write OUT/report.md (Table 1, per room type, memory diagnostics, learning curves, the demo's pictures) and report.json.
+    Report {
+        #[arg(long, default_value = "report")]
+        out: PathBuf,
+        #[arg(long, default_value_t = 3)]
+        seeds: u64,
+        /// An even sample of this many test episodes (default: all 1000).
+        #[arg(long)]
+        episodes: Option<usize>,
+        /// Training runs folder with explorer/, baseline/, memory/ (default: the shipped learning curves).
+        #[arg(long)]
+        runs: Option<PathBuf>,
+        #[arg(long, default_value_t = 753)]
+        demo_episode: usize,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Retrain explorer, S_f, S_o, baseline and the memory policy from scratch into OUT/weights (runs in OUT/runs, resumable), then write OUT/report.md.
+    Reproduce {
+        #[arg(long, value_enum, default_value = "quick")]
+        preset: report_cmd::Preset,
+        #[arg(long, default_value = "reproduce")]
+        out: PathBuf,
         #[arg(long)]
         json: bool,
     },
@@ -335,6 +365,12 @@ fn main() {
 }
 
 fn run(cli: Cli) -> Result<()> {
+    if let Some(w) = &cli.weights {
+        if !w.is_dir() {
+            bail!("--weights {}: not a folder", w.display());
+        }
+        train::set_weights_dir(w)?;
+    }
     match cli.command {
         Command::Scenes {
             split,
@@ -435,12 +471,36 @@ fn run(cli: Cli) -> Result<()> {
             images.then_some(size.as_str()),
             json,
         ),
+        Command::Report {
+            out,
+            seeds,
+            episodes,
+            runs,
+            demo_episode,
+            json,
+        } => {
+            let v = report_cmd::report(&report_cmd::ReportOptions {
+                out: out.clone(),
+                seeds: 0..seeds.max(1),
+                episodes,
+                runs,
+                demo_episode,
+                progress: !json,
+            })?;
+            if json {
+                print_json(&v);
+            } else {
+                println!("report: {}", out.join("report.md").display());
+            }
+            Ok(())
+        }
+        Command::Reproduce { preset, out, json } => report_cmd::reproduce(preset, &out, json),
         Command::Demo {
             agent,
             episode,
             out,
             json,
-        } => cmd_demo(agent, episode, &out, json),
+        } => cmd_demo(agent, episode, &out, json, false).map(|_| ()),
         Command::Bench { what, json } => match what {
             BenchWhat::Sim => bench::sim(json),
             BenchWhat::Memory => bench::memory(json),
@@ -804,6 +864,64 @@ fn episode_scene_ids(eps: &[navmem_sim::Episode]) -> Result<Vec<SceneId>> {
     Ok(ids)
 }
 
+/// Success / SPL of each agent on `episodes` over `seeds` (mean and std). `learned`
+/// (checkpoint, greedy) applies to the first agent only; learned agents read the built-in
+/// feature cache.
+pub(crate) fn evaluate_agents(
+    kinds: &[AgentKind],
+    scenes: &std::collections::BTreeMap<String, navmem_sim::NavScene>,
+    episodes: &[navmem_sim::Episode],
+    seeds: std::ops::Range<u64>,
+    learned: &LearnedOpts,
+    progress: bool,
+) -> Result<Vec<navmem_eval::SeedSummary>> {
+    let bank = if kinds.iter().any(|k| k.learned()) {
+        Some(agents::feature_bank(
+            &episode_scene_ids(episodes)?,
+            progress,
+        )?)
+    } else {
+        None
+    };
+    let mut summaries = Vec::new();
+    for (i, &kind) in kinds.iter().enumerate() {
+        let (ck, greedy) = if i == 0 {
+            (learned.checkpoint.as_deref(), learned.greedy)
+        } else {
+            (None, false)
+        };
+        let proto = std::sync::Mutex::new(agents::make_agent(kind, bank.as_ref(), ck, greedy)?);
+        let mut reports = Vec::new();
+        for seed in seeds.clone() {
+            let t0 = std::time::Instant::now();
+            let outcomes: Vec<EpisodeOutcome> = evaluate(
+                scenes,
+                episodes,
+                || proto.lock().expect("agent").clone(),
+                seed,
+            )
+            .map_err(anyhow::Error::msg)?
+            .into_iter()
+            .map(|(o, _)| o)
+            .collect();
+            if progress {
+                eprintln!(
+                    "{} seed {seed}: {} episodes in {:.0} s",
+                    kind.name(),
+                    outcomes.len(),
+                    t0.elapsed().as_secs_f64()
+                );
+            }
+            reports.push(Report::new(kind.name(), &outcomes));
+        }
+        summaries.push(navmem_eval::SeedSummary::new(
+            seeds.clone().collect(),
+            reports,
+        ));
+    }
+    Ok(summaries)
+}
+
 #[allow(clippy::too_many_arguments)]
 fn cmd_eval(
     agent: AgentKind,
@@ -826,54 +944,17 @@ fn cmd_eval(
     if matches!(agent, AgentKind::Memory | AgentKind::Planner) && !alone {
         kinds.extend([AgentKind::Baseline, AgentKind::Random]);
     }
-    let bank = if kinds.iter().any(|k| k.learned()) {
-        if dataset.is_some() {
-            bail!("--agent {}: learned agents read the built-in feature cache; --dataset is not supported for them yet", agent.name());
-        }
-        Some(agents::feature_bank(
-            &episode_scene_ids(&set.episodes)?,
-            !json,
-        )?)
-    } else {
-        None
-    };
-    let mut summaries = Vec::new();
-    for (i, &kind) in kinds.iter().enumerate() {
-        // --checkpoint and --greedy apply to the named agent only.
-        let (ck, greedy) = if i == 0 {
-            (learned.checkpoint.as_deref(), learned.greedy)
-        } else {
-            (None, false)
-        };
-        let proto = std::sync::Mutex::new(agents::make_agent(kind, bank.as_ref(), ck, greedy)?);
-        let mut reports = Vec::new();
-        for seed in seeds.clone() {
-            let t0 = std::time::Instant::now();
-            let outcomes: Vec<EpisodeOutcome> = evaluate(
-                &scenes,
-                &set.episodes,
-                || proto.lock().expect("agent").clone(),
-                seed,
-            )
-            .map_err(anyhow::Error::msg)?
-            .into_iter()
-            .map(|(o, _)| o)
-            .collect();
-            if !json {
-                eprintln!(
-                    "{} seed {seed}: {} episodes in {:.0} s",
-                    kind.name(),
-                    outcomes.len(),
-                    t0.elapsed().as_secs_f64()
-                );
-            }
-            reports.push(Report::new(kind.name(), &outcomes));
-        }
-        summaries.push(navmem_eval::SeedSummary::new(
-            seeds.clone().collect(),
-            reports,
-        ));
+    if dataset.is_some() && kinds.iter().any(|k| k.learned()) {
+        bail!("--agent {}: learned agents read the built-in feature cache; --dataset is not supported for them yet", agent.name());
     }
+    let summaries = evaluate_agents(
+        &kinds,
+        &scenes,
+        &set.episodes,
+        seeds.clone(),
+        &learned,
+        !json,
+    )?;
     let mode = if learned.greedy { ", greedy" } else { "" };
     if json {
         let per_agent = |summary: &navmem_eval::SeedSummary| -> Result<serde_json::Value> {
@@ -965,7 +1046,15 @@ fn cmd_export(
     Ok(())
 }
 
-fn cmd_demo(agent: AgentKind, episode: usize, out: &Path, json: bool) -> Result<()> {
+/// Play one test episode and write its pictures; prints unless `quiet`; returns the
+/// result as JSON.
+pub(crate) fn cmd_demo(
+    agent: AgentKind,
+    episode: usize,
+    out: &Path,
+    json: bool,
+    quiet: bool,
+) -> Result<serde_json::Value> {
     let set = load_episodes(Split::Test, None)?;
     let ep = set.episodes.get(episode).with_context(|| {
         format!(
@@ -1049,7 +1138,8 @@ fn cmd_demo(agent: AgentKind, episode: usize, out: &Path, json: bool) -> Result<
         "memory": memory,
         "pictures": pictures,
     });
-    if json {
+    if quiet {
+    } else if json {
         print_json(&result);
     } else {
         println!(
@@ -1092,7 +1182,7 @@ fn cmd_demo(agent: AgentKind, episode: usize, out: &Path, json: bool) -> Result<
             }
         );
     }
-    Ok(())
+    Ok(result)
 }
 
 fn cmd_gen_episodes(split: Split, out: &Path) -> Result<()> {

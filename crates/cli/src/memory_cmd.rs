@@ -5,17 +5,69 @@
 use std::path::Path;
 use std::sync::{Arc, Mutex};
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use rayon::prelude::*;
 use serde_json::json;
 
 use navmem_memory::ShortcutRule;
-use navmem_nn::similarity::{ObjectNet, PlaceNet};
 use navmem_sim::Split;
-use navmem_train::memory_nav::{check_episode, MemoryCheck, MemoryDiagnostics, PlaceSimilarity};
+use navmem_train::memory_nav::{check_episode, MemoryCheck, MemoryDiagnostics};
 
 use crate::features_cmd::env_scenes;
-use crate::train::{builtin_embeddings, shipped_checkpoint};
+use crate::train::{builtin_embeddings, memory_tools};
+
+/// Ground-truth checks of the memory on `eps` (explore, build, check), in parallel.
+pub fn diagnose(
+    eps: &[navmem_sim::Episode],
+    rule: &ShortcutRule,
+    steps: usize,
+    seed: u64,
+    explorer_ck: Option<&Path>,
+    progress: bool,
+) -> Result<MemoryDiagnostics> {
+    let mut ids: Vec<navmem_sim::SceneId> = eps
+        .iter()
+        .map(|e| e.scene.parse().map_err(anyhow::Error::msg))
+        .collect::<Result<_>>()?;
+    ids.sort();
+    ids.dedup();
+    let bank = navmem_train::SceneBank::new(Arc::new(env_scenes(&ids, None, progress)?));
+    let explorer = crate::train::load_policy("explorer", explorer_ck)?;
+    let proto = Mutex::new(navmem_train::PolicyAgent::new(
+        "explorer",
+        explorer,
+        bank.clone(),
+        None,
+        navmem_train::ActionChoice::Sample,
+    ));
+    let tools = memory_tools()?;
+    let emb = builtin_embeddings();
+    let bar = crate::world::progress_bar(eps.len() as u64, "explore + build + check", progress);
+    let checks: Vec<MemoryCheck> = eps
+        .par_iter()
+        .map_init(
+            || proto.lock().expect("explorer").clone(),
+            |ex, ep| {
+                let word = emb.get(&ep.target).map_err(|e| anyhow::anyhow!("{e}"))?;
+                let c = check_episode(ep, &bank, ex, &tools.sf, &tools.so, word, rule, steps, seed)
+                    .map_err(anyhow::Error::msg)?;
+                bar.inc(1);
+                Ok(c)
+            },
+        )
+        .collect::<Result<_>>()?;
+    bar.finish_and_clear();
+    Ok(MemoryDiagnostics::of(&checks))
+}
+
+/// The diagnostics as markdown table rows.
+pub fn table(d: &MemoryDiagnostics) -> String {
+    let mut s = String::from("| measure | value |\n|---|---|\n");
+    for (k, v) in rows(d) {
+        s.push_str(&format!("| {k} | {v} |\n"));
+    }
+    s
+}
 
 #[allow(clippy::too_many_arguments)]
 pub fn run(
@@ -32,46 +84,7 @@ pub fn run(
     let eps: Vec<_> = (0..n)
         .map(|i| set.episodes[i * set.episodes.len() / n].clone())
         .collect();
-    let mut ids: Vec<navmem_sim::SceneId> = eps
-        .iter()
-        .map(|e| e.scene.parse().map_err(anyhow::Error::msg))
-        .collect::<Result<_>>()?;
-    ids.sort();
-    ids.dedup();
-    let bank = navmem_train::SceneBank::new(Arc::new(env_scenes(&ids, None, !json_out)?));
-    let explorer = crate::train::load_policy("explorer", explorer_ck)?;
-    let proto = Mutex::new(navmem_train::PolicyAgent::new(
-        "explorer",
-        explorer,
-        bank.clone(),
-        None,
-        navmem_train::ActionChoice::Sample,
-    ));
-    let dev = navmem_nn::Device::flex();
-    let sf_path = shipped_checkpoint("sf");
-    let so_path = shipped_checkpoint("so");
-    let sf = PlaceSimilarity::new(
-        PlaceNet::load(&sf_path, &dev).with_context(|| format!("S_f {}", sf_path.display()))?,
-    );
-    let so =
-        ObjectNet::load(&so_path, &dev).with_context(|| format!("S_o {}", so_path.display()))?;
-    let emb = builtin_embeddings();
-    let bar = crate::world::progress_bar(eps.len() as u64, "explore + build + check", !json_out);
-    let checks: Vec<MemoryCheck> = eps
-        .par_iter()
-        .map_init(
-            || proto.lock().expect("explorer").clone(),
-            |ex, ep| {
-                let word = emb.get(&ep.target).map_err(|e| anyhow::anyhow!("{e}"))?;
-                let c = check_episode(ep, &bank, ex, &sf, &so, word, &rule, steps, seed)
-                    .map_err(anyhow::Error::msg)?;
-                bar.inc(1);
-                Ok(c)
-            },
-        )
-        .collect::<Result<_>>()?;
-    bar.finish_and_clear();
-    let d = MemoryDiagnostics::of(&checks);
+    let d = diagnose(&eps, &rule, steps, seed, explorer_ck, !json_out)?;
     if json_out {
         println!(
             "{}",
@@ -85,8 +98,12 @@ pub fn run(
         "memory diagnostics on {} {split} episodes: learned explorer {steps} steps, S_f shortcuts (threshold {}, min gap {}, per node {:?}), S_o target node\n",
         d.episodes, rule.threshold, rule.min_gap, rule.per_node
     );
-    println!("| measure | value |\n|---|---|");
-    for (k, v) in [
+    print!("{}", table(&d));
+    Ok(())
+}
+
+fn rows(d: &MemoryDiagnostics) -> Vec<(&'static str, String)> {
+    vec![
         ("nodes per graph", format!("{:.0}", d.mean_nodes)),
         ("shortcuts per graph", format!("{:.1}", d.mean_shortcuts)),
         (
@@ -126,8 +143,5 @@ pub fn run(
             "top-1 hint's next node truly closer to the target",
             format!("{:.1}%", d.hint_closer),
         ),
-    ] {
-        println!("| {k} | {v} |");
-    }
-    Ok(())
+    ]
 }

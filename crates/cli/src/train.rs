@@ -216,11 +216,27 @@ fn train_object_similarity(a: SimilarityArgs) -> Result<()> {
     Ok(())
 }
 
-/// Where a policy's shipped checkpoint lives (`weights/<name>.safetensors`).
+static WEIGHTS_DIR: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+
+/// Use `dir` instead of the shipped weights/ folder for every default checkpoint (the
+/// global `--weights` flag, `navmem reproduce`). Once per process.
+pub fn set_weights_dir(dir: &Path) -> Result<()> {
+    WEIGHTS_DIR
+        .set(dir.to_path_buf())
+        .map_err(|_| anyhow::anyhow!("the weights folder is already set"))
+}
+
+/// The folder of the default checkpoints: `--weights`, else the repository's weights/.
+pub fn weights_dir() -> PathBuf {
+    WEIGHTS_DIR.get().cloned().unwrap_or_else(|| {
+        let d = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../weights");
+        d.canonicalize().unwrap_or(d)
+    })
+}
+
+/// Where a network's default checkpoint lives (`<weights>/<name>.safetensors`).
 pub fn shipped_checkpoint(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../weights")
-        .join(format!("{name}.safetensors"))
+    weights_dir().join(format!("{name}.safetensors"))
 }
 
 /// Defaults, then the TOML file, then the flags.

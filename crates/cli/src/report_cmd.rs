@@ -1,0 +1,327 @@
+//! `navmem report`: the paper's Table 1 and everything behind it as one markdown file, and
+//! `navmem reproduce`: retrain every network from scratch, then write that report.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use serde_json::json;
+
+use navmem_sim::Split;
+
+use crate::{evaluate_agents, AgentKind, LearnedOpts};
+
+/// What `navmem report` evaluates and where it writes.
+pub struct ReportOptions {
+    pub out: PathBuf,
+    pub seeds: std::ops::Range<u64>,
+    /// An even sample of this many test episodes (None: all).
+    pub episodes: Option<usize>,
+    /// Training runs folder with explorer/, baseline/, memory/ (learning curves, metrics);
+    /// default: the pictures shipped under docs/img.
+    pub runs: Option<PathBuf>,
+    pub demo_episode: usize,
+    pub progress: bool,
+}
+
+fn sample(eps: &[navmem_sim::Episode], n: Option<usize>) -> Vec<navmem_sim::Episode> {
+    match n {
+        Some(n) if n < eps.len() => (0..n).map(|i| eps[i * eps.len() / n].clone()).collect(),
+        _ => eps.to_vec(),
+    }
+}
+
+/// Best validation row of a run's metrics (frames, score).
+fn best_val(run: &Path) -> Option<(u64, f64)> {
+    let rows = navmem_train::run::read_metrics(run).ok()?;
+    rows.iter()
+        .filter(|r| r["kind"] == "val")
+        .filter_map(|r| Some((r["frames"].as_u64()?, r["score"].as_f64()?)))
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+}
+
+pub fn report(o: &ReportOptions) -> Result<serde_json::Value> {
+    let img = o.out.join("img");
+    std::fs::create_dir_all(&img).with_context(|| format!("cannot create {}", img.display()))?;
+    let set = crate::load_episodes(Split::Test, None)?;
+    let eps = sample(&set.episodes, o.episodes);
+    let scenes = crate::world::World::builtin().nav_scenes_for(&eps, o.progress)?;
+    let kinds = [
+        AgentKind::Memory,
+        AgentKind::Baseline,
+        AgentKind::Random,
+        AgentKind::Planner,
+    ];
+    let summaries = evaluate_agents(
+        &kinds,
+        &scenes,
+        &eps,
+        o.seeds.clone(),
+        &LearnedOpts::default(),
+        o.progress,
+    )?;
+    let diag_eps = sample(&eps, Some(200));
+    let diag = crate::memory_cmd::diagnose(
+        &diag_eps,
+        &navmem_memory::ShortcutRule::default(),
+        navmem_agent::EXPLORATION_STEPS,
+        0,
+        None,
+        o.progress,
+    )?;
+
+    // Learning curves: from the given runs, else the shipped pictures.
+    let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/img");
+    let mut curves = Vec::new();
+    for name in ["explorer", "baseline", "memory"] {
+        let src = match &o.runs {
+            Some(r) => r.join(name).join("learning_curve.png"),
+            None => shipped.join(name).join("learning_curve.png"),
+        };
+        if src.exists() {
+            let dst = img.join(format!("{name}_learning_curve.png"));
+            std::fs::copy(&src, &dst)
+                .with_context(|| format!("cannot copy {} to {}", src.display(), dst.display()))?;
+            let best = o.runs.as_ref().and_then(|r| best_val(&r.join(name)));
+            curves.push((name, dst, best));
+        }
+    }
+    let demo = crate::cmd_demo(
+        AgentKind::Memory,
+        o.demo_episode,
+        &img.join("demo"),
+        true,
+        true,
+    )?;
+
+    let mut md = String::new();
+    md.push_str("# navmem report: target-driven navigation with an environment map memory\n\n");
+    md.push_str(&format!(
+        "Test episodes: {} of the shipped {} (rooms never seen in training); seeds {:?}; actions sampled from the policies as SAVN evaluates. \
+         Memory agents first explore each room for {} steps with the trained explorer from a seeded random start (not counted in the path), \
+         build the graph with S_f, choose the target node with S_o, then navigate. Weights: {}.\n\n",
+        eps.len(),
+        set.episodes.len(),
+        summaries[0].seeds,
+        navmem_agent::EXPLORATION_STEPS,
+        crate::train::weights_dir().display()
+    ));
+    md.push_str("## Table 1 (Success and SPL in %, mean ± std over seeds)\n\n");
+    md.push_str(&navmem_eval::table1(&summaries));
+    md.push_str("\n`planner` follows the graph's route with the exploration's own actions (no policy): the SPTM-style check of how far the graph hints alone go.\n\n");
+    for s in &summaries[..2] {
+        md.push_str(&format!("### {} per room type\n\n{}\n", s.agent, s.table()));
+    }
+    md.push_str(&format!(
+        "## Memory diagnostics ({} test episodes, seed 0)\n\n{}\n",
+        diag.episodes,
+        crate::memory_cmd::table(&diag)
+    ));
+    md.push_str("## Learning curves\n\n");
+    for (name, file, best) in &curves {
+        let rel = file.strip_prefix(&o.out).unwrap_or(file);
+        let best = best.map_or(String::new(), |(f, s)| {
+            format!(" (best validation {s:.1} at {f} frames)")
+        });
+        md.push_str(&format!(
+            "**{name}**{best}\n\n![{name}]({})\n\n",
+            rel.display()
+        ));
+    }
+    md.push_str(&format!(
+        "## Demo episode {}\n\n{} in {}: {} after {} actions (optimal {}).\n\n",
+        o.demo_episode,
+        demo["target"].as_str().unwrap_or(""),
+        demo["scene"].as_str().unwrap_or(""),
+        if demo["success"] == true {
+            "success"
+        } else {
+            "failure"
+        },
+        demo["path_length"],
+        demo["optimal_length"]
+    ));
+    if let Some(pics) = demo["pictures"].as_array() {
+        for p in pics.iter().filter_map(|p| p.as_str()) {
+            let p = Path::new(p);
+            let rel = p.strip_prefix(&o.out).unwrap_or(p);
+            md.push_str(&format!("![{}]({})\n\n", rel.display(), rel.display()));
+        }
+    }
+    let md_file = o.out.join("report.md");
+    navmem_data::write_atomic(&md_file, md.as_bytes())?;
+    let v = json!({
+        "episodes": eps.len(),
+        "seeds": summaries[0].seeds,
+        "table1": summaries.iter().map(|s| json!({
+            "agent": s.agent, "mean": s.mean.overall, "std": s.std.overall
+        })).collect::<Vec<_>>(),
+        "summaries": summaries,
+        "diagnostics": diag,
+        "demo": demo,
+        "report": md_file.display().to_string(),
+    });
+    navmem_data::write_atomic(
+        &o.out.join("report.json"),
+        serde_json::to_string_pretty(&v)?.as_bytes(),
+    )?;
+    Ok(v)
+}
+
+/// Budgets of `navmem reproduce`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Preset {
+    /// Small budgets (under an hour on 2 cores): shows the whole pipeline, not the figures.
+    Quick,
+    /// The budgets of the shipped weights (several hours on 2 cores).
+    Full,
+}
+
+struct Budgets {
+    explorer_frames: u64,
+    sim_steps: usize,
+    baseline_frames: u64,
+    memory_frames: u64,
+    val_episodes: usize,
+    report_seeds: u64,
+    report_episodes: Option<usize>,
+}
+
+impl Preset {
+    fn budgets(self) -> Budgets {
+        match self {
+            Preset::Quick => Budgets {
+                explorer_frames: 100_000,
+                sim_steps: 1_000,
+                baseline_frames: 300_000,
+                memory_frames: 300_000,
+                val_episodes: 100,
+                report_seeds: 1,
+                report_episodes: Some(300),
+            },
+            Preset::Full => Budgets {
+                explorer_frames: 500_000,
+                sim_steps: navmem_nn::similarity::SimilarityConfig::default().steps,
+                baseline_frames: 1_200_000,
+                memory_frames: 1_200_000,
+                val_episodes: 200,
+                report_seeds: 3,
+                report_episodes: None,
+            },
+        }
+    }
+}
+
+/// Retrain explorer, S_f, S_o, baseline and memory policy into OUT/weights (each run in
+/// OUT/runs/<name>, resumable), then write the report to OUT. Stages whose weights exist
+/// are kept, so a killed reproduce continues where it stopped.
+pub fn reproduce(preset: Preset, out: &Path, json_out: bool) -> Result<()> {
+    use crate::train::{PolicyTrainArgs, SimilarityArgs, TrainWhat};
+    let b = preset.budgets();
+    let weights = out.join("weights");
+    let runs = out.join("runs");
+    std::fs::create_dir_all(&weights)
+        .with_context(|| format!("cannot create {}", weights.display()))?;
+    crate::train::set_weights_dir(&weights)?;
+    let t0 = std::time::Instant::now();
+    let policy_args = |name: &str, frames: u64| PolicyTrainArgs {
+        config: None,
+        frames: Some(frames),
+        out: Some(runs.join(name)),
+        resume: navmem_train::run::can_resume(&runs.join(name)),
+        lr: None,
+        num_envs: None,
+        seed: None,
+        checkpoint_every: Some((frames / 10).max(10_000)),
+        cache: None,
+        json: json_out,
+    };
+    let sim_args = |name: &str| SimilarityArgs {
+        steps: b.sim_steps,
+        lr: navmem_nn::similarity::SimilarityConfig::default().lr,
+        seed: 1,
+        out: Some(weights.join(format!("{name}.safetensors"))),
+        cache: None,
+        json: json_out,
+    };
+    // A trained policy run ships its best checkpoint (f16) under the weights name.
+    let ship = |name: &str| -> Result<()> {
+        let src = runs.join(name).join("best_f16.safetensors");
+        let dst = weights.join(format!("{name}.safetensors"));
+        std::fs::copy(&src, &dst)
+            .with_context(|| format!("cannot copy {} to {}", src.display(), dst.display()))?;
+        Ok(())
+    };
+    let stage = |name: &str, f: &mut dyn FnMut() -> Result<()>| -> Result<()> {
+        if weights.join(format!("{name}.safetensors")).exists() {
+            eprintln!(
+                "reproduce: {name} already trained in {}, kept",
+                weights.display()
+            );
+            return Ok(());
+        }
+        eprintln!(
+            "reproduce: training {name} ({:.0} s so far)",
+            t0.elapsed().as_secs_f64()
+        );
+        f()
+    };
+    stage("explorer", &mut || {
+        crate::train::run(TrainWhat::Explorer {
+            args: policy_args("explorer", b.explorer_frames),
+            val_runs: 2,
+        })?;
+        ship("explorer")
+    })?;
+    stage("sf", &mut || {
+        crate::train::run(TrainWhat::Similarity {
+            sim: sim_args("sf"),
+            true_distance: false,
+        })
+    })?;
+    stage("so", &mut || {
+        crate::train::run(TrainWhat::ObjectSimilarity {
+            sim: sim_args("so"),
+        })
+    })?;
+    stage("baseline", &mut || {
+        crate::train::run(TrainWhat::Baseline {
+            args: policy_args("baseline", b.baseline_frames),
+            val_episodes: b.val_episodes,
+        })?;
+        ship("baseline")
+    })?;
+    stage("memory", &mut || {
+        crate::train::run(TrainWhat::Memory {
+            args: policy_args("memory", b.memory_frames),
+            val_episodes: b.val_episodes,
+            pool: 4,
+            explorer: None,
+        })?;
+        ship("memory")
+    })?;
+    eprintln!(
+        "reproduce: writing the report ({:.0} s so far)",
+        t0.elapsed().as_secs_f64()
+    );
+    let v = report(&ReportOptions {
+        out: out.to_path_buf(),
+        seeds: 0..b.report_seeds,
+        episodes: b.report_episodes,
+        runs: Some(runs.clone()),
+        demo_episode: 753,
+        progress: !json_out,
+    })?;
+    if json_out {
+        crate::print_json(
+            &json!({"preset": format!("{preset:?}").to_lowercase(), "seconds": t0.elapsed().as_secs_f64(), "report": v}),
+        );
+    } else {
+        println!(
+            "reproduce ({preset:?}) done in {:.0} s: weights in {}, report {}",
+            t0.elapsed().as_secs_f64(),
+            weights.display(),
+            out.join("report.md").display()
+        );
+    }
+    Ok(())
+}
