@@ -17,7 +17,7 @@ use crate::AgentKind;
 pub(crate) enum AnyAgent {
     Random(RandomAgent),
     Oracle(OracleAgent),
-    Policy(PolicyAgent),
+    Policy(Box<PolicyAgent>),
     Memory(Box<MemoryAgent>),
     Planner(Box<PlannerAgent>),
 }
@@ -27,7 +27,7 @@ impl Agent for AnyAgent {
         match self {
             AnyAgent::Random(a) => a.name(),
             AnyAgent::Oracle(a) => a.name(),
-            AnyAgent::Policy(a) => Agent::name(a),
+            AnyAgent::Policy(a) => Agent::name(a.as_ref()),
             AnyAgent::Memory(a) => a.name(),
             AnyAgent::Planner(a) => a.name(),
         }
@@ -36,7 +36,7 @@ impl Agent for AnyAgent {
         match self {
             AnyAgent::Random(a) => a.begin(ctx),
             AnyAgent::Oracle(a) => a.begin(ctx),
-            AnyAgent::Policy(a) => Agent::begin(a, ctx),
+            AnyAgent::Policy(a) => Agent::begin(a.as_mut(), ctx),
             AnyAgent::Memory(a) => a.begin(ctx),
             AnyAgent::Planner(a) => a.begin(ctx),
         }
@@ -45,7 +45,7 @@ impl Agent for AnyAgent {
         match self {
             AnyAgent::Random(a) => a.act(obs),
             AnyAgent::Oracle(a) => a.act(obs),
-            AnyAgent::Policy(a) => Agent::act(a, obs),
+            AnyAgent::Policy(a) => Agent::act(a.as_mut(), obs),
             AnyAgent::Memory(a) => a.act(obs),
             AnyAgent::Planner(a) => a.act(obs),
         }
@@ -105,13 +105,13 @@ pub(crate) fn make_agent(
             if p.config.num_hints() > 0 {
                 bail!("--agent baseline: this checkpoint has hint inputs (a memory policy: use --agent memory)");
             }
-            AnyAgent::Policy(PolicyAgent::new(
+            AnyAgent::Policy(Box::new(PolicyAgent::new(
                 "baseline",
                 p,
                 bank.clone(),
                 Some(builtin_embeddings()),
                 choice,
-            ))
+            )))
         }
         AgentKind::Memory => {
             let bank = need_bank()?;

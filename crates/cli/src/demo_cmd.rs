@@ -20,6 +20,7 @@ pub(crate) struct MemoryPictures {
 
 /// Write `memory_graph.png` (graph, target node, start candidates and hints, path) and
 /// `episode.gif` into `out`.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn memory_pictures(
     layout: &Layout,
     nav: &NavScene,
