@@ -296,6 +296,7 @@ pub fn reproduce(preset: Preset, out: &Path, json_out: bool) -> Result<()> {
             val_episodes: b.val_episodes,
             pool: 4,
             explorer: None,
+            init_from: None,
         })?;
         ship("memory")
     })?;

@@ -113,6 +113,10 @@ pub enum TrainWhat {
         /// Explorer checkpoint (default: the shipped weights/explorer.safetensors).
         #[arg(long)]
         explorer: Option<PathBuf>,
+        /// Warm start from a baseline checkpoint: its weights plus a hint branch that starts
+        /// silent (hint convs = the image conv, their fusion rows zero).
+        #[arg(long)]
+        init_from: Option<PathBuf>,
     },
     /// Train the exploration policy (the baseline network without the target branch,
     /// reward Eq. 1, 200-step runs) on the training rooms, validating on the val rooms.
@@ -515,6 +519,7 @@ fn train_memory(
     val_episodes: usize,
     per_scene: usize,
     explorer_ck: Option<&Path>,
+    init_from: Option<&Path>,
 ) -> Result<()> {
     use navmem_train::{MemoryEnv, MemoryPool};
     // The baseline's budget, learning rate and episodes (a fair comparison).
@@ -583,10 +588,28 @@ fn train_memory(
     );
     let (b, e2) = (cfg.num_envs, emb.clone());
     let (p2, t2) = (pool.clone(), tools.clone());
-    let mut tr = trainer(cfg, &out, a.resume, |seed| {
+    let make_env = |seed| -> Result<MemoryEnv> {
         let nav = FeatureEnv::new(train.clone(), e2, b, seed)?;
         Ok(MemoryEnv::new(nav, p2, t2, k, seed)?)
-    })?;
+    };
+    let hints = cfg.policy.hints.expect("checked above");
+    let mut tr = match init_from {
+        Some(p) if !a.resume => {
+            if run::can_resume(&out) {
+                bail!(
+                    "{} already holds a run; pass --resume to continue it or choose another --out",
+                    out.display()
+                );
+            }
+            let base = Checkpoint::load(p)?.policy(&navmem_nn::Device::flex().autodiff())?;
+            let policy = base
+                .with_hint_branch(hints)
+                .map_err(|e| anyhow::anyhow!("--init-from {}: {e}", p.display()))?;
+            eprintln!("warm start from {}", p.display());
+            A2cTrainer::warm_start(cfg.clone(), make_env(cfg.seed)?, policy)?
+        }
+        _ => trainer(cfg, &out, a.resume, make_env)?,
+    };
     let opts = RunOptions {
         out: out.clone(),
         label: "memory".into(),
@@ -628,7 +651,8 @@ pub fn run(what: TrainWhat) -> Result<()> {
             val_episodes,
             pool,
             explorer,
-        } => train_memory(args, val_episodes, pool, explorer.as_deref()),
+            init_from,
+        } => train_memory(args, val_episodes, pool, explorer.as_deref(), init_from.as_deref()),
         TrainWhat::Baseline { args, val_episodes } => train_baseline(args, val_episodes),
         TrainWhat::Explorer { args, val_runs } => train_explorer(args, val_runs),
         TrainWhat::Similarity { sim, true_distance } => train_similarity(sim, true_distance),

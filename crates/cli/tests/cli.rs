@@ -460,3 +460,111 @@ fn memory_diagnostics_report_percentages() {
     assert!(d["reloc_top3_within1"].as_f64() <= d["reloc_possible_within1"].as_f64());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn memory_eval_compares_with_baseline_and_random_on_the_same_episodes() {
+    let dir = std::env::temp_dir().join(format!("navmem-evalmemagent-{}", std::process::id()));
+    let eps = few_test_episodes(&dir, 4);
+    let out = Command::new(env!("CARGO_BIN_EXE_navmem"))
+        .args(["eval", "--agent", "memory", "--split", "test", "--json"])
+        .arg("--episodes")
+        .arg(&eps)
+        .env("NAVMEM_CACHE", dir.join("cache"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["agent"], "memory");
+    assert_eq!(v["overall"]["episodes"], 4);
+    for other in ["baseline", "random"] {
+        assert_eq!(v["compared"][other]["agent"], other);
+        assert_eq!(v["compared"][other]["overall"]["episodes"], 4);
+    }
+    // A baseline checkpoint has no hint inputs: refused by name.
+    let out = Command::new(env!("CARGO_BIN_EXE_navmem"))
+        .args(["eval", "--agent", "memory", "--alone", "--checkpoint"])
+        .arg(
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("../../weights/baseline.safetensors"),
+        )
+        .arg("--episodes")
+        .arg(&eps)
+        .env("NAVMEM_CACHE", dir.join("cache"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no hint inputs"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn memory_demo_prints_its_contract_and_writes_the_graph_and_gif() {
+    let dir = std::env::temp_dir().join(format!("navmem-demomem-{}", std::process::id()));
+    let out = Command::new(env!("CARGO_BIN_EXE_navmem"))
+        .args(["demo", "--agent", "memory", "--json", "--out"])
+        .arg(dir.join("demo"))
+        .env("NAVMEM_CACHE", dir.join("cache"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for k in [
+        "scene",
+        "target",
+        "success",
+        "path_length",
+        "optimal_length",
+    ] {
+        assert!(!v[k].is_null(), "{k} missing in {v}");
+    }
+    assert_eq!(v["memory"]["nodes"], 201, "start + 200 exploration steps");
+    assert!(image::open(dir.join("demo/memory_graph.png")).is_ok());
+    let gif = image::open(dir.join("demo/episode.gif")).unwrap();
+    assert!(gif.width() > 300, "first-person view beside the map");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn report_writes_table1_with_every_agent() {
+    let dir = std::env::temp_dir().join(format!("navmem-report-{}", std::process::id()));
+    let out = Command::new(env!("CARGO_BIN_EXE_navmem"))
+        .args([
+            "report",
+            "--episodes",
+            "4",
+            "--seeds",
+            "1",
+            "--json",
+            "--out",
+        ])
+        .arg(dir.join("r"))
+        .env("NAVMEM_CACHE", dir.join("cache"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("r/report.json")).unwrap()).unwrap();
+    let rows: Vec<&str> = v["table1"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["agent"].as_str().unwrap())
+        .collect();
+    assert_eq!(rows, ["memory", "baseline", "random", "planner"]);
+    let md = std::fs::read_to_string(dir.join("r/report.md")).unwrap();
+    assert!(md.contains("Table 1") && md.contains("| memory |"));
+    assert!(dir.join("r/img/demo/memory_graph.png").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -385,6 +385,18 @@ impl<E: TrainEnv> A2cTrainer<E> {
         Self::with_policy(cfg, env, policy, state, device)
     }
 
+    /// Start from given weights with fresh counters (e.g. the memory policy warm-started
+    /// from the baseline by [`Policy::with_hint_branch`]). The policy must live on the
+    /// autodiff device (`Device::flex().autodiff()`); its architecture replaces `cfg.policy`.
+    pub fn warm_start(cfg: A2cConfig, env: E, policy: Policy) -> Result<Self, TrainError> {
+        let device = Device::flex().autodiff();
+        let state = TrainState {
+            seed: cfg.seed,
+            ..Default::default()
+        };
+        Self::with_policy(cfg, env, policy, state, device)
+    }
+
     /// Continue from a checkpoint (weights and counters; the optimiser restarts).
     pub fn resume(cfg: A2cConfig, env: E, ck: &Checkpoint) -> Result<Self, TrainError> {
         let device = Device::flex().autodiff();

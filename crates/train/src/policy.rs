@@ -383,6 +383,59 @@ impl Policy {
         }
     }
 
+    /// This policy (a baseline: no hints) with a hint branch added that changes nothing
+    /// yet: the hint convs start as copies of the image conv ("processed like the current
+    /// image") and the hints' rows of the fusion conv start at zero, so the new policy acts
+    /// exactly like this one until training gives the hints weight. Every parameter gets a
+    /// fresh id (a new module for the optimiser).
+    pub fn with_hint_branch(&self, hints: HintConfig) -> Result<Policy, String> {
+        if self.config.hints.is_some() {
+            return Err("the policy already has a hint branch".into());
+        }
+        if hints.count == 0 {
+            return Err("a hint branch needs at least one hint".into());
+        }
+        let cfg = PolicyConfig {
+            hints: Some(hints),
+            ..self.config.clone()
+        };
+        let fresh2 = |p: &Param<Tensor<2>>| Param::from_tensor(p.val());
+        let fresh1 = |p: &Param<Tensor<1>>| Param::from_tensor(p.val());
+        let convs = if hints.shared { 1 } else { hints.count };
+        let ic = cfg.image_channels;
+        let pw = self.point_w.val();
+        let [rows, fc] = pw.dims();
+        let zeros = Tensor::<2>::zeros([ic * hints.count, fc], &pw.device());
+        let point_w = Tensor::cat(
+            vec![
+                pw.clone().slice([0..ic, 0..fc]),
+                zeros,
+                pw.slice([ic..rows, 0..fc]),
+            ],
+            0,
+        );
+        Ok(Policy {
+            conv1_w: fresh2(&self.conv1_w),
+            conv1_b: fresh1(&self.conv1_b),
+            hint_w: (0..convs).map(|_| fresh2(&self.conv1_w)).collect(),
+            hint_b: (0..convs).map(|_| fresh1(&self.conv1_b)).collect(),
+            glove_w: self.glove_w.as_ref().map(fresh2),
+            glove_b: self.glove_b.as_ref().map(fresh1),
+            action_w: fresh2(&self.action_w),
+            action_b: fresh1(&self.action_b),
+            point_w: Param::from_tensor(point_w),
+            point_b: fresh1(&self.point_b),
+            w_ih: fresh2(&self.w_ih),
+            w_hh: fresh2(&self.w_hh),
+            lstm_b: fresh1(&self.lstm_b),
+            actor_w: fresh2(&self.actor_w),
+            actor_b: fresh1(&self.actor_b),
+            critic_w: fresh2(&self.critic_w),
+            critic_b: fresh1(&self.critic_b),
+            config: cfg,
+        })
+    }
+
     /// A tiny stand-in (to move the real policy through the optimiser by value).
     pub fn placeholder() -> Self {
         let cfg = PolicyConfig {

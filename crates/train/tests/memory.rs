@@ -267,3 +267,42 @@ fn planner_replays_the_walk_forwards_and_inverts_it_backwards() {
         Some(Action::RotateRight)
     );
 }
+
+#[test]
+fn a_hint_branch_added_to_a_baseline_changes_nothing_until_trained() {
+    use navmem_train::policy::tensor2;
+    let dev = Device::flex();
+    let base = Policy::init(&policy(true, 0), 9, &dev);
+    let mem = base
+        .with_hint_branch(HintConfig {
+            count: 3,
+            shared: true,
+        })
+        .unwrap();
+    assert_eq!(mem.config.num_hints(), 3);
+    assert!(mem.with_hint_branch(HintConfig { count: 3, shared: true }).is_err());
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+    let mut v = |n: usize| -> Vec<f32> { (0..n).map(|_| rng.random::<f32>()).collect() };
+    let (n, hd) = (2, 16);
+    let feats = v(n * FEAT);
+    let target = v(n * 3);
+    let prev = v(n * 6);
+    let input = |hints: Vec<Vec<f32>>| navmem_train::PolicyInput {
+        features: tensor2(feats.clone(), [n, FEAT], &dev),
+        hints: hints.into_iter().map(|h| tensor2(h, [n, FEAT], &dev)).collect(),
+        target: Some(tensor2(target.clone(), [n, 3], &dev)),
+        prev_action: tensor2(prev.clone(), [n, 6], &dev),
+        keep: None,
+        masks: None,
+    };
+    let zeros = || burn::tensor::Tensor::<2>::zeros([n, hd], &dev);
+    let a = base.forward(input(vec![]), zeros(), zeros());
+    let b = mem.forward(input(vec![v(n * FEAT), v(n * FEAT), v(n * FEAT)]), zeros(), zeros());
+    let (la, lb): (Vec<f32>, Vec<f32>) = (
+        a.logits.into_data().try_to_vec::<f32>().unwrap(),
+        b.logits.into_data().try_to_vec::<f32>().unwrap(),
+    );
+    for (x, y) in la.iter().zip(&lb) {
+        assert!((x - y).abs() < 1e-5, "{x} vs {y}");
+    }
+}
