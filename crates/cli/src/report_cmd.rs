@@ -234,6 +234,7 @@ pub fn reproduce(preset: Preset, out: &Path, json_out: bool) -> Result<()> {
         checkpoint_every: Some((frames / 10).max(10_000)),
         cache: None,
         json: json_out,
+        mode: crate::train::TrainerMode::A2c,
     };
     let sim_args = |name: &str| SimilarityArgs {
         steps: b.sim_steps,

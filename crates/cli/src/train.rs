@@ -49,6 +49,16 @@ pub struct PolicyTrainArgs {
     /// Print the summary as JSON.
     #[arg(long)]
     pub json: bool,
+    /// Trainer: synchronous batched A2C (default, faster here), or SAVN's asynchronous A3C
+    /// with --num-envs worker threads of one episode each (baseline only).
+    #[arg(long, value_enum, default_value = "a2c")]
+    pub mode: TrainerMode,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum TrainerMode {
+    A2c,
+    A3c,
 }
 
 #[derive(Subcommand)]
@@ -374,9 +384,46 @@ fn train_baseline(a: PolicyTrainArgs, val_episodes: usize) -> Result<()> {
         !a.json,
     )?));
     let (b, e2) = (cfg.num_envs, emb.clone());
-    let mut tr = trainer(cfg, &out, a.resume, |seed| {
-        Ok(FeatureEnv::new(train.clone(), e2, b, seed)?)
-    })?;
+    let mut tr: Box<dyn run::PolicyTrainer> = match a.mode {
+        TrainerMode::A2c => Box::new(trainer(cfg, &out, a.resume, |seed| {
+            Ok(FeatureEnv::new(train.clone(), e2, b, seed)?)
+        })?),
+        TrainerMode::A3c => {
+            // One batch-1 environment per worker thread, each with its own seed.
+            let envs = |seed: u64| -> Result<Vec<FeatureEnv>> {
+                (0..b)
+                    .map(|i| {
+                        Ok(FeatureEnv::new(
+                            train.clone(),
+                            e2.clone(),
+                            1,
+                            seed.wrapping_add(i as u64),
+                        )?)
+                    })
+                    .collect()
+            };
+            if a.resume {
+                if !run::can_resume(&out) {
+                    bail!(
+                        "--resume: {} holds no {} to resume from",
+                        out.display(),
+                        run::LAST
+                    );
+                }
+                let ck = run::prepare_resume(&out)?;
+                Box::new(navmem_train::A3cTrainer::resume(
+                    cfg.clone(),
+                    envs(cfg.seed ^ ck.state.frames)?,
+                    &ck,
+                )?)
+            } else {
+                if run::can_resume(&out) {
+                    bail!("{} already holds a run ({}); pass --resume to continue it or choose another --out", out.display(), run::LAST);
+                }
+                Box::new(navmem_train::A3cTrainer::new(cfg.clone(), envs(cfg.seed)?)?)
+            }
+        }
+    };
     let opts = RunOptions {
         out: out.clone(),
         label: "baseline".into(),
@@ -402,11 +449,14 @@ fn train_baseline(a: PolicyTrainArgs, val_episodes: usize) -> Result<()> {
             figures: serde_json::to_value(m).expect("json"),
         })
     };
-    let summary = run::run(&mut tr, &opts, &mut validate)?;
+    let summary = run::run(tr.as_mut(), &opts, &mut validate)?;
     finish(&out, &summary, a.json)
 }
 
 fn train_explorer(a: PolicyTrainArgs, val_runs: usize) -> Result<()> {
+    if a.mode == TrainerMode::A3c {
+        bail!("--mode a3c is implemented for `train baseline` only");
+    }
     let base = A2cConfig {
         step_limit: navmem_agent::EXPLORATION_STEPS,
         total_frames: 500_000,
@@ -522,6 +572,9 @@ fn train_memory(
     init_from: Option<&Path>,
 ) -> Result<()> {
     use navmem_train::{MemoryEnv, MemoryPool};
+    if a.mode == TrainerMode::A3c {
+        bail!("--mode a3c is implemented for `train baseline` only");
+    }
     // The baseline's budget, learning rate and episodes (a fair comparison).
     let base = A2cConfig {
         total_frames: 1_200_000,
@@ -652,7 +705,13 @@ pub fn run(what: TrainWhat) -> Result<()> {
             pool,
             explorer,
             init_from,
-        } => train_memory(args, val_episodes, pool, explorer.as_deref(), init_from.as_deref()),
+        } => train_memory(
+            args,
+            val_episodes,
+            pool,
+            explorer.as_deref(),
+            init_from.as_deref(),
+        ),
         TrainWhat::Baseline { args, val_episodes } => train_baseline(args, val_episodes),
         TrainWhat::Explorer { args, val_runs } => train_explorer(args, val_runs),
         TrainWhat::Similarity { sim, true_distance } => train_similarity(sim, true_distance),

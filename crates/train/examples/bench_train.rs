@@ -1,7 +1,10 @@
 //! Throughput of the batched A2C trainer on the exact SAVN network (512x7x7 features,
 //! 300-d embedding, T x B unroll) and batch-1 acting latency, on synthetic features.
 //!
-//!   cargo run --release -p navmem-train --example bench_train -- [threads=2] [updates=10] [T=20] [B=16]
+//!   cargo run --release -p navmem-train --example bench_train -- [threads=2] [updates=10] [T=20] [B=16] [a3c=0]
+//!
+//! With a3c = 1: the asynchronous trainer with B workers, one batch-1 episode each, T-step
+//! unrolls (SAVN's per-worker mode; the torch script's `--mode a3c` uses T = 30).
 //!
 //! Compare with ../shared/bench/savn_torch_bench.py (torch 2.15 here: ~870 frames/s for
 //! the update alone at 2 threads, acting ~2 ms).
@@ -26,6 +29,7 @@ fn main() {
     let updates = args.get(1).copied().unwrap_or(10);
     let t_len = args.get(2).copied().unwrap_or(20);
     let b = args.get(3).copied().unwrap_or(16);
+    let a3c = args.get(4).copied().unwrap_or(0) == 1;
     rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build_global()
@@ -78,7 +82,43 @@ fn main() {
         policy: PolicyConfig::savn(),
         ..Default::default()
     };
-    let env = FeatureEnv::new(Arc::new(vec![es]), emb, b, 3).unwrap();
+    let scenes = Arc::new(vec![es]);
+    if a3c {
+        let envs = (0..b)
+            .map(|i| FeatureEnv::new(scenes.clone(), emb.clone(), 1, 3 + i as u64).unwrap())
+            .collect();
+        let mut tr = navmem_train::A3cTrainer::new(cfg, envs).unwrap();
+        tr.rollouts_per_update = 5;
+        tr.update().unwrap();
+        let t0 = Instant::now();
+        let f0 = tr.state().frames;
+        let mut st = Vec::new();
+        for _ in 0..updates {
+            st.push(tr.update().unwrap());
+        }
+        let wall = t0.elapsed().as_secs_f64();
+        let frames = (tr.state().frames - f0) as f64;
+        let per = |f: &dyn Fn(&navmem_train::UpdateStats) -> f64| {
+            st.iter().map(f).sum::<f64>() * 1e3 / (frames / t_len as f64)
+        };
+        println!(
+            "navmem-train bench: SAVN network, A3C with {b} workers (batch 1, T={t_len} unroll), {threads} rayon threads"
+        );
+        println!(
+            "{:.0} frames/s in all, {:.0} frames/s per worker ({frames} frames in {wall:.1} s)",
+            frames / wall,
+            frames / wall / b as f64
+        );
+        println!(
+            "  per unroll (summed over workers, ms): rollout {:.1} | train forward {:.1} | backward {:.1} | clip + Adam (incl. waiting for the lock) {:.1}",
+            per(&|s| s.t_rollout),
+            per(&|s| s.t_forward),
+            per(&|s| s.t_backward),
+            per(&|s| s.t_optim)
+        );
+        return;
+    }
+    let env = FeatureEnv::new(scenes, emb, b, 3).unwrap();
     let mut tr = A2cTrainer::new(cfg, env).unwrap();
 
     for _ in 0..2 {

@@ -404,7 +404,7 @@ impl<E: TrainEnv> A2cTrainer<E> {
         Self::with_policy(cfg, env, policy, ck.state.clone(), device)
     }
 
-    fn with_policy(
+    pub(crate) fn with_policy(
         mut cfg: A2cConfig,
         mut env: E,
         policy: Policy,
@@ -464,6 +464,27 @@ impl<E: TrainEnv> A2cTrainer<E> {
 
     /// One update: T steps of B episodes, then one gradient step.
     pub fn update(&mut self) -> Result<UpdateStats, TrainError> {
+        let (grads, mut st) = self.gradients()?;
+        let t3 = Instant::now();
+        let policy = std::mem::replace(&mut self.policy, Policy::placeholder());
+        self.policy = self.optim.step(self.cfg.lr, policy, grads);
+        st.t_optim += t3.elapsed().as_secs_f64();
+        self.count(&st);
+        Ok(st)
+    }
+
+    /// Add one update's frames and episodes to the counters.
+    pub(crate) fn count(&mut self, st: &UpdateStats) {
+        self.state.frames += (self.cfg.unroll * self.cfg.num_envs) as u64;
+        self.state.updates += 1;
+        self.state.episodes += st.episodes;
+        self.state.successes += st.successes;
+    }
+
+    /// T steps of B episodes with the current policy, then the clipped gradients of the
+    /// loss over the unroll (keyed by this policy's parameter ids; the A3C workers apply
+    /// them to the shared copy). Counters are not touched.
+    pub fn gradients(&mut self) -> Result<(GradientsParams, UpdateStats), TrainError> {
         let (t_len, b) = (self.cfg.unroll, self.cfg.num_envs);
         let pc = self.cfg.policy.clone();
         let hd = pc.hidden;
@@ -614,24 +635,17 @@ impl<E: TrainEnv> A2cTrainer<E> {
             return Err(self.non_finite(format!("loss is {total}")));
         }
 
-        // 4. Global-norm clipping and Adam.
+        // 4. Global-norm clipping (Adam is the caller's).
         let t3 = Instant::now();
         st.grad_norm = clip_grad_norm(&self.policy, &mut grads, self.cfg.max_grad_norm);
         if !st.grad_norm.is_finite() {
             return Err(self.non_finite(format!("gradient norm is {}", st.grad_norm)));
         }
-        let policy = std::mem::replace(&mut self.policy, Policy::placeholder());
-        self.policy = self.optim.step(self.cfg.lr, policy, grads);
         st.t_optim = t3.elapsed().as_secs_f64();
-
-        self.state.frames += n as u64;
-        self.state.updates += 1;
-        self.state.episodes += st.episodes;
-        self.state.successes += st.successes;
-        Ok(st)
+        Ok((grads, st))
     }
 
-    fn non_finite(&self, what: String) -> TrainError {
+    pub(crate) fn non_finite(&self, what: String) -> TrainError {
         TrainError::NonFinite {
             what,
             update: self.state.updates,

@@ -9,6 +9,7 @@
 //! [`agent`] turns a trained policy into an agent or explorer.
 
 pub mod a2c;
+pub mod a3c;
 pub mod agent;
 pub mod checkpoint;
 pub mod env;
@@ -20,6 +21,7 @@ pub mod run;
 use std::path::PathBuf;
 
 pub use a2c::{gae, A2cConfig, A2cTrainer, LossParts, UpdateStats};
+pub use a3c::A3cTrainer;
 pub use agent::{evaluate_explorer, evaluate_policy, ActionChoice, PolicyAgent, SceneBank};
 pub use checkpoint::{Checkpoint, TrainState};
 pub use env::{EnvScene, ExploreEnv, FeatureEnv, TrainEnv};

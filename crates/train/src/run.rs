@@ -21,8 +21,8 @@ use std::time::Instant;
 use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
 
-use crate::a2c::{A2cTrainer, UpdateStats};
-use crate::checkpoint::Checkpoint;
+use crate::a2c::{A2cConfig, A2cTrainer, UpdateStats};
+use crate::checkpoint::{Checkpoint, TrainState};
 use crate::env::TrainEnv;
 use crate::policy::Policy;
 use crate::TrainError;
@@ -177,17 +177,73 @@ pub fn prepare_resume(out: &Path) -> Result<Checkpoint, TrainError> {
     Ok(ck)
 }
 
+/// What [`run`] needs of a trainer: the batched [`A2cTrainer`] and the asynchronous
+/// [`crate::A3cTrainer`] both drive the same on-disk run.
+pub trait PolicyTrainer {
+    /// Train some frames (one batched update, or a round of the asynchronous workers).
+    fn update(&mut self) -> Result<UpdateStats, TrainError>;
+    fn config(&self) -> &A2cConfig;
+    /// Frames, updates, episodes and the best validation score so far.
+    fn counters(&self) -> TrainState;
+    fn set_best(&mut self, score: f64);
+    fn checkpoint(&self) -> Result<Checkpoint, TrainError>;
+    /// Inference-mode copy of the policy.
+    fn actor(&self) -> Policy;
+}
+
+impl<E: TrainEnv> PolicyTrainer for A2cTrainer<E> {
+    fn update(&mut self) -> Result<UpdateStats, TrainError> {
+        A2cTrainer::update(self)
+    }
+    fn config(&self) -> &A2cConfig {
+        &self.cfg
+    }
+    fn counters(&self) -> TrainState {
+        self.state.clone()
+    }
+    fn set_best(&mut self, score: f64) {
+        self.state.best_val_success = Some(score);
+    }
+    fn checkpoint(&self) -> Result<Checkpoint, TrainError> {
+        A2cTrainer::checkpoint(self)
+    }
+    fn actor(&self) -> Policy {
+        A2cTrainer::actor(self)
+    }
+}
+
+impl<E: TrainEnv + Send> PolicyTrainer for crate::A3cTrainer<E> {
+    fn update(&mut self) -> Result<UpdateStats, TrainError> {
+        crate::A3cTrainer::update(self)
+    }
+    fn config(&self) -> &A2cConfig {
+        &self.cfg
+    }
+    fn counters(&self) -> TrainState {
+        self.state()
+    }
+    fn set_best(&mut self, score: f64) {
+        crate::A3cTrainer::set_best(self, score)
+    }
+    fn checkpoint(&self) -> Result<Checkpoint, TrainError> {
+        crate::A3cTrainer::checkpoint(self)
+    }
+    fn actor(&self) -> Policy {
+        crate::A3cTrainer::actor(self)
+    }
+}
+
 /// Train until the config's frame budget, validating and checkpointing on the way.
-pub fn run<E: TrainEnv>(
-    trainer: &mut A2cTrainer<E>,
+pub fn run(
+    trainer: &mut dyn PolicyTrainer,
     opts: &RunOptions,
     validate: &mut dyn FnMut(&Policy) -> Result<Validation, TrainError>,
 ) -> Result<RunSummary, TrainError> {
     let out = &opts.out;
     std::fs::create_dir_all(out).map_err(|e| TrainError::Io(out.clone(), e))?;
-    navmem_nn::weights::write_atomic(&out.join(CONFIG), trainer.cfg.to_toml().as_bytes())?;
-    let total = trainer.cfg.total_frames;
-    let every = trainer.cfg.checkpoint_every_frames.max(1);
+    navmem_nn::weights::write_atomic(&out.join(CONFIG), trainer.config().to_toml().as_bytes())?;
+    let total = trainer.config().total_frames;
+    let every = trainer.config().checkpoint_every_frames.max(1);
     let bar = if opts.progress {
         indicatif::ProgressBar::new(total)
     } else {
@@ -201,27 +257,28 @@ pub fn run<E: TrainEnv>(
         .progress_chars("=> "),
     );
     bar.set_prefix(opts.label.clone());
-    bar.set_position(trainer.state.frames);
+    bar.set_position(trainer.counters().frames);
 
     let t0 = Instant::now();
-    let f0 = trainer.state.frames;
+    let f0 = trainer.counters().frames;
     let mut window: Vec<UpdateStats> = Vec::new();
     let mut t_window = Instant::now();
-    let mut next_ck = (trainer.state.frames / every + 1) * every;
+    let mut f_window = trainer.counters().frames;
+    let mut next_ck = (trainer.counters().frames / every + 1) * every;
     let mut last_val = None;
-    while trainer.state.frames < total {
+    while trainer.counters().frames < total {
         let st = trainer.update()?;
         window.push(st);
-        bar.set_position(trainer.state.frames);
+        bar.set_position(trainer.counters().frames);
         if window.len() as u64 >= opts.log_every_updates.max(1) {
             let eps: u64 = window.iter().map(|s| s.episodes).sum();
             let n = eps.max(1) as f64;
-            let frames_w = (window.len() * trainer.cfg.unroll * trainer.cfg.num_envs) as f64;
+            let frames_w = (trainer.counters().frames - f_window) as f64;
             let last = window.last().expect("non-empty");
             let row = json!({
                 "kind": "train",
-                "frames": trainer.state.frames,
-                "updates": trainer.state.updates,
+                "frames": trainer.counters().frames,
+                "updates": trainer.counters().updates,
                 "seconds": t0.elapsed().as_secs_f64(),
                 "fps": frames_w / t_window.elapsed().as_secs_f64(),
                 "episodes": eps,
@@ -244,21 +301,25 @@ pub fn run<E: TrainEnv>(
             append(out, &row)?;
             window.clear();
             t_window = Instant::now();
+            f_window = trainer.counters().frames;
         }
-        if trainer.state.frames >= next_ck || trainer.state.frames >= total {
-            next_ck = (trainer.state.frames / every + 1) * every;
+        if trainer.counters().frames >= next_ck || trainer.counters().frames >= total {
+            next_ck = (trainer.counters().frames / every + 1) * every;
             let ck = trainer.checkpoint()?;
             let v = validate(&trainer.actor())?;
-            let better = trainer.state.best_val_success.is_none_or(|b| v.score > b);
+            let better = trainer
+                .counters()
+                .best_val_success
+                .is_none_or(|b| v.score > b);
             if better {
-                trainer.state.best_val_success = Some(v.score);
+                trainer.set_best(v.score);
                 let mut best = ck.clone();
                 best.state.best_val_success = Some(v.score);
                 best.save(&out.join(BEST))?;
             }
             append(
                 out,
-                &json!({"kind": "val", "frames": trainer.state.frames, "score": v.score,
+                &json!({"kind": "val", "frames": trainer.counters().frames, "score": v.score,
                         "best": better, "figures": v.figures}),
             )?;
             trainer.checkpoint()?.save(&out.join(LAST))?;
@@ -266,7 +327,7 @@ pub fn run<E: TrainEnv>(
             bar.println(format!(
                 "{} frames {}: {} {:.2}{}",
                 opts.label,
-                trainer.state.frames,
+                trainer.counters().frames,
                 opts.score_name,
                 v.score,
                 if better { " (best)" } else { "" }
@@ -277,11 +338,11 @@ pub fn run<E: TrainEnv>(
     bar.finish_and_clear();
     let secs = t0.elapsed().as_secs_f64();
     Ok(RunSummary {
-        frames: trainer.state.frames,
-        updates: trainer.state.updates,
+        frames: trainer.counters().frames,
+        updates: trainer.counters().updates,
         seconds: secs,
-        frames_per_second: (trainer.state.frames - f0) as f64 / secs.max(1e-9),
-        best_score: trainer.state.best_val_success,
+        frames_per_second: (trainer.counters().frames - f0) as f64 / secs.max(1e-9),
+        best_score: trainer.counters().best_val_success,
         last_validation: last_val,
     })
 }

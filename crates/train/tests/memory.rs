@@ -280,7 +280,12 @@ fn a_hint_branch_added_to_a_baseline_changes_nothing_until_trained() {
         })
         .unwrap();
     assert_eq!(mem.config.num_hints(), 3);
-    assert!(mem.with_hint_branch(HintConfig { count: 3, shared: true }).is_err());
+    assert!(mem
+        .with_hint_branch(HintConfig {
+            count: 3,
+            shared: true
+        })
+        .is_err());
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
     let mut v = |n: usize| -> Vec<f32> { (0..n).map(|_| rng.random::<f32>()).collect() };
     let (n, hd) = (2, 16);
@@ -289,7 +294,10 @@ fn a_hint_branch_added_to_a_baseline_changes_nothing_until_trained() {
     let prev = v(n * 6);
     let input = |hints: Vec<Vec<f32>>| navmem_train::PolicyInput {
         features: tensor2(feats.clone(), [n, FEAT], &dev),
-        hints: hints.into_iter().map(|h| tensor2(h, [n, FEAT], &dev)).collect(),
+        hints: hints
+            .into_iter()
+            .map(|h| tensor2(h, [n, FEAT], &dev))
+            .collect(),
         target: Some(tensor2(target.clone(), [n, 3], &dev)),
         prev_action: tensor2(prev.clone(), [n, 6], &dev),
         keep: None,
@@ -297,7 +305,11 @@ fn a_hint_branch_added_to_a_baseline_changes_nothing_until_trained() {
     };
     let zeros = || burn::tensor::Tensor::<2>::zeros([n, hd], &dev);
     let a = base.forward(input(vec![]), zeros(), zeros());
-    let b = mem.forward(input(vec![v(n * FEAT), v(n * FEAT), v(n * FEAT)]), zeros(), zeros());
+    let b = mem.forward(
+        input(vec![v(n * FEAT), v(n * FEAT), v(n * FEAT)]),
+        zeros(),
+        zeros(),
+    );
     let (la, lb): (Vec<f32>, Vec<f32>) = (
         a.logits.into_data().try_to_vec::<f32>().unwrap(),
         b.logits.into_data().try_to_vec::<f32>().unwrap(),
