@@ -399,11 +399,12 @@ impl Policy {
             hints: Some(hints),
             ..self.config.clone()
         };
-        let fresh2 = |p: &Param<Tensor<2>>| Param::from_tensor(p.val());
-        let fresh1 = |p: &Param<Tensor<1>>| Param::from_tensor(p.val());
+        // Detached copies: new leaves for the autodiff graph.
+        let fresh2 = |p: &Param<Tensor<2>>| Param::from_tensor(p.val().detach());
+        let fresh1 = |p: &Param<Tensor<1>>| Param::from_tensor(p.val().detach());
         let convs = if hints.shared { 1 } else { hints.count };
         let ic = cfg.image_channels;
-        let pw = self.point_w.val();
+        let pw = self.point_w.val().detach();
         let [rows, fc] = pw.dims();
         let zeros = Tensor::<2>::zeros([ic * hints.count, fc], &pw.device());
         let point_w = Tensor::cat(
@@ -423,7 +424,7 @@ impl Policy {
             glove_b: self.glove_b.as_ref().map(fresh1),
             action_w: fresh2(&self.action_w),
             action_b: fresh1(&self.action_b),
-            point_w: Param::from_tensor(point_w),
+            point_w: Param::from_tensor(point_w.detach()),
             point_b: fresh1(&self.point_b),
             w_ih: fresh2(&self.w_ih),
             w_hh: fresh2(&self.w_hh),
@@ -469,7 +470,7 @@ impl Policy {
         if let Some(m) = &x.masks {
             img = img * m.image.clone();
         }
-        let pw = self.point_w.val();
+        let pw = self.point_w.val().detach();
         let mut fused = img.matmul(pw.clone().slice([0..ic, 0..fc]));
         // Hint branch.
         for (i, hint) in x.hints.into_iter().enumerate() {

@@ -317,4 +317,26 @@ fn a_hint_branch_added_to_a_baseline_changes_nothing_until_trained() {
     for (x, y) in la.iter().zip(&lb) {
         assert!((x - y).abs() < 1e-5, "{x} vs {y}");
     }
+
+    // Warm-started training on the autodiff device (the policy's tensors become leaves).
+    let (scenes, _, tools, pool) = setup(12);
+    let ad = Device::flex().autodiff();
+    let warm = Policy::init(&policy(true, 0), 9, &ad)
+        .with_hint_branch(HintConfig {
+            count: 3,
+            shared: true,
+        })
+        .unwrap();
+    let cfg = A2cConfig {
+        num_envs: 4,
+        unroll: 5,
+        ..Default::default()
+    };
+    let nav = FeatureEnv::new(scenes, embeddings(), 4, 1).unwrap();
+    let env = MemoryEnv::new(nav, pool, tools, 3, 1).unwrap();
+    let mut tr = A2cTrainer::warm_start(cfg, env, warm).unwrap();
+    for _ in 0..2 {
+        assert!(tr.update().unwrap().loss.total.is_finite());
+    }
+    assert_eq!(tr.state.frames, 40);
 }
