@@ -174,6 +174,8 @@ pub enum Preset {
     Quick,
     /// The budgets of the shipped weights (several hours on 2 cores).
     Full,
+    /// Tiny budgets (a few minutes): checks that every stage runs and hands on its weights.
+    Smoke,
 }
 
 struct Budgets {
@@ -184,6 +186,7 @@ struct Budgets {
     val_episodes: usize,
     report_seeds: u64,
     report_episodes: Option<usize>,
+    pool: usize,
 }
 
 impl Preset {
@@ -197,6 +200,7 @@ impl Preset {
                 val_episodes: 100,
                 report_seeds: 1,
                 report_episodes: Some(300),
+                pool: 4,
             },
             Preset::Full => Budgets {
                 explorer_frames: 500_000,
@@ -206,6 +210,17 @@ impl Preset {
                 val_episodes: 200,
                 report_seeds: 3,
                 report_episodes: None,
+                pool: 4,
+            },
+            Preset::Smoke => Budgets {
+                explorer_frames: 3_200,
+                sim_steps: 30,
+                baseline_frames: 3_200,
+                memory_frames: 3_200,
+                val_episodes: 20,
+                report_seeds: 1,
+                report_episodes: Some(20),
+                pool: 1,
             },
         }
     }
@@ -231,7 +246,7 @@ pub fn reproduce(preset: Preset, out: &Path, json_out: bool) -> Result<()> {
         lr: None,
         num_envs: None,
         seed: None,
-        checkpoint_every: Some((frames / 10).max(10_000)),
+        checkpoint_every: Some((frames / 10).max(1_600)),
         cache: None,
         json: json_out,
         mode: crate::train::TrainerMode::A2c,
@@ -295,7 +310,7 @@ pub fn reproduce(preset: Preset, out: &Path, json_out: bool) -> Result<()> {
         crate::train::run(TrainWhat::Memory {
             args: policy_args("memory", b.memory_frames),
             val_episodes: b.val_episodes,
-            pool: 4,
+            pool: b.pool,
             explorer: None,
             init_from: None,
         })?;
