@@ -140,8 +140,12 @@ fn rows(d: &MemoryDiagnostics) -> Vec<(&'static str, String)> {
             ),
         ),
         (
-            "top-1 hint's next node truly closer to the target",
+            "top-1 hint's next node truly closer to the target than the start",
             format!("{:.1}%", d.hint_closer),
+        ),
+        (
+            "the same for a random node's next node (control)",
+            format!("{:.1}%", d.random_hint_closer),
         ),
     ]
 }

@@ -397,6 +397,9 @@ pub struct MemoryCheck {
     pub nearest_node_distance: u32,
     /// The top-1 candidate's next hop is truly closer to the target than the start.
     pub hint_closer: bool,
+    /// The same for a node drawn at random instead of the S_f candidate (the control:
+    /// how often any route step lands closer than the start).
+    pub random_hint_closer: bool,
 }
 
 /// Aggregates in percent.
@@ -416,6 +419,7 @@ pub struct MemoryDiagnostics {
     pub reloc_possible_within1: f64,
     pub reloc_possible_within2: f64,
     pub hint_closer: f64,
+    pub random_hint_closer: f64,
 }
 
 impl MemoryDiagnostics {
@@ -441,6 +445,7 @@ impl MemoryDiagnostics {
             reloc_possible_within1: pct(&|c| c.nearest_node_distance <= 1),
             reloc_possible_within2: pct(&|c| c.nearest_node_distance <= 2),
             hint_closer: pct(&|c| c.hint_closer),
+            random_hint_closer: pct(&|c| c.random_hint_closer),
         }
     }
 }
@@ -511,5 +516,10 @@ pub fn check_episode(
             .min()
             .unwrap_or(u32::MAX),
         hint_closer: dist_t[nodes[hs[0].next] as usize] < dist_t[start as usize],
+        random_hint_closer: {
+            let r =
+                (seed ^ ep.id as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15) as usize % nodes.len();
+            dist_t[nodes[routes.next_hop(r)] as usize] < dist_t[start as usize]
+        },
     })
 }
