@@ -356,6 +356,35 @@ fn finish(out: &Path, summary: &run::RunSummary, json_out: bool) -> Result<()> {
     Ok(())
 }
 
+/// What the navigation trainers (baseline, memory) read: the target embeddings, the
+/// training rooms' features, and the validation episodes with their rooms' features.
+struct NavData {
+    emb: TargetEmbeddings,
+    train: Arc<Vec<navmem_train::EnvScene>>,
+    val_eps: Vec<Episode>,
+    val_bank: SceneBank,
+}
+
+fn nav_data(a: &PolicyTrainArgs, val_episodes: usize) -> Result<NavData> {
+    let train = Arc::new(env_scenes(
+        &split_ids(Split::Train),
+        a.cache.as_deref(),
+        !a.json,
+    )?);
+    let val_set = crate::load_episodes(Split::Val, None)?;
+    let val_bank = SceneBank::new(Arc::new(env_scenes(
+        &split_ids(Split::Val),
+        a.cache.as_deref(),
+        !a.json,
+    )?));
+    Ok(NavData {
+        emb: builtin_embeddings(),
+        train,
+        val_eps: sample_episodes(&val_set.episodes, val_episodes),
+        val_bank,
+    })
+}
+
 fn train_baseline(a: PolicyTrainArgs, val_episodes: usize) -> Result<()> {
     // The measured budget and learning rate of the shipped checkpoint (README); the
     // rest is SAVN's.
@@ -370,19 +399,12 @@ fn train_baseline(a: PolicyTrainArgs, val_episodes: usize) -> Result<()> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("runs/baseline"));
-    let emb = builtin_embeddings();
-    let train = Arc::new(env_scenes(
-        &split_ids(Split::Train),
-        a.cache.as_deref(),
-        !a.json,
-    )?);
-    let val_set = crate::load_episodes(Split::Val, None)?;
-    let val_eps = sample_episodes(&val_set.episodes, val_episodes);
-    let val_bank = SceneBank::new(Arc::new(env_scenes(
-        &split_ids(Split::Val),
-        a.cache.as_deref(),
-        !a.json,
-    )?));
+    let NavData {
+        emb,
+        train,
+        val_eps,
+        val_bank,
+    } = nav_data(&a, val_episodes)?;
     let (b, e2) = (cfg.num_envs, emb.clone());
     let mut tr: Box<dyn run::PolicyTrainer> = match a.mode {
         TrainerMode::A2c => Box::new(trainer(cfg, &out, a.resume, |seed| {
@@ -597,19 +619,12 @@ fn train_memory(
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("runs/memory"));
-    let emb = builtin_embeddings();
-    let train = Arc::new(env_scenes(
-        &split_ids(Split::Train),
-        a.cache.as_deref(),
-        !a.json,
-    )?);
-    let val_set = crate::load_episodes(Split::Val, None)?;
-    let val_eps = sample_episodes(&val_set.episodes, val_episodes);
-    let val_bank = SceneBank::new(Arc::new(env_scenes(
-        &split_ids(Split::Val),
-        a.cache.as_deref(),
-        !a.json,
-    )?));
+    let NavData {
+        emb,
+        train,
+        val_eps,
+        val_bank,
+    } = nav_data(&a, val_episodes)?;
     let tools = Arc::new(memory_tools()?);
     let explorer = load_policy("explorer", explorer_ck)?;
     let train_bank = SceneBank::new(train.clone());
