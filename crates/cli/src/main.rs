@@ -36,7 +36,7 @@ use world::World;
 struct Cli {
     /// Folder of the default checkpoints (explorer, sf, so, baseline, memory .safetensors) instead of the shipped weights/.
     #[arg(long, global = true)]
-    weights: Option<PathBuf>,
+    weights_dir: Option<PathBuf>,
     #[command(subcommand)]
     command: Command,
 }
@@ -365,9 +365,9 @@ fn main() {
 }
 
 fn run(cli: Cli) -> Result<()> {
-    if let Some(w) = &cli.weights {
+    if let Some(w) = &cli.weights_dir {
         if !w.is_dir() {
-            bail!("--weights {}: not a folder", w.display());
+            bail!("--weights-dir {}: not a folder", w.display());
         }
         train::set_weights_dir(w)?;
     }

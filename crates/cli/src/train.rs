@@ -240,7 +240,7 @@ pub fn set_weights_dir(dir: &Path) -> Result<()> {
         .map_err(|_| anyhow::anyhow!("the weights folder is already set"))
 }
 
-/// The folder of the default checkpoints: `--weights`, else the repository's weights/.
+/// The folder of the default checkpoints: `--weights-dir`, else the repository's weights/.
 pub fn weights_dir() -> PathBuf {
     WEIGHTS_DIR.get().cloned().unwrap_or_else(|| {
         let d = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../weights");
