@@ -233,7 +233,7 @@ fn train_object_similarity(a: SimilarityArgs) -> Result<()> {
 static WEIGHTS_DIR: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
 
 /// Use `dir` instead of the shipped weights/ folder for every default checkpoint (the
-/// global `--weights` flag, `navmem reproduce`). Once per process.
+/// global `--weights-dir` flag, `navmem reproduce`). Once per process.
 pub fn set_weights_dir(dir: &Path) -> Result<()> {
     WEIGHTS_DIR
         .set(dir.to_path_buf())
