@@ -213,9 +213,9 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// One episode in a test room: the agent navigates to the target; prints the result and writes pictures.
+    /// One episode in a test room: the explorer explores, the map memory is built and the memory agent navigates to the target (default); prints the result and writes pictures (map, views, memory graph, episode GIF).
     Demo {
-        #[arg(long, value_enum, default_value = "baseline")]
+        #[arg(long, value_enum, default_value = "memory")]
         agent: AgentKind,
         /// Shipped test episode to play (753: bathroom FloorPlan426, SoapBottle, optimal length 6).
         #[arg(long, default_value_t = 753)]
