@@ -9,7 +9,7 @@ use navmem_agent::{Agent, EpisodeContext, Observation, OracleAgent, RandomAgent}
 use navmem_sim::{Action, SceneId};
 use navmem_train::{ActionChoice, MemoryAgent, PlannerAgent, PolicyAgent, SceneBank};
 
-use crate::train::{builtin_embeddings, load_policy, memory_agent, memory_tools};
+use crate::train::{builtin_embeddings, load_policy, memory_agent, memory_stage, memory_tools};
 use crate::AgentKind;
 
 /// One of the CLI's agents.
@@ -132,14 +132,11 @@ pub(crate) fn make_agent(
         AgentKind::Planner => {
             let bank = need_bank()?;
             let ex = load_policy("explorer", None)?;
-            let explorer =
-                PolicyAgent::new("explorer", ex, bank.clone(), None, ActionChoice::Sample);
-            AnyAgent::Planner(Box::new(PlannerAgent::new(
-                explorer,
+            AnyAgent::Planner(Box::new(PlannerAgent::new(memory_stage(
+                ex,
+                bank,
                 Arc::new(memory_tools()?),
-                bank.clone(),
-                builtin_embeddings(),
-            )))
+            ))))
         }
     })
 }

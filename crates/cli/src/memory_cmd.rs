@@ -80,10 +80,7 @@ pub fn run(
     json_out: bool,
 ) -> Result<()> {
     let set = crate::load_episodes(split, None)?;
-    let n = episodes.min(set.episodes.len()).max(1);
-    let eps: Vec<_> = (0..n)
-        .map(|i| set.episodes[i * set.episodes.len() / n].clone())
-        .collect();
+    let eps = crate::train::sample_episodes(&set.episodes, episodes.max(1));
     let d = diagnose(&eps, &rule, steps, seed, explorer_ck, !json_out)?;
     if json_out {
         println!(

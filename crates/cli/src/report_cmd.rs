@@ -8,6 +8,7 @@ use serde_json::json;
 
 use navmem_sim::Split;
 
+use crate::train::sample_episodes;
 use crate::{evaluate_agents, AgentKind, LearnedOpts};
 
 /// What `navmem report` evaluates and where it writes.
@@ -23,13 +24,6 @@ pub struct ReportOptions {
     pub progress: bool,
 }
 
-fn sample(eps: &[navmem_sim::Episode], n: Option<usize>) -> Vec<navmem_sim::Episode> {
-    match n {
-        Some(n) if n < eps.len() => (0..n).map(|i| eps[i * eps.len() / n].clone()).collect(),
-        _ => eps.to_vec(),
-    }
-}
-
 /// Best validation row of a run's metrics (frames, score).
 fn best_val(run: &Path) -> Option<(u64, f64)> {
     let rows = navmem_train::run::read_metrics(run).ok()?;
@@ -43,7 +37,7 @@ pub fn report(o: &ReportOptions) -> Result<serde_json::Value> {
     let img = o.out.join("img");
     std::fs::create_dir_all(&img).with_context(|| format!("cannot create {}", img.display()))?;
     let set = crate::load_episodes(Split::Test, None)?;
-    let eps = sample(&set.episodes, o.episodes);
+    let eps = sample_episodes(&set.episodes, o.episodes.unwrap_or(usize::MAX));
     let scenes = crate::world::World::builtin().nav_scenes_for(&eps, o.progress)?;
     let kinds = [
         AgentKind::Memory,
@@ -59,7 +53,7 @@ pub fn report(o: &ReportOptions) -> Result<serde_json::Value> {
         &LearnedOpts::default(),
         o.progress,
     )?;
-    let diag_eps = sample(&eps, Some(200));
+    let diag_eps = sample_episodes(&eps, 200);
     let diag = crate::memory_cmd::diagnose(
         &diag_eps,
         &navmem_memory::ShortcutRule::default(),

@@ -285,7 +285,7 @@ fn build_config(a: &PolicyTrainArgs, mut base: A2cConfig) -> Result<A2cConfig> {
 }
 
 /// An even sample of `n` episodes (all when n >= len).
-fn sample_episodes(eps: &[Episode], n: usize) -> Vec<Episode> {
+pub(crate) fn sample_episodes(eps: &[Episode], n: usize) -> Vec<Episode> {
     if n >= eps.len() {
         return eps.to_vec();
     }
@@ -565,6 +565,22 @@ pub fn memory_policy_config() -> PolicyConfig {
     }
 }
 
+/// The navigation stage's memory over `bank`: the explorer, S_f, S_o, the target words.
+pub fn memory_stage(
+    explorer: navmem_train::Policy,
+    bank: &SceneBank,
+    tools: Arc<navmem_train::MemoryTools>,
+) -> navmem_train::MemoryStage {
+    let ex = navmem_train::PolicyAgent::new(
+        "explorer",
+        explorer,
+        bank.clone(),
+        None,
+        ActionChoice::Sample,
+    );
+    navmem_train::MemoryStage::new(ex, tools, bank.clone(), builtin_embeddings())
+}
+
 /// The whole memory pipeline as an agent over `bank`: explorer, graph, memory policy.
 pub fn memory_agent(
     policy: navmem_train::Policy,
@@ -573,17 +589,14 @@ pub fn memory_agent(
     tools: Arc<navmem_train::MemoryTools>,
     choice: ActionChoice,
 ) -> navmem_train::MemoryAgent {
-    let emb = builtin_embeddings();
-    let nav =
-        navmem_train::PolicyAgent::new("memory", policy, bank.clone(), Some(emb.clone()), choice);
-    let ex = navmem_train::PolicyAgent::new(
-        "explorer",
-        explorer,
+    let nav = navmem_train::PolicyAgent::new(
+        "memory",
+        policy,
         bank.clone(),
-        None,
-        ActionChoice::Sample,
+        Some(builtin_embeddings()),
+        choice,
     );
-    navmem_train::MemoryAgent::new(nav, ex, tools, bank.clone(), emb)
+    navmem_train::MemoryAgent::new(nav, memory_stage(explorer, bank, tools))
 }
 
 fn train_memory(

@@ -106,6 +106,15 @@ impl A2cConfig {
     pub fn to_toml(&self) -> String {
         toml::to_string(self).expect("config serialises")
     }
+    /// Adam (AMSGrad by default) with this config's hyperparameters.
+    pub fn optimizer(&self) -> ModuleOptimizer {
+        AdamConfig::new()
+            .with_beta_1(self.beta1)
+            .with_beta_2(self.beta2)
+            .with_epsilon(self.adam_eps)
+            .with_amsgrad(self.amsgrad)
+            .init()
+    }
 }
 
 // ---------------------------------------------------------------------------------------
@@ -438,12 +447,7 @@ impl<E: TrainEnv> A2cTrainer<E> {
             )));
         }
         env.set_step_limit(cfg.step_limit);
-        let optim = AdamConfig::new()
-            .with_beta_1(cfg.beta1)
-            .with_beta_2(cfg.beta2)
-            .with_epsilon(cfg.adam_eps)
-            .with_amsgrad(cfg.amsgrad)
-            .init();
+        let optim = cfg.optimizer();
         let b = cfg.num_envs;
         let hd = cfg.policy.hidden;
         // The RNG stream depends on the seed and how far training got (resume-safe).

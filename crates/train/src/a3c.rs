@@ -13,7 +13,7 @@ use std::sync::Mutex;
 use std::time::Instant;
 
 use burn::module::Module;
-use burn::optim::{AdamConfig, ModuleOptimizer};
+use burn::optim::ModuleOptimizer;
 use burn::tensor::Device;
 
 use crate::a2c::{A2cConfig, A2cTrainer, UpdateStats};
@@ -96,12 +96,7 @@ impl<E: TrainEnv + Send> A3cTrainer<E> {
                 Device::flex().autodiff(),
             )?);
         }
-        let optim = AdamConfig::new()
-            .with_beta_1(cfg.beta1)
-            .with_beta_2(cfg.beta2)
-            .with_epsilon(cfg.adam_eps)
-            .with_amsgrad(cfg.amsgrad)
-            .init();
+        let optim = cfg.optimizer();
         Ok(A3cTrainer {
             cfg,
             workers,

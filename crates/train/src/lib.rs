@@ -26,7 +26,7 @@ pub use agent::{evaluate_explorer, evaluate_policy, ActionChoice, PolicyAgent, S
 pub use checkpoint::{Checkpoint, TrainState};
 pub use env::{EnvScene, ExploreEnv, FeatureEnv, TrainEnv};
 pub use memory_env::{MemoryEnv, MemoryPool};
-pub use memory_nav::{MemoryAgent, MemoryTools, PlannerAgent};
+pub use memory_nav::{MemoryAgent, MemoryStage, MemoryTools, PlannerAgent};
 pub use policy::{HintConfig, Policy, PolicyConfig, PolicyInput};
 
 /// Errors of training.

@@ -11,7 +11,7 @@
 
 use std::sync::Arc;
 
-use navmem_memory::{top_k, Routes};
+use navmem_memory::{top_k, Routes, Similarity};
 use navmem_sim::StateId;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -203,7 +203,7 @@ impl MemoryEnv {
                 .get_or_insert_with(|| view_embedding(es, &self.tools.sf, state).into())
                 .clone();
             let graph = &self.pool.maps[scene][m].map.graph;
-            let scores = self.tools.sf.score_all_nodes(&e, graph.embeddings());
+            let scores = self.tools.sf.score_all(&e, graph.embeddings());
             let top = top_k(&scores, k);
             for j in 0..k {
                 // Fewer nodes than k: repeat the last candidate.

@@ -41,13 +41,6 @@ impl PlaceSimilarity {
     }
 }
 
-impl PlaceSimilarity {
-    /// Scores of one embedding against every node embedding (one batched pass).
-    pub fn score_all_nodes(&self, query: &[f32], nodes: &[Vec<f32>]) -> Vec<f32> {
-        Similarity::score_all(self, query, nodes)
-    }
-}
-
 impl Similarity for PlaceSimilarity {
     fn score(&self, a: &[f32], b: &[f32]) -> f32 {
         self.net.score_one_to_many(a, b, &self.device)[0]
@@ -158,27 +151,29 @@ pub struct MemoryStep {
     pub hints: Vec<Hint>,
 }
 
-/// The memory-guided agent of the paper (Algorithm 0): at the start of an episode the
-/// explorer explores the room for `steps` steps, the graph is built with S_f and the
-/// target node chosen by S_o; at each step the view is relocalised to the top-k nodes and
-/// the features of the next node on each route feed the memory policy's hint branch.
-/// Exploration steps do not count in the navigation path.
-pub struct MemoryAgent {
-    nav: PolicyAgent,
+/// The navigation stage's memory, shared by the memory agents: at `begin` the explorer
+/// explores the episode's room for `steps` steps, the graph is built with S_f and the
+/// target node chosen by S_o; afterwards views are relocalised against the graph.
+pub struct MemoryStage {
     explorer: PolicyAgent,
     tools: Arc<MemoryTools>,
     bank: SceneBank,
     embeddings: TargetEmbeddings,
-    k: usize,
-    episode: Option<(usize, ExplorationMap, usize, Routes)>,
-    /// This episode's exploration map, target node and per-step hints.
-    pub trace: Vec<MemoryStep>,
+    episode: Option<EpisodeMemory>,
 }
 
-impl Clone for MemoryAgent {
+/// One episode's memory: the scene (bank index), its map, target node and routes.
+struct EpisodeMemory {
+    scene: usize,
+    map: ExplorationMap,
+    target: usize,
+    routes: Routes,
+}
+
+impl Clone for MemoryStage {
+    /// A fresh stage (no episode yet) with the same networks.
     fn clone(&self) -> Self {
-        MemoryAgent::new(
-            self.nav.clone(),
+        MemoryStage::new(
             self.explorer.clone(),
             self.tools.clone(),
             self.bank.clone(),
@@ -187,63 +182,102 @@ impl Clone for MemoryAgent {
     }
 }
 
-impl MemoryAgent {
-    /// `nav` is a policy with hint inputs, `explorer` the exploration policy, both over
-    /// `bank`'s scenes.
+impl MemoryStage {
+    /// `explorer` is the exploration policy over `bank`'s scenes.
     pub fn new(
-        nav: PolicyAgent,
         explorer: PolicyAgent,
         tools: Arc<MemoryTools>,
         bank: SceneBank,
         embeddings: TargetEmbeddings,
     ) -> Self {
-        let k = nav.num_hints().max(1);
-        MemoryAgent {
-            nav,
+        MemoryStage {
             explorer,
             tools,
             bank,
             embeddings,
-            k,
             episode: None,
+        }
+    }
+
+    /// Explore the episode's room and build its memory.
+    pub fn begin(&mut self, ctx: &EpisodeContext) {
+        let si = self
+            .bank
+            .index_of(&ctx.scene.name)
+            .unwrap_or_else(|| panic!("memory agent: no cached features for {}", ctx.scene.name));
+        let es = &self.bank.scenes[si];
+        let tools = &self.tools;
+        let xs = navmem_eval::exploration_starts(&es.scene, 1, ctx.seed)[0];
+        let map = ExplorationMap::explore(
+            es,
+            &mut self.explorer,
+            xs,
+            &tools.sf,
+            &tools.rule,
+            tools.steps,
+            ctx.seed,
+        );
+        let word = self
+            .embeddings
+            .get(ctx.target)
+            .unwrap_or_else(|e| panic!("memory agent: {e}"));
+        let target = map.target_node(es, &tools.so, word);
+        let routes = map.graph.routes_to(target);
+        self.episode = Some(EpisodeMemory {
+            scene: si,
+            map,
+            target,
+            routes,
+        });
+    }
+
+    fn current(&self) -> &EpisodeMemory {
+        self.episode.as_ref().expect("begin() was called")
+    }
+
+    /// The top-k relocalisation candidates of the view at `state`, each with the next
+    /// node of its route to the target.
+    pub fn hints(&self, state: StateId, k: usize) -> Vec<Hint> {
+        let e = self.current();
+        let q = view_embedding(&self.bank.scenes[e.scene], &self.tools.sf, state);
+        hints(&e.map.graph, &e.routes, &self.tools.sf, &q, k)
+    }
+
+    /// This episode's map and target node (after `begin`).
+    pub fn map(&self) -> Option<(&ExplorationMap, usize)> {
+        self.episode.as_ref().map(|e| (&e.map, e.target))
+    }
+}
+
+/// The memory-guided agent of the paper (Algorithm 0): the [`MemoryStage`] explores and
+/// builds the graph at the start of an episode; at each step the view is relocalised to
+/// the top-k nodes and the features of the next node on each route feed the memory
+/// policy's hint branch. Exploration steps do not count in the navigation path.
+#[derive(Clone)]
+pub struct MemoryAgent {
+    nav: PolicyAgent,
+    stage: MemoryStage,
+    k: usize,
+    /// This episode's per-step hints.
+    pub trace: Vec<MemoryStep>,
+}
+
+impl MemoryAgent {
+    /// `nav` is a policy with hint inputs over the stage's scenes.
+    pub fn new(nav: PolicyAgent, stage: MemoryStage) -> Self {
+        let k = nav.num_hints().max(1);
+        MemoryAgent {
+            nav,
+            stage,
+            k,
             trace: Vec::new(),
         }
     }
 
     /// This episode's map and target node (after `begin`).
     pub fn map(&self) -> Option<(&ExplorationMap, usize)> {
-        self.episode.as_ref().map(|(_, m, t, _)| (m, *t))
+        self.stage.map()
     }
-}
-
-/// Explore the episode's room and build its memory (shared by the memory agents).
-fn begin_memory(
-    bank: &SceneBank,
-    explorer: &mut PolicyAgent,
-    tools: &MemoryTools,
-    embeddings: &TargetEmbeddings,
-    ctx: &EpisodeContext,
-) -> (usize, ExplorationMap, usize, Routes) {
-    let si = bank
-        .index_of(&ctx.scene.name)
-        .unwrap_or_else(|| panic!("memory agent: no cached features for {}", ctx.scene.name));
-    let es = &bank.scenes[si];
-    let xs = navmem_eval::exploration_starts(&es.scene, 1, ctx.seed)[0];
-    let map = ExplorationMap::explore(
-        es,
-        explorer,
-        xs,
-        &tools.sf,
-        &tools.rule,
-        tools.steps,
-        ctx.seed,
-    );
-    let word = embeddings
-        .get(ctx.target)
-        .unwrap_or_else(|e| panic!("memory agent: {e}"));
-    let target = map.target_node(es, &tools.so, word);
-    let routes = map.graph.routes_to(target);
-    (si, map, target, routes)
 }
 
 impl Agent for MemoryAgent {
@@ -251,22 +285,13 @@ impl Agent for MemoryAgent {
         "memory"
     }
     fn begin(&mut self, ctx: &EpisodeContext) {
-        self.episode = Some(begin_memory(
-            &self.bank,
-            &mut self.explorer,
-            &self.tools,
-            &self.embeddings,
-            ctx,
-        ));
+        self.stage.begin(ctx);
         self.trace.clear();
         Agent::begin(&mut self.nav, ctx);
     }
     fn act(&mut self, obs: &Observation) -> Action {
-        let (si, map, _, routes) = self.episode.as_ref().expect("begin() was called");
-        let es = &self.bank.scenes[*si];
-        let q = view_embedding(es, &self.tools.sf, obs.state);
-        let hs = hints(&map.graph, routes, &self.tools.sf, &q, self.k);
-        let states = hint_states(map, &hs, self.k);
+        let hs = self.stage.hints(obs.state, self.k);
+        let states = hint_states(&self.stage.current().map, &hs, self.k);
         self.trace.push(MemoryStep {
             state: obs.state,
             hints: hs,
@@ -281,39 +306,14 @@ impl Agent for MemoryAgent {
 /// replay the exploration's action along the first temporal edge of the route that moves
 /// (a temporal edge walked backwards takes the inverse action; a MoveAhead walked
 /// backwards starts turning round). Done when the top-1 node is the target node.
+#[derive(Clone)]
 pub struct PlannerAgent {
-    explorer: PolicyAgent,
-    tools: Arc<MemoryTools>,
-    bank: SceneBank,
-    embeddings: TargetEmbeddings,
-    episode: Option<(usize, ExplorationMap, usize, Routes)>,
-}
-
-impl Clone for PlannerAgent {
-    fn clone(&self) -> Self {
-        PlannerAgent::new(
-            self.explorer.clone(),
-            self.tools.clone(),
-            self.bank.clone(),
-            self.embeddings.clone(),
-        )
-    }
+    stage: MemoryStage,
 }
 
 impl PlannerAgent {
-    pub fn new(
-        explorer: PolicyAgent,
-        tools: Arc<MemoryTools>,
-        bank: SceneBank,
-        embeddings: TargetEmbeddings,
-    ) -> Self {
-        PlannerAgent {
-            explorer,
-            tools,
-            bank,
-            embeddings,
-            episode: None,
-        }
+    pub fn new(stage: MemoryStage) -> Self {
+        PlannerAgent { stage }
     }
 }
 
@@ -361,20 +361,12 @@ impl Agent for PlannerAgent {
         "planner"
     }
     fn begin(&mut self, ctx: &EpisodeContext) {
-        self.episode = Some(begin_memory(
-            &self.bank,
-            &mut self.explorer,
-            &self.tools,
-            &self.embeddings,
-            ctx,
-        ));
+        self.stage.begin(ctx);
     }
     fn act(&mut self, obs: &Observation) -> Action {
-        let (si, map, _, routes) = self.episode.as_ref().expect("begin() was called");
-        let es = &self.bank.scenes[*si];
-        let q = view_embedding(es, &self.tools.sf, obs.state);
-        let c = map.graph.relocalize(&self.tools.sf, &q, 1)[0].0;
-        planner_action(map, routes, c).unwrap_or(Action::Done)
+        let c = self.stage.hints(obs.state, 1)[0].candidate;
+        let e = self.stage.current();
+        planner_action(&e.map, &e.routes, c).unwrap_or(Action::Done)
     }
 }
 

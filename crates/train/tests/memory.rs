@@ -14,7 +14,8 @@ use navmem_sim::{Action, GridPos, NavScene, SceneId, SceneObject, StateGraph, Vi
 use navmem_train::memory_nav::{planner_action, view_embedding, ExplorationMap, PlaceSimilarity};
 use navmem_train::{
     A2cConfig, A2cTrainer, ActionChoice, Checkpoint, EnvScene, FeatureEnv, HintConfig, MemoryAgent,
-    MemoryEnv, MemoryPool, MemoryTools, Policy, PolicyAgent, PolicyConfig, SceneBank, TrainEnv,
+    MemoryEnv, MemoryPool, MemoryStage, MemoryTools, Policy, PolicyAgent, PolicyConfig, SceneBank,
+    TrainEnv,
 };
 use rand::{Rng, SeedableRng};
 
@@ -195,13 +196,8 @@ fn a2c_trains_a_memory_policy_and_its_checkpoint_keeps_the_hint_branch() {
         Some(embeddings()),
         ActionChoice::Sample,
     );
-    let mut agent = MemoryAgent::new(
-        nav,
-        explorer(&bank),
-        tools.clone(),
-        bank.clone(),
-        embeddings(),
-    );
+    let stage = MemoryStage::new(explorer(&bank), tools.clone(), bank.clone(), embeddings());
+    let mut agent = MemoryAgent::new(nav, stage);
     let scene = &scenes[0].scene;
     let spec = EpisodeSpec {
         scene,
