@@ -37,8 +37,18 @@ struct Cli {
     /// Folder of the default checkpoints (explorer, sf, so, baseline, memory .safetensors) instead of the shipped weights/.
     #[arg(long, global = true)]
     weights_dir: Option<PathBuf>,
+    /// How the memory agents match the view to graph nodes: `sf` (the paper's S_f) or
+    /// `oracle` (the truly nearest explored states: a diagnostic upper bound, privileged).
+    #[arg(long, global = true, value_enum, default_value_t = Relocalize::Sf)]
+    relocalize: Relocalize,
     #[command(subcommand)]
     command: Command,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub(crate) enum Relocalize {
+    Sf,
+    Oracle,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -370,6 +380,9 @@ fn run(cli: Cli) -> Result<()> {
             bail!("--weights-dir {}: not a folder", w.display());
         }
         train::set_weights_dir(w)?;
+    }
+    if cli.relocalize == Relocalize::Oracle {
+        train::set_relocalization(navmem_train::memory_nav::Relocalization::Oracle);
     }
     match cli.command {
         Command::Scenes {

@@ -77,6 +77,10 @@ pub enum TrainWhat {
         out: Option<PathBuf>,
         #[arg(long, default_value_t = navmem_nn::TrainConfig::default().seed)]
         seed: u64,
+        /// Weight of the place term (InfoNCE between views one action apart, other views
+        /// of the same rooms as negatives); 0 trains on objects and depth only.
+        #[arg(long, default_value_t = navmem_nn::TrainConfig::default().place_weight)]
+        place_weight: f32,
         /// Print the full report as JSON.
         #[arg(long)]
         json: bool,
@@ -231,6 +235,13 @@ fn train_object_similarity(a: SimilarityArgs) -> Result<()> {
 }
 
 static WEIGHTS_DIR: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+static RELOCALIZATION: std::sync::OnceLock<navmem_train::memory_nav::Relocalization> =
+    std::sync::OnceLock::new();
+
+/// How [`memory_tools`] relocalises (the global `--relocalize` flag). Once per process.
+pub fn set_relocalization(r: navmem_train::memory_nav::Relocalization) {
+    let _ = RELOCALIZATION.set(r);
+}
 
 /// Use `dir` instead of the shipped weights/ folder for every default checkpoint (the
 /// global `--weights-dir` flag, `navmem reproduce`). Once per process.
@@ -550,6 +561,7 @@ pub fn memory_tools() -> Result<navmem_train::MemoryTools> {
             .with_context(|| format!("S_o {}", so_path.display()))?,
         rule: navmem_memory::ShortcutRule::default(),
         steps: navmem_agent::EXPLORATION_STEPS,
+        reloc: RELOCALIZATION.get().copied().unwrap_or_default(),
     })
 }
 
@@ -749,12 +761,14 @@ pub fn run(what: TrainWhat) -> Result<()> {
             epochs,
             out,
             seed,
+            place_weight,
             json,
         } => {
             let mut cfg = navmem_nn::TrainConfig {
                 images,
                 epochs,
                 seed,
+                place_weight,
                 progress: !json,
                 ..Default::default()
             };

@@ -301,8 +301,12 @@ pub fn hints(
     query: &[f32],
     k: usize,
 ) -> Vec<Hint> {
-    graph
-        .relocalize(sim, query, k)
+    route_hints(routes, graph.relocalize(sim, query, k))
+}
+
+/// Hints of given relocalisation candidates `(node, score)`: where each one's route goes.
+pub fn route_hints(routes: &Routes, candidates: Vec<(usize, f32)>) -> Vec<Hint> {
+    candidates
         .into_iter()
         .map(|(c, score)| Hint {
             candidate: c,

@@ -3,7 +3,14 @@
 //! - multi-label visible-object categories of the state (a linear head on the mean- and
 //!   max-pooled map; binary cross-entropy), and
 //! - a coarse depth map (a 1x1 conv head on the map, regressing the rendered depth averaged
-//!   over each cell of the map's grid; squared error), so the map keeps spatial layout.
+//!   over each cell of the map's grid; squared error), so the map keeps spatial layout;
+//! - optionally (`place_weight > 0`) a place term: InfoNCE between each image and one of
+//!   its neighbour states (one action away), with the other images of the batch as
+//!   negatives. Object and depth targets alone teach the features to ignore where the
+//!   camera is (place retrieval below chance-level baselines); this term asks views one
+//!   action apart to be closer, by cosine of the flattened map, than views of other places
+//!   of the same room. Batches then hold groups of states of the same room, so most
+//!   negatives are hard ones; pairs within one action are masked out as false negatives.
 //!
 //! Validation uses every state of the *val* rooms: per-category visibility ROC-AUC, depth
 //! error, and nearest-neighbour place retrieval (is the most similar other state of the same
@@ -17,14 +24,14 @@ use burn::module::Module;
 use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::nn::{Linear, LinearConfig};
 use burn::optim::{AdamConfig, GradientsParams};
-use burn::tensor::activation::relu;
+use burn::tensor::activation::{log_softmax, relu};
 use burn::tensor::{Device, Tensor, TensorData};
 use indicatif::{ProgressBar, ProgressStyle};
 use navmem_sim::{
     generate, Camera, Frame, Layout, NavScene, Outputs, RenderScene, Renderer, SceneId, Split,
-    SplitScheme, StateId, VisibilityConfig,
+    SplitScheme, StateGraph, StateId, VisibilityConfig,
 };
-use rand::seq::SliceRandom;
+use rand::seq::{IndexedRandom, SliceRandom};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -47,6 +54,15 @@ pub struct TrainConfig {
     pub lr: f64,
     /// Weight of the depth loss (metres squared) against the visibility loss.
     pub depth_weight: f32,
+    /// Weight of the place term (InfoNCE over neighbour views; 0: off).
+    #[serde(default)]
+    pub place_weight: f32,
+    /// Temperature of the place term's cosine logits.
+    #[serde(default = "default_place_temperature")]
+    pub place_temperature: f32,
+    /// States of one room per batch group when the place term is on (batch / group rooms).
+    #[serde(default = "default_place_group")]
+    pub place_group: usize,
     pub seed: u64,
     /// Weights file (f16 safetensors); the report goes beside it as `.json`.
     pub out: PathBuf,
@@ -70,6 +86,9 @@ impl Default for TrainConfig {
             batch: 64,
             lr: 2e-3,
             depth_weight: 1.0,
+            place_weight: 0.0,
+            place_temperature: default_place_temperature(),
+            place_group: default_place_group(),
             seed: 2026,
             out: crate::default_weights_path(),
             arch: CompactConfig::default(),
@@ -80,6 +99,13 @@ impl Default for TrainConfig {
             progress: true,
         }
     }
+}
+
+fn default_place_temperature() -> f32 {
+    0.1
+}
+fn default_place_group() -> usize {
+    16
 }
 
 /// Visibility AUC of one category on the val rooms.
@@ -126,6 +152,10 @@ pub struct EncoderReport {
     pub seconds_validate: f64,
     /// Mean training loss of each epoch (visibility BCE, depth MSE).
     pub epoch_loss: Vec<(f64, f64)>,
+    /// Per epoch with the place term: (InfoNCE loss, in-batch top-1 accuracy of the
+    /// positive among the batch's views).
+    #[serde(default)]
+    pub epoch_place: Vec<(f64, f64)>,
     /// Mean AUC on the monitor images after each epoch.
     pub epoch_monitor_auc: Vec<f64>,
     pub per_category_auc: Vec<CategoryAuc>,
@@ -441,23 +471,65 @@ pub fn train_encoder(cfg: &TrainConfig) -> Result<EncoderReport, NnError> {
         .iter()
         .map(|_| rand::Rng::random(&mut rng))
         .collect();
-    let parts: Vec<ImageSet> = train_ids
+    let place = cfg.place_weight > 0.0;
+    let parts: Vec<SceneImages> = train_ids
         .par_iter()
         .zip(seeds)
         .map(|(&id, seed)| {
             let (layout, scene) = build_scene(id);
+            let mut srng = ChaCha8Rng::seed_from_u64(seed);
             let mut states: Vec<StateId> = (0..scene.graph.len() as StateId).collect();
-            states.shuffle(&mut ChaCha8Rng::seed_from_u64(seed));
+            states.shuffle(&mut srng);
             states.truncate(per_scene);
             let set = render_states(&ctx, &layout, &scene, &states);
+            // The place term's positive of each state: a random state one action away.
+            let (positives, pos_set) = if place {
+                let p: Vec<StateId> = states
+                    .iter()
+                    .map(|&s| {
+                        let near: Vec<StateId> = scene
+                            .graph
+                            .successors(s)
+                            .map(|(_, t)| t)
+                            .filter(|&t| t != s)
+                            .collect();
+                        near.choose(&mut srng).copied().unwrap_or(s)
+                    })
+                    .collect();
+                let ps = render_states(&ctx, &layout, &scene, &p);
+                (p, Some(ps))
+            } else {
+                (Vec::new(), None)
+            };
             pb.inc(1);
-            set
+            SceneImages {
+                set,
+                pos_set,
+                states,
+                positives,
+                graph: place.then_some(scene.graph),
+            }
         })
         .collect();
     pb.finish_and_clear();
     let mut train = ImageSet::default();
-    for p in parts {
-        train.extend(p);
+    let mut pos = ImageSet::default();
+    // Per training image: its room (index into `graphs`), state and positive's state.
+    let mut scene_of = Vec::new();
+    let mut state_of = Vec::new();
+    let mut pos_state_of = Vec::new();
+    let mut ranges = Vec::new();
+    let mut graphs = Vec::new();
+    for (si, p) in parts.into_iter().enumerate() {
+        ranges.push(train.len..train.len + p.set.len);
+        scene_of.extend(std::iter::repeat_n(si, p.set.len));
+        state_of.extend(p.states);
+        pos_state_of.extend(p.positives);
+        train.extend(p.set);
+        if let Some(ps) = p.pos_set {
+            pos.extend(ps);
+        }
+        graphs.extend(p.graph);
     }
     // Per-cell mean depth of the training images: the depth baseline.
     let cells = grid * grid;
@@ -501,56 +573,60 @@ pub fn train_encoder(cfg: &TrainConfig) -> Result<EncoderReport, NnError> {
     let mut epoch_loss = Vec::new();
     let mut epoch_monitor_auc = Vec::new();
     let mut order: Vec<usize> = (0..train.len).collect();
+    let mut epoch_place = Vec::new();
     for epoch in 0..cfg.epochs {
-        order.shuffle(&mut rng);
+        let batches: Vec<Vec<usize>> = if place {
+            grouped_batches(&ranges, cfg.batch, cfg.place_group, &mut rng)
+        } else {
+            order.shuffle(&mut rng);
+            order.chunks(cfg.batch).map(<[usize]>::to_vec).collect()
+        };
         let pb = bar(
             cfg.progress,
-            steps_per_epoch as u64,
+            batches.len() as u64,
             &format!("epoch {}/{}", epoch + 1, cfg.epochs),
         );
         let (mut sum_bce, mut sum_mse, mut seen) = (0.0f64, 0.0f64, 0usize);
-        for batch in order.chunks(cfg.batch) {
+        let (mut sum_place, mut sum_top1) = (0.0f64, 0.0f64);
+        for batch in &batches {
             let b = batch.len();
-            let mut rgb = Vec::with_capacity(b * img);
-            let mut lab = Vec::with_capacity(b * k);
-            let mut dep = Vec::with_capacity(b * cells);
-            for &i in batch {
-                let (src, dsrc) = (
-                    &train.rgb[i * img..(i + 1) * img],
-                    &train.depth[i * cells..(i + 1) * cells],
-                );
-                lab.extend_from_slice(&train.labels[i * k..(i + 1) * k]);
-                // Mirror half of the images (labels do not change, the depth grid mirrors).
-                if rand::Rng::random::<bool>(&mut rng) {
-                    let row = ctx.size * 3;
-                    for r in src.chunks_exact(row) {
-                        for px in r.chunks_exact(3).rev() {
-                            rgb.extend_from_slice(px);
-                        }
-                    }
-                    for r in dsrc.chunks_exact(grid) {
-                        dep.extend(r.iter().rev());
-                    }
-                } else {
-                    rgb.extend_from_slice(src);
-                    dep.extend_from_slice(dsrc);
+            // Anchors, then (with the place term) their positives, mirrored alike.
+            let n_img = if place { 2 * b } else { b };
+            let mut rgb = Vec::with_capacity(n_img * img);
+            let mut lab = Vec::with_capacity(n_img * k);
+            let mut dep = Vec::with_capacity(n_img * cells);
+            let mirror: Vec<bool> = batch
+                .iter()
+                .map(|_| rand::Rng::random::<bool>(&mut rng))
+                .collect();
+            let sets: &[&ImageSet] = if place { &[&train, &pos] } else { &[&train] };
+            for set in sets {
+                for (&i, &m) in batch.iter().zip(&mirror) {
+                    push_image(set, i, m, ctx.size, grid, k, &mut rgb, &mut lab, &mut dep);
                 }
             }
-            let x = images_to_tensor(&rgb, b, ctx.size, ctx.size, &device);
-            let y = Tensor::<2>::from_data(TensorData::new(lab, [b, k]), &device);
-            let d = Tensor::<4>::from_data(TensorData::new(dep, [b, 1, grid, grid]), &device);
-            let (_, logits, dpred) = net.forward(x);
+            let x = images_to_tensor(&rgb, n_img, ctx.size, ctx.size, &device);
+            let y = Tensor::<2>::from_data(TensorData::new(lab, [n_img, k]), &device);
+            let d = Tensor::<4>::from_data(TensorData::new(dep, [n_img, 1, grid, grid]), &device);
+            let (feats, logits, dpred) = net.forward(x);
             // Binary cross-entropy with logits, stable form.
             // Summed over categories (most are rare): the visibility loss keeps its weight
             // against the depth loss. Reported per label.
             let bce = (relu(logits.clone()) - logits.clone() * y
                 + logits.abs().neg().exp().log1p())
             .sum()
-            .div_scalar(b as f32);
+            .div_scalar(n_img as f32);
             let mse = (dpred - d).powi_scalar(2).mean();
-            let loss = bce.clone() + mse.clone().mul_scalar(cfg.depth_weight);
+            let mut loss = bce.clone() + mse.clone().mul_scalar(cfg.depth_weight);
+            if place {
+                let mask = false_negative_mask(batch, &scene_of, &state_of, &pos_state_of, &graphs);
+                let (lp, top1) = place_loss(feats, b, cfg.place_temperature, mask, &device);
+                sum_place += lp.clone().into_scalar::<f32>() as f64 * b as f64;
+                sum_top1 += top1 * b as f64;
+                loss = loss + lp.mul_scalar(cfg.place_weight);
+            }
             let grads = GradientsParams::from_grads(loss.backward(), &net);
-            let frac = step as f64 / total_steps as f64;
+            let frac = (step as f64 / total_steps as f64).min(1.0);
             let lr = cfg.lr * (0.05 + 0.95 * 0.5 * (1.0 + (std::f64::consts::PI * frac).cos()));
             net = optim.step(lr, net, grads);
             step += 1;
@@ -562,9 +638,18 @@ pub fn train_encoder(cfg: &TrainConfig) -> Result<EncoderReport, NnError> {
             sum_mse += lm * b as f64;
             seen += b;
             pb.set_prefix(format!(
-                "bce {:.4} depth {:.3}",
+                "bce {:.4} depth {:.3}{}",
                 sum_bce / seen as f64,
-                sum_mse / seen as f64
+                sum_mse / seen as f64,
+                if place {
+                    format!(
+                        " place {:.3} (top-1 {:.0}%)",
+                        sum_place / seen as f64,
+                        100.0 * sum_top1 / seen as f64
+                    )
+                } else {
+                    String::new()
+                }
             ));
             pb.inc(1);
         }
@@ -573,13 +658,24 @@ pub fn train_encoder(cfg: &TrainConfig) -> Result<EncoderReport, NnError> {
         let (_, logits, _) = run_net(&valid, &monitor.rgb, monitor.len, ctx.size, &infer_device);
         let (_, auc, _) = mean_auc(&logits, &monitor.labels, k, 5);
         epoch_loss.push((sum_bce / seen.max(1) as f64, sum_mse / seen.max(1) as f64));
+        if place {
+            epoch_place.push((
+                sum_place / seen.max(1) as f64,
+                sum_top1 / seen.max(1) as f64,
+            ));
+        }
         epoch_monitor_auc.push(auc);
         let msg = format!(
-            "epoch {}/{}: bce {:.4}, depth mse {:.3}, monitor mean AUC {:.3} ({:.0} s)",
+            "epoch {}/{}: bce {:.4}, depth mse {:.3}{}, monitor mean AUC {:.3} ({:.0} s)",
             epoch + 1,
             cfg.epochs,
             sum_bce / seen.max(1) as f64,
             sum_mse / seen.max(1) as f64,
+            epoch_place
+                .last()
+                .filter(|_| place)
+                .map(|(l, t)| format!(", place {l:.3} (in-batch top-1 {:.1}%)", 100.0 * t))
+                .unwrap_or_default(),
             auc,
             t1.elapsed().as_secs_f64()
         );
@@ -590,7 +686,9 @@ pub fn train_encoder(cfg: &TrainConfig) -> Result<EncoderReport, NnError> {
         save(&valid, cfg, &categories)?;
     }
     let seconds_train = t1.elapsed().as_secs_f64();
+    let train_images = train.len;
     drop(train);
+    drop(pos);
     let valid = net.valid();
     let weights_bytes = save(&valid, cfg, &categories)?;
 
@@ -705,13 +803,14 @@ pub fn train_encoder(cfg: &TrainConfig) -> Result<EncoderReport, NnError> {
         bytes_per_state_f16: dim * 2,
         categories,
         train_scenes: train_ids.len(),
-        train_images: order.len(),
+        train_images,
         val_scenes: val_scenes.len(),
         val_states,
         seconds_data,
         seconds_train,
         seconds_validate,
         epoch_loss,
+        epoch_place,
         epoch_monitor_auc,
         per_category_auc,
         mean_auc: mean_auc_v,
@@ -726,6 +825,141 @@ pub fn train_encoder(cfg: &TrainConfig) -> Result<EncoderReport, NnError> {
     let json = serde_json::to_vec_pretty(&report).expect("json");
     write_atomic(&cfg.out.with_extension("json"), &json)?;
     Ok(report)
+}
+
+/// One training room's images (and, with the place term, its states' positives).
+struct SceneImages {
+    set: ImageSet,
+    pos_set: Option<ImageSet>,
+    states: Vec<StateId>,
+    positives: Vec<StateId>,
+    graph: Option<StateGraph>,
+}
+
+/// Append image `i` of `set` (mirrored or not: labels do not change, the depth grid
+/// mirrors) to a batch.
+#[allow(clippy::too_many_arguments)]
+fn push_image(
+    set: &ImageSet,
+    i: usize,
+    mirror: bool,
+    size: usize,
+    grid: usize,
+    k: usize,
+    rgb: &mut Vec<u8>,
+    lab: &mut Vec<f32>,
+    dep: &mut Vec<f32>,
+) {
+    let img = size * size * 3;
+    let cells = grid * grid;
+    let (src, dsrc) = (
+        &set.rgb[i * img..(i + 1) * img],
+        &set.depth[i * cells..(i + 1) * cells],
+    );
+    lab.extend_from_slice(&set.labels[i * k..(i + 1) * k]);
+    if mirror {
+        for r in src.chunks_exact(size * 3) {
+            for px in r.chunks_exact(3).rev() {
+                rgb.extend_from_slice(px);
+            }
+        }
+        for r in dsrc.chunks_exact(grid) {
+            dep.extend(r.iter().rev());
+        }
+    } else {
+        rgb.extend_from_slice(src);
+        dep.extend_from_slice(dsrc);
+    }
+}
+
+/// Batches for the place term: each room's images shuffled and cut into groups of
+/// `group`, the groups shuffled and `batch / group` of them per batch, so a batch holds
+/// several states of each of its rooms (hard negatives for the place term).
+fn grouped_batches(
+    ranges: &[std::ops::Range<usize>],
+    batch: usize,
+    group: usize,
+    rng: &mut ChaCha8Rng,
+) -> Vec<Vec<usize>> {
+    let group = group.clamp(1, batch.max(1));
+    let mut groups: Vec<Vec<usize>> = Vec::new();
+    for r in ranges {
+        let mut idx: Vec<usize> = r.clone().collect();
+        idx.shuffle(rng);
+        groups.extend(idx.chunks(group).map(<[usize]>::to_vec));
+    }
+    groups.shuffle(rng);
+    let per = (batch / group).max(1);
+    groups.chunks(per).map(|g| g.concat()).collect()
+}
+
+/// Additive mask of the place term's logits [b, b]: anchor i against positive j (j != i)
+/// of the same room within one action of each other is not a negative (-1e4).
+fn false_negative_mask(
+    batch: &[usize],
+    scene_of: &[usize],
+    state_of: &[StateId],
+    pos_state_of: &[StateId],
+    graphs: &[StateGraph],
+) -> Vec<f32> {
+    let b = batch.len();
+    let mut m = vec![0.0f32; b * b];
+    for (r, &i) in batch.iter().enumerate() {
+        let g = &graphs[scene_of[i]];
+        let a = state_of[i];
+        for (c, &j) in batch.iter().enumerate() {
+            if r == c || scene_of[j] != scene_of[i] {
+                continue;
+            }
+            let p = pos_state_of[j];
+            let near = p == a
+                || g.successors(a).any(|(_, t)| t == p)
+                || g.successors(p).any(|(_, t)| t == a);
+            if near {
+                m[r * b + c] = -1e4;
+            }
+        }
+    }
+    m
+}
+
+/// InfoNCE between the first `b` maps (anchors) and the next `b` (their positives), by
+/// cosine of the flattened maps over `temperature`, both directions; returns the loss and
+/// the in-batch top-1 accuracy of the anchor-to-positive direction.
+fn place_loss(
+    feats: Tensor<4>,
+    b: usize,
+    temperature: f32,
+    mask: Vec<f32>,
+    device: &Device,
+) -> (Tensor<1>, f64) {
+    let [n, c, h, w] = feats.dims();
+    let z = feats.reshape([n, c * h * w]);
+    let norm = z.clone().powi_scalar(2).sum_dim(1).sqrt().add_scalar(1e-6);
+    let z = z / norm;
+    let za = z.clone().slice([0..b]);
+    let zp = z.slice([b..2 * b]);
+    let mask = Tensor::<2>::from_data(TensorData::new(mask, [b, b]), device);
+    let logits = za.matmul(zp.transpose()).div_scalar(temperature) + mask;
+    let eye = Tensor::<2>::eye(b, device);
+    let ce = |l: Tensor<2>| {
+        (log_softmax(l, 1) * eye.clone())
+            .sum()
+            .neg()
+            .div_scalar(b as f32)
+    };
+    let top1 = {
+        let v: Vec<f32> = logits.clone().into_data().try_to_vec::<f32>().expect("f32");
+        (0..b)
+            .filter(|&r| {
+                let row = &v[r * b..(r + 1) * b];
+                (0..b).all(|c| c == r || row[c] < row[r])
+            })
+            .count() as f64
+            / b.max(1) as f64
+    };
+    let loss = (ce(logits.clone()) + ce(logits.transpose())).div_scalar(2.0);
+    (loss.reshape([1]), top1)
 }
 
 /// Write the weights (trunk + heads) as f16 safetensors with the architecture and the
@@ -751,4 +985,109 @@ fn save(net: &TrainNet, cfg: &TrainConfig, categories: &[String]) -> Result<usiz
     let bytes = safetensors_bytes(&net.named_tensors(), StoreDtype::F16, &meta);
     write_atomic(&cfg.out, &bytes)?;
     Ok(bytes.len())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn feats(rows: &[[f32; 2]]) -> Tensor<4> {
+        let dev = Device::flex();
+        let v: Vec<f32> = rows.iter().flatten().copied().collect();
+        Tensor::<4>::from_data(TensorData::new(v, [rows.len(), 2, 1, 1]), &dev)
+    }
+
+    #[test]
+    fn place_loss_matches_hand_computed_values() {
+        let dev = Device::flex();
+        // Anchors e1, e2; positives the same: logits [[10, 0], [0, 10]] at temperature 0.1.
+        let (l, top1) = place_loss(
+            feats(&[[1.0, 0.0], [0.0, 1.0], [2.0, 0.0], [0.0, 3.0]]),
+            2,
+            0.1,
+            vec![0.0; 4],
+            &dev,
+        );
+        let want = (1.0f64 + (-10.0f64).exp()).ln();
+        assert!((l.into_scalar::<f32>() as f64 - want).abs() < 1e-4);
+        assert_eq!(top1, 1.0);
+        // Positives swapped: each anchor's positive is the other one's view.
+        let (l, top1) = place_loss(
+            feats(&[[1.0, 0.0], [0.0, 1.0], [0.0, 1.0], [1.0, 0.0]]),
+            2,
+            0.1,
+            vec![0.0; 4],
+            &dev,
+        );
+        let want = 10.0 + (1.0f64 + (-10.0f64).exp()).ln();
+        assert!((l.into_scalar::<f32>() as f64 - want).abs() < 1e-3);
+        assert_eq!(top1, 0.0);
+        // Masking the off-diagonal leaves nothing to confuse: loss ~0.
+        let (l, _) = place_loss(
+            feats(&[[1.0, 0.0], [0.0, 1.0], [0.0, 1.0], [1.0, 0.0]]),
+            2,
+            0.1,
+            vec![0.0, -1e4, -1e4, 0.0],
+            &dev,
+        );
+        assert!(l.into_scalar::<f32>().abs() < 1e-4);
+    }
+
+    #[test]
+    fn grouped_batches_cover_every_image_once_in_room_groups() {
+        let ranges = vec![0..37, 37..50, 50..90];
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let batches = grouped_batches(&ranges, 16, 4, &mut rng);
+        let mut all: Vec<usize> = batches.iter().flatten().copied().collect();
+        all.sort();
+        assert_eq!(all, (0..90).collect::<Vec<_>>());
+        let room = |i: usize| ranges.iter().position(|r| r.contains(&i)).unwrap();
+        for b in &batches {
+            assert!(b.len() <= 16);
+            // Consecutive runs of one group come from one room.
+            let mut start = 0;
+            while start < b.len() {
+                let r = room(b[start]);
+                let mut end = start + 1;
+                while end < b.len() && end - start < 4 && room(b[end]) == r {
+                    end += 1;
+                }
+                assert!(b[start..end].iter().all(|&i| room(i) == r));
+                start = end;
+            }
+        }
+    }
+
+    #[test]
+    fn false_negatives_are_neighbours_of_the_same_room() {
+        let positions: Vec<navmem_sim::GridPos> =
+            (0..3).map(|x| navmem_sim::GridPos::new(x, 0)).collect();
+        let g = StateGraph::from_positions(&positions);
+        let s0 = 0 as StateId;
+        let near: StateId = g.successors(s0).map(|(_, t)| t).find(|&t| t != s0).unwrap();
+        let far: StateId = (0..g.len() as StateId)
+            .find(|&t| {
+                t != s0
+                    && !g.successors(s0).any(|(_, u)| u == t)
+                    && !g.successors(t).any(|(_, u)| u == s0)
+            })
+            .unwrap();
+        // Images 0, 1, 2 in room 0, image 3 in room 1 (same graph, another room).
+        let scene_of = vec![0, 0, 0, 1];
+        let state_of = vec![s0, far, far, s0];
+        let pos_state_of = vec![s0, near, far, s0];
+        let m = false_negative_mask(
+            &[0, 1, 2, 3],
+            &scene_of,
+            &state_of,
+            &pos_state_of,
+            &[g.clone(), g],
+        );
+        // Anchor 0 vs positive 1 (one action from s0): masked; vs positive 2 (far): kept;
+        // vs positive 3 (other room): kept; the diagonal is never masked.
+        assert_eq!(m[1], -1e4);
+        assert_eq!(m[2], 0.0);
+        assert_eq!(m[3], 0.0);
+        assert!((0..4).all(|i| m[i * 4 + i] == 0.0));
+    }
 }

@@ -4,15 +4,10 @@ use navmem_nn::{
     cpu_device, train_encoder, CompactConfig, CompactEncoder, ImageEncoder, TrainConfig,
 };
 
-#[test]
-fn tiny_training_run_writes_loadable_weights_and_a_report() {
-    let dir = std::env::temp_dir().join(format!("navmem-nn-train-{}", std::process::id()));
-    let out = dir.join("enc.safetensors");
-    let cfg = TrainConfig {
-        images: 96,
-        epochs: 1,
-        batch: 32,
-        out: out.clone(),
+/// A tiny encoder on 2 training rooms and 1 val room, writing to `out`.
+fn tiny(out: &std::path::Path) -> TrainConfig {
+    TrainConfig {
+        out: out.to_path_buf(),
         arch: CompactConfig {
             input: 32,
             layers: vec![[8, 3, 2, 1], [16, 3, 2, 1], [8, 3, 2, 1]],
@@ -23,6 +18,18 @@ fn tiny_training_run_writes_loadable_weights_and_a_report() {
         max_val_scenes: Some(1),
         progress: false,
         ..TrainConfig::default()
+    }
+}
+
+#[test]
+fn tiny_training_run_writes_loadable_weights_and_a_report() {
+    let dir = std::env::temp_dir().join(format!("navmem-nn-train-{}", std::process::id()));
+    let out = dir.join("enc.safetensors");
+    let cfg = TrainConfig {
+        images: 96,
+        epochs: 1,
+        batch: 32,
+        ..tiny(&out)
     };
     let r = train_encoder(&cfg).unwrap();
     assert_eq!(r.output_shape, [8, 4, 4]);
@@ -62,6 +69,30 @@ fn tiny_training_run_writes_loadable_weights_and_a_report() {
     assert!(CompactEncoder::load(&out, &cpu_device())
         .map(|e| e.id() != id)
         .unwrap_or(true));
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn tiny_training_run_with_the_place_term() {
+    let dir = std::env::temp_dir().join(format!("navmem-nn-place-{}", std::process::id()));
+    let out = dir.join("enc.safetensors");
+    let cfg = TrainConfig {
+        images: 64,
+        epochs: 2,
+        batch: 16,
+        place_weight: 1.0,
+        place_group: 4,
+        ..tiny(&out)
+    };
+    let r = train_encoder(&cfg).unwrap();
+    assert_eq!(r.train_images, 64);
+    assert_eq!(r.epoch_place.len(), 2);
+    for (loss, top1) in &r.epoch_place {
+        // InfoNCE over 16 candidates starts near ln 16 = 2.77 and cannot go below 0.
+        assert!(loss.is_finite() && *loss >= 0.0 && *loss < 6.0, "{loss}");
+        assert!((0.0..=1.0).contains(top1));
+    }
+    assert!(CompactEncoder::load(&out, &cpu_device()).is_ok());
     std::fs::remove_dir_all(dir).ok();
 }
 

@@ -11,7 +11,7 @@
 
 use std::sync::Arc;
 
-use navmem_memory::{top_k, Routes, Similarity};
+use navmem_memory::Routes;
 use navmem_sim::StateId;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -202,9 +202,8 @@ impl MemoryEnv {
             let e = self.emb[scene][state as usize]
                 .get_or_insert_with(|| view_embedding(es, &self.tools.sf, state).into())
                 .clone();
-            let graph = &self.pool.maps[scene][m].map.graph;
-            let scores = self.tools.sf.score_all(&e, graph.embeddings());
-            let top = top_k(&scores, k);
+            let map = &self.pool.maps[scene][m].map;
+            let top = self.tools.relocalize(es, map, state, &e, k);
             for j in 0..k {
                 // Fewer nodes than k: repeat the last candidate.
                 let c = top[j.min(top.len() - 1)].0;

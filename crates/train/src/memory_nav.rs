@@ -10,7 +10,9 @@ use burn::tensor::activation::sigmoid;
 use burn::tensor::{Device, Tensor, TensorData};
 use navmem_agent::{run_exploration, Agent, EpisodeContext, Explorer, Observation};
 use navmem_data::embeddings::TargetEmbeddings;
-use navmem_memory::{hints, Hint, MemoryGraph, Routes, ShortcutRule, Similarity};
+use navmem_memory::{
+    hints, route_hints, top_k, Hint, MemoryGraph, Routes, ShortcutRule, Similarity,
+};
 use navmem_nn::similarity::{true_distance, ObjectNet, PlaceNet, PLACE_EMBED};
 use navmem_sim::{Action, Episode, StateId};
 use serde::{Deserialize, Serialize};
@@ -142,6 +144,67 @@ pub struct MemoryTools {
     pub rule: ShortcutRule,
     /// Exploration budget (200).
     pub steps: usize,
+    /// How views are matched to nodes (S_f, or the simulator's truth for diagnostics).
+    pub reloc: Relocalization,
+}
+
+/// How the current view is matched to graph nodes.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Relocalization {
+    /// The paper's: the top-k nodes by S_f against the view.
+    #[default]
+    Sf,
+    /// A diagnostic upper bound, not a navigation method: the k nodes truly nearest to the
+    /// agent's state (simulator shortest-path steps, the shorter direction; ties by S_f
+    /// score). It answers "would the policy use the hints if relocalisation were right?".
+    Oracle,
+}
+
+impl MemoryTools {
+    /// The top-k relocalisation candidates of state `state` (S_f embedding `query`) among
+    /// the nodes of `map`, best first, with their scores.
+    pub fn relocalize(
+        &self,
+        es: &EnvScene,
+        map: &ExplorationMap,
+        state: StateId,
+        query: &[f32],
+        k: usize,
+    ) -> Vec<(usize, f32)> {
+        let scores = self.sf.score_all(query, map.graph.embeddings());
+        match self.reloc {
+            Relocalization::Sf => top_k(&scores, k),
+            Relocalization::Oracle => {
+                let g = &es.scene.graph;
+                let (from, to) = (g.distances_from(state), g.distances_to(&[state]));
+                let d = |n: usize| {
+                    let s = map.nodes[n] as usize;
+                    from[s].min(to[s])
+                };
+                let mut idx: Vec<usize> = (0..map.nodes.len()).collect();
+                idx.sort_by(|&a, &b| {
+                    d(a).cmp(&d(b))
+                        .then(scores[b].total_cmp(&scores[a]))
+                        .then(a.cmp(&b))
+                });
+                idx.truncate(k);
+                idx.into_iter().map(|n| (n, scores[n])).collect()
+            }
+        }
+    }
+
+    /// Hints at `state`: for each relocalisation candidate, the next node of its route.
+    pub fn hints(
+        &self,
+        es: &EnvScene,
+        map: &ExplorationMap,
+        routes: &Routes,
+        state: StateId,
+        query: &[f32],
+        k: usize,
+    ) -> Vec<Hint> {
+        route_hints(routes, self.relocalize(es, map, state, query, k))
+    }
 }
 
 /// What the memory did at one navigation step (for pictures and diagnostics).
@@ -239,8 +302,9 @@ impl MemoryStage {
     /// node of its route to the target.
     pub fn hints(&self, state: StateId, k: usize) -> Vec<Hint> {
         let e = self.current();
-        let q = view_embedding(&self.bank.scenes[e.scene], &self.tools.sf, state);
-        hints(&e.map.graph, &e.routes, &self.tools.sf, &q, k)
+        let es = &self.bank.scenes[e.scene];
+        let q = view_embedding(es, &self.tools.sf, state);
+        self.tools.hints(es, &e.map, &e.routes, state, &q, k)
     }
 
     /// This episode's map and target node (after `begin`).

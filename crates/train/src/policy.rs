@@ -470,7 +470,8 @@ impl Policy {
         if let Some(m) = &x.masks {
             img = img * m.image.clone();
         }
-        let pw = self.point_w.val().detach();
+        // The fusion conv's weight, sliced per branch (each slice keeps its gradient).
+        let pw = self.point_w.val();
         let mut fused = img.matmul(pw.clone().slice([0..ic, 0..fc]));
         // Hint branch.
         for (i, hint) in x.hints.into_iter().enumerate() {

@@ -89,6 +89,7 @@ fn tools(steps: usize) -> MemoryTools {
         so: ObjectNet::init(FEAT, 3, &dev),
         rule: ShortcutRule::default(),
         steps,
+        reloc: Default::default(),
     }
 }
 
@@ -330,9 +331,26 @@ fn a_hint_branch_added_to_a_baseline_changes_nothing_until_trained() {
     };
     let nav = FeatureEnv::new(scenes, embeddings(), 4, 1).unwrap();
     let env = MemoryEnv::new(nav, pool, tools, 3, 1).unwrap();
+    let before = warm.named_tensors();
     let mut tr = A2cTrainer::warm_start(cfg, env, warm).unwrap();
-    for _ in 0..2 {
+    for _ in 0..3 {
         assert!(tr.update().unwrap().loss.total.is_finite());
     }
-    assert_eq!(tr.state.frames, 40);
+    assert_eq!(tr.state.frames, 60);
+    // Every parameter trains, the hint branch included: its rows of the fusion conv start
+    // at zero and must move (a detached fusion weight once froze them, and with them the
+    // hint conv, for a whole training run); the hint conv follows from the second update.
+    let after = tr.policy.named_tensors();
+    for (k, t) in &before {
+        let moved = t.data.iter().zip(&after[k].data).any(|(a, b)| a != b);
+        assert!(moved, "{k} did not change in training");
+    }
+    let pw = &after["pointwise.weight"];
+    let fc = pw.shape[1];
+    let ic = 8; // policy(..)'s image channels
+    let hint_rows = &pw.data[ic * fc..4 * ic * fc];
+    assert!(
+        hint_rows.iter().any(|v| v.abs() > 1e-7),
+        "hint rows stayed zero"
+    );
 }
