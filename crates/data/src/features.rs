@@ -20,11 +20,10 @@ const VERSION: u32 = 1;
 /// Why a feature file could not be used.
 #[derive(Debug, thiserror::Error)]
 pub enum FeatureCacheError {
-    #[error("cannot read feature cache {path}: {source}")]
-    Io {
-        path: String,
-        source: std::io::Error,
-    },
+    /// Reading or writing the file failed (`error` says how; not a `source`, so a
+    /// printed error chain names it once).
+    #[error("feature cache {path}: {error}")]
+    Io { path: String, error: std::io::Error },
     #[error("feature cache {path} is corrupt: {reason}")]
     Corrupt { path: String, reason: String },
 }
@@ -111,15 +110,17 @@ impl SceneFeatures {
     }
 
     pub fn write(&self, path: &Path) -> Result<(), FeatureCacheError> {
-        let io = |source| FeatureCacheError::Io {
+        let io = |error| FeatureCacheError::Io {
             path: path.display().to_string(),
-            source,
+            error,
         };
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir).map_err(io)?;
         }
         let header = serde_json::to_vec(&self.header).expect("header serialises");
-        let tmp = path.with_extension("nvfc.tmp");
+        // A temporary name of this process: two processes building the same cache (two
+        // trainings started together) must not rename each other's half-written file.
+        let tmp = crate::temp_path(path);
         {
             let mut f = std::io::BufWriter::new(std::fs::File::create(&tmp).map_err(io)?);
             f.write_all(MAGIC).map_err(io)?;
@@ -137,14 +138,17 @@ impl SceneFeatures {
                 .sync_all()
                 .map_err(io)?;
         }
-        std::fs::rename(&tmp, path).map_err(io)
+        std::fs::rename(&tmp, path).map_err(|e| {
+            let _ = std::fs::remove_file(&tmp);
+            io(e)
+        })
     }
 
     pub fn read(path: &Path) -> Result<Self, FeatureCacheError> {
         let p = path.display().to_string();
-        let bytes = std::fs::read(path).map_err(|source| FeatureCacheError::Io {
+        let bytes = std::fs::read(path).map_err(|error| FeatureCacheError::Io {
             path: p.clone(),
-            source,
+            error,
         })?;
         let corrupt = |reason: &str| FeatureCacheError::Corrupt {
             path: p.clone(),
@@ -208,6 +212,29 @@ mod tests {
         (0..n)
             .map(|i| StateKey::new(GridPos::new(i, -i), 45, 0))
             .collect()
+    }
+
+    #[test]
+    fn concurrent_writers_of_one_file_do_not_break_each_other() {
+        // Two trainings started together once built the same scene's cache with one shared
+        // temporary name: one renamed the other's file away and failed.
+        let k = keys(50);
+        let vals: Vec<f32> = (0..50 * 64).map(|i| i as f32 * 0.01).collect();
+        let f = SceneFeatures::from_f32("enc-1", "FloorPlan2", &[4, 4, 4], &k, &vals);
+        let dir = std::env::temp_dir().join(format!("nvfc-race-{}", std::process::id()));
+        let p = cache_path(&dir, "enc-1", "FloorPlan2");
+        std::thread::scope(|s| {
+            let hs: Vec<_> = (0..4)
+                .map(|_| s.spawn(|| (0..20).try_for_each(|_| f.write(&p))))
+                .collect();
+            for h in hs {
+                h.join().unwrap().unwrap();
+            }
+        });
+        assert_eq!(SceneFeatures::read(&p).unwrap(), f);
+        let left: Vec<_> = std::fs::read_dir(p.parent().unwrap()).unwrap().collect();
+        assert_eq!(left.len(), 1, "no temporary files left");
+        std::fs::remove_dir_all(dir).ok();
     }
 
     #[test]
