@@ -7,7 +7,7 @@ use std::sync::Arc;
 use navmem_agent::{run_episode, EpisodeSpec};
 use navmem_data::embeddings::TargetEmbeddings;
 use navmem_data::features::SceneFeatures;
-use navmem_memory::{hints, ShortcutRule};
+use navmem_memory::{hints, ShortcutRule, Similarity};
 use navmem_nn::similarity::{ObjectNet, PlaceNet};
 use navmem_nn::Device;
 use navmem_sim::{Action, GridPos, NavScene, SceneId, SceneObject, StateGraph, VisibilityMap};
@@ -352,5 +352,54 @@ fn a_hint_branch_added_to_a_baseline_changes_nothing_until_trained() {
     assert!(
         hint_rows.iter().any(|v| v.abs() > 1e-7),
         "hint rows stayed zero"
+    );
+}
+
+#[test]
+fn oracle_relocalisation_returns_the_truly_nearest_nodes() {
+    use navmem_train::memory_nav::Relocalization;
+    let es = env_scene();
+    let g = &es.scene.graph;
+    let s0 = (0..g.len() as u32)
+        .find(|&s| {
+            g.key(s).horizon == 0 && g.key(s).rotation == 90 && g.key(s).pos == GridPos::new(0, 0)
+        })
+        .unwrap();
+    let s1 = g.step(s0, Action::MoveAhead).state;
+    let s2 = g.step(s1, Action::MoveAhead).state;
+    let s3 = g.step(s2, Action::MoveAhead).state;
+    let tools = MemoryTools {
+        reloc: Relocalization::Oracle,
+        ..tools(3)
+    };
+    let map = ExplorationMap::from_walk(
+        &es,
+        vec![s0, s1, s2, s3],
+        vec![Action::MoveAhead; 3],
+        &tools.sf,
+        &ShortcutRule::default(),
+    );
+    // A visited state: itself first, then its neighbours along the walk.
+    let q = view_embedding(&es, &tools.sf, s2);
+    let c = tools.relocalize(&es, &map, s2, &q, 3);
+    assert_eq!(c[0].0, 2);
+    let mut rest: Vec<usize> = c[1..].iter().map(|x| x.0).collect();
+    rest.sort();
+    assert_eq!(rest, vec![1, 3]);
+    // An unvisited state one RotateRight from s3: node 3 is the only one within 1 step.
+    let off = g.step(s3, Action::RotateRight).state;
+    let q = view_embedding(&es, &tools.sf, off);
+    assert_eq!(tools.relocalize(&es, &map, off, &q, 1)[0].0, 3);
+    // S_f mode ranks by score instead (the same scores the oracle breaks ties with).
+    let sf = MemoryTools {
+        reloc: Relocalization::Sf,
+        ..tools
+    };
+    let by_score = sf.relocalize(&es, &map, off, &q, 4);
+    let scores = sf.sf.score_all(&q, map.graph.embeddings());
+    assert!(by_score.windows(2).all(|w| w[0].1 >= w[1].1));
+    assert_eq!(
+        by_score[0].1,
+        scores.iter().cloned().fold(f32::MIN, f32::max)
     );
 }
