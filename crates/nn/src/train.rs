@@ -728,9 +728,7 @@ pub fn train_encoder(cfg: &TrainConfig) -> Result<EncoderReport, NnError> {
             .par_iter()
             .map(|&q| {
                 // Either direction counts: the state one step behind sees nearly the same view.
-                let from = scene.graph.distances_from(q);
-                let to = scene.graph.distances_to(&[q]);
-                let dist: Vec<u32> = from.iter().zip(&to).map(|(a, b)| *a.min(b)).collect();
+                let dist = scene.graph.distances_either_way(q);
                 let qi = q as usize;
                 let mut h = [0usize; 8];
                 let mut add = |slot: usize, nn: usize| {

@@ -192,6 +192,18 @@ impl StateGraph {
         dist
     }
 
+    /// Actions between `s` and every state in the shorter direction, min(s -> t, t -> s):
+    /// how far apart two views are, whichever of them one stands at (MoveAhead has no
+    /// one-step inverse, so the two directions differ).
+    pub fn distances_either_way(&self, s: StateId) -> Vec<u32> {
+        let to = self.distances_to(&[s]);
+        self.distances_from(s)
+            .into_iter()
+            .zip(to)
+            .map(|(a, b)| a.min(b))
+            .collect()
+    }
+
     /// Number of actions from every state to the nearest goal state (BFS on the reversed
     /// graph); `u32::MAX` where no goal can be reached.
     pub fn distances_to(&self, goals: &[StateId]) -> Vec<u32> {
@@ -306,6 +318,24 @@ mod tests {
                     g.distances_to(&[t])[s as usize],
                     "{s} -> {t}"
                 );
+            }
+        }
+    }
+
+    #[test]
+    fn distances_either_way_take_the_shorter_direction() {
+        let g = corridor();
+        let a = g.id(&StateKey::new(GridPos::new(0, 0), 90, 0)).unwrap();
+        let b = g.step(a, Action::MoveAhead).state;
+        // a -> b is one MoveAhead; b -> a needs turning round first.
+        assert_eq!(g.distances_from(a)[b as usize], 1);
+        assert!(g.distances_from(b)[a as usize] > 1);
+        assert_eq!(g.distances_either_way(b)[a as usize], 1);
+        for s in (0..g.len() as StateId).step_by(5) {
+            let e = g.distances_either_way(s);
+            for t in (0..g.len() as StateId).step_by(3) {
+                let want = g.distances_from(s)[t as usize].min(g.distances_from(t)[s as usize]);
+                assert_eq!(e[t as usize], want, "{s} <-> {t}");
             }
         }
     }

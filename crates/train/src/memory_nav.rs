@@ -10,9 +10,7 @@ use burn::tensor::activation::sigmoid;
 use burn::tensor::{Device, Tensor, TensorData};
 use navmem_agent::{run_exploration, Agent, EpisodeContext, Explorer, Observation};
 use navmem_data::embeddings::TargetEmbeddings;
-use navmem_memory::{
-    hints, route_hints, top_k, Hint, MemoryGraph, Routes, ShortcutRule, Similarity,
-};
+use navmem_memory::{hints, route_hints, Hint, MemoryGraph, Routes, ShortcutRule, Similarity};
 use navmem_nn::similarity::{true_distance, ObjectNet, PlaceNet, PLACE_EMBED};
 use navmem_sim::{Action, Episode, StateId};
 use serde::{Deserialize, Serialize};
@@ -171,16 +169,12 @@ impl MemoryTools {
         query: &[f32],
         k: usize,
     ) -> Vec<(usize, f32)> {
-        let scores = self.sf.score_all(query, map.graph.embeddings());
         match self.reloc {
-            Relocalization::Sf => top_k(&scores, k),
+            Relocalization::Sf => map.graph.relocalize(&self.sf, query, k),
             Relocalization::Oracle => {
-                let g = &es.scene.graph;
-                let (from, to) = (g.distances_from(state), g.distances_to(&[state]));
-                let d = |n: usize| {
-                    let s = map.nodes[n] as usize;
-                    from[s].min(to[s])
-                };
+                let scores = self.sf.score_all(query, map.graph.embeddings());
+                let dist = es.scene.graph.distances_either_way(state);
+                let d = |n: usize| dist[map.nodes[n] as usize];
                 let mut idx: Vec<usize> = (0..map.nodes.len()).collect();
                 idx.sort_by(|&a, &b| {
                     d(a).cmp(&d(b))
@@ -546,11 +540,8 @@ pub fn check_episode(
     let qe = view_embedding(es, sf, start);
     let hs = hints(graph, &routes, sf, &qe, 3);
     // Steps between the start and any state, the shorter direction (two BFS per episode).
-    let (to_start, from_start) = (
-        sc.graph.distances_to(&[start]),
-        sc.graph.distances_from(start),
-    );
-    let from_start_to = |s: StateId| to_start[s as usize].min(from_start[s as usize]);
+    let start_dist = sc.graph.distances_either_way(start);
+    let from_start_to = |s: StateId| start_dist[s as usize];
     let top1 = from_start_to(nodes[hs[0].candidate]);
     let top3 = hs
         .iter()

@@ -61,6 +61,15 @@ fn env_scene() -> EnvScene {
     EnvScene::with_targets(scene, f, &["Fridge"]).unwrap()
 }
 
+/// The state at (0, 0) facing +x (rotation 90), level: the walks below start there.
+fn corner_east(g: &StateGraph) -> u32 {
+    (0..g.len() as u32)
+        .find(|&s| {
+            g.key(s).horizon == 0 && g.key(s).rotation == 90 && g.key(s).pos == GridPos::new(0, 0)
+        })
+        .unwrap()
+}
+
 fn embeddings() -> TargetEmbeddings {
     TargetEmbeddings::from_table([("Fridge".to_string(), vec![1.0, -1.0, 0.5])].into())
 }
@@ -223,11 +232,7 @@ fn a2c_trains_a_memory_policy_and_its_checkpoint_keeps_the_hint_branch() {
 fn planner_replays_the_walk_forwards_and_inverts_it_backwards() {
     let es = env_scene();
     let g = &es.scene.graph;
-    let s0 = (0..g.len() as u32)
-        .find(|&s| {
-            g.key(s).horizon == 0 && g.key(s).rotation == 90 && g.key(s).pos == GridPos::new(0, 0)
-        })
-        .unwrap();
+    let s0 = corner_east(g);
     let s1 = g.step(s0, Action::MoveAhead).state;
     let s2 = g.step(s1, Action::RotateRight).state;
     let s3 = g.step(s2, Action::LookDown).state;
@@ -360,11 +365,7 @@ fn oracle_relocalisation_returns_the_truly_nearest_nodes() {
     use navmem_train::memory_nav::Relocalization;
     let es = env_scene();
     let g = &es.scene.graph;
-    let s0 = (0..g.len() as u32)
-        .find(|&s| {
-            g.key(s).horizon == 0 && g.key(s).rotation == 90 && g.key(s).pos == GridPos::new(0, 0)
-        })
-        .unwrap();
+    let s0 = corner_east(g);
     let s1 = g.step(s0, Action::MoveAhead).state;
     let s2 = g.step(s1, Action::MoveAhead).state;
     let s3 = g.step(s2, Action::MoveAhead).state;
