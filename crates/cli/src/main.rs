@@ -41,6 +41,16 @@ struct Cli {
     /// `oracle` (the truly nearest explored states: a diagnostic upper bound, privileged).
     #[arg(long, global = true, value_enum, default_value_t = Relocalize::Sf)]
     relocalize: Relocalize,
+    /// How the memory agents choose the target node: `so` (the paper's S_o) or `oracle`
+    /// (the explored node truly nearest to a view of the target: a diagnostic, privileged).
+    #[arg(long, global = true, value_enum, default_value_t = TargetNode::So)]
+    target_node: TargetNode,
+    /// Where the memory agents' exploration starts (eval, demo, eval-memory): `random` (a
+    /// seeded random state, the protocol) or `start` (the episode's start: a variant that
+    /// puts the start on the graph; `train memory` then starts each training episode where
+    /// its pooled graph's exploration began).
+    #[arg(long, global = true, value_enum, default_value_t = ExploreFrom::Random)]
+    explore_from: ExploreFrom,
     #[command(subcommand)]
     command: Command,
 }
@@ -48,6 +58,18 @@ struct Cli {
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub(crate) enum Relocalize {
     Sf,
+    Oracle,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub(crate) enum ExploreFrom {
+    Random,
+    Start,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub(crate) enum TargetNode {
+    So,
     Oracle,
 }
 
@@ -383,6 +405,12 @@ fn run(cli: Cli) -> Result<()> {
     }
     if cli.relocalize == Relocalize::Oracle {
         train::set_relocalization(navmem_train::memory_nav::Relocalization::Oracle);
+    }
+    if cli.target_node == TargetNode::Oracle {
+        train::set_target_choice(navmem_train::memory_nav::TargetChoice::Oracle);
+    }
+    if cli.explore_from == ExploreFrom::Start {
+        train::set_exploration_start(navmem_train::memory_nav::ExplorationStart::EpisodeStart);
     }
     match cli.command {
         Command::Scenes {

@@ -49,8 +49,19 @@ pub fn diagnose(
             || proto.lock().expect("explorer").clone(),
             |ex, ep| {
                 let word = emb.get(&ep.target).map_err(|e| anyhow::anyhow!("{e}"))?;
-                let c = check_episode(ep, &bank, ex, &tools.sf, &tools.so, word, rule, steps, seed)
-                    .map_err(anyhow::Error::msg)?;
+                let c = check_episode(
+                    ep,
+                    &bank,
+                    ex,
+                    &tools.sf,
+                    &tools.so,
+                    word,
+                    rule,
+                    steps,
+                    seed,
+                    tools.explore_from,
+                )
+                .map_err(anyhow::Error::msg)?;
                 bar.inc(1);
                 Ok(c)
             },

@@ -174,7 +174,9 @@ pub enum Preset {
 
 struct Budgets {
     explorer_frames: u64,
+    /// S_f and S_o training steps.
     sim_steps: usize,
+    so_steps: usize,
     baseline_frames: u64,
     memory_frames: u64,
     val_episodes: usize,
@@ -189,6 +191,7 @@ impl Preset {
             Preset::Quick => Budgets {
                 explorer_frames: 100_000,
                 sim_steps: 1_000,
+                so_steps: 4_000,
                 baseline_frames: 300_000,
                 memory_frames: 300_000,
                 val_episodes: 100,
@@ -199,6 +202,7 @@ impl Preset {
             Preset::Full => Budgets {
                 explorer_frames: 500_000,
                 sim_steps: navmem_nn::similarity::SimilarityConfig::default().steps,
+                so_steps: navmem_nn::similarity::OBJECT_STEPS,
                 baseline_frames: 1_200_000,
                 memory_frames: 1_200_000,
                 val_episodes: 200,
@@ -209,6 +213,7 @@ impl Preset {
             Preset::Smoke => Budgets {
                 explorer_frames: 3_200,
                 sim_steps: 30,
+                so_steps: 30,
                 baseline_frames: 3_200,
                 memory_frames: 3_200,
                 val_episodes: 20,
@@ -245,8 +250,8 @@ pub fn reproduce(preset: Preset, out: &Path, json_out: bool) -> Result<()> {
         json: json_out,
         mode: crate::train::TrainerMode::A2c,
     };
-    let sim_args = |name: &str| SimilarityArgs {
-        steps: b.sim_steps,
+    let sim_args = |name: &str, steps: usize| SimilarityArgs {
+        steps: Some(steps),
         lr: navmem_nn::similarity::SimilarityConfig::default().lr,
         seed: 1,
         out: Some(weights.join(format!("{name}.safetensors"))),
@@ -284,13 +289,13 @@ pub fn reproduce(preset: Preset, out: &Path, json_out: bool) -> Result<()> {
     })?;
     stage("sf", &mut || {
         crate::train::run(TrainWhat::Similarity {
-            sim: sim_args("sf"),
+            sim: sim_args("sf", b.sim_steps),
             true_distance: false,
         })
     })?;
     stage("so", &mut || {
         crate::train::run(TrainWhat::ObjectSimilarity {
-            sim: sim_args("so"),
+            sim: sim_args("so", b.so_steps),
         })
     })?;
     stage("baseline", &mut || {

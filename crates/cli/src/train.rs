@@ -146,8 +146,9 @@ pub enum TrainWhat {
 /// Options of the S_f / S_o trainers.
 #[derive(Args, Debug, Clone)]
 pub struct SimilarityArgs {
-    #[arg(long, default_value_t = navmem_nn::similarity::SimilarityConfig::default().steps)]
-    pub steps: usize,
+    /// Training steps of 256 samples (default: S_f 3,000; S_o 12,000).
+    #[arg(long)]
+    pub steps: Option<usize>,
     #[arg(long, default_value_t = navmem_nn::similarity::SimilarityConfig::default().lr)]
     pub lr: f64,
     #[arg(long, default_value_t = 1)]
@@ -162,9 +163,10 @@ pub struct SimilarityArgs {
 }
 
 impl SimilarityArgs {
-    fn config(&self) -> navmem_nn::similarity::SimilarityConfig {
+    /// The training settings; `default_steps` where `--steps` is not given.
+    fn config(&self, default_steps: usize) -> navmem_nn::similarity::SimilarityConfig {
         navmem_nn::similarity::SimilarityConfig {
-            steps: self.steps,
+            steps: self.steps.unwrap_or(default_steps),
             lr: self.lr,
             seed: self.seed,
             progress: !self.json,
@@ -185,7 +187,7 @@ impl SimilarityArgs {
 
 fn train_similarity(a: SimilarityArgs, true_distance: bool) -> Result<()> {
     use navmem_nn::similarity::{train_place, LabelRule};
-    let mut cfg = a.config();
+    let mut cfg = a.config(navmem_nn::similarity::SimilarityConfig::default().steps);
     if true_distance {
         cfg.rule = LabelRule::TrueDistance;
     }
@@ -211,7 +213,7 @@ fn train_similarity(a: SimilarityArgs, true_distance: bool) -> Result<()> {
 }
 
 fn train_object_similarity(a: SimilarityArgs) -> Result<()> {
-    let cfg = a.config();
+    let cfg = a.config(navmem_nn::similarity::OBJECT_STEPS);
     let out = a.out.clone().unwrap_or_else(|| shipped_checkpoint("so"));
     let (train, val) = a.banks()?;
     let emb = builtin_embeddings();
@@ -237,6 +239,23 @@ fn train_object_similarity(a: SimilarityArgs) -> Result<()> {
 static WEIGHTS_DIR: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
 static RELOCALIZATION: std::sync::OnceLock<navmem_train::memory_nav::Relocalization> =
     std::sync::OnceLock::new();
+
+static EXPLORE_FROM: std::sync::OnceLock<navmem_train::memory_nav::ExplorationStart> =
+    std::sync::OnceLock::new();
+
+/// Where [`memory_tools`]' evaluated explorations start (the global `--explore-from`).
+pub fn set_exploration_start(x: navmem_train::memory_nav::ExplorationStart) {
+    let _ = EXPLORE_FROM.set(x);
+}
+
+static TARGET_CHOICE: std::sync::OnceLock<navmem_train::memory_nav::TargetChoice> =
+    std::sync::OnceLock::new();
+
+/// How [`memory_tools`] picks the target node (the global `--target-node` flag). Once per
+/// process.
+pub fn set_target_choice(t: navmem_train::memory_nav::TargetChoice) {
+    let _ = TARGET_CHOICE.set(t);
+}
 
 /// How [`memory_tools`] relocalises (the global `--relocalize` flag). Once per process.
 pub fn set_relocalization(r: navmem_train::memory_nav::Relocalization) {
@@ -562,6 +581,8 @@ pub fn memory_tools() -> Result<navmem_train::MemoryTools> {
         rule: navmem_memory::ShortcutRule::default(),
         steps: navmem_agent::EXPLORATION_STEPS,
         reloc: RELOCALIZATION.get().copied().unwrap_or_default(),
+        target: TARGET_CHOICE.get().copied().unwrap_or_default(),
+        explore_from: EXPLORE_FROM.get().copied().unwrap_or_default(),
     })
 }
 

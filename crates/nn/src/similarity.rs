@@ -7,8 +7,9 @@
 //!   same place, states at least [`NEGATIVE_GAP`] steps apart are not (SPTM's rule). No map
 //!   is needed; `LabelRule::TrueDistance` uses the simulator's shortest-path distance instead.
 //! - **S_o** ([`ObjectNet`]), object-to-image: the probability that an object of the target
-//!   word is visible in a state, from the feature map and the word embedding (additive
-//!   fusion, 256 -> 64 -> 1). Trained on the visible-object map of the training rooms.
+//!   word is visible in a state, from the feature map and the word embedding (per image
+//!   position: C -> 64 plus the word's 64, ReLU, 64 -> 32 -> 1; max over positions).
+//!   Trained on the visible-object map of the training rooms.
 //!
 //! Both read features through [`FeatureSource`], so this module knows no file format.
 
@@ -32,9 +33,14 @@ use crate::metrics::roc_auc;
 use crate::weights::{safetensors_bytes, write_atomic, NamedTensor, StoreDtype, WeightMap};
 use crate::NnError;
 
-/// Scenes with per-state features (flattened feature maps of `dim` values, any fixed order).
+/// Scenes with per-state features: flattened channels-last maps of `dim` values
+/// (`dim / channels` positions of `channels` values each).
 pub trait FeatureSource: Sync {
     fn dim(&self) -> usize;
+    /// Values per image position (S_o reads each position); `dim()` for a plain vector.
+    fn channels(&self) -> usize {
+        self.dim()
+    }
     fn num_scenes(&self) -> usize;
     fn scene(&self, i: usize) -> &NavScene;
     /// Append state `s`'s features of scene `i`.
@@ -177,7 +183,7 @@ impl PlaceNet {
 }
 
 const PLACE_FORMAT: &str = "navmem S_f place similarity v1";
-const OBJECT_FORMAT: &str = "navmem S_o object similarity v1";
+const OBJECT_FORMAT: &str = "navmem S_o object similarity v2 (per position, max-pooled)";
 
 fn check_format(wm: &WeightMap, path: &Path, want: &str) -> Result<(), NnError> {
     match wm.metadata.get("format") {
@@ -484,36 +490,64 @@ pub fn train_place(
 // S_o
 // ---------------------------------------------------------------------------------------
 
-/// S_o: object-to-image similarity.
+/// S_o: object-to-image similarity, read per image position and pooled by max ("is the
+/// object anywhere in view?"): each position's C channels go through a small MLP fused
+/// with the word's projection, and the image's logit is the best position's. Shared over
+/// positions, it has ~7k parameters where a dense head over the flattened map (v1: 1,568
+/// -> 256, 431k) over-fitted the 80 training rooms (val AUC 0.80, falling with longer
+/// training, against 0.86 for the encoder's own visibility head on pooled features).
 #[derive(Module, Debug)]
 pub struct ObjectNet {
+    /// Per position: C -> 64.
     pub image: Linear,
+    /// Word embedding E -> 64, added to every position.
     pub word: Linear,
     pub hidden: Linear,
     pub out: Linear,
 }
 
+/// S_o's default training steps (batches of 256): its val AUC still rises at 12k (0.808
+/// at 3k, 0.822 at 12k), where v1's dense head fell.
+pub const OBJECT_STEPS: usize = 12_000;
+
+/// Hidden width of S_o's per-position MLP.
+const OBJECT_HIDDEN: usize = 64;
+
 impl ObjectNet {
-    pub fn init(dim: usize, embed: usize, device: &Device) -> Self {
+    /// `channels` per position (features are channels-last, `positions x channels`).
+    pub fn init(channels: usize, embed: usize, device: &Device) -> Self {
         ObjectNet {
-            image: LinearConfig::new(dim, 256).init(device),
-            word: LinearConfig::new(embed, 256).init(device),
-            hidden: LinearConfig::new(256, 64).init(device),
-            out: LinearConfig::new(64, 1).init(device),
+            image: LinearConfig::new(channels, OBJECT_HIDDEN).init(device),
+            word: LinearConfig::new(embed, OBJECT_HIDDEN).init(device),
+            hidden: LinearConfig::new(OBJECT_HIDDEN, 32).init(device),
+            out: LinearConfig::new(32, 1).init(device),
         }
     }
+    /// (channels per position, word embedding size).
     pub fn input_dims(&self) -> (usize, usize) {
         (self.image.weight.dims()[0], self.word.weight.dims()[0])
     }
-    /// Logits `[N]` of features `[N, D]` with word embeddings `[N, E]`.
+    /// Logits `[N]` of channels-last features `[N, P * C]` with word embeddings `[N, E]`.
     pub fn logits(&self, x: Tensor<2>, w: Tensor<2>) -> Tensor<1> {
-        let n = x.dims()[0];
-        let z = relu(self.image.forward(x) + self.word.forward(w));
-        self.out.forward(relu(self.hidden.forward(z))).reshape([n])
+        let [n, d] = x.dims();
+        let c = self.input_dims().0;
+        let p = d / c;
+        let img = self
+            .image
+            .forward(x.reshape([n * p, c]))
+            .reshape([n, p, OBJECT_HIDDEN]);
+        let word = self.word.forward(w).reshape([n, 1, OBJECT_HIDDEN]);
+        let z = relu(img + word).reshape([n * p, OBJECT_HIDDEN]);
+        let per_pos = self
+            .out
+            .forward(relu(self.hidden.forward(z)))
+            .reshape([n, p]);
+        per_pos.max_dim(1).reshape([n])
     }
-    /// Visibility probability of one word in many states (batched inference).
-    pub fn score_states(&self, feats: &[f32], word: &[f32], device: &Device) -> Vec<f32> {
-        let (d, e) = self.input_dims();
+    /// Visibility probability of one word in many states (batched inference): `feats`
+    /// holds `feats.len() / d` states of `d` channels-last values each.
+    pub fn score_states(&self, feats: &[f32], d: usize, word: &[f32], device: &Device) -> Vec<f32> {
+        let e = self.input_dims().1;
         let mut out = Vec::with_capacity(feats.len() / d);
         for chunk in feats.chunks(512 * d) {
             let n = chunk.len() / d;
@@ -536,13 +570,13 @@ impl ObjectNet {
     pub fn load(path: &Path, device: &Device) -> Result<Self, NnError> {
         let wm = WeightMap::load(path)?;
         check_format(&wm, path, OBJECT_FORMAT)?;
-        let d = wm.shape("image.weight")?[0];
+        let c = wm.shape("image.weight")?[0];
         let e = wm.shape("word.weight")?[0];
         Ok(ObjectNet {
-            image: linear_from(&wm, "image", d, 256, device)?,
-            word: linear_from(&wm, "word", e, 256, device)?,
-            hidden: linear_from(&wm, "hidden", 256, 64, device)?,
-            out: linear_from(&wm, "out", 64, 1, device)?,
+            image: linear_from(&wm, "image", c, OBJECT_HIDDEN, device)?,
+            word: linear_from(&wm, "word", e, OBJECT_HIDDEN, device)?,
+            hidden: linear_from(&wm, "hidden", OBJECT_HIDDEN, 32, device)?,
+            out: linear_from(&wm, "out", 32, 1, device)?,
         })
     }
 }
@@ -610,7 +644,14 @@ pub fn train_object(
         ));
     }
     let d = train.dim();
-    let mut net = ObjectNet::init(d, e, &device);
+    let c = train.channels();
+    if c == 0 || d % c != 0 {
+        return Err(NnError::Format(
+            out.to_path_buf(),
+            format!("features of {d} values are not positions of {c} channels"),
+        ));
+    }
+    let mut net = ObjectNet::init(c, e, &device);
     let mut optim = AdamConfig::new().init();
     let bar = crate::train::bar(cfg.progress, cfg.steps as u64, "train S_o");
     let mut ema = 0.69f64;
@@ -649,7 +690,7 @@ pub fn train_object(
             if !see.iter().any(|&x| x) {
                 continue;
             }
-            let s = valid.score_states(&f, &word(t)?, &infer);
+            let s = valid.score_states(&f, d, &word(t)?, &infer);
             let best = (0..n)
                 .max_by(|&a, &b| s[a].total_cmp(&s[b]))
                 .expect("states");

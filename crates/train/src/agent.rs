@@ -305,6 +305,11 @@ impl navmem_nn::similarity::FeatureSource for SceneBank {
             .first()
             .map_or(0, |s| s.features.header.shape.iter().product())
     }
+    fn channels(&self) -> usize {
+        self.scenes
+            .first()
+            .map_or(0, |s| s.features.header.shape[0])
+    }
     fn num_scenes(&self) -> usize {
         self.scenes.len()
     }

@@ -250,6 +250,24 @@ impl FeatureEnv {
         slot.prev = [0.0; NUM_ACTIONS];
     }
 
+    /// Restart slot `i`'s episode (same scene and target, fresh counters) at `state`, if
+    /// the target is reachable from it; `false` (episode unchanged) if not.
+    pub fn restart_at(&mut self, i: usize, state: StateId) -> bool {
+        let slot = &mut self.slots[i];
+        let (_, dist, _) = &self.scenes[slot.scene].targets[slot.target];
+        match dist.get(state as usize) {
+            Some(&d) if d != u32::MAX => {
+                slot.state = state;
+                slot.optimal = d + 1;
+                slot.steps = 0;
+                slot.ret = 0.0;
+                slot.prev = [0.0; NUM_ACTIONS];
+                true
+            }
+            _ => false,
+        }
+    }
+
     /// Slot `i`'s running episode: (scene index, target index, current state).
     pub fn slot(&self, i: usize) -> (usize, usize, StateId) {
         let s = &self.slots[i];

@@ -74,7 +74,7 @@ impl MemoryPool {
                                 let word = embeddings
                                     .get(es.target_name(t))
                                     .map_err(|e| TrainError::Data(e.to_string()))?;
-                                let tn = map.target_node(es, &tools.so, word);
+                                let tn = tools.target_node(es, &map, es.target_name(t), word);
                                 routes.push(map.graph.routes_to(tn));
                                 target_nodes.push(tn);
                             }
@@ -156,9 +156,10 @@ impl MemoryEnv {
             emb,
             rng: ChaCha8Rng::seed_from_u64(seed ^ 0x6d65_6d6f),
         };
-        env.slot_map = (0..env.nav.num_envs())
-            .map(|i| env.draw_map(env.nav.slot(i).0))
-            .collect();
+        env.slot_map = vec![0; env.nav.num_envs()];
+        for i in 0..env.nav.num_envs() {
+            env.new_episode(i);
+        }
         Ok(env)
     }
 
@@ -185,8 +186,17 @@ impl MemoryEnv {
             .collect()
     }
 
-    fn draw_map(&mut self, scene: usize) -> usize {
-        self.rng.random_range(0..self.pool.maps[scene].len())
+    /// Slot `i` began an episode: draw its graph from the pool; with
+    /// `ExplorationStart::EpisodeStart` the episode starts where that exploration did (the
+    /// agent explored from its own start).
+    fn new_episode(&mut self, i: usize) {
+        let scene = self.nav.slot(i).0;
+        let m = self.rng.random_range(0..self.pool.maps[scene].len());
+        self.slot_map[i] = m;
+        if self.tools.explore_from == crate::memory_nav::ExplorationStart::EpisodeStart {
+            let start = self.pool.maps[scene][m].map.nodes[0];
+            self.nav.restart_at(i, start);
+        }
     }
 
     /// The top-k nodes of `state` against map `m` of `scene` (cached).
@@ -234,7 +244,7 @@ impl TrainEnv for MemoryEnv {
         let res = self.nav.step(actions, probs);
         for (i, r) in res.iter().enumerate() {
             if r.done {
-                self.slot_map[i] = self.draw_map(self.nav.slot(i).0);
+                self.new_episode(i);
             }
         }
         res

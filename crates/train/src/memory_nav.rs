@@ -105,8 +105,14 @@ impl ExplorationMap {
 
     /// The target node: the node S_o scores highest for the target word.
     pub fn target_node(&self, es: &EnvScene, so: &ObjectNet, word: &[f32]) -> usize {
-        let scores = so.score_states(&features_of(es, &self.nodes), word, &Device::flex());
-        MemoryGraph::best_node(&scores).expect("an exploration has at least its start")
+        MemoryGraph::best_node(&self.target_scores(es, so, word))
+            .expect("an exploration has at least its start")
+    }
+
+    /// S_o's visibility probability of the target word at every node.
+    pub fn target_scores(&self, es: &EnvScene, so: &ObjectNet, word: &[f32]) -> Vec<f32> {
+        let d = es.features.header.shape.iter().product();
+        so.score_states(&features_of(es, &self.nodes), d, word, &Device::flex())
     }
 }
 
@@ -144,6 +150,35 @@ pub struct MemoryTools {
     pub steps: usize,
     /// How views are matched to nodes (S_f, or the simulator's truth for diagnostics).
     pub reloc: Relocalization,
+    /// How the target node is chosen (S_o, or the simulator's truth for diagnostics).
+    pub target: TargetChoice,
+    /// Where the exploration of an evaluated episode starts.
+    pub explore_from: ExplorationStart,
+}
+
+/// Where the exploration stage of an evaluated episode starts.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ExplorationStart {
+    /// A seeded random state of the room (issue 7's protocol): the navigation start is
+    /// usually off the explored route.
+    #[default]
+    Random,
+    /// The episode's own start (the agent explores from where it stands, then navigates
+    /// from there again): a protocol variant that puts the start on the graph. In
+    /// training (`MemoryEnv`) each episode starts where its pooled graph's exploration did.
+    EpisodeStart,
+}
+
+/// How the target node of an episode's graph is chosen.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum TargetChoice {
+    /// The paper's: the node S_o scores highest for the target word.
+    #[default]
+    So,
+    /// A diagnostic upper bound, not a navigation method: the explored node truly nearest
+    /// to a view of the target (one that sees it when the exploration saw it; ties by S_o
+    /// score). With `Relocalization::Oracle` it gives the hints a perfect memory would.
+    Oracle,
 }
 
 /// How the current view is matched to graph nodes.
@@ -183,6 +218,31 @@ impl MemoryTools {
                 });
                 idx.truncate(k);
                 idx.into_iter().map(|n| (n, scores[n])).collect()
+            }
+        }
+    }
+
+    /// The target node of `map` for target category `category` (embedding `word`).
+    pub fn target_node(
+        &self,
+        es: &EnvScene,
+        map: &ExplorationMap,
+        category: &str,
+        word: &[f32],
+    ) -> usize {
+        match self.target {
+            TargetChoice::So => map.target_node(es, &self.so, word),
+            TargetChoice::Oracle => {
+                let scores = map.target_scores(es, &self.so, word);
+                let dist = es.scene.distances_to_category(category);
+                (0..map.nodes.len())
+                    .min_by(|&a, &b| {
+                        dist[map.nodes[a] as usize]
+                            .cmp(&dist[map.nodes[b] as usize])
+                            .then(scores[b].total_cmp(&scores[a]))
+                            .then(a.cmp(&b))
+                    })
+                    .expect("an exploration has at least its start")
             }
         }
     }
@@ -264,7 +324,10 @@ impl MemoryStage {
             .unwrap_or_else(|| panic!("memory agent: no cached features for {}", ctx.scene.name));
         let es = &self.bank.scenes[si];
         let tools = &self.tools;
-        let xs = navmem_eval::exploration_starts(&es.scene, 1, ctx.seed)[0];
+        let xs = match tools.explore_from {
+            ExplorationStart::Random => navmem_eval::exploration_starts(&es.scene, 1, ctx.seed)[0],
+            ExplorationStart::EpisodeStart => ctx.start,
+        };
         let map = ExplorationMap::explore(
             es,
             &mut self.explorer,
@@ -278,7 +341,7 @@ impl MemoryStage {
             .embeddings
             .get(ctx.target)
             .unwrap_or_else(|e| panic!("memory agent: {e}"));
-        let target = map.target_node(es, &tools.so, word);
+        let target = tools.target_node(es, &map, ctx.target, word);
         let routes = map.graph.routes_to(target);
         self.episode = Some(EpisodeMemory {
             scene: si,
@@ -513,6 +576,7 @@ pub fn check_episode(
     rule: &ShortcutRule,
     steps: usize,
     seed: u64,
+    explore_from: ExplorationStart,
 ) -> Result<MemoryCheck, String> {
     let es = bank
         .get(&ep.scene)
@@ -521,7 +585,10 @@ pub fn check_episode(
     let start = sc
         .state_id(&ep.start)
         .ok_or_else(|| format!("episode {}: start {} not in {}", ep.id, ep.start, ep.scene))?;
-    let xs = navmem_eval::exploration_starts(sc, 1, seed ^ ep.id as u64)[0];
+    let xs = match explore_from {
+        ExplorationStart::Random => navmem_eval::exploration_starts(sc, 1, seed ^ ep.id as u64)[0],
+        ExplorationStart::EpisodeStart => start,
+    };
     let map = ExplorationMap::explore(es, explorer, xs, sf, rule, steps, seed ^ ep.id as u64);
     let (nodes, graph) = (&map.nodes, &map.graph);
     let shortcuts: Vec<(usize, usize)> = graph

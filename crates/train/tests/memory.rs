@@ -70,6 +70,14 @@ fn corner_east(g: &StateGraph) -> u32 {
         .unwrap()
 }
 
+/// The four states from `corner_east` along +x (the last one sees the Fridge).
+fn east_walk(g: &StateGraph) -> [u32; 4] {
+    let s0 = corner_east(g);
+    let s1 = g.step(s0, Action::MoveAhead).state;
+    let s2 = g.step(s1, Action::MoveAhead).state;
+    [s0, s1, s2, g.step(s2, Action::MoveAhead).state]
+}
+
 fn embeddings() -> TargetEmbeddings {
     TargetEmbeddings::from_table([("Fridge".to_string(), vec![1.0, -1.0, 0.5])].into())
 }
@@ -99,6 +107,8 @@ fn tools(steps: usize) -> MemoryTools {
         rule: ShortcutRule::default(),
         steps,
         reloc: Default::default(),
+        target: Default::default(),
+        explore_from: Default::default(),
     }
 }
 
@@ -365,10 +375,7 @@ fn oracle_relocalisation_returns_the_truly_nearest_nodes() {
     use navmem_train::memory_nav::Relocalization;
     let es = env_scene();
     let g = &es.scene.graph;
-    let s0 = corner_east(g);
-    let s1 = g.step(s0, Action::MoveAhead).state;
-    let s2 = g.step(s1, Action::MoveAhead).state;
-    let s3 = g.step(s2, Action::MoveAhead).state;
+    let [s0, s1, s2, s3] = east_walk(g);
     let tools = MemoryTools {
         reloc: Relocalization::Oracle,
         ..tools(3)
@@ -403,4 +410,80 @@ fn oracle_relocalisation_returns_the_truly_nearest_nodes() {
         by_score[0].1,
         scores.iter().cloned().fold(f32::MIN, f32::max)
     );
+}
+
+#[test]
+fn oracle_target_node_is_the_explored_node_nearest_to_a_view_of_the_target() {
+    use navmem_train::memory_nav::TargetChoice;
+    let es = env_scene();
+    let g = &es.scene.graph;
+    let [s0, s1, s2, s3] = east_walk(g);
+    let tools = MemoryTools {
+        target: TargetChoice::Oracle,
+        ..tools(3)
+    };
+    let word = [1.0, -1.0, 0.5];
+    let walk = |states: Vec<u32>| {
+        let n = states.len() - 1;
+        ExplorationMap::from_walk(
+            &es,
+            states,
+            vec![Action::MoveAhead; n],
+            &tools.sf,
+            &ShortcutRule::default(),
+        )
+    };
+    // s3 looks at the Fridge: node 3, whatever the (untrained) S_o says.
+    let map = walk(vec![s0, s1, s2, s3]);
+    assert_eq!(tools.target_node(&es, &map, "Fridge", &word), 3);
+    // The Fridge never seen: the node one MoveAhead from seeing it.
+    let map = walk(vec![s0, s1, s2]);
+    assert_eq!(tools.target_node(&es, &map, "Fridge", &word), 2);
+    // S_o mode takes S_o's best node, here an untrained net's.
+    let so = MemoryTools {
+        target: TargetChoice::So,
+        ..tools
+    };
+    assert_eq!(
+        so.target_node(&es, &map, "Fridge", &word),
+        map.target_node(&es, &so.so, &word)
+    );
+}
+
+#[test]
+fn episodes_start_where_their_graph_was_explored_when_asked() {
+    use navmem_train::memory_nav::ExplorationStart;
+    let (scenes, _, tools, pool) = setup(20);
+    let tools = Arc::new(MemoryTools {
+        sf: PlaceSimilarity::new(tools.sf.net.clone()),
+        so: tools.so.clone(),
+        explore_from: ExplorationStart::EpisodeStart,
+        ..self::tools(20)
+    });
+    let nav = FeatureEnv::new(scenes.clone(), embeddings(), 4, 11).unwrap();
+    let mut env = MemoryEnv::new(nav, pool.clone(), tools, 3, 11).unwrap();
+    let mut restarts = 0;
+    for step in 0..60 {
+        for i in 0..4 {
+            let ((scene, _, state), m) = env.slot(i);
+            if step == 0 {
+                assert_eq!(state, pool.maps[scene][m].map.nodes[0], "slot {i}");
+            }
+        }
+        // Done at once: every slot starts a new episode on its new graph's start.
+        let res = env.step(&[5; 4], &[1.0 / 6.0; 24]);
+        for (i, r) in res.iter().enumerate() {
+            assert!(r.done);
+            let ((scene, _, state), m) = env.slot(i);
+            assert_eq!(state, pool.maps[scene][m].map.nodes[0]);
+            restarts += 1;
+        }
+    }
+    assert_eq!(restarts, 240);
+    // The default protocol keeps the navigation env's own random starts.
+    let nav = FeatureEnv::new(scenes.clone(), embeddings(), 4, 11).unwrap();
+    let before: Vec<u32> = (0..4).map(|i| nav.slot(i).2).collect();
+    let env = MemoryEnv::new(nav, pool.clone(), Arc::new(self::tools(20)), 3, 11).unwrap();
+    let after: Vec<u32> = (0..4).map(|i| env.slot(i).0 .2).collect();
+    assert_eq!(before, after);
 }
