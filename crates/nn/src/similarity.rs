@@ -494,8 +494,8 @@ pub fn train_place(
 /// object anywhere in view?"): each position's C channels go through a small MLP fused
 /// with the word's projection, and the image's logit is the best position's. Shared over
 /// positions, it has ~7k parameters where a dense head over the flattened map (v1: 1,568
-/// -> 256, 431k) over-fitted the 80 training rooms (val AUC 0.80, falling with longer
-/// training, against 0.86 for the encoder's own visibility head on pooled features).
+/// -> 256, 431k) over-fitted the 80 training rooms (val AUC 0.80 at 3k steps, 0.78 at
+/// 12k; this one 0.82 at 12k).
 #[derive(Module, Debug)]
 pub struct ObjectNet {
     /// Per position: C -> 64.

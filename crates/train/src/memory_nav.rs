@@ -169,6 +169,16 @@ pub enum ExplorationStart {
     EpisodeStart,
 }
 
+impl ExplorationStart {
+    /// The state the exploration of an episode starting at `start` begins at.
+    pub fn state(self, scene: &navmem_sim::NavScene, start: StateId, seed: u64) -> StateId {
+        match self {
+            ExplorationStart::Random => navmem_eval::exploration_starts(scene, 1, seed)[0],
+            ExplorationStart::EpisodeStart => start,
+        }
+    }
+}
+
 /// How the target node of an episode's graph is chosen.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub enum TargetChoice {
@@ -324,10 +334,7 @@ impl MemoryStage {
             .unwrap_or_else(|| panic!("memory agent: no cached features for {}", ctx.scene.name));
         let es = &self.bank.scenes[si];
         let tools = &self.tools;
-        let xs = match tools.explore_from {
-            ExplorationStart::Random => navmem_eval::exploration_starts(&es.scene, 1, ctx.seed)[0],
-            ExplorationStart::EpisodeStart => ctx.start,
-        };
+        let xs = tools.explore_from.state(&es.scene, ctx.start, ctx.seed);
         let map = ExplorationMap::explore(
             es,
             &mut self.explorer,
@@ -585,10 +592,7 @@ pub fn check_episode(
     let start = sc
         .state_id(&ep.start)
         .ok_or_else(|| format!("episode {}: start {} not in {}", ep.id, ep.start, ep.scene))?;
-    let xs = match explore_from {
-        ExplorationStart::Random => navmem_eval::exploration_starts(sc, 1, seed ^ ep.id as u64)[0],
-        ExplorationStart::EpisodeStart => start,
-    };
+    let xs = explore_from.state(sc, start, seed ^ ep.id as u64);
     let map = ExplorationMap::explore(es, explorer, xs, sf, rule, steps, seed ^ ep.id as u64);
     let (nodes, graph) = (&map.nodes, &map.graph);
     let shortcuts: Vec<(usize, usize)> = graph
