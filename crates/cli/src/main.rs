@@ -18,7 +18,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 use serde_json::json;
 
 use navmem_agent::{run_episode, EpisodeSpec};
-use navmem_eval::{evaluate, EpisodeOutcome, Report};
+use navmem_eval::{EpisodeOutcome, Report};
 use navmem_sim::render::Outputs;
 use navmem_sim::{
     Camera, EpisodeSet, RenderScene, Renderer, RoomType, SceneId, Split, SplitScheme, StateKey,
@@ -173,6 +173,9 @@ enum Command {
         /// Episode file (default: the shipped episodes/<split>.json).
         #[arg(long)]
         episodes: Option<PathBuf>,
+        /// Only an even sample of this many of the episodes (every len/N-th).
+        #[arg(long)]
+        sample: Option<usize>,
         #[arg(long, default_value_t = 0)]
         seed: u64,
         /// Evaluate with this many seeds (seed, seed+1, ...) and report mean and std.
@@ -479,6 +482,7 @@ fn run(cli: Cli) -> Result<()> {
             agent,
             split,
             episodes,
+            sample,
             seed,
             seeds,
             checkpoint,
@@ -490,6 +494,7 @@ fn run(cli: Cli) -> Result<()> {
             agent,
             split,
             episodes.as_deref(),
+            sample,
             seed..seed + seeds.max(1),
             LearnedOpts { checkpoint, greedy },
             dataset.as_deref(),
@@ -935,16 +940,23 @@ pub(crate) fn evaluate_agents(
         let mut reports = Vec::new();
         for seed in seeds.clone() {
             let t0 = std::time::Instant::now();
-            let outcomes: Vec<EpisodeOutcome> = evaluate(
+            let bar = world::Progress::new(
+                episodes.len() as u64,
+                &format!("{} seed {seed}", kind.name()),
+                progress,
+            );
+            let outcomes: Vec<EpisodeOutcome> = navmem_eval::evaluate_with_progress(
                 scenes,
                 episodes,
                 || proto.lock().expect("agent").clone(),
                 seed,
+                &|| bar.inc(),
             )
             .map_err(anyhow::Error::msg)?
             .into_iter()
             .map(|(o, _)| o)
             .collect();
+            bar.finish();
             if progress {
                 eprintln!(
                     "{} seed {seed}: {} episodes in {:.0} s",
@@ -968,13 +980,20 @@ fn cmd_eval(
     agent: AgentKind,
     split: Split,
     episodes: Option<&Path>,
+    sample: Option<usize>,
     seeds: std::ops::Range<u64>,
     learned: LearnedOpts,
     dataset: Option<&Path>,
     alone: bool,
     json: bool,
 ) -> Result<()> {
-    let set = load_episodes(split, episodes)?;
+    let mut set = load_episodes(split, episodes)?;
+    if let Some(n) = sample {
+        if n == 0 {
+            bail!("--sample 0: choose at least one episode");
+        }
+        set.episodes = train::sample_episodes(&set.episodes, n);
+    }
     let scenes = match dataset {
         Some(root) => world::dataset_scenes_for(root, &set.episodes, !json)?,
         None => World::builtin().nav_scenes_for(&set.episodes, !json)?,

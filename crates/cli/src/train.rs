@@ -683,8 +683,8 @@ fn train_memory(
     );
     let t0 = std::time::Instant::now();
     let bar =
-        crate::world::progress_bar(train.len() as u64, "exploring the training rooms", !a.json);
-    let tick = || bar.inc(1);
+        crate::world::Progress::new(train.len() as u64, "exploring the training rooms", !a.json);
+    let tick = || bar.inc();
     let pool = Arc::new(MemoryPool::build(
         &train,
         &ex_agent,
@@ -694,7 +694,7 @@ fn train_memory(
         cfg.seed,
         Some(&tick),
     )?);
-    bar.finish_and_clear();
+    bar.finish();
     eprintln!(
         "graph pool: {per_scene} explorations x {} training rooms in {:.0} s",
         train.len(),

@@ -1,7 +1,10 @@
 //! Where scenes come from: the built-in generated rooms or a SAVN-format dataset folder.
 
 use std::collections::BTreeMap;
+use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Instant;
 
 use anyhow::Result;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -81,6 +84,45 @@ pub fn dataset_scenes_for(
     }
     bar.finish_and_clear();
     Ok(out)
+}
+
+/// Progress of a long parallel loop: a bar on a terminal; when stderr is a file or pipe
+/// (a run logged with `> log 2>&1`) a plain line at every tenth of the work, so logs show
+/// how far a 15-minute evaluation or graph-pool build has got.
+pub struct Progress {
+    bar: ProgressBar,
+    /// For logs: what, total, work done, start.
+    log: Option<(String, u64, AtomicU64, Instant)>,
+}
+
+impl Progress {
+    pub fn new(len: u64, what: &str, visible: bool) -> Self {
+        if visible && !std::io::stderr().is_terminal() {
+            return Progress {
+                bar: ProgressBar::hidden(),
+                log: Some((what.to_string(), len, AtomicU64::new(0), Instant::now())),
+            };
+        }
+        Progress {
+            bar: progress_bar(len, what, visible),
+            log: None,
+        }
+    }
+
+    pub fn inc(&self) {
+        self.bar.inc(1);
+        if let Some((what, len, done, t0)) = &self.log {
+            let d = done.fetch_add(1, Ordering::Relaxed) + 1;
+            let tenth = (*len / 10).max(1);
+            if d % tenth == 0 || d == *len {
+                eprintln!("{what}: {d}/{len} ({:.0} s)", t0.elapsed().as_secs_f64());
+            }
+        }
+    }
+
+    pub fn finish(&self) {
+        self.bar.finish_and_clear();
+    }
 }
 
 pub fn progress_bar(len: u64, what: &str, visible: bool) -> ProgressBar {

@@ -352,6 +352,18 @@ fn few_test_episodes(dir: &std::path::Path, n: usize) -> std::path::PathBuf {
 }
 
 #[test]
+fn eval_sample_takes_an_even_subset_and_logs_progress_when_not_a_terminal() {
+    let (ok, out, err) = navmem(&["eval", "--agent", "random", "--sample", "25"]);
+    assert!(ok, "{err}");
+    assert!(out.contains("| **all** | 25 |"), "{out}");
+    // stderr is a pipe here: plain progress lines instead of a bar.
+    assert!(err.contains("random seed 0: 25/25"), "{err}");
+    let (ok, _, err) = navmem(&["eval", "--agent", "random", "--sample", "0"]);
+    assert!(!ok);
+    assert!(err.contains("--sample 0"), "{err}");
+}
+
+#[test]
 fn shipped_baseline_evaluates_over_seeds_deterministically() {
     let dir = std::env::temp_dir().join(format!("navmem-baseline-{}", std::process::id()));
     let eps = few_test_episodes(&dir, 6);

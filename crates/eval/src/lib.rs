@@ -239,6 +239,21 @@ where
     A: Agent,
     F: Fn() -> A + Sync,
 {
+    evaluate_with_progress(scenes, episodes, make_agent, seed, &|| {})
+}
+
+/// [`evaluate`], calling `done` after each episode (from the worker threads).
+pub fn evaluate_with_progress<A, F>(
+    scenes: &BTreeMap<String, NavScene>,
+    episodes: &[Episode],
+    make_agent: F,
+    seed: u64,
+    done: &(dyn Fn() + Sync),
+) -> Result<Vec<(EpisodeOutcome, EpisodeRecord)>, String>
+where
+    A: Agent,
+    F: Fn() -> A + Sync,
+{
     episodes
         .par_iter()
         .map_init(&make_agent, |agent, ep| {
@@ -262,6 +277,7 @@ where
                 seed: seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ ep.id as u64,
             };
             let rec = run_episode(agent, &spec);
+            done();
             Ok((
                 EpisodeOutcome {
                     room_type: ep.room_type,
