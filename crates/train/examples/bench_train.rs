@@ -200,4 +200,57 @@ fn main() {
         "acting latency (batch 1, no autodiff): median {:.3} ms",
         lat[lat.len() / 2] * 1e3
     );
+    optimiser_step(tr.policy.clone(), &A2cConfig::default());
+}
+
+/// Random gradients for every parameter of `m` (on the inner backend, as backward gives).
+struct RandomGrads(burn::optim::GradientsParams, u64);
+
+impl burn::module::ModuleVisitor for RandomGrads {
+    fn visit_float<const D: usize>(&mut self, p: &burn::module::Param<Tensor<D>>) {
+        self.1 += 1;
+        let g = Tensor::<D>::random(
+            p.val().shape(),
+            burn::tensor::Distribution::Normal(0.0, 0.01 * self.1 as f64),
+            &Device::flex(),
+        );
+        self.0.register(p.id, g);
+    }
+}
+
+/// The optimiser step alone on the SAVN network: burn's AMSGrad against navmem's fused
+/// one (the trainers' default), same parameters, same random gradients, median of 10.
+fn optimiser_step(policy: navmem_train::Policy, cfg: &A2cConfig) {
+    use burn::module::Module;
+    let grads = |m: &navmem_train::Policy| {
+        let mut v = RandomGrads(burn::optim::GradientsParams::new(), 0);
+        m.visit(&mut v);
+        v.0
+    };
+    let time = |mut opt: burn::optim::ModuleOptimizer| {
+        let mut m = policy.clone();
+        let mut t = Vec::new();
+        for i in 0..13 {
+            let g = grads(&m);
+            let t0 = Instant::now();
+            m = opt.step(cfg.lr, m, g);
+            if i >= 3 {
+                t.push(t0.elapsed().as_secs_f64() * 1e3);
+            }
+        }
+        t.sort_by(|a, b| a.partial_cmp(b).unwrap());
+        t[t.len() / 2]
+    };
+    let burn_adam = burn::optim::AdamConfig::new()
+        .with_beta_1(cfg.beta1)
+        .with_beta_2(cfg.beta2)
+        .with_epsilon(cfg.adam_eps)
+        .with_amsgrad(cfg.amsgrad)
+        .init();
+    let b = time(burn_adam);
+    let f = time(cfg.optimizer());
+    println!(
+        "optimiser step alone ({} params, AMSGrad): burn Adam {b:.1} ms, navmem FusedAdam {f:.1} ms",
+        policy.num_params()
+    );
 }

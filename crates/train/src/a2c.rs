@@ -20,7 +20,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use burn::module::{Module, ModuleVisitor, Param, ParamId};
-use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use burn::optim::{GradientsParams, ModuleOptimizer};
 use burn::tensor::activation::{log_softmax, softmax};
 use burn::tensor::{Device, Int, Tensor, TensorData};
 use rand::{Rng, SeedableRng};
@@ -106,14 +106,15 @@ impl A2cConfig {
     pub fn to_toml(&self) -> String {
         toml::to_string(self).expect("config serialises")
     }
-    /// Adam (AMSGrad by default) with this config's hyperparameters.
+    /// Adam (AMSGrad by default) with this config's hyperparameters: burn's formula and
+    /// state, computed in one pass per parameter ([`crate::optim::FusedAdam`]).
     pub fn optimizer(&self) -> ModuleOptimizer {
-        AdamConfig::new()
-            .with_beta_1(self.beta1)
-            .with_beta_2(self.beta2)
-            .with_epsilon(self.adam_eps)
-            .with_amsgrad(self.amsgrad)
-            .init()
+        ModuleOptimizer::from(crate::optim::FusedAdam::new(
+            self.beta1,
+            self.beta2,
+            self.adam_eps,
+            self.amsgrad,
+        ))
     }
 }
 

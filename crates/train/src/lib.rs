@@ -15,6 +15,7 @@ pub mod checkpoint;
 pub mod env;
 pub mod memory_env;
 pub mod memory_nav;
+pub mod optim;
 pub mod policy;
 pub mod run;
 
