@@ -115,7 +115,7 @@ pub(crate) fn make_agent(
         }
         AgentKind::Memory => {
             let bank = need_bank()?;
-            let p = load_policy("memory", checkpoint)?;
+            let p = load_policy(crate::train::memory_policy_name(), checkpoint)?;
             check_shape(&p, bank, "memory")?;
             if p.config.num_hints() == 0 {
                 bail!("--agent memory: this checkpoint has no hint inputs (a baseline policy?)");

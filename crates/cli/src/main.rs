@@ -34,7 +34,7 @@ use world::World;
     about = "Target-driven visual navigation with an environment map memory"
 )]
 struct Cli {
-    /// Folder of the default checkpoints (explorer, sf, so, baseline, memory .safetensors) instead of the shipped weights/.
+    /// Folder of the default checkpoints (explorer, sf, so, baseline, memory, memory_start .safetensors) instead of the shipped weights/.
     #[arg(long, global = true)]
     weights_dir: Option<PathBuf>,
     /// How the memory agents match the view to graph nodes: `sf` (the paper's S_f) or
@@ -48,7 +48,8 @@ struct Cli {
     /// Where the memory agents' exploration starts (eval, demo, eval-memory): `random` (a
     /// seeded random state, the protocol) or `start` (the episode's start: a variant that
     /// puts the start on the graph; `train memory` then starts each training episode where
-    /// its pooled graph's exploration began).
+    /// its pooled graph's exploration began, and the memory agents default to
+    /// weights/memory_start.safetensors, the policy trained so).
     #[arg(long, global = true, value_enum, default_value_t = ExploreFrom::Random)]
     explore_from: ExploreFrom,
     #[command(subcommand)]

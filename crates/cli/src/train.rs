@@ -248,6 +248,25 @@ pub fn set_exploration_start(x: navmem_train::memory_nav::ExplorationStart) {
     let _ = EXPLORE_FROM.set(x);
 }
 
+/// The global `--explore-from` (random unless set).
+pub fn exploration_start() -> navmem_train::memory_nav::ExplorationStart {
+    EXPLORE_FROM.get().copied().unwrap_or_default()
+}
+
+/// The default memory policy for the exploration protocol: `memory` (trained with a
+/// random exploration start, the protocol) or, with `--explore-from start`,
+/// `memory_start` (trained so) when the weights folder has it.
+pub fn memory_policy_name() -> &'static str {
+    use navmem_train::memory_nav::ExplorationStart;
+    if exploration_start() == ExplorationStart::EpisodeStart
+        && shipped_checkpoint("memory_start").exists()
+    {
+        "memory_start"
+    } else {
+        "memory"
+    }
+}
+
 static TARGET_CHOICE: std::sync::OnceLock<navmem_train::memory_nav::TargetChoice> =
     std::sync::OnceLock::new();
 
@@ -582,7 +601,7 @@ pub fn memory_tools() -> Result<navmem_train::MemoryTools> {
         steps: navmem_agent::EXPLORATION_STEPS,
         reloc: RELOCALIZATION.get().copied().unwrap_or_default(),
         target: TARGET_CHOICE.get().copied().unwrap_or_default(),
-        explore_from: EXPLORE_FROM.get().copied().unwrap_or_default(),
+        explore_from: exploration_start(),
     })
 }
 

@@ -510,6 +510,29 @@ fn memory_eval_compares_with_baseline_and_random_on_the_same_episodes() {
         .unwrap();
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("no hint inputs"));
+    // The explore-from-start variant runs with its own shipped policy (memory_start).
+    let out = Command::new(env!("CARGO_BIN_EXE_navmem"))
+        .args([
+            "--explore-from",
+            "start",
+            "eval",
+            "--agent",
+            "memory",
+            "--alone",
+            "--json",
+        ])
+        .arg("--episodes")
+        .arg(&eps)
+        .env("NAVMEM_CACHE", dir.join("cache"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["overall"]["episodes"], 4);
     let _ = std::fs::remove_dir_all(&dir);
 }
 
