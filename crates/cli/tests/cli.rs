@@ -477,19 +477,26 @@ fn memory_diagnostics_report_percentages() {
 fn memory_eval_compares_with_baseline_and_random_on_the_same_episodes() {
     let dir = std::env::temp_dir().join(format!("navmem-evalmemagent-{}", std::process::id()));
     let eps = few_test_episodes(&dir, 4);
-    let out = Command::new(env!("CARGO_BIN_EXE_navmem"))
-        .args(["eval", "--agent", "memory", "--split", "test", "--json"])
-        .arg("--episodes")
-        .arg(&eps)
-        .env("NAVMEM_CACHE", dir.join("cache"))
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let eval = |args: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_navmem"))
+            .args(args)
+            .arg("--episodes")
+            .arg(&eps)
+            .env("NAVMEM_CACHE", dir.join("cache"))
+            .output()
+            .unwrap()
+    };
+    let json = |out: std::process::Output| -> serde_json::Value {
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        serde_json::from_slice(&out.stdout).unwrap()
+    };
+    let v = json(eval(&[
+        "eval", "--agent", "memory", "--split", "test", "--json",
+    ]));
     assert_eq!(v["agent"], "memory");
     assert_eq!(v["overall"]["episodes"], 4);
     for other in ["baseline", "random"] {
@@ -497,41 +504,28 @@ fn memory_eval_compares_with_baseline_and_random_on_the_same_episodes() {
         assert_eq!(v["compared"][other]["overall"]["episodes"], 4);
     }
     // A baseline checkpoint has no hint inputs: refused by name.
-    let out = Command::new(env!("CARGO_BIN_EXE_navmem"))
-        .args(["eval", "--agent", "memory", "--alone", "--checkpoint"])
-        .arg(
-            std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-                .join("../../weights/baseline.safetensors"),
-        )
-        .arg("--episodes")
-        .arg(&eps)
-        .env("NAVMEM_CACHE", dir.join("cache"))
-        .output()
-        .unwrap();
+    let baseline =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../weights/baseline.safetensors");
+    let out = eval(&[
+        "eval",
+        "--agent",
+        "memory",
+        "--alone",
+        "--checkpoint",
+        baseline.to_str().unwrap(),
+    ]);
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("no hint inputs"));
     // The explore-from-start variant runs with its own shipped policy (memory_start).
-    let out = Command::new(env!("CARGO_BIN_EXE_navmem"))
-        .args([
-            "--explore-from",
-            "start",
-            "eval",
-            "--agent",
-            "memory",
-            "--alone",
-            "--json",
-        ])
-        .arg("--episodes")
-        .arg(&eps)
-        .env("NAVMEM_CACHE", dir.join("cache"))
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = json(eval(&[
+        "--explore-from",
+        "start",
+        "eval",
+        "--agent",
+        "memory",
+        "--alone",
+        "--json",
+    ]));
     assert_eq!(v["overall"]["episodes"], 4);
     let _ = std::fs::remove_dir_all(&dir);
 }
