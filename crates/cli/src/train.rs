@@ -81,6 +81,10 @@ pub enum TrainWhat {
         /// of the same rooms as negatives); 0 trains on objects and depth only.
         #[arg(long, default_value_t = navmem_nn::TrainConfig::default().place_weight)]
         place_weight: f32,
+        /// Channels of the output map (the last conv layer; default 32). More channels
+        /// give objects and places room side by side at more bytes per cached state.
+        #[arg(long)]
+        channels: Option<usize>,
         /// Print the full report as JSON.
         #[arg(long)]
         json: bool,
@@ -802,9 +806,18 @@ pub fn run(what: TrainWhat) -> Result<()> {
             out,
             seed,
             place_weight,
+            channels,
             json,
         } => {
+            let mut arch = navmem_nn::CompactConfig::default();
+            if let Some(c) = channels {
+                if c == 0 {
+                    bail!("--channels must be at least 1");
+                }
+                arch.layers.last_mut().expect("the compact CNN has layers")[0] = c;
+            }
             let mut cfg = navmem_nn::TrainConfig {
+                arch,
                 images,
                 epochs,
                 seed,
