@@ -1225,10 +1225,7 @@ pub(crate) fn cmd_demo(
             println!(
                 "memory: explored {} steps first from {} (not counted in the path); graph of {} nodes, {} shortcuts; the S_o target node {} the {}",
                 memory["exploration_steps"],
-                match train::exploration_start() {
-                    navmem_train::memory_nav::ExplorationStart::EpisodeStart => "the episode's start",
-                    navmem_train::memory_nav::ExplorationStart::Random => "a seeded random state",
-                },
+                train::exploration_start().describe(),
                 memory["nodes"], memory["shortcuts"],
                 if memory["target_node_sees_target"] == true { "sees" } else { "does not see" },
                 ep.target

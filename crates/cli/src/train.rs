@@ -811,10 +811,7 @@ pub fn run(what: TrainWhat) -> Result<()> {
         } => {
             let mut arch = navmem_nn::CompactConfig::default();
             if let Some(c) = channels {
-                if c == 0 {
-                    bail!("--channels must be at least 1");
-                }
-                arch.layers.last_mut().expect("the compact CNN has layers")[0] = c;
+                arch = arch.with_output_channels(c);
             }
             let mut cfg = navmem_nn::TrainConfig {
                 arch,

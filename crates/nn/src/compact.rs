@@ -42,6 +42,37 @@ impl Default for CompactConfig {
 }
 
 impl CompactConfig {
+    /// This architecture with `c` channels in the output map (the last conv layer).
+    pub fn with_output_channels(mut self, c: usize) -> Self {
+        if let Some(last) = self.layers.last_mut() {
+            last[0] = c;
+        }
+        self
+    }
+
+    /// Why this architecture cannot be built, if it cannot (no layers, a layer with no
+    /// output channels, kernel or stride, or a map that shrinks below one pixel).
+    pub fn check(&self) -> Result<(), String> {
+        if self.layers.is_empty() {
+            return Err("the compact CNN needs at least one layer".into());
+        }
+        let mut s = self.input;
+        for (i, &[co, k, st, p]) in self.layers.iter().enumerate() {
+            if co == 0 || k == 0 || st == 0 {
+                return Err(format!(
+                    "layer {i} [channels {co}, kernel {k}, stride {st}, padding {p}]: channels, kernel and stride must be at least 1"
+                ));
+            }
+            if s + 2 * p < k {
+                return Err(format!(
+                    "layer {i}: kernel {k} is larger than its {s}-pixel input (padding {p})"
+                ));
+            }
+            s = (s + 2 * p - k) / st + 1;
+        }
+        Ok(())
+    }
+
     /// [C, H, W] of the output map.
     pub fn output_shape(&self) -> [usize; 3] {
         let mut s = self.input;
@@ -140,4 +171,34 @@ pub fn to_named<const D: usize>(t: Tensor<D>) -> NamedTensor {
     let shape = t.dims().to_vec();
     let data = t.into_data().try_into_vec::<f32>().expect("f32 tensor");
     NamedTensor { shape, data }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::CompactConfig;
+
+    #[test]
+    fn output_channels_and_architecture_check() {
+        let wide = CompactConfig::default().with_output_channels(64);
+        assert_eq!(wide.output_shape(), [64, 7, 7]);
+        assert!(wide.check().is_ok());
+        let err = CompactConfig::default()
+            .with_output_channels(0)
+            .check()
+            .unwrap_err();
+        assert!(
+            err.contains("layer 4") && err.contains("channels 0"),
+            "{err}"
+        );
+        let tiny = CompactConfig {
+            input: 2,
+            layers: vec![[8, 3, 1, 0]],
+        };
+        assert!(tiny.check().unwrap_err().contains("larger than"));
+        let none = CompactConfig {
+            input: 8,
+            layers: vec![],
+        };
+        assert!(none.check().is_err());
+    }
 }

@@ -440,6 +440,9 @@ fn thumbnails(rgb: &[u8], n: usize, size: usize) -> Vec<f32> {
 /// Train the compact encoder, validate it, write the weights (f16 safetensors, atomically,
 /// after every epoch) and the JSON report beside them.
 pub fn train_encoder(cfg: &TrainConfig) -> Result<EncoderReport, NnError> {
+    cfg.arch
+        .check()
+        .map_err(|e| NnError::Other(format!("encoder architecture: {e}")))?;
     let t0 = Instant::now();
     let infer_device = crate::cpu_device();
     let device = infer_device.clone().autodiff();

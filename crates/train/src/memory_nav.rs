@@ -177,6 +177,14 @@ impl ExplorationStart {
             ExplorationStart::EpisodeStart => start,
         }
     }
+
+    /// Where the exploration starts, in words (for messages).
+    pub fn describe(self) -> &'static str {
+        match self {
+            ExplorationStart::Random => "a seeded random state",
+            ExplorationStart::EpisodeStart => "the episode's start",
+        }
+    }
 }
 
 /// How the target node of an episode's graph is chosen.
