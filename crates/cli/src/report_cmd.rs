@@ -284,6 +284,7 @@ pub fn reproduce(preset: Preset, out: &Path, json_out: bool) -> Result<()> {
         crate::train::run(TrainWhat::Explorer {
             args: policy_args("explorer", b.explorer_frames),
             val_runs: 2,
+            position_bonus: None,
         })?;
         ship("explorer")
     })?;

@@ -144,6 +144,11 @@ pub enum TrainWhat {
         /// Seeded validation runs per val room.
         #[arg(long, default_value_t = 2)]
         val_runs: usize,
+        /// Add this much reward for entering every position of a room once, split evenly
+        /// over its positions (overrides the config's exploration_position_bonus; default
+        /// 0: the paper's Eq. 1, objects only).
+        #[arg(long)]
+        position_bonus: Option<f32>,
     },
 }
 
@@ -528,7 +533,7 @@ fn train_baseline(a: PolicyTrainArgs, val_episodes: usize) -> Result<()> {
     finish(&out, &summary, a.json)
 }
 
-fn train_explorer(a: PolicyTrainArgs, val_runs: usize) -> Result<()> {
+fn train_explorer(a: PolicyTrainArgs, val_runs: usize, position_bonus: Option<f32>) -> Result<()> {
     if a.mode == TrainerMode::A3c {
         bail!("--mode a3c is implemented for `train baseline` only");
     }
@@ -540,7 +545,10 @@ fn train_explorer(a: PolicyTrainArgs, val_runs: usize) -> Result<()> {
         policy: PolicyConfig::explorer(),
         ..Default::default()
     };
-    let cfg = build_config(&a, base)?;
+    let mut cfg = build_config(&a, base)?;
+    if let Some(b) = position_bonus {
+        cfg.exploration_position_bonus = b;
+    }
     if cfg.policy.has_target() {
         bail!("the explorer has no target branch: set policy.target_channels = 0 and policy.embed_dim = 0");
     }
@@ -558,10 +566,15 @@ fn train_explorer(a: PolicyTrainArgs, val_runs: usize) -> Result<()> {
         a.cache.as_deref(),
         !a.json,
     )?));
-    let b = cfg.num_envs;
+    let (b, bonus) = (cfg.num_envs, cfg.exploration_position_bonus);
     let steps = cfg.step_limit;
     let mut tr = trainer(cfg, &out, a.resume, |seed| {
-        Ok(ExploreEnv::new(train.clone(), b, seed)?)
+        Ok(ExploreEnv::with_position_bonus(
+            train.clone(),
+            b,
+            seed,
+            bonus,
+        )?)
     })?;
     let opts = RunOptions {
         out: out.clone(),
@@ -797,7 +810,11 @@ pub fn run(what: TrainWhat) -> Result<()> {
             init_from.as_deref(),
         ),
         TrainWhat::Baseline { args, val_episodes } => train_baseline(args, val_episodes),
-        TrainWhat::Explorer { args, val_runs } => train_explorer(args, val_runs),
+        TrainWhat::Explorer {
+            args,
+            val_runs,
+            position_bonus,
+        } => train_explorer(args, val_runs, position_bonus),
         TrainWhat::Similarity { sim, true_distance } => train_similarity(sim, true_distance),
         TrainWhat::ObjectSimilarity { sim } => train_object_similarity(sim),
         TrainWhat::Encoder {

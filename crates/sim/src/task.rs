@@ -65,12 +65,20 @@ pub const TRAIN_STEP_LIMIT: usize = 30;
 /// The exploration reward of one run (Eq. 1): `bonus / N_obj` for each object seen for the
 /// first time in this run, `step` when a step reveals nothing new. N_obj is the number of
 /// objects in the room.
+///
+/// Optionally ([`ExplorationReward::with_position_bonus`]) also `B / N_pos` for each grid
+/// position entered for the first time: the paper's stated aim of exploration is to "visit
+/// as many new parts of the environment as quickly as possible", and a memory graph only
+/// helps a navigation start it covers. Without it (B = 0) the reward is exactly Eq. 1.
 #[derive(Debug, Clone)]
 pub struct ExplorationReward {
     seen: Vec<bool>,
     per_object: f32,
     step: f32,
     found: usize,
+    /// Visited flag per position index of the scene's graph (empty: no position bonus).
+    visited: Vec<bool>,
+    per_position: f32,
 }
 
 impl ExplorationReward {
@@ -84,7 +92,20 @@ impl ExplorationReward {
             per_object: Self::BONUS / n as f32,
             step: Self::STEP,
             found: 0,
+            visited: Vec::new(),
+            per_position: 0.0,
         }
+    }
+
+    /// Add `total / N_pos` for each position entered for the first time (`total` = 0
+    /// keeps Eq. 1). Call before the first [`observe`](Self::observe).
+    pub fn with_position_bonus(mut self, scene: &NavScene, total: f32) -> Self {
+        let n = scene.graph.positions().len();
+        if total != 0.0 && n > 0 {
+            self.visited = vec![false; n];
+            self.per_position = total / n as f32;
+        }
+        self
     }
 
     /// Reward for arriving in state `s`; several new objects in one step each count.
@@ -96,8 +117,20 @@ impl ExplorationReward {
             }
         }
         self.found += new;
-        if new > 0 {
-            new as f32 * self.per_object
+        let mut r = new as f32 * self.per_object;
+        if !self.visited.is_empty() {
+            let pos = scene.graph.key(s).pos;
+            let i = scene
+                .graph
+                .positions()
+                .binary_search(&pos)
+                .expect("a state's position is one of its graph's positions");
+            if !std::mem::replace(&mut self.visited[i], true) {
+                r += self.per_position;
+            }
+        }
+        if r > 0.0 {
+            r
         } else {
             self.step
         }
@@ -159,6 +192,31 @@ mod tests {
         assert!((r.observe(&s, 3) - per).abs() < 1e-6);
         assert_eq!(r.found(), 3);
         assert!((r.fraction_found() - 0.75).abs() < 1e-6);
+    }
+
+    #[test]
+    fn the_position_bonus_pays_each_new_position_once_and_keeps_eq1_without_it() {
+        let graph = StateGraph::from_positions(&[GridPos::new(0, 0), GridPos::new(0, 1)]);
+        let n = graph.len();
+        let s = NavScene {
+            graph,
+            visibility: VisibilityMap::from_per_state(vec![vec![]; n]),
+            ..scene()
+        };
+        let other = |p: GridPos| {
+            (0..n as StateId)
+                .find(|&x| s.graph.key(x).pos == p)
+                .unwrap()
+        };
+        let (a, b) = (other(GridPos::new(0, 0)), other(GridPos::new(0, 1)));
+        let mut r = ExplorationReward::new(&s).with_position_bonus(&s, 4.0);
+        assert!((r.observe(&s, a) - 2.0).abs() < 1e-6); // 4.0 / 2 positions
+        assert_eq!(r.observe(&s, a), -0.01); // same position again
+        assert!((r.observe(&s, b) - 2.0).abs() < 1e-6);
+        assert_eq!(r.observe(&s, b), -0.01);
+        let mut plain = ExplorationReward::new(&s).with_position_bonus(&s, 0.0);
+        assert_eq!(plain.observe(&s, a), -0.01);
+        assert_eq!(plain.observe(&s, b), -0.01);
     }
 
     #[test]

@@ -66,6 +66,9 @@ pub struct A2cConfig {
     pub checkpoint_every_frames: u64,
     /// Print a progress line every this many updates (0: never).
     pub log_every_updates: u64,
+    /// Explorer runs only: the extra reward for entering every position of a room once,
+    /// split evenly over its positions (0: the paper's Eq. 1; see `ExplorationReward`).
+    pub exploration_position_bonus: f32,
     pub policy: PolicyConfig,
 }
 
@@ -89,6 +92,7 @@ impl Default for A2cConfig {
             seed: 1,
             checkpoint_every_frames: 200_000,
             log_every_updates: 0,
+            exploration_position_bonus: 0.0,
             policy: PolicyConfig::default(),
         }
     }

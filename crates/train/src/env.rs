@@ -399,6 +399,8 @@ struct ExploreSlot {
 /// each run lasts `step_limit` steps (200). Done is a no-op that costs a step, as in
 /// [`navmem_agent::run_exploration`]. Runs start at a random horizon-0 state of a random
 /// room of the next type of the slot's cycle. Objects in view at the start count as seen.
+/// With a position bonus B ([`ExploreEnv::with_position_bonus`]) each position entered
+/// for the first time also earns B / N_pos (see [`ExplorationReward`]).
 pub struct ExploreEnv {
     scenes: Arc<Vec<EnvScene>>,
     by_type: Vec<Vec<usize>>,
@@ -406,11 +408,28 @@ pub struct ExploreEnv {
     slots: Vec<ExploreSlot>,
     rng: ChaCha8Rng,
     shape: [usize; 3],
+    position_bonus: f32,
 }
 
 impl ExploreEnv {
+    /// The paper's reward (Eq. 1).
     pub fn new(scenes: Arc<Vec<EnvScene>>, num_envs: usize, seed: u64) -> Result<Self, TrainError> {
+        Self::with_position_bonus(scenes, num_envs, seed, 0.0)
+    }
+
+    /// Eq. 1 plus `position_bonus / N_pos` for each newly entered position.
+    pub fn with_position_bonus(
+        scenes: Arc<Vec<EnvScene>>,
+        num_envs: usize,
+        seed: u64,
+        position_bonus: f32,
+    ) -> Result<Self, TrainError> {
         use rand::SeedableRng;
+        if !position_bonus.is_finite() || position_bonus < 0.0 {
+            return Err(TrainError::Config(format!(
+                "exploration position bonus {position_bonus}: must be finite and >= 0"
+            )));
+        }
         let shape = common_shape(&scenes)?;
         let by_type = scenes_by_type(&scenes, |_| true);
         let mut env = ExploreEnv {
@@ -420,6 +439,7 @@ impl ExploreEnv {
             slots: Vec::new(),
             rng: ChaCha8Rng::seed_from_u64(seed),
             shape,
+            position_bonus,
         };
         for _ in 0..num_envs {
             let mut cycle: Vec<usize> = (0..env.by_type.len()).collect();
@@ -438,7 +458,7 @@ impl ExploreEnv {
             .filter(|&s| sc.graph.key(s).horizon == 0)
             .collect();
         let state = starts[self.rng.random_range(0..starts.len())];
-        let mut reward = ExplorationReward::new(sc);
+        let mut reward = ExplorationReward::new(sc).with_position_bonus(sc, self.position_bonus);
         reward.observe(sc, state);
         ExploreSlot {
             scene,
