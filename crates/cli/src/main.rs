@@ -52,6 +52,11 @@ struct Cli {
     /// weights/memory_start.safetensors, the policy trained so).
     #[arg(long, global = true, value_enum, default_value_t = ExploreFrom::Random)]
     explore_from: ExploreFrom,
+    /// Who explores for the memory agents (eval, demo, eval-memory): `learned` (the trained
+    /// explorer, the paper's) or `frontier` (a planner with the true map that covers ~3x
+    /// more positions: a diagnostic upper bound of exploration, privileged; not for training).
+    #[arg(long, global = true, value_enum, default_value_t = Exploration::Learned)]
+    exploration: Exploration,
     #[command(subcommand)]
     command: Command,
 }
@@ -66,6 +71,12 @@ pub(crate) enum Relocalize {
 pub(crate) enum ExploreFrom {
     Random,
     Start,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub(crate) enum Exploration {
+    Learned,
+    Frontier,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -415,6 +426,15 @@ fn run(cli: Cli) -> Result<()> {
     }
     if cli.explore_from == ExploreFrom::Start {
         train::set_exploration_start(navmem_train::memory_nav::ExplorationStart::EpisodeStart);
+    }
+    if cli.exploration == Exploration::Frontier {
+        if matches!(
+            cli.command,
+            Command::Train { .. } | Command::Reproduce { .. }
+        ) {
+            bail!("--exploration frontier is an evaluation diagnostic (privileged: it uses the true map); training uses the learned explorer");
+        }
+        train::set_exploration_policy(navmem_train::memory_nav::ExplorationPolicy::Frontier);
     }
     match cli.command {
         Command::Scenes {
@@ -1223,7 +1243,8 @@ pub(crate) fn cmd_demo(
         );
         if !memory.is_null() {
             println!(
-                "memory: explored {} steps first from {} (not counted in the path); graph of {} nodes, {} shortcuts; the S_o target node {} the {}",
+                "memory: {} explored {} steps first from {} (not counted in the path); graph of {} nodes, {} shortcuts; the S_o target node {} the {}",
+                train::exploration_policy().describe(),
                 memory["exploration_steps"],
                 train::exploration_start().describe(),
                 memory["nodes"], memory["shortcuts"],

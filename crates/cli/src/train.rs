@@ -279,6 +279,20 @@ pub fn memory_policy_name() -> &'static str {
 static TARGET_CHOICE: std::sync::OnceLock<navmem_train::memory_nav::TargetChoice> =
     std::sync::OnceLock::new();
 
+static EXPLORATION: std::sync::OnceLock<navmem_train::memory_nav::ExplorationPolicy> =
+    std::sync::OnceLock::new();
+
+/// Who explores for [`memory_tools`]' evaluated episodes (the global `--exploration`
+/// flag). Once per process.
+pub fn set_exploration_policy(x: navmem_train::memory_nav::ExplorationPolicy) {
+    let _ = EXPLORATION.set(x);
+}
+
+/// The global `--exploration` (the learned explorer unless set).
+pub fn exploration_policy() -> navmem_train::memory_nav::ExplorationPolicy {
+    EXPLORATION.get().copied().unwrap_or_default()
+}
+
 /// How [`memory_tools`] picks the target node (the global `--target-node` flag). Once per
 /// process.
 pub fn set_target_choice(t: navmem_train::memory_nav::TargetChoice) {
@@ -619,6 +633,7 @@ pub fn memory_tools() -> Result<navmem_train::MemoryTools> {
         reloc: RELOCALIZATION.get().copied().unwrap_or_default(),
         target: TARGET_CHOICE.get().copied().unwrap_or_default(),
         explore_from: exploration_start(),
+        exploration: exploration_policy(),
     })
 }
 

@@ -8,7 +8,9 @@ use std::sync::Arc;
 
 use burn::tensor::activation::sigmoid;
 use burn::tensor::{Device, Tensor, TensorData};
-use navmem_agent::{run_exploration, Agent, EpisodeContext, Explorer, Observation};
+use navmem_agent::{
+    run_exploration, Agent, EpisodeContext, Explorer, FrontierExplorer, Observation,
+};
 use navmem_data::embeddings::TargetEmbeddings;
 use navmem_memory::{hints, route_hints, Hint, MemoryGraph, Routes, ShortcutRule, Similarity};
 use navmem_nn::similarity::{true_distance, ObjectNet, PlaceNet, PLACE_EMBED};
@@ -154,6 +156,31 @@ pub struct MemoryTools {
     pub target: TargetChoice,
     /// Where the exploration of an evaluated episode starts.
     pub explore_from: ExplorationStart,
+    /// Who explores an evaluated episode's room (the trained explorer, or a privileged
+    /// planner for diagnostics).
+    pub exploration: ExplorationPolicy,
+}
+
+/// Who explores in the exploration stage of an evaluated episode.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ExplorationPolicy {
+    /// The paper's: the trained exploration policy.
+    #[default]
+    Learned,
+    /// A diagnostic upper bound, not a navigation method: the frontier planner with the
+    /// true map ([`FrontierExplorer`]), which visits about three times as many positions
+    /// in 200 steps. It answers "would a better-covering exploration make the memory help?".
+    Frontier,
+}
+
+impl ExplorationPolicy {
+    /// Who explores, in words (for messages).
+    pub fn describe(self) -> &'static str {
+        match self {
+            ExplorationPolicy::Learned => "the explorer",
+            ExplorationPolicy::Frontier => "the frontier planner (privileged: true map)",
+        }
+    }
 }
 
 /// Where the exploration stage of an evaluated episode starts.
@@ -343,9 +370,14 @@ impl MemoryStage {
         let es = &self.bank.scenes[si];
         let tools = &self.tools;
         let xs = tools.explore_from.state(&es.scene, ctx.start, ctx.seed);
+        let mut frontier = FrontierExplorer::default();
+        let explorer: &mut dyn Explorer = match tools.exploration {
+            ExplorationPolicy::Learned => &mut self.explorer,
+            ExplorationPolicy::Frontier => &mut frontier,
+        };
         let map = ExplorationMap::explore(
             es,
-            &mut self.explorer,
+            explorer,
             xs,
             &tools.sf,
             &tools.rule,

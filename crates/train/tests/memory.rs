@@ -109,6 +109,7 @@ fn tools(steps: usize) -> MemoryTools {
         reloc: Default::default(),
         target: Default::default(),
         explore_from: Default::default(),
+        exploration: Default::default(),
     }
 }
 
