@@ -52,9 +52,9 @@ struct Cli {
     /// weights/memory_start.safetensors, the policy trained so).
     #[arg(long, global = true, value_enum, default_value_t = ExploreFrom::Random)]
     explore_from: ExploreFrom,
-    /// Who explores for the memory agents (eval, demo, eval-memory): `learned` (the trained
-    /// explorer, the paper's) or `frontier` (a planner with the true map that covers ~3x
-    /// more positions: a diagnostic upper bound of exploration, privileged; not for training).
+    /// Who explores for the memory agents (eval, demo, eval-memory, `train memory`'s graph
+    /// pool): `learned` (the trained explorer, the paper's) or `frontier` (a planner with the
+    /// true map that covers ~3x more positions: a diagnostic upper bound, privileged).
     #[arg(long, global = true, value_enum, default_value_t = Exploration::Learned)]
     exploration: Exploration,
     #[command(subcommand)]
@@ -428,11 +428,19 @@ fn run(cli: Cli) -> Result<()> {
         train::set_exploration_start(navmem_train::memory_nav::ExplorationStart::EpisodeStart);
     }
     if cli.exploration == Exploration::Frontier {
-        if matches!(
+        let memory_training = matches!(
             cli.command,
-            Command::Train { .. } | Command::Reproduce { .. }
-        ) {
-            bail!("--exploration frontier is an evaluation diagnostic (privileged: it uses the true map); training uses the learned explorer");
+            Command::Train {
+                what: train::TrainWhat::Memory { .. }
+            }
+        );
+        if !memory_training
+            && matches!(
+                cli.command,
+                Command::Train { .. } | Command::Reproduce { .. }
+            )
+        {
+            bail!("--exploration frontier is a diagnostic (privileged: it uses the true map) for evaluating the memory agents and for `train memory`'s graph pool only");
         }
         train::set_exploration_policy(navmem_train::memory_nav::ExplorationPolicy::Frontier);
     }

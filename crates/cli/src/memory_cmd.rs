@@ -102,14 +102,18 @@ pub fn run(
         println!(
             "{}",
             serde_json::to_string_pretty(
-                &json!({"split": split.name(), "steps": steps, "seed": seed, "rule": rule, "diagnostics": d})
+                &json!({"split": split.name(), "steps": steps, "seed": seed, "rule": rule, "exploration": crate::train::exploration_policy(), "diagnostics": d})
             )?
         );
         return Ok(());
     }
     println!(
-        "memory diagnostics on {} {split} episodes: learned explorer {steps} steps, S_f shortcuts (threshold {}, min gap {}, per node {:?}), S_o target node\n",
-        d.episodes, rule.threshold, rule.min_gap, rule.per_node
+        "memory diagnostics on {} {split} episodes: {} explores {steps} steps, S_f shortcuts (threshold {}, min gap {}, per node {:?}), S_o target node\n",
+        d.episodes,
+        crate::train::exploration_policy().describe(),
+        rule.threshold,
+        rule.min_gap,
+        rule.per_node
     );
     print!("{}", table(&d));
     Ok(())
