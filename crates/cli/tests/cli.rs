@@ -470,6 +470,45 @@ fn memory_diagnostics_report_percentages() {
     }
     // Top-3 relocalisation can only be as good as the best explored state allows.
     assert!(d["reloc_top3_within1"].as_f64() <= d["reloc_possible_within1"].as_f64());
+    assert_eq!(v["exploration"], "Learned");
+    // The privileged frontier diagnostic explores instead of the learned explorer...
+    let out = Command::new(env!("CARGO_BIN_EXE_navmem"))
+        .args([
+            "--exploration",
+            "frontier",
+            "eval-memory",
+            "--episodes",
+            "3",
+            "--steps",
+            "40",
+            "--json",
+        ])
+        .env("NAVMEM_CACHE", dir.join("cache"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["exploration"], "Frontier");
+    assert_eq!(v["diagnostics"]["mean_nodes"], 41.0);
+    // ... and is refused where it would train something other than the memory policy.
+    let out = Command::new(env!("CARGO_BIN_EXE_navmem"))
+        .args([
+            "--exploration",
+            "frontier",
+            "train",
+            "explorer",
+            "--frames",
+            "10",
+        ])
+        .env("NAVMEM_CACHE", dir.join("cache"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--exploration frontier is a diagnostic"));
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -507,11 +507,8 @@ impl Policy {
         let xin = fused.reshape([n, p * fc]);
 
         // LSTM: one input projection for all T steps, one fused-gate matmul per step.
-        let xp = (xin.matmul(self.w_ih.val()) + self.lstm_b.val().unsqueeze_dim(0)).reshape([
-            t_len,
-            b,
-            4 * hd,
-        ]);
+        let xp = (matmul_rows(xin, self.w_ih.val()) + self.lstm_b.val().unsqueeze_dim(0))
+            .reshape([t_len, b, 4 * hd]);
         let w_hh = self.w_hh.val();
         let keep = x.keep.map(|k| k.reshape([t_len, b, 1]));
         let (mut h, mut c) = (h0, c0);
@@ -526,7 +523,7 @@ impl Policy {
                 .clone()
                 .slice([t..t + 1, 0..b, 0..4 * hd])
                 .reshape([b, 4 * hd])
-                + h.matmul(w_hh.clone());
+                + matmul_rows(h.clone(), w_hh.clone());
             let ifo = sigmoid(g.clone());
             let i_g = ifo.clone().slice([0..b, 0..hd]);
             let f_g = ifo.clone().slice([0..b, hd..2 * hd]);
@@ -675,9 +672,57 @@ pub fn chw_to_hwc_f32(src: &[f32], c: usize, p: usize, out: &mut Vec<f32>) {
     }
 }
 
+/// `x @ w`; for one row of `x` outside autodiff (a batch-1 acting step) the inner
+/// dimension is cut in two halves, each a contiguous half of `w`, multiplied on two rayon
+/// threads and summed. Why: such a step streams all of `w` (the LSTM's 3136 x 2048 input
+/// weights are 25.7 MB, above this machine's 8 MB L3) and burn flex runs a product this
+/// small on one thread, so one core's memory bandwidth bounds it (README, performance).
+/// The split is the same at any thread count (with one thread the halves run in turn),
+/// so evaluation results do not depend on the number of threads.
+fn matmul_rows(x: Tensor<2>, w: Tensor<2>) -> Tensor<2> {
+    let [n, k] = x.dims();
+    if n != 1 || k < 512 || x.is_autodiff() || w.is_autodiff() {
+        return x.matmul(w);
+    }
+    let (half, d) = (k / 2, w.dims()[1]);
+    let (xa, xb) = (x.clone().slice([0..1, 0..half]), x.slice([0..1, half..k]));
+    let (wa, wb) = (w.clone().slice([0..half, 0..d]), w.slice([half..k, 0..d]));
+    let (a, b) = rayon::join(|| xa.matmul(wa), || xb.matmul(wb));
+    a + b
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_split_one_row_product_equals_the_plain_one() {
+        let dev = Device::flex();
+        let (k, d) = (1001, 37); // odd inner size: unequal halves
+        let x = tensor2(
+            (0..k).map(|i| (i % 13) as f32 - 6.0).collect(),
+            [1, k],
+            &dev,
+        );
+        let w = tensor2(
+            (0..k * d)
+                .map(|i| ((i * 7) % 29) as f32 / 29.0 - 0.5)
+                .collect(),
+            [k, d],
+            &dev,
+        );
+        let plain: Vec<f32> = x
+            .clone()
+            .matmul(w.clone())
+            .into_data()
+            .try_to_vec()
+            .unwrap();
+        let split: Vec<f32> = matmul_rows(x, w).into_data().try_to_vec().unwrap();
+        assert_eq!(split.len(), d);
+        for (a, b) in plain.iter().zip(&split) {
+            assert!((a - b).abs() <= 1e-3 * a.abs().max(1.0), "{a} vs {b}");
+        }
+    }
 
     fn small() -> PolicyConfig {
         PolicyConfig {
