@@ -428,18 +428,12 @@ fn run(cli: Cli) -> Result<()> {
         train::set_exploration_start(navmem_train::memory_nav::ExplorationStart::EpisodeStart);
     }
     if cli.exploration == Exploration::Frontier {
-        let memory_training = matches!(
-            cli.command,
-            Command::Train {
-                what: train::TrainWhat::Memory { .. }
-            }
-        );
-        if !memory_training
-            && matches!(
-                cli.command,
-                Command::Train { .. } | Command::Reproduce { .. }
-            )
-        {
+        let trains_something_else = match &cli.command {
+            Command::Train { what } => !matches!(what, train::TrainWhat::Memory { .. }),
+            Command::Reproduce { .. } => true,
+            _ => false,
+        };
+        if trains_something_else {
             bail!("--exploration frontier is a diagnostic (privileged: it uses the true map) for evaluating the memory agents and for `train memory`'s graph pool only");
         }
         train::set_exploration_policy(navmem_train::memory_nav::ExplorationPolicy::Frontier);

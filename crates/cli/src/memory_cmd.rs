@@ -49,15 +49,10 @@ pub fn diagnose(
             || proto.lock().expect("explorer").clone(),
             |ex, ep| {
                 let word = emb.get(&ep.target).map_err(|e| anyhow::anyhow!("{e}"))?;
-                let mut frontier = navmem_agent::FrontierExplorer::default();
-                let explorer: &mut dyn navmem_agent::Explorer = match tools.exploration {
-                    navmem_train::memory_nav::ExplorationPolicy::Learned => ex,
-                    navmem_train::memory_nav::ExplorationPolicy::Frontier => &mut frontier,
-                };
                 let c = check_episode(
                     ep,
                     &bank,
-                    explorer,
+                    ex,
                     &tools.sf,
                     &tools.so,
                     word,
@@ -65,6 +60,7 @@ pub fn diagnose(
                     steps,
                     seed,
                     tools.explore_from,
+                    tools.exploration,
                 )
                 .map_err(anyhow::Error::msg)?;
                 bar.inc(1);

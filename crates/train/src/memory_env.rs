@@ -19,7 +19,7 @@ use rayon::prelude::*;
 
 use crate::agent::PolicyAgent;
 use crate::env::{EnvScene, FeatureEnv, StepResult, TrainEnv};
-use crate::memory_nav::{view_embedding, ExplorationMap, ExplorationPolicy, MemoryTools};
+use crate::memory_nav::{view_embedding, ExplorationMap, MemoryTools};
 use crate::TrainError;
 
 /// One pooled exploration with the route of every target of its room.
@@ -59,15 +59,10 @@ impl MemoryPool {
                         .iter()
                         .enumerate()
                         .map(|(r, &xs)| {
-                            let mut frontier = navmem_agent::FrontierExplorer::default();
-                            let explorer: &mut dyn navmem_agent::Explorer = match tools.exploration
-                            {
-                                ExplorationPolicy::Learned => ex,
-                                ExplorationPolicy::Frontier => &mut frontier,
-                            };
                             let map = ExplorationMap::explore(
                                 es,
-                                explorer,
+                                tools.exploration,
+                                ex,
                                 xs,
                                 &tools.sf,
                                 &tools.rule,

@@ -74,17 +74,24 @@ pub struct ExplorationMap {
 }
 
 impl ExplorationMap {
-    /// Run `explorer` for `steps` steps from `start` and build the graph with S_f.
+    /// Run the explorer `who` names (`learned`, or for the diagnostic a fresh frontier
+    /// planner) for `steps` steps from `start` and build the graph with S_f.
     #[allow(clippy::too_many_arguments)]
     pub fn explore(
         es: &EnvScene,
-        explorer: &mut dyn Explorer,
+        who: ExplorationPolicy,
+        learned: &mut dyn Explorer,
         start: StateId,
         sf: &PlaceSimilarity,
         rule: &ShortcutRule,
         steps: usize,
         seed: u64,
     ) -> Self {
+        let mut frontier = FrontierExplorer::default();
+        let explorer: &mut dyn Explorer = match who {
+            ExplorationPolicy::Learned => learned,
+            ExplorationPolicy::Frontier => &mut frontier,
+        };
         let rec = run_exploration(explorer, &es.scene, start, steps, seed);
         Self::from_walk(es, rec.states, rec.actions, sf, rule)
     }
@@ -370,14 +377,10 @@ impl MemoryStage {
         let es = &self.bank.scenes[si];
         let tools = &self.tools;
         let xs = tools.explore_from.state(&es.scene, ctx.start, ctx.seed);
-        let mut frontier = FrontierExplorer::default();
-        let explorer: &mut dyn Explorer = match tools.exploration {
-            ExplorationPolicy::Learned => &mut self.explorer,
-            ExplorationPolicy::Frontier => &mut frontier,
-        };
         let map = ExplorationMap::explore(
             es,
-            explorer,
+            tools.exploration,
+            &mut self.explorer,
             xs,
             &tools.sf,
             &tools.rule,
@@ -624,6 +627,7 @@ pub fn check_episode(
     steps: usize,
     seed: u64,
     explore_from: ExplorationStart,
+    exploration: ExplorationPolicy,
 ) -> Result<MemoryCheck, String> {
     let es = bank
         .get(&ep.scene)
@@ -633,7 +637,16 @@ pub fn check_episode(
         .state_id(&ep.start)
         .ok_or_else(|| format!("episode {}: start {} not in {}", ep.id, ep.start, ep.scene))?;
     let xs = explore_from.state(sc, start, seed ^ ep.id as u64);
-    let map = ExplorationMap::explore(es, explorer, xs, sf, rule, steps, seed ^ ep.id as u64);
+    let map = ExplorationMap::explore(
+        es,
+        exploration,
+        explorer,
+        xs,
+        sf,
+        rule,
+        steps,
+        seed ^ ep.id as u64,
+    );
     let (nodes, graph) = (&map.nodes, &map.graph);
     let shortcuts: Vec<(usize, usize)> = graph
         .edges()

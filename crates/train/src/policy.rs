@@ -523,7 +523,7 @@ impl Policy {
                 .clone()
                 .slice([t..t + 1, 0..b, 0..4 * hd])
                 .reshape([b, 4 * hd])
-                + matmul_rows(h.clone(), w_hh.clone());
+                + matmul_rows(h, w_hh.clone());
             let ifo = sigmoid(g.clone());
             let i_g = ifo.clone().slice([0..b, 0..hd]);
             let f_g = ifo.clone().slice([0..b, hd..2 * hd]);
