@@ -125,7 +125,7 @@ pub(crate) fn make_agent(
                 p,
                 ex,
                 bank,
-                Arc::new(memory_tools()?),
+                Arc::new(memory_tools(&bank.scenes)?),
                 choice,
             )))
         }
@@ -135,7 +135,7 @@ pub(crate) fn make_agent(
             AnyAgent::Planner(Box::new(PlannerAgent::new(memory_stage(
                 ex,
                 bank,
-                Arc::new(memory_tools()?),
+                Arc::new(memory_tools(&bank.scenes)?),
             ))))
         }
     })

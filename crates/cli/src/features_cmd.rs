@@ -186,14 +186,30 @@ pub fn dataset(dir: &Path, file: &str, json_out: bool) -> Result<()> {
     Ok(())
 }
 
+static PLACE_ENCODER: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+
+/// The global `--place-encoder`: weights of a compact encoder whose features S_f and the
+/// map memory graph see instead of the default encoder's. Once per process.
+pub fn set_place_encoder(weights: &Path) {
+    let _ = PLACE_ENCODER.set(weights.to_path_buf());
+}
+
 /// Scenes with their default-encoder features from the cache (built where missing or
-/// stale), for the trainers and the learned agents.
+/// stale), for the trainers and the learned agents; with `--place-encoder`, also that
+/// encoder's features for S_f (cached the same way).
 pub fn env_scenes(
     ids: &[SceneId],
     cache: Option<&Path>,
     progress: bool,
 ) -> Result<Vec<navmem_train::EnvScene>> {
     let enc = load_encoder(EncoderKind::Default, None)?;
+    let place = match PLACE_ENCODER.get() {
+        Some(w) => Some(
+            load_encoder(EncoderKind::Default, Some(w))
+                .with_context(|| format!("--place-encoder {}", w.display()))?,
+        ),
+        None => None,
+    };
     let root = cache
         .map(Path::to_path_buf)
         .unwrap_or_else(default_cache_root);
@@ -204,7 +220,12 @@ pub fn env_scenes(
         bar.set_message(id.name());
         let (f, _) = scene_features(&world, enc.as_ref(), &root, id)?;
         let nav = world.nav_scene(id);
-        out.push(navmem_train::EnvScene::new(nav, f).with_context(|| id.name())?);
+        let mut es = navmem_train::EnvScene::new(nav, f).with_context(|| id.name())?;
+        if let Some(p) = &place {
+            let (pf, _) = scene_features(&world, p.as_ref(), &root, id)?;
+            es = es.with_place_features(pf).with_context(|| id.name())?;
+        }
+        out.push(es);
         bar.inc(1);
     }
     bar.finish_and_clear();

@@ -57,6 +57,12 @@ struct Cli {
     /// true map that covers ~3x more positions: a diagnostic upper bound, privileged).
     #[arg(long, global = true, value_enum, default_value_t = Exploration::Learned)]
     exploration: Exploration,
+    /// Weights of a compact encoder (`navmem train encoder --out F`, e.g. one trained with
+    /// --place-weight) whose features S_f and the map memory graph see, while the policies
+    /// and S_o keep the default encoder's. S_f (--weights-dir's sf.safetensors) must have
+    /// been trained on them: `navmem --place-encoder F train similarity`.
+    #[arg(long, global = true)]
+    place_encoder: Option<PathBuf>,
     #[command(subcommand)]
     command: Command,
 }
@@ -417,6 +423,12 @@ fn run(cli: Cli) -> Result<()> {
             bail!("--weights-dir {}: not a folder", w.display());
         }
         train::set_weights_dir(w)?;
+    }
+    if let Some(p) = &cli.place_encoder {
+        if !p.is_file() {
+            bail!("--place-encoder {}: no such file", p.display());
+        }
+        features_cmd::set_place_encoder(p);
     }
     if cli.relocalize == Relocalize::Oracle {
         train::set_relocalization(navmem_train::memory_nav::Relocalization::Oracle);

@@ -40,7 +40,7 @@ pub fn diagnose(
         None,
         navmem_train::ActionChoice::Sample,
     ));
-    let tools = memory_tools()?;
+    let tools = memory_tools(&bank.scenes)?;
     let emb = builtin_embeddings();
     let bar = crate::world::progress_bar(eps.len() as u64, "explore + build + check", progress);
     let checks: Vec<MemoryCheck> = eps

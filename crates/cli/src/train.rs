@@ -202,6 +202,11 @@ fn train_similarity(a: SimilarityArgs, true_distance: bool) -> Result<()> {
     }
     let out = a.out.clone().unwrap_or_else(|| shipped_checkpoint("sf"));
     let (train, val) = a.banks()?;
+    // S_f learns on the features it will score: the --place-encoder's where given.
+    let (train, val) = (
+        navmem_train::PlaceFeatures(&train),
+        navmem_train::PlaceFeatures(&val),
+    );
     let r = train_place(&train, &val, &cfg, &out)?;
     if a.json {
         println!("{}", serde_json::to_string_pretty(&r)?);
@@ -617,12 +622,13 @@ fn train_explorer(a: PolicyTrainArgs, val_runs: usize, position_bonus: Option<f3
     finish(&out, &summary, a.json)
 }
 
-/// S_f, S_o (shipped weights) and the default graph rule of the navigation stage.
-pub fn memory_tools() -> Result<navmem_train::MemoryTools> {
+/// S_f, S_o (shipped weights) and the default graph rule of the navigation stage, checked
+/// against the features of `scenes` (S_f's input against the place features).
+pub fn memory_tools(scenes: &[navmem_train::EnvScene]) -> Result<navmem_train::MemoryTools> {
     use navmem_nn::similarity::{ObjectNet, PlaceNet};
     let dev = navmem_nn::Device::flex();
     let (sf_path, so_path) = (shipped_checkpoint("sf"), shipped_checkpoint("so"));
-    Ok(navmem_train::MemoryTools {
+    let tools = navmem_train::MemoryTools {
         sf: navmem_train::memory_nav::PlaceSimilarity::new(
             PlaceNet::load(&sf_path, &dev).with_context(|| format!("S_f {}", sf_path.display()))?,
         ),
@@ -634,7 +640,11 @@ pub fn memory_tools() -> Result<navmem_train::MemoryTools> {
         target: TARGET_CHOICE.get().copied().unwrap_or_default(),
         explore_from: exploration_start(),
         exploration: exploration_policy(),
-    })
+    };
+    tools
+        .check_scenes(scenes)
+        .with_context(|| format!("S_f {} / S_o {}", sf_path.display(), so_path.display()))?;
+    Ok(tools)
 }
 
 /// The memory policy's architecture: the baseline plus 3 hint maps through one shared
@@ -722,7 +732,7 @@ fn train_memory(
         val_eps,
         val_bank,
     } = nav_data(&a, val_episodes)?;
-    let tools = Arc::new(memory_tools()?);
+    let tools = Arc::new(memory_tools(&train)?);
     let explorer = load_policy("explorer", explorer_ck)?;
     let train_bank = SceneBank::new(train.clone());
     let ex_agent = navmem_train::PolicyAgent::new(

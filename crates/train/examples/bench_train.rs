@@ -169,37 +169,43 @@ fn main() {
         (t_len * b) as f64 * 1e3 / upd
     );
 
-    // Acting latency: batch 1, inference device, features given channels-last f32.
-    let actor = tr.actor();
+    // Acting latency: batch 1, inference device, features given channels-last f32; with
+    // f32 weights (what the trainer acts with) and frozen with f16 LSTM weights (what the
+    // evaluated agents act with).
     let dev = Device::flex();
     let pc = PolicyConfig::savn();
     let f: Vec<f32> = (0..per).map(|i| (i % 97) as f32 / 97.0).collect();
-    let mut lat = Vec::new();
-    for i in 0..220 {
-        let t = Instant::now();
-        let x = PolicyInput {
-            features: tensor2(f.clone(), [49, 512], &dev),
-            hints: vec![],
-            target: Some(tensor2(vec![0.1; 300], [1, 300], &dev)),
-            prev_action: tensor2(vec![1.0 / 6.0; 6], [1, 6], &dev),
-            keep: None,
-            masks: None,
-        };
-        let o = actor.forward(
-            x,
-            Tensor::zeros([1, pc.hidden], &dev),
-            Tensor::zeros([1, pc.hidden], &dev),
-        );
-        let _l: Vec<f32> = o.logits.into_data().try_to_vec().unwrap();
-        if i >= 20 {
-            lat.push(t.elapsed().as_secs_f64());
+    for (label, actor) in [
+        ("f32 weights", tr.actor()),
+        ("frozen, f16 LSTM weights", tr.actor().with_f16_acting()),
+    ] {
+        let mut lat = Vec::new();
+        for i in 0..220 {
+            let t = Instant::now();
+            let x = PolicyInput {
+                features: tensor2(f.clone(), [49, 512], &dev),
+                hints: vec![],
+                target: Some(tensor2(vec![0.1; 300], [1, 300], &dev)),
+                prev_action: tensor2(vec![1.0 / 6.0; 6], [1, 6], &dev),
+                keep: None,
+                masks: None,
+            };
+            let o = actor.forward(
+                x,
+                Tensor::zeros([1, pc.hidden], &dev),
+                Tensor::zeros([1, pc.hidden], &dev),
+            );
+            let _l: Vec<f32> = o.logits.into_data().try_to_vec().unwrap();
+            if i >= 20 {
+                lat.push(t.elapsed().as_secs_f64());
+            }
         }
+        lat.sort_by(|a, b| a.partial_cmp(b).unwrap());
+        println!(
+            "acting latency (batch 1, no autodiff, {label}): median {:.3} ms",
+            lat[lat.len() / 2] * 1e3
+        );
     }
-    lat.sort_by(|a, b| a.partial_cmp(b).unwrap());
-    println!(
-        "acting latency (batch 1, no autodiff): median {:.3} ms",
-        lat[lat.len() / 2] * 1e3
-    );
     optimiser_step(tr.policy.clone(), &A2cConfig::default());
 }
 

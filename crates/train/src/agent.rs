@@ -89,7 +89,9 @@ impl Clone for PolicyAgent {
 
 impl PolicyAgent {
     /// `policy` should be an inference copy (`Policy::valid()` or loaded on a plain
-    /// device). Navigation needs `embeddings`; the explorer has no target.
+    /// device); the agent freezes it for acting with f16 LSTM weights
+    /// ([`Policy::with_f16_acting`]; `NAVMEM_F32_ACTING=1` keeps f32). Navigation needs
+    /// `embeddings`; the explorer has no target.
     pub fn new(
         name: &str,
         policy: Policy,
@@ -99,6 +101,12 @@ impl PolicyAgent {
     ) -> Self {
         let device = Device::flex();
         let hd = policy.config.hidden;
+        let f32_acting = std::env::var_os("NAVMEM_F32_ACTING").is_some_and(|v| v == "1");
+        let policy = if policy.acting.is_none() && !f32_acting {
+            policy.with_f16_acting()
+        } else {
+            policy
+        };
         PolicyAgent {
             name: name.to_string(),
             policy,
@@ -318,5 +326,30 @@ impl navmem_nn::similarity::FeatureSource for SceneBank {
     }
     fn features(&self, i: usize, s: StateId, out: &mut Vec<f32>) {
         self.scenes[i].features_hwc(s, out);
+    }
+}
+
+/// The bank as S_f sees it: the scenes' place features where they have them (see
+/// [`crate::EnvScene::with_place_features`]), so S_f trains on what it will score.
+pub struct PlaceFeatures<'a>(pub &'a SceneBank);
+
+impl navmem_nn::similarity::FeatureSource for PlaceFeatures<'_> {
+    fn dim(&self) -> usize {
+        self.0
+            .scenes
+            .first()
+            .map_or(0, |s| s.place_shape().iter().product())
+    }
+    fn channels(&self) -> usize {
+        self.0.scenes.first().map_or(0, |s| s.place_shape()[0])
+    }
+    fn num_scenes(&self) -> usize {
+        self.0.scenes.len()
+    }
+    fn scene(&self, i: usize) -> &NavScene {
+        &self.0.scenes[i].scene
+    }
+    fn features(&self, i: usize, s: StateId, out: &mut Vec<f32>) {
+        self.0.scenes[i].place_features_hwc(s, out);
     }
 }

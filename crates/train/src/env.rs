@@ -27,6 +27,9 @@ pub struct EnvScene {
     pub features: SceneFeatures,
     /// Feature row of each state id.
     row: Vec<u32>,
+    /// Features of another encoder for S_f and the map memory graph only (place
+    /// recognition), with their rows; `None`: S_f sees `features` like everything else.
+    place: Option<(SceneFeatures, Vec<u32>)>,
     /// (target, BFS distance from every state, start states: horizon 0 and finite distance).
     targets: Vec<(String, Vec<u32>, Vec<StateId>)>,
 }
@@ -35,24 +38,7 @@ impl EnvScene {
     /// Pair a scene with its features (matched by state key) and find its targets among
     /// the room type's target categories.
     pub fn new(scene: NavScene, features: SceneFeatures) -> Result<Self, TrainError> {
-        let index: std::collections::HashMap<&str, u32> = features
-            .header
-            .keys
-            .iter()
-            .enumerate()
-            .map(|(i, k)| (k.as_str(), i as u32))
-            .collect();
-        let mut row = Vec::with_capacity(scene.graph.len());
-        for k in scene.graph.keys() {
-            let key = k.to_string();
-            row.push(*index.get(key.as_str()).ok_or_else(|| {
-                TrainError::Data(format!(
-                    "{}: state {key} has no cached features ({} cached states)",
-                    scene.name,
-                    features.len()
-                ))
-            })?);
-        }
+        let row = feature_rows(&scene, &features)?;
         let mut targets = Vec::new();
         for t in scene.room_type().targets() {
             let dist = scene.distances_to_category(t);
@@ -67,8 +53,31 @@ impl EnvScene {
             scene,
             features,
             row,
+            place: None,
             targets,
         })
+    }
+
+    /// Let S_f and the map memory graph see `place` (features of another encoder, e.g.
+    /// one trained for place recognition) while the policies and S_o keep `features`.
+    pub fn with_place_features(mut self, place: SceneFeatures) -> Result<Self, TrainError> {
+        if place.header.shape.len() != 3 {
+            return Err(TrainError::Data(format!(
+                "{}: place features of shape {:?}, want C x H x W",
+                self.scene.name, place.header.shape
+            )));
+        }
+        let row = feature_rows(&self.scene, &place)?;
+        self.place = Some((place, row));
+        Ok(self)
+    }
+
+    /// [C, H, W] of the features S_f sees (the place features where given).
+    pub fn place_shape(&self) -> &[usize] {
+        match &self.place {
+            Some((f, _)) => &f.header.shape,
+            None => &self.features.header.shape,
+        }
     }
 
     /// Same, with explicit targets (tests, custom tasks).
@@ -101,13 +110,51 @@ impl EnvScene {
 
     /// Append state `s`'s features as channels-last f32 rows `[H * W, C]`.
     pub fn features_hwc(&self, s: StateId, out: &mut Vec<f32>) {
-        let [c, h, w]: [usize; 3] = self.features.header.shape[..]
-            .try_into()
-            .expect("C x H x W features (checked by the environments)");
-        let per = c * h * w;
-        let r = self.row[s as usize] as usize;
-        chw_to_hwc(&self.features.raw()[r * per..(r + 1) * per], c, h * w, out);
+        hwc_row(&self.features, self.row[s as usize], out);
     }
+
+    /// Append the features S_f sees at state `s` (the place features where given, else
+    /// the same as [`Self::features_hwc`]).
+    pub fn place_features_hwc(&self, s: StateId, out: &mut Vec<f32>) {
+        match &self.place {
+            Some((f, row)) => hwc_row(f, row[s as usize], out),
+            None => self.features_hwc(s, out),
+        }
+    }
+}
+
+/// The feature row of each of the scene's states, matched by state key.
+fn feature_rows(scene: &NavScene, features: &SceneFeatures) -> Result<Vec<u32>, TrainError> {
+    let index: std::collections::HashMap<&str, u32> = features
+        .header
+        .keys
+        .iter()
+        .enumerate()
+        .map(|(i, k)| (k.as_str(), i as u32))
+        .collect();
+    let mut row = Vec::with_capacity(scene.graph.len());
+    for k in scene.graph.keys() {
+        let key = k.to_string();
+        row.push(*index.get(key.as_str()).ok_or_else(|| {
+            TrainError::Data(format!(
+                "{}: state {key} has no cached features of {} ({} cached states)",
+                scene.name,
+                features.header.encoder,
+                features.len()
+            ))
+        })?);
+    }
+    Ok(row)
+}
+
+/// Append feature row `r` as channels-last f32 `[H * W, C]`.
+fn hwc_row(features: &SceneFeatures, r: u32, out: &mut Vec<f32>) {
+    let [c, h, w]: [usize; 3] = features.header.shape[..]
+        .try_into()
+        .expect("C x H x W features (checked by the environments)");
+    let per = c * h * w;
+    let r = r as usize;
+    chw_to_hwc(&features.raw()[r * per..(r + 1) * per], c, h * w, out);
 }
 
 /// One running episode.

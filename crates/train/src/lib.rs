@@ -16,6 +16,7 @@ pub mod env;
 pub mod memory_env;
 pub mod memory_nav;
 pub mod optim;
+pub mod packed;
 pub mod policy;
 pub mod run;
 
@@ -23,7 +24,9 @@ use std::path::PathBuf;
 
 pub use a2c::{gae, A2cConfig, A2cTrainer, LossParts, UpdateStats};
 pub use a3c::A3cTrainer;
-pub use agent::{evaluate_explorer, evaluate_policy, ActionChoice, PolicyAgent, SceneBank};
+pub use agent::{
+    evaluate_explorer, evaluate_policy, ActionChoice, PlaceFeatures, PolicyAgent, SceneBank,
+};
 pub use checkpoint::{Checkpoint, TrainState};
 pub use env::{EnvScene, ExploreEnv, FeatureEnv, TrainEnv};
 pub use memory_env::{MemoryEnv, MemoryPool};

@@ -104,7 +104,7 @@ impl ExplorationMap {
         sf: &PlaceSimilarity,
         rule: &ShortcutRule,
     ) -> Self {
-        let emb = sf.embed(&features_of(es, &states));
+        let emb = sf.embed(&place_features_of(es, &states));
         ExplorationMap {
             graph: MemoryGraph::build(emb, sf, rule),
             nodes: states,
@@ -125,7 +125,7 @@ impl ExplorationMap {
     }
 }
 
-/// Flattened channels-last features of `states`.
+/// Flattened channels-last features of `states` (what the policies and S_o see).
 fn features_of(es: &EnvScene, states: &[StateId]) -> Vec<f32> {
     let mut feats = Vec::new();
     for &s in states {
@@ -134,9 +134,19 @@ fn features_of(es: &EnvScene, states: &[StateId]) -> Vec<f32> {
     feats
 }
 
+/// Flattened channels-last features of `states` as S_f sees them (the scene's place
+/// features where it has them).
+fn place_features_of(es: &EnvScene, states: &[StateId]) -> Vec<f32> {
+    let mut feats = Vec::new();
+    for &s in states {
+        es.place_features_hwc(s, &mut feats);
+    }
+    feats
+}
+
 /// The S_f embedding of the view at state `s`.
 pub fn view_embedding(es: &EnvScene, sf: &PlaceSimilarity, s: StateId) -> Vec<f32> {
-    sf.embed(&features_of(es, &[s]))
+    sf.embed(&place_features_of(es, &[s]))
         .pop()
         .expect("one embedding")
 }
@@ -246,6 +256,33 @@ pub enum Relocalization {
 }
 
 impl MemoryTools {
+    /// Whether S_f and S_o fit the scenes' features: S_f reads the place features (or
+    /// the features where there are none), S_o the features' channels.
+    pub fn check_scenes(&self, scenes: &[EnvScene]) -> Result<(), crate::TrainError> {
+        let Some(es) = scenes.first() else {
+            return Ok(());
+        };
+        let place: usize = es.place_shape().iter().product();
+        if self.sf.net.input_dim() != place {
+            return Err(crate::TrainError::Config(format!(
+                "S_f takes {} values per state but the features it sees have shape {:?} \
+                 ({place}); train S_f on these features (`navmem train similarity`, with \
+                 the same --place-encoder) or pass the encoder it was trained on",
+                self.sf.net.input_dim(),
+                es.place_shape()
+            )));
+        }
+        let c = es.features.header.shape[0];
+        if self.so.input_dims().0 != c {
+            return Err(crate::TrainError::Config(format!(
+                "S_o takes {} channels but the features have shape {:?}",
+                self.so.input_dims().0,
+                es.features.header.shape
+            )));
+        }
+        Ok(())
+    }
+
     /// The top-k relocalisation candidates of state `state` (S_f embedding `query`) among
     /// the nodes of `map`, best first, with their scores.
     pub fn relocalize(

@@ -35,6 +35,8 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
+use crate::packed::PackedF16;
+
 /// Number of actions (SAVN's order).
 pub const NUM_ACTIONS: usize = 6;
 
@@ -148,6 +150,17 @@ pub struct Policy {
     pub critic_b: Param<Tensor<1>>,
     #[module(skip)]
     pub config: PolicyConfig,
+    /// f16 copies of the LSTM weights for batch-1 acting steps; only frozen policies
+    /// (evaluated agents) have them, see [`Policy::with_f16_acting`].
+    #[module(skip)]
+    pub acting: Option<std::sync::Arc<ActingLstm>>,
+}
+
+/// The LSTM weights packed in f16 for one-row products (see [`crate::packed`]).
+#[derive(Debug)]
+pub struct ActingLstm {
+    pub w_ih: PackedF16,
+    pub w_hh: PackedF16,
 }
 
 /// Inputs of one forward pass over N = T x B frames, time-major (row `t * B + b`).
@@ -380,6 +393,7 @@ impl Policy {
             critic_w,
             critic_b,
             config: cfg.clone(),
+            acting: None,
         }
     }
 
@@ -434,7 +448,29 @@ impl Policy {
             critic_w: fresh2(&self.critic_w),
             critic_b: fresh1(&self.critic_b),
             config: cfg,
+            acting: None,
         })
+    }
+
+    /// This policy, frozen for acting: batch-1 forwards multiply by f16 copies of the LSTM
+    /// weights (half the bytes to stream per step; exact for the f16 checkpoints, see
+    /// [`crate::packed`]). Only for a policy whose weights no longer change: the copies are
+    /// not updated by training.
+    pub fn with_f16_acting(mut self) -> Self {
+        let pack = |p: &Param<Tensor<2>>| {
+            let t = p.val();
+            let [k, n] = t.dims();
+            PackedF16::pack(
+                &t.into_data().try_to_vec::<f32>().expect("f32 weights"),
+                k,
+                n,
+            )
+        };
+        self.acting = Some(std::sync::Arc::new(ActingLstm {
+            w_ih: pack(&self.w_ih),
+            w_hh: pack(&self.w_hh),
+        }));
+        self
     }
 
     /// A tiny stand-in (to move the real policy through the optimiser by value).
@@ -507,9 +543,10 @@ impl Policy {
         let xin = fused.reshape([n, p * fc]);
 
         // LSTM: one input projection for all T steps, one fused-gate matmul per step.
-        let xp = (matmul_rows(xin, self.w_ih.val()) + self.lstm_b.val().unsqueeze_dim(0))
-            .reshape([t_len, b, 4 * hd]);
-        let w_hh = self.w_hh.val();
+        let acting = self.acting.as_deref();
+        let xp = (product(xin, &self.w_ih, acting.map(|a| &a.w_ih))
+            + self.lstm_b.val().unsqueeze_dim(0))
+        .reshape([t_len, b, 4 * hd]);
         let keep = x.keep.map(|k| k.reshape([t_len, b, 1]));
         let (mut h, mut c) = (h0, c0);
         let mut hs = Vec::with_capacity(t_len);
@@ -523,7 +560,7 @@ impl Policy {
                 .clone()
                 .slice([t..t + 1, 0..b, 0..4 * hd])
                 .reshape([b, 4 * hd])
-                + matmul_rows(h, w_hh.clone());
+                + product(h, &self.w_hh, acting.map(|a| &a.w_hh));
             let ifo = sigmoid(g.clone());
             let i_g = ifo.clone().slice([0..b, 0..hd]);
             let f_g = ifo.clone().slice([0..b, hd..2 * hd]);
@@ -642,6 +679,7 @@ impl Policy {
             critic_w: w2("critic.weight", [hd, 1])?,
             critic_b: w1("critic.bias", 1)?,
             config: cfg.clone(),
+            acting: None,
         })
     }
 }
@@ -689,6 +727,21 @@ fn matmul_rows(x: Tensor<2>, w: Tensor<2>) -> Tensor<2> {
     let (wa, wb) = (w.clone().slice([0..half, 0..d]), w.slice([half..k, 0..d]));
     let (a, b) = rayon::join(|| xa.matmul(wa), || xb.matmul(wb));
     a + b
+}
+
+/// `x @ w`: with the f16 copy `packed` of `w` for one row outside autodiff (a frozen
+/// policy's acting step), else [`matmul_rows`].
+fn product(x: Tensor<2>, w: &Param<Tensor<2>>, packed: Option<&PackedF16>) -> Tensor<2> {
+    match packed {
+        Some(pk) if x.dims()[0] == 1 && !x.is_autodiff() => {
+            let dev = x.device();
+            let xs = x.into_data().try_to_vec::<f32>().expect("f32");
+            let mut y = vec![0.0; pk.cols()];
+            pk.gemv(&xs, &mut y);
+            Tensor::from_data(TensorData::new(y, [1, pk.cols()]), &dev)
+        }
+        _ => matmul_rows(x, w.val()),
+    }
 }
 
 #[cfg(test)]

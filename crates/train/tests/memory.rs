@@ -488,3 +488,59 @@ fn episodes_start_where_their_graph_was_explored_when_asked() {
     let after: Vec<u32> = (0..4).map(|i| env.slot(i).0 .2).collect();
     assert_eq!(before, after);
 }
+
+#[test]
+fn place_features_feed_s_f_and_the_graph_while_s_o_keeps_the_features() {
+    const PLACE: usize = 5;
+    let es = env_scene();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+    let values: Vec<f32> = (0..es.scene.graph.len() * PLACE)
+        .map(|_| rng.random())
+        .collect();
+    let place = SceneFeatures::from_f32(
+        "place",
+        "FloorPlan1",
+        &[PLACE, 1, 1],
+        es.scene.graph.keys(),
+        &values,
+    );
+    let es = es.with_place_features(place).unwrap();
+    assert_eq!(es.place_shape(), &[PLACE, 1, 1]);
+    let g = &es.scene.graph;
+    let walk = east_walk(g);
+
+    // S_f on the default features does not fit, and the error says what it sees.
+    let err = tools(3)
+        .check_scenes(std::slice::from_ref(&es))
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("[5, 1, 1]"), "{err}");
+    let dev = Device::flex();
+    let tools = MemoryTools {
+        sf: PlaceSimilarity::new(PlaceNet::init(PLACE, &dev)),
+        ..tools(3)
+    };
+    tools.check_scenes(std::slice::from_ref(&es)).unwrap();
+
+    // Node and view embeddings come from the place rows.
+    let map = ExplorationMap::from_walk(
+        &es,
+        walk.to_vec(),
+        vec![Action::MoveAhead; 3],
+        &tools.sf,
+        &ShortcutRule::default(),
+    );
+    for (i, &s) in walk.iter().enumerate() {
+        let (mut row, mut default_row) = (Vec::new(), Vec::new());
+        es.place_features_hwc(s, &mut row);
+        es.features_hwc(s, &mut default_row);
+        assert_eq!(row.len(), PLACE);
+        assert_eq!(default_row.len(), FEAT);
+        let want = tools.sf.embed(&row).pop().unwrap();
+        assert_eq!(map.graph.embedding(i), &want[..]);
+        assert_eq!(view_embedding(&es, &tools.sf, s), want);
+    }
+    // S_o still scores the default features (FEAT channels).
+    let word = embeddings().get("Fridge").unwrap().to_vec();
+    assert_eq!(map.target_scores(&es, &tools.so, &word).len(), walk.len());
+}
