@@ -37,8 +37,10 @@ struct Cli {
     /// Folder of the default checkpoints (explorer, sf, so, baseline, memory, memory_start .safetensors) instead of the shipped weights/.
     #[arg(long, global = true)]
     weights_dir: Option<PathBuf>,
-    /// How the memory agents match the view to graph nodes: `sf` (the paper's S_f) or
-    /// `oracle` (the truly nearest explored states: a diagnostic upper bound, privileged).
+    /// How the memory agents match the view to graph nodes: `sf` (the paper's S_f),
+    /// `oracle` (the truly nearest explored states: a diagnostic upper bound, privileged)
+    /// or `random` (k random nodes, seeded per state: a control for what the hints give
+    /// without relocalisation).
     #[arg(long, global = true, value_enum, default_value_t = Relocalize::Sf)]
     relocalize: Relocalize,
     /// How the memory agents choose the target node: `so` (the paper's S_o) or `oracle`
@@ -71,6 +73,7 @@ struct Cli {
 pub(crate) enum Relocalize {
     Sf,
     Oracle,
+    Random,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -430,8 +433,14 @@ fn run(cli: Cli) -> Result<()> {
         }
         features_cmd::set_place_encoder(p);
     }
-    if cli.relocalize == Relocalize::Oracle {
-        train::set_relocalization(navmem_train::memory_nav::Relocalization::Oracle);
+    match cli.relocalize {
+        Relocalize::Sf => {}
+        Relocalize::Oracle => {
+            train::set_relocalization(navmem_train::memory_nav::Relocalization::Oracle)
+        }
+        Relocalize::Random => {
+            train::set_relocalization(navmem_train::memory_nav::Relocalization::Random)
+        }
     }
     if cli.target_node == TargetNode::Oracle {
         train::set_target_choice(navmem_train::memory_nav::TargetChoice::Oracle);
@@ -654,19 +663,24 @@ fn run(cli: Cli) -> Result<()> {
             seed,
             checkpoint,
             json,
-        } => memory_cmd::run(
-            split,
-            episodes,
-            navmem_memory::ShortcutRule {
-                threshold,
-                min_gap,
-                ..Default::default()
-            },
-            steps,
-            seed,
-            checkpoint.as_deref(),
-            json,
-        ),
+        } => {
+            if cli.relocalize != Relocalize::Sf || cli.target_node == TargetNode::Oracle {
+                bail!("eval-memory measures S_f's relocalisation and S_o's target node against the simulator's truth; --relocalize oracle|random / --target-node oracle do not apply to it (they are for eval, demo and train memory)");
+            }
+            memory_cmd::run(
+                split,
+                episodes,
+                navmem_memory::ShortcutRule {
+                    threshold,
+                    min_gap,
+                    ..Default::default()
+                },
+                steps,
+                seed,
+                checkpoint.as_deref(),
+                json,
+            )
+        }
         Command::GenEpisodes { split, out } => cmd_gen_episodes(split, &out),
         Command::Train { what } => train::run(what),
     }

@@ -1,6 +1,14 @@
 //! The `navmem` binary as a user runs it: JSON contracts, pictures, clear errors.
 
+use std::path::Path;
 use std::process::Command;
+
+/// The binary with its feature cache in `cache` (tests do not share the user's cache).
+fn navmem_in(cache: impl AsRef<Path>) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_navmem"));
+    c.env("NAVMEM_CACHE", cache.as_ref());
+    c
+}
 
 fn navmem(args: &[&str]) -> (bool, String, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_navmem"))
@@ -369,13 +377,12 @@ fn shipped_baseline_evaluates_over_seeds_deterministically() {
     let eps = few_test_episodes(&dir, 6);
     let cache = dir.join("cache");
     let run = || {
-        let out = Command::new(env!("CARGO_BIN_EXE_navmem"))
+        let out = navmem_in(&cache)
             .args([
                 "eval", "--agent", "baseline", "--split", "test", "--seeds", "2", "--json",
             ])
             .arg("--episodes")
             .arg(&eps)
-            .env("NAVMEM_CACHE", &cache)
             .output()
             .unwrap();
         assert!(
@@ -396,12 +403,11 @@ fn shipped_baseline_evaluates_over_seeds_deterministically() {
     // A checkpoint that is not a policy is refused with its name.
     let bad = dir.join("bad.safetensors");
     std::fs::write(&bad, b"not a checkpoint").unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_navmem"))
+    let out = navmem_in(&cache)
         .args(["eval", "--agent", "baseline", "--checkpoint"])
         .arg(&bad)
         .arg("--episodes")
         .arg(&eps)
-        .env("NAVMEM_CACHE", &cache)
         .output()
         .unwrap();
     assert!(!out.status.success());
@@ -412,7 +418,7 @@ fn shipped_baseline_evaluates_over_seeds_deterministically() {
 #[test]
 fn shipped_explorer_explores_with_a_map_and_states() {
     let dir = std::env::temp_dir().join(format!("navmem-explorer-{}", std::process::id()));
-    let out = Command::new(env!("CARGO_BIN_EXE_navmem"))
+    let out = navmem_in(dir.join("cache"))
         .args([
             "explore",
             "FloorPlan28",
@@ -424,7 +430,6 @@ fn shipped_explorer_explores_with_a_map_and_states() {
             "-o",
         ])
         .arg(&dir)
-        .env("NAVMEM_CACHE", dir.join("cache"))
         .output()
         .unwrap();
     assert!(
@@ -444,9 +449,8 @@ fn shipped_explorer_explores_with_a_map_and_states() {
 #[test]
 fn memory_diagnostics_report_percentages() {
     let dir = std::env::temp_dir().join(format!("navmem-evalmem-{}", std::process::id()));
-    let out = Command::new(env!("CARGO_BIN_EXE_navmem"))
+    let out = navmem_in(dir.join("cache"))
         .args(["eval-memory", "--episodes", "3", "--steps", "40", "--json"])
-        .env("NAVMEM_CACHE", dir.join("cache"))
         .output()
         .unwrap();
     assert!(
@@ -471,8 +475,9 @@ fn memory_diagnostics_report_percentages() {
     // Top-3 relocalisation can only be as good as the best explored state allows.
     assert!(d["reloc_top3_within1"].as_f64() <= d["reloc_possible_within1"].as_f64());
     assert_eq!(v["exploration"], "Learned");
+    let d_learned = d.clone();
     // The privileged frontier diagnostic explores instead of the learned explorer...
-    let out = Command::new(env!("CARGO_BIN_EXE_navmem"))
+    let out = navmem_in(dir.join("cache"))
         .args([
             "--exploration",
             "frontier",
@@ -483,7 +488,6 @@ fn memory_diagnostics_report_percentages() {
             "40",
             "--json",
         ])
-        .env("NAVMEM_CACHE", dir.join("cache"))
         .output()
         .unwrap();
     assert!(
@@ -495,7 +499,7 @@ fn memory_diagnostics_report_percentages() {
     assert_eq!(v["exploration"], "Frontier");
     assert_eq!(v["diagnostics"]["mean_nodes"], 41.0);
     // ... and is refused where it would train something other than the memory policy.
-    let out = Command::new(env!("CARGO_BIN_EXE_navmem"))
+    let out = navmem_in(dir.join("cache"))
         .args([
             "--exploration",
             "frontier",
@@ -504,11 +508,46 @@ fn memory_diagnostics_report_percentages() {
             "--frames",
             "10",
         ])
-        .env("NAVMEM_CACHE", dir.join("cache"))
         .output()
         .unwrap();
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("--exploration frontier is a diagnostic"));
+    // eval-memory measures S_f and S_o, so the oracles do not apply to it.
+    let out = navmem_in(dir.join("cache"))
+        .args(["--relocalize", "oracle", "eval-memory", "--episodes", "3"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("do not apply"));
+    // --place-encoder: the default encoder's own weights give the same features, so the
+    // shipped S_f fits them and the figures are those of the first run.
+    let enc = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../weights/encoder_default.safetensors"
+    );
+    let out = navmem_in(dir.join("cache"))
+        .args(["--place-encoder", enc])
+        .args(["eval-memory", "--episodes", "3", "--steps", "40", "--json"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let placed: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(placed["diagnostics"], d_learned);
+    // A missing file is named.
+    let out = navmem_in(dir.join("cache"))
+        .args([
+            "--place-encoder",
+            "no/such/encoder.safetensors",
+            "eval-memory",
+        ])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no/such/encoder.safetensors"));
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -517,11 +556,10 @@ fn memory_eval_compares_with_baseline_and_random_on_the_same_episodes() {
     let dir = std::env::temp_dir().join(format!("navmem-evalmemagent-{}", std::process::id()));
     let eps = few_test_episodes(&dir, 4);
     let eval = |args: &[&str]| {
-        Command::new(env!("CARGO_BIN_EXE_navmem"))
+        navmem_in(dir.join("cache"))
             .args(args)
             .arg("--episodes")
             .arg(&eps)
-            .env("NAVMEM_CACHE", dir.join("cache"))
             .output()
             .unwrap()
     };
@@ -572,10 +610,9 @@ fn memory_eval_compares_with_baseline_and_random_on_the_same_episodes() {
 #[test]
 fn memory_demo_prints_its_contract_and_writes_the_graph_and_gif() {
     let dir = std::env::temp_dir().join(format!("navmem-demomem-{}", std::process::id()));
-    let out = Command::new(env!("CARGO_BIN_EXE_navmem"))
+    let out = navmem_in(dir.join("cache"))
         .args(["demo", "--agent", "memory", "--json", "--out"])
         .arg(dir.join("demo"))
-        .env("NAVMEM_CACHE", dir.join("cache"))
         .output()
         .unwrap();
     assert!(
@@ -603,7 +640,7 @@ fn memory_demo_prints_its_contract_and_writes_the_graph_and_gif() {
 #[test]
 fn report_writes_table1_with_every_agent() {
     let dir = std::env::temp_dir().join(format!("navmem-report-{}", std::process::id()));
-    let out = Command::new(env!("CARGO_BIN_EXE_navmem"))
+    let out = navmem_in(dir.join("cache"))
         .args([
             "report",
             "--episodes",
@@ -614,7 +651,6 @@ fn report_writes_table1_with_every_agent() {
             "--out",
         ])
         .arg(dir.join("r"))
-        .env("NAVMEM_CACHE", dir.join("cache"))
         .output()
         .unwrap();
     assert!(

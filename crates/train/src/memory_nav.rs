@@ -253,6 +253,11 @@ pub enum Relocalization {
     /// agent's state (simulator shortest-path steps, the shorter direction; ties by S_f
     /// score). It answers "would the policy use the hints if relocalisation were right?".
     Oracle,
+    /// A control, not a navigation method: k distinct nodes drawn at random (seeded by the
+    /// graph and the state, so a state always gets the same ones). The hints stay of the
+    /// same kind (route next nodes, views of explored places) but no longer depend on the
+    /// view: a gain that survives them is not the relocalisation's.
+    Random,
 }
 
 impl MemoryTools {
@@ -307,6 +312,17 @@ impl MemoryTools {
                 });
                 idx.truncate(k);
                 idx.into_iter().map(|n| (n, scores[n])).collect()
+            }
+            Relocalization::Random => {
+                use rand::SeedableRng;
+                let n = map.nodes.len();
+                let seed = ((state as u64) << 32) ^ ((map.nodes[0] as u64) << 12) ^ n as u64;
+                let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+                let scores = self.sf.score_all(query, map.graph.embeddings());
+                rand::seq::index::sample(&mut rng, n, k.min(n))
+                    .into_iter()
+                    .map(|i| (i, scores[i]))
+                    .collect()
             }
         }
     }

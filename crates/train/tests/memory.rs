@@ -544,3 +544,44 @@ fn place_features_feed_s_f_and_the_graph_while_s_o_keeps_the_features() {
     let word = embeddings().get("Fridge").unwrap().to_vec();
     assert_eq!(map.target_scores(&es, &tools.so, &word).len(), walk.len());
 }
+
+#[test]
+fn random_relocalisation_draws_distinct_nodes_fixed_per_state_and_blind_to_the_view() {
+    use navmem_train::memory_nav::Relocalization;
+    let es = env_scene();
+    let g = &es.scene.graph;
+    let walk = east_walk(g);
+    let tools = MemoryTools {
+        reloc: Relocalization::Random,
+        ..tools(3)
+    };
+    let map = ExplorationMap::from_walk(
+        &es,
+        walk.to_vec(),
+        vec![Action::MoveAhead; 3],
+        &tools.sf,
+        &ShortcutRule::default(),
+    );
+    let q0 = view_embedding(&es, &tools.sf, walk[0]);
+    let q3 = view_embedding(&es, &tools.sf, walk[3]);
+    let pick = |s, q: &[f32]| -> Vec<usize> {
+        tools
+            .relocalize(&es, &map, s, q, 3)
+            .iter()
+            .map(|c| c.0)
+            .collect()
+    };
+    let a = pick(walk[1], &q0);
+    let mut d = a.clone();
+    d.sort();
+    d.dedup();
+    assert_eq!(d.len(), 3, "distinct nodes: {a:?}");
+    assert!(a.iter().all(|&n| n < 4));
+    // The same state gets the same nodes whatever the view; k above the graph size gives all.
+    assert_eq!(pick(walk[1], &q3), a);
+    assert_eq!(tools.relocalize(&es, &map, walk[1], &q0, 9).len(), 4);
+    // Other states draw independently: over all states not every draw is the same.
+    let draws: std::collections::BTreeSet<Vec<usize>> =
+        (0..g.len() as u32).map(|s| pick(s, &q0)).collect();
+    assert!(draws.len() > 1);
+}
