@@ -10,6 +10,17 @@ fn navmem_in(cache: impl AsRef<Path>) -> Command {
     c
 }
 
+/// Run `c`, check it succeeded (else fail with its stderr) and parse its stdout as JSON.
+fn json_of(c: &mut Command) -> serde_json::Value {
+    let out = c.output().expect("navmem runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("JSON on stdout")
+}
+
 fn navmem(args: &[&str]) -> (bool, String, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_navmem"))
         .args(args)
@@ -324,17 +335,11 @@ fn dataset_feature_files_are_used_as_they_are() {
     .unwrap();
     // This test process wrote the file through the HDF5 library, whose file lock can
     // outlive the write within the process; the reading child must not wait on it.
-    let out = Command::new(env!("CARGO_BIN_EXE_navmem"))
-        .args(["features", "--dataset", d, "--json"])
-        .env("HDF5_USE_FILE_LOCKING", "FALSE")
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let v = json_of(
+        Command::new(env!("CARGO_BIN_EXE_navmem"))
+            .args(["features", "--dataset", d, "--json"])
+            .env("HDF5_USE_FILE_LOCKING", "FALSE"),
     );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(
         v["scenes"][0]["states"].as_u64().unwrap() as usize,
         keys.len()
@@ -377,20 +382,14 @@ fn shipped_baseline_evaluates_over_seeds_deterministically() {
     let eps = few_test_episodes(&dir, 6);
     let cache = dir.join("cache");
     let run = || {
-        let out = navmem_in(&cache)
-            .args([
-                "eval", "--agent", "baseline", "--split", "test", "--seeds", "2", "--json",
-            ])
-            .arg("--episodes")
-            .arg(&eps)
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap()
+        json_of(
+            navmem_in(&cache)
+                .args([
+                    "eval", "--agent", "baseline", "--split", "test", "--seeds", "2", "--json",
+                ])
+                .arg("--episodes")
+                .arg(&eps),
+        )
     };
     let a = run();
     assert_eq!(a["seeds"], serde_json::json!([0, 1]));
@@ -418,26 +417,20 @@ fn shipped_baseline_evaluates_over_seeds_deterministically() {
 #[test]
 fn shipped_explorer_explores_with_a_map_and_states() {
     let dir = std::env::temp_dir().join(format!("navmem-explorer-{}", std::process::id()));
-    let out = navmem_in(dir.join("cache"))
-        .args([
-            "explore",
-            "FloorPlan28",
-            "--agent",
-            "explorer",
-            "--steps",
-            "50",
-            "--json",
-            "-o",
-        ])
-        .arg(&dir)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let v = json_of(
+        navmem_in(dir.join("cache"))
+            .args([
+                "explore",
+                "FloorPlan28",
+                "--agent",
+                "explorer",
+                "--steps",
+                "50",
+                "--json",
+                "-o",
+            ])
+            .arg(&dir),
     );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["agent"], "explorer");
     let states: Vec<String> =
         serde_json::from_str(&std::fs::read_to_string(dir.join("states.json")).unwrap()).unwrap();
@@ -449,16 +442,14 @@ fn shipped_explorer_explores_with_a_map_and_states() {
 #[test]
 fn memory_diagnostics_report_percentages() {
     let dir = std::env::temp_dir().join(format!("navmem-evalmem-{}", std::process::id()));
-    let out = navmem_in(dir.join("cache"))
-        .args(["eval-memory", "--episodes", "3", "--steps", "40", "--json"])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = json_of(navmem_in(dir.join("cache")).args([
+        "eval-memory",
+        "--episodes",
+        "3",
+        "--steps",
+        "40",
+        "--json",
+    ]));
     let d = &v["diagnostics"];
     assert_eq!(d["episodes"], 3);
     assert_eq!(d["mean_nodes"], 41.0, "start + one node per step");
@@ -477,25 +468,16 @@ fn memory_diagnostics_report_percentages() {
     assert_eq!(v["exploration"], "Learned");
     let d_learned = d.clone();
     // The privileged frontier diagnostic explores instead of the learned explorer...
-    let out = navmem_in(dir.join("cache"))
-        .args([
-            "--exploration",
-            "frontier",
-            "eval-memory",
-            "--episodes",
-            "3",
-            "--steps",
-            "40",
-            "--json",
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = json_of(navmem_in(dir.join("cache")).args([
+        "--exploration",
+        "frontier",
+        "eval-memory",
+        "--episodes",
+        "3",
+        "--steps",
+        "40",
+        "--json",
+    ]));
     assert_eq!(v["exploration"], "Frontier");
     assert_eq!(v["diagnostics"]["mean_nodes"], 41.0);
     // ... and is refused where it would train something other than the memory policy.
@@ -525,17 +507,11 @@ fn memory_diagnostics_report_percentages() {
         env!("CARGO_MANIFEST_DIR"),
         "/../../weights/encoder_default.safetensors"
     );
-    let out = navmem_in(dir.join("cache"))
-        .args(["--place-encoder", enc])
-        .args(["eval-memory", "--episodes", "3", "--steps", "40", "--json"])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let placed = json_of(
+        navmem_in(dir.join("cache"))
+            .args(["--place-encoder", enc])
+            .args(["eval-memory", "--episodes", "3", "--steps", "40", "--json"]),
     );
-    let placed: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(placed["diagnostics"], d_learned);
     // A missing file is named.
     let out = navmem_in(dir.join("cache"))
@@ -556,22 +532,11 @@ fn memory_eval_compares_with_baseline_and_random_on_the_same_episodes() {
     let dir = std::env::temp_dir().join(format!("navmem-evalmemagent-{}", std::process::id()));
     let eps = few_test_episodes(&dir, 4);
     let eval = |args: &[&str]| {
-        navmem_in(dir.join("cache"))
-            .args(args)
-            .arg("--episodes")
-            .arg(&eps)
-            .output()
-            .unwrap()
+        let mut c = navmem_in(dir.join("cache"));
+        c.args(args).arg("--episodes").arg(&eps);
+        c
     };
-    let json = |out: std::process::Output| -> serde_json::Value {
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        serde_json::from_slice(&out.stdout).unwrap()
-    };
-    let v = json(eval(&[
+    let v = json_of(&mut eval(&[
         "eval", "--agent", "memory", "--split", "test", "--json",
     ]));
     assert_eq!(v["agent"], "memory");
@@ -590,11 +555,13 @@ fn memory_eval_compares_with_baseline_and_random_on_the_same_episodes() {
         "--alone",
         "--checkpoint",
         baseline.to_str().unwrap(),
-    ]);
+    ])
+    .output()
+    .unwrap();
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("no hint inputs"));
     // The explore-from-start variant runs with its own shipped policy (memory_start).
-    let v = json(eval(&[
+    let v = json_of(&mut eval(&[
         "--explore-from",
         "start",
         "eval",
@@ -610,17 +577,11 @@ fn memory_eval_compares_with_baseline_and_random_on_the_same_episodes() {
 #[test]
 fn memory_demo_prints_its_contract_and_writes_the_graph_and_gif() {
     let dir = std::env::temp_dir().join(format!("navmem-demomem-{}", std::process::id()));
-    let out = navmem_in(dir.join("cache"))
-        .args(["demo", "--agent", "memory", "--json", "--out"])
-        .arg(dir.join("demo"))
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let v = json_of(
+        navmem_in(dir.join("cache"))
+            .args(["demo", "--agent", "memory", "--json", "--out"])
+            .arg(dir.join("demo")),
     );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     for k in [
         "scene",
         "target",
