@@ -848,6 +848,31 @@ mod tests {
     }
 
     #[test]
+    fn a_frozen_policy_acts_like_the_f32_one_and_keeps_batches_on_f32() {
+        let dev = Device::flex();
+        let cfg = small();
+        let pol = Policy::init(&cfg, 5, &dev);
+        let frozen = pol.clone().with_f16_acting();
+        let run = |p: &Policy, n: usize| -> (Vec<f32>, Vec<f32>) {
+            let z = || Tensor::<2>::zeros([n, cfg.hidden], &dev);
+            let o = p.forward(input(&cfg, n, &dev), z(), z());
+            (
+                o.logits.into_data().try_to_vec().unwrap(),
+                o.h.into_data().try_to_vec().unwrap(),
+            )
+        };
+        // Batch 1 goes through the f16 copies: equal up to the weights' f16 rounding.
+        let (l32, h32) = run(&pol, 1);
+        let (l16, h16) = run(&frozen, 1);
+        for (a, b) in l32.iter().chain(&h32).zip(l16.iter().chain(&h16)) {
+            assert!((a - b).abs() <= 2e-3 * a.abs().max(1.0), "{a} vs {b}");
+        }
+        assert_ne!(h32, h16, "the batch-1 step used the f16 copies");
+        // A batch of 2 keeps the f32 product: exactly the same.
+        assert_eq!(run(&pol, 2), run(&frozen, 2));
+    }
+
+    #[test]
     fn hint_branch_shapes_and_weights_round_trip() {
         let dev = Device::flex();
         for shared in [true, false] {
