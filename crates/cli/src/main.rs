@@ -433,14 +433,13 @@ fn run(cli: Cli) -> Result<()> {
         }
         features_cmd::set_place_encoder(p);
     }
-    match cli.relocalize {
-        Relocalize::Sf => {}
-        Relocalize::Oracle => {
-            train::set_relocalization(navmem_train::memory_nav::Relocalization::Oracle)
-        }
-        Relocalize::Random => {
-            train::set_relocalization(navmem_train::memory_nav::Relocalization::Random)
-        }
+    {
+        use navmem_train::memory_nav::Relocalization;
+        train::set_relocalization(match cli.relocalize {
+            Relocalize::Sf => Relocalization::Sf,
+            Relocalize::Oracle => Relocalization::Oracle,
+            Relocalize::Random => Relocalization::Random,
+        });
     }
     if cli.target_node == TargetNode::Oracle {
         train::set_target_choice(navmem_train::memory_nav::TargetChoice::Oracle);

@@ -21,6 +21,17 @@ fn json_of(c: &mut Command) -> serde_json::Value {
     serde_json::from_slice(&out.stdout).expect("JSON on stdout")
 }
 
+/// Run `c`, check it failed and that its stderr says `what`.
+fn fails_saying(c: &mut Command, what: &str) {
+    let out = c.output().expect("navmem runs");
+    assert!(
+        !out.status.success(),
+        "expected a refusal mentioning {what}"
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains(what), "{err}");
+}
+
 fn navmem(args: &[&str]) -> (bool, String, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_navmem"))
         .args(args)
@@ -402,15 +413,14 @@ fn shipped_baseline_evaluates_over_seeds_deterministically() {
     // A checkpoint that is not a policy is refused with its name.
     let bad = dir.join("bad.safetensors");
     std::fs::write(&bad, b"not a checkpoint").unwrap();
-    let out = navmem_in(&cache)
-        .args(["eval", "--agent", "baseline", "--checkpoint"])
-        .arg(&bad)
-        .arg("--episodes")
-        .arg(&eps)
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("bad.safetensors"));
+    fails_saying(
+        navmem_in(&cache)
+            .args(["eval", "--agent", "baseline", "--checkpoint"])
+            .arg(&bad)
+            .arg("--episodes")
+            .arg(&eps),
+        "bad.safetensors",
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -481,26 +491,28 @@ fn memory_diagnostics_report_percentages() {
     assert_eq!(v["exploration"], "Frontier");
     assert_eq!(v["diagnostics"]["mean_nodes"], 41.0);
     // ... and is refused where it would train something other than the memory policy.
-    let out = navmem_in(dir.join("cache"))
-        .args([
+    fails_saying(
+        navmem_in(dir.join("cache")).args([
             "--exploration",
             "frontier",
             "train",
             "explorer",
             "--frames",
             "10",
-        ])
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("--exploration frontier is a diagnostic"));
+        ]),
+        "--exploration frontier is a diagnostic",
+    );
     // eval-memory measures S_f and S_o, so the oracles do not apply to it.
-    let out = navmem_in(dir.join("cache"))
-        .args(["--relocalize", "oracle", "eval-memory", "--episodes", "3"])
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("do not apply"));
+    fails_saying(
+        navmem_in(dir.join("cache")).args([
+            "--relocalize",
+            "oracle",
+            "eval-memory",
+            "--episodes",
+            "3",
+        ]),
+        "do not apply",
+    );
     // --place-encoder: the default encoder's own weights give the same features, so the
     // shipped S_f fits them and the figures are those of the first run.
     let enc = concat!(
@@ -514,16 +526,14 @@ fn memory_diagnostics_report_percentages() {
     );
     assert_eq!(placed["diagnostics"], d_learned);
     // A missing file is named.
-    let out = navmem_in(dir.join("cache"))
-        .args([
+    fails_saying(
+        navmem_in(dir.join("cache")).args([
             "--place-encoder",
             "no/such/encoder.safetensors",
             "eval-memory",
-        ])
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("no/such/encoder.safetensors"));
+        ]),
+        "no/such/encoder.safetensors",
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -548,18 +558,17 @@ fn memory_eval_compares_with_baseline_and_random_on_the_same_episodes() {
     // A baseline checkpoint has no hint inputs: refused by name.
     let baseline =
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../weights/baseline.safetensors");
-    let out = eval(&[
-        "eval",
-        "--agent",
-        "memory",
-        "--alone",
-        "--checkpoint",
-        baseline.to_str().unwrap(),
-    ])
-    .output()
-    .unwrap();
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("no hint inputs"));
+    fails_saying(
+        &mut eval(&[
+            "eval",
+            "--agent",
+            "memory",
+            "--alone",
+            "--checkpoint",
+            baseline.to_str().unwrap(),
+        ]),
+        "no hint inputs",
+    );
     // The explore-from-start variant runs with its own shipped policy (memory_start).
     let v = json_of(&mut eval(&[
         "--explore-from",

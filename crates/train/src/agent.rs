@@ -101,8 +101,9 @@ impl PolicyAgent {
     ) -> Self {
         let device = Device::flex();
         let hd = policy.config.hidden;
-        let f32_acting = std::env::var_os("NAVMEM_F32_ACTING").is_some_and(|v| v == "1");
-        let policy = if policy.acting.is_none() && !f32_acting {
+        // Clones (one per episode) keep the packed copies: pack once.
+        let f32_acting = || std::env::var_os("NAVMEM_F32_ACTING").is_some_and(|v| v == "1");
+        let policy = if policy.acting.is_none() && !f32_acting() {
             policy.with_f16_acting()
         } else {
             policy

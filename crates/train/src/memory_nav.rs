@@ -128,19 +128,16 @@ impl ExplorationMap {
 /// Flattened channels-last features of `states` (what the policies and S_o see).
 fn features_of(es: &EnvScene, states: &[StateId]) -> Vec<f32> {
     let mut feats = Vec::new();
-    for &s in states {
-        es.features_hwc(s, &mut feats);
-    }
+    states.iter().for_each(|&s| es.features_hwc(s, &mut feats));
     feats
 }
 
-/// Flattened channels-last features of `states` as S_f sees them (the scene's place
-/// features where it has them).
+/// The same as S_f sees them (the scene's place features where it has them).
 fn place_features_of(es: &EnvScene, states: &[StateId]) -> Vec<f32> {
     let mut feats = Vec::new();
-    for &s in states {
-        es.place_features_hwc(s, &mut feats);
-    }
+    states
+        .iter()
+        .for_each(|&s| es.place_features_hwc(s, &mut feats));
     feats
 }
 

@@ -47,18 +47,23 @@ fn env_scene() -> EnvScene {
         }],
         visibility: VisibilityMap::from_per_state(per_state),
     };
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
-    let values: Vec<f32> = (0..scene.graph.len() * FEAT)
+    let f = random_features(&scene, "random", FEAT, 3);
+    EnvScene::with_targets(scene, f, &["Fridge"]).unwrap()
+}
+
+/// Seeded random `channels x 1 x 1` features of every state of `scene`.
+fn random_features(scene: &NavScene, encoder: &str, channels: usize, seed: u64) -> SceneFeatures {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let values: Vec<f32> = (0..scene.graph.len() * channels)
         .map(|_| rng.random())
         .collect();
-    let f = SceneFeatures::from_f32(
-        "random",
-        "FloorPlan1",
-        &[FEAT, 1, 1],
+    SceneFeatures::from_f32(
+        encoder,
+        &scene.name,
+        &[channels, 1, 1],
         scene.graph.keys(),
         &values,
-    );
-    EnvScene::with_targets(scene, f, &["Fridge"]).unwrap()
+    )
 }
 
 /// The state at (0, 0) facing +x (rotation 90), level: the walks below start there.
@@ -493,17 +498,7 @@ fn episodes_start_where_their_graph_was_explored_when_asked() {
 fn place_features_feed_s_f_and_the_graph_while_s_o_keeps_the_features() {
     const PLACE: usize = 5;
     let es = env_scene();
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
-    let values: Vec<f32> = (0..es.scene.graph.len() * PLACE)
-        .map(|_| rng.random())
-        .collect();
-    let place = SceneFeatures::from_f32(
-        "place",
-        "FloorPlan1",
-        &[PLACE, 1, 1],
-        es.scene.graph.keys(),
-        &values,
-    );
+    let place = random_features(&es.scene, "place", PLACE, 9);
     let es = es.with_place_features(place).unwrap();
     assert_eq!(es.place_shape(), &[PLACE, 1, 1]);
     let g = &es.scene.graph;
