@@ -2,31 +2,138 @@
 //! the paper) to see as many objects as it can. Exploration has no target and no Done:
 //! explorers choose among the five moving actions only, and a Done from a policy that has
 //! one is treated as a no-op step (it still costs a step of the budget).
+//!
+//! An [`Explorer`] sees observations only; the frontier planner, which plans on the true
+//! map, is a [`PrivilegedExplorer`] and is played as [`Privileged`]`(FrontierExplorer)`.
 
 use std::collections::VecDeque;
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
 
 use navmem_sim::task::ExplorationReward;
 use navmem_sim::{Action, NavScene, StateId};
 
+use crate::{AgentError, GroundTruth, Observation, Player, Privileged, Sensor, View};
+
 /// Default exploration budget (paper Sec. 3.1).
 pub const EXPLORATION_STEPS: usize = 200;
 
+/// An exploration policy that sees observations only.
 pub trait Explorer {
+    /// The explorer's name in reports.
     fn name(&self) -> &str;
-    fn begin(&mut self, scene: &NavScene, start: StateId, seed: u64);
-    fn act(
-        &mut self,
-        scene: &NavScene,
-        state: StateId,
-        step: usize,
-        last_action_success: bool,
-    ) -> Action;
+    /// Start exploring a new room.
+    fn begin(&mut self, seed: u64) -> Result<(), AgentError>;
+    /// The next action.
+    fn act(&mut self, obs: &Observation) -> Action;
 }
 
-/// What one exploration run did.
+/// An explorer that reads the simulator's truth (the frontier planner): played through
+/// [`Privileged`].
+pub trait PrivilegedExplorer {
+    /// The explorer's name in reports.
+    fn name(&self) -> &str;
+    /// As [`Explorer::begin`], with the truth at the start.
+    fn begin(&mut self, seed: u64, truth: &GroundTruth) -> Result<(), AgentError>;
+    /// As [`Explorer::act`], with the truth.
+    fn act(&mut self, obs: &Observation, truth: &GroundTruth) -> Action;
+}
+
+/// The runner's view of an explorer: every [`Explorer`], every [`Privileged`] explorer
+/// and the exploration stage of an agent. Implementing it by hand makes a type privileged.
+pub trait ExplorationPlayer {
+    /// The explorer's name in reports.
+    fn name(&self) -> &str;
+    /// See [`Explorer::begin`].
+    fn begin(&mut self, seed: u64, truth: &GroundTruth) -> Result<(), AgentError>;
+    /// See [`Explorer::act`].
+    fn act(&mut self, obs: &Observation, truth: &GroundTruth) -> Action;
+}
+
+impl<E: Explorer + ?Sized> ExplorationPlayer for E {
+    fn name(&self) -> &str {
+        Explorer::name(self)
+    }
+    fn begin(&mut self, seed: u64, _: &GroundTruth) -> Result<(), AgentError> {
+        Explorer::begin(self, seed)
+    }
+    fn act(&mut self, obs: &Observation, _: &GroundTruth) -> Action {
+        Explorer::act(self, obs)
+    }
+}
+
+impl<P: PrivilegedExplorer> ExplorationPlayer for Privileged<P> {
+    fn name(&self) -> &str {
+        self.0.name()
+    }
+    fn begin(&mut self, seed: u64, t: &GroundTruth) -> Result<(), AgentError> {
+        self.0.begin(seed, t)
+    }
+    fn act(&mut self, obs: &Observation, t: &GroundTruth) -> Action {
+        self.0.act(obs, t)
+    }
+}
+
+/// An agent's exploration stage as an explorer (the runner's adapter).
+pub(crate) struct AgentExploring<'a, P: Player + ?Sized>(pub(crate) &'a mut P);
+
+impl<P: Player + ?Sized> ExplorationPlayer for AgentExploring<'_, P> {
+    fn name(&self) -> &str {
+        self.0.name()
+    }
+    fn begin(&mut self, seed: u64, t: &GroundTruth) -> Result<(), AgentError> {
+        self.0.begin_exploration(seed, t)
+    }
+    fn act(&mut self, obs: &Observation, t: &GroundTruth) -> Action {
+        self.0.explore(obs, t)
+    }
+}
+
+/// Where the exploration stage of an episode starts.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ExplorationStart {
+    /// A seeded random state of the room: the navigation start is usually off the
+    /// explored route.
+    #[default]
+    Random,
+    /// The episode's own start (the agent explores from where it stands, then navigates
+    /// from there again), which puts the start on the graph.
+    EpisodeStart,
+}
+
+impl ExplorationStart {
+    /// The state the exploration of an episode starting at `start` begins at.
+    pub fn state(self, scene: &NavScene, start: StateId, seed: u64) -> StateId {
+        match self {
+            ExplorationStart::Random => exploration_starts(scene, 1, seed)[0],
+            ExplorationStart::EpisodeStart => start,
+        }
+    }
+
+    /// Where the exploration starts, in words (for messages).
+    pub fn describe(self) -> &'static str {
+        match self {
+            ExplorationStart::Random => "a seeded random state",
+            ExplorationStart::EpisodeStart => "the episode's start",
+        }
+    }
+}
+
+/// Seeded exploration starts: `per_scene` random states at horizon 0 in a scene.
+pub fn exploration_starts(scene: &NavScene, per_scene: usize, seed: u64) -> Vec<StateId> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ ((scene.id.number as u64) << 24));
+    let level: Vec<u32> = (0..scene.graph.len() as u32)
+        .filter(|&s| scene.graph.key(s).horizon == 0)
+        .collect();
+    (0..per_scene)
+        .map(|_| level[rng.random_range(0..level.len())])
+        .collect()
+}
+
+/// What one exploration run did, with the true states (the runner's record: for
+/// figures, pictures and diagnostics).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ExplorationRecord {
     /// Visited states, the start first, one per step after it (the memory graph's nodes).
@@ -40,6 +147,7 @@ pub struct ExplorationRecord {
 }
 
 impl ExplorationRecord {
+    /// The fraction of the room's objects seen.
     pub fn fraction_found(&self) -> f64 {
         if self.objects_total == 0 {
             0.0
@@ -49,41 +157,72 @@ impl ExplorationRecord {
     }
 }
 
-/// Run an explorer for `steps` steps with the exploration reward of Eq. 1.
+/// What the explorer itself observed in one run: all a robot could record, nothing of
+/// the simulator. `views[i]` was seen at step i (the start first), `actions[i]` was taken
+/// there and `success[i]` says whether it succeeded.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Experience {
+    pub views: Vec<View>,
+    pub actions: Vec<Action>,
+    pub success: Vec<bool>,
+}
+
+/// Run an explorer for `steps` steps from `start` with the exploration reward of Eq. 1;
+/// `sensor` renders its views.
 pub fn run_exploration(
-    explorer: &mut dyn Explorer,
+    explorer: &mut (impl ExplorationPlayer + ?Sized),
     scene: &NavScene,
+    sensor: &dyn Sensor,
     start: StateId,
     steps: usize,
     seed: u64,
-) -> ExplorationRecord {
-    explorer.begin(scene, start, seed);
+) -> Result<(ExplorationRecord, Experience), AgentError> {
+    sensor.check(scene)?;
+    explorer.begin(seed, &GroundTruth { scene, state: start })?;
     let mut reward = ExplorationReward::new(scene);
     let mut total = reward.observe(scene, start).max(0.0);
     let mut s = start;
     let mut states = vec![s];
     let mut actions = Vec::with_capacity(steps);
+    let mut exp = Experience {
+        views: Vec::with_capacity(steps + 1),
+        actions: Vec::with_capacity(steps),
+        success: Vec::with_capacity(steps),
+    };
+    let mut view = View::default();
+    sensor.observe(scene, s, &mut view);
     let mut ok = true;
     for step in 0..steps {
-        let a = explorer.act(scene, s, step, ok);
+        let obs = Observation {
+            view: &view,
+            step,
+            last_action_success: ok,
+        };
+        let a = explorer.act(&obs, &GroundTruth { scene, state: s });
+        exp.views.push(std::mem::take(&mut view));
         let st = scene.graph.step(s, a);
         s = st.state;
         ok = st.success && a != Action::Done;
         total += reward.observe(scene, s);
         states.push(s);
         actions.push(a);
+        exp.actions.push(a);
+        exp.success.push(ok);
+        sensor.observe(scene, s, &mut view);
     }
+    exp.views.push(view);
     let mut positions: Vec<_> = states.iter().map(|&x| scene.graph.key(x).pos).collect();
     positions.sort();
     positions.dedup();
-    ExplorationRecord {
+    let rec = ExplorationRecord {
         states,
         actions,
         objects_found: reward.found(),
         objects_total: scene.objects.len(),
         positions_visited: positions.len(),
         total_reward: total,
-    }
+    };
+    Ok((rec, exp))
 }
 
 /// Uniformly random moving actions.
@@ -104,10 +243,11 @@ impl Explorer for RandomExplorer {
     fn name(&self) -> &str {
         "random"
     }
-    fn begin(&mut self, _scene: &NavScene, _start: StateId, seed: u64) {
+    fn begin(&mut self, seed: u64) -> Result<(), AgentError> {
         self.rng = ChaCha8Rng::seed_from_u64(seed);
+        Ok(())
     }
-    fn act(&mut self, _scene: &NavScene, _s: StateId, _step: usize, _ok: bool) -> Action {
+    fn act(&mut self, _obs: &Observation) -> Action {
         Action::MOVES[self.rng.random_range(0..Action::MOVES.len())]
     }
 }
@@ -164,17 +304,19 @@ impl FrontierExplorer {
     }
 }
 
-impl Explorer for FrontierExplorer {
+impl PrivilegedExplorer for FrontierExplorer {
     fn name(&self) -> &str {
         "frontier"
     }
-    fn begin(&mut self, scene: &NavScene, start: StateId, _seed: u64) {
-        self.seen = vec![false; scene.objects.len()];
+    fn begin(&mut self, _seed: u64, truth: &GroundTruth) -> Result<(), AgentError> {
+        self.seen = vec![false; truth.scene.objects.len()];
         self.visited_pos.clear();
         self.plan.clear();
-        self.observe(scene, start);
+        self.observe(truth.scene, truth.state);
+        Ok(())
     }
-    fn act(&mut self, scene: &NavScene, s: StateId, _step: usize, _ok: bool) -> Action {
+    fn act(&mut self, _obs: &Observation, truth: &GroundTruth) -> Action {
+        let (scene, s) = (truth.scene, truth.state);
         self.observe(scene, s);
         if self.plan.is_empty() {
             let seen = &self.seen;
@@ -200,6 +342,7 @@ impl Explorer for FrontierExplorer {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::Blind;
     use navmem_sim::{generate, SceneId, VisibilityConfig};
 
     fn scene() -> NavScene {
@@ -212,7 +355,10 @@ mod tests {
     #[test]
     fn a_run_respects_the_step_budget_and_counts_objects_once() {
         let s = scene();
-        let rec = run_exploration(&mut RandomExplorer::default(), &s, 0, 50, 3);
+        let (rec, exp) =
+            run_exploration(&mut RandomExplorer::default(), &s, &Blind, 0, 50, 3).unwrap();
+        assert_eq!(exp.views.len(), 51);
+        assert_eq!(exp.success.len(), 50);
         assert_eq!(rec.actions.len(), 50);
         assert_eq!(rec.states.len(), 51);
         let mut seen: Vec<u32> = rec
@@ -234,22 +380,16 @@ mod tests {
         let mut r = 0.0;
         for seed in 0..5u64 {
             let start = (seed as u32 * 131) % s.graph.len() as u32;
-            f += run_exploration(
-                &mut FrontierExplorer::default(),
-                &s,
-                start,
-                EXPLORATION_STEPS,
-                seed,
-            )
-            .fraction_found();
-            r += run_exploration(
-                &mut RandomExplorer::default(),
-                &s,
-                start,
-                EXPLORATION_STEPS,
-                seed,
-            )
-            .fraction_found();
+            let mut frontier = Privileged(FrontierExplorer::default());
+            f += run_exploration(&mut frontier, &s, &Blind, start, EXPLORATION_STEPS, seed)
+                .unwrap()
+                .0
+                .fraction_found();
+            let mut random = RandomExplorer::default();
+            r += run_exploration(&mut random, &s, &Blind, start, EXPLORATION_STEPS, seed)
+                .unwrap()
+                .0
+                .fraction_found();
         }
         assert!(f > r + 0.5, "frontier {f} vs random {r} (sums over 5 runs)");
     }

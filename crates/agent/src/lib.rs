@@ -1,17 +1,29 @@
 //! # navmem-agent
 //!
-//! Navigation agents and the episode runner. An [`Agent`] sees an [`Observation`] each
-//! step and answers an [`Action`]; [`run_episode`] plays one episode on a
-//! [`NavScene`] with the SAVN rules (any Done ends it, success = target visible at Done,
-//! the step limit is a failure) and records the path.
+//! Navigation agents, their observation boundary and the episode runner.
+//!
+//! An [`Agent`] sees only what a robot has: an [`Observation`] with the current view as
+//! its sensor renders it (a feature map), the step count and whether its last action
+//! succeeded, plus the target word when the episode begins. It never receives the
+//! simulator's state, scene or map: no method of [`Agent`] or [`Explorer`] takes them,
+//! so a learned agent cannot read the truth through its inputs (a compile-time fact).
+//! Agents that need the truth by construction (the oracle, the frontier planner, the
+//! memory diagnostics) implement [`PrivilegedAgent`] / [`PrivilegedExplorer`] instead,
+//! which receive a [`GroundTruth`] handle, and are played through the [`Privileged`]
+//! wrapper, so every privileged use is visible where the agent is handed to the runner.
+//!
+//! [`run_episode`] plays one episode on a [`NavScene`] with the SAVN rules (any Done ends
+//! it, success = target visible at Done, the step limit is a failure): a [`Sensor`]
+//! renders each view, an agent with an exploration stage first explores the room
+//! ([`Agent::exploration_steps`]) and is then placed at the episode's start.
 //!
 //! ```
-//! use navmem_agent::{run_episode, EpisodeSpec, OracleAgent};
+//! use navmem_agent::{run_episode, Blind, EpisodeSpec, OracleAgent, Privileged};
 //! use navmem_sim::{generate, NavScene, SceneId, VisibilityConfig};
 //!
 //! let scene = NavScene::from_layout(&generate(SceneId::new(426).unwrap()), &VisibilityConfig::default());
-//! let spec = EpisodeSpec { scene: &scene, start: 0, target: "Sink", max_steps: 100, seed: 1 };
-//! let rec = run_episode(&mut OracleAgent::default(), &spec);
+//! let spec = EpisodeSpec::new(&scene, 0, "Sink", 100, 1);
+//! let rec = run_episode(&mut Privileged(OracleAgent::default()), &spec, &Blind).unwrap();
 //! assert!(rec.success);
 //! ```
 
@@ -20,35 +32,249 @@ use rand_chacha::ChaCha8Rng;
 
 pub mod explore;
 pub use explore::{
-    run_exploration, ExplorationRecord, Explorer, FrontierExplorer, RandomExplorer,
+    exploration_starts, run_exploration, ExplorationPlayer, ExplorationRecord, ExplorationStart,
+    Experience, Explorer, FrontierExplorer, PrivilegedExplorer, RandomExplorer,
     EXPLORATION_STEPS,
 };
 
 use navmem_sim::task::NavigationReward;
-use navmem_sim::{Action, NavScene, StateId};
+pub use navmem_sim::Action;
+use navmem_sim::{NavScene, StateId};
 
-/// What an agent is told when an episode begins.
-pub struct EpisodeContext<'a> {
-    pub scene: &'a NavScene,
-    pub target: &'a str,
-    pub start: StateId,
-    /// Seed for the agent's own randomness in this episode.
-    pub seed: u64,
+/// Why an agent cannot play an episode (an unknown target word, a view it cannot read,
+/// a scene its sensor has no features for): one line naming the value.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct AgentError(pub String);
+
+impl AgentError {
+    /// An error with this message.
+    pub fn new(msg: impl Into<String>) -> Self {
+        AgentError(msg.into())
+    }
 }
 
-/// What an agent sees at each step. `state` is privileged (only the oracle and
-/// feature-cache look-ups may use it); learned agents read their inputs through it.
+/// The current view, as the agent's sensor renders it.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct View {
+    /// The view's feature map, channels-last and flattened (empty from a [`Blind`] sensor).
+    pub features: Vec<f32>,
+    /// The place encoder's feature map where the sensor has a second encoder for place
+    /// recognition (S_f's input); empty when S_f reads `features`.
+    pub place: Vec<f32>,
+}
+
+impl View {
+    /// The features place recognition reads: `place` where there is one, else `features`.
+    pub fn place_features(&self) -> &[f32] {
+        if self.place.is_empty() {
+            &self.features
+        } else {
+            &self.place
+        }
+    }
+}
+
+/// What renders the agent's view of a state: the robot's camera and encoder. The runner
+/// holds the sensor and the truth; the agent receives only the [`View`].
+///
+/// ```
+/// use navmem_agent::{AgentError, Sensor, View};
+/// use navmem_sim::{NavScene, StateId};
+///
+/// /// A sensor that sees how many objects are in view (a toy feature).
+/// struct ObjectCount;
+/// impl Sensor for ObjectCount {
+///     fn check(&self, _scene: &NavScene) -> Result<(), AgentError> { Ok(()) }
+///     fn observe(&self, scene: &NavScene, state: StateId, view: &mut View) {
+///         view.features.clear();
+///         view.features.push(scene.visibility.visible(state).len() as f32);
+///     }
+/// }
+/// ```
+pub trait Sensor: Sync {
+    /// Whether this sensor can observe `scene` (checked once per episode, before any view).
+    fn check(&self, scene: &NavScene) -> Result<(), AgentError>;
+    /// Render the view at `state` into `view` (replacing its contents).
+    fn observe(&self, scene: &NavScene, state: StateId, view: &mut View);
+}
+
+/// A sensor that renders nothing: for agents that do not look (random, oracle).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Blind;
+
+impl Sensor for Blind {
+    fn check(&self, _scene: &NavScene) -> Result<(), AgentError> {
+        Ok(())
+    }
+    fn observe(&self, _scene: &NavScene, _state: StateId, view: &mut View) {
+        view.features.clear();
+        view.place.clear();
+    }
+}
+
+/// What an agent is told when its navigation begins.
+pub struct EpisodeContext<'a> {
+    /// The target category ("Fridge").
+    pub target: &'a str,
+    /// Seed for the agent's own randomness in this episode.
+    pub seed: u64,
+    /// What the agent itself recorded in its exploration stage (agents with one).
+    pub experience: Option<&'a Experience>,
+}
+
+/// What an agent sees at each step: what a robot has, nothing of the simulator.
 pub struct Observation<'a> {
-    pub scene: &'a NavScene,
-    pub state: StateId,
+    /// The current view.
+    pub view: &'a View,
+    /// Steps taken so far in this stage (0 at the first action).
     pub step: usize,
+    /// Whether the last action succeeded (AI2-THOR's lastActionSuccess; true at step 0).
     pub last_action_success: bool,
 }
 
+/// The simulator's truth at one step: given only to agents privileged by construction
+/// ([`PrivilegedAgent`], [`PrivilegedExplorer`]).
+#[derive(Clone, Copy)]
+pub struct GroundTruth<'a> {
+    /// The room, with its state graph, objects and visibility.
+    pub scene: &'a NavScene,
+    /// The agent's true state.
+    pub state: StateId,
+}
+
+/// A navigation agent that sees observations only.
+///
+/// ```
+/// use navmem_agent::{run_episode, Action, Agent, AgentError, Blind, EpisodeContext, EpisodeSpec, Observation};
+/// use navmem_sim::{generate, NavScene, SceneId, VisibilityConfig};
+///
+/// /// Turns on the spot and says Done after a full turn.
+/// struct LookAround;
+/// impl Agent for LookAround {
+///     fn name(&self) -> &str { "look-around" }
+///     fn begin(&mut self, _ctx: &EpisodeContext) -> Result<(), AgentError> { Ok(()) }
+///     fn act(&mut self, obs: &Observation) -> Action {
+///         if obs.step < 8 { Action::RotateRight } else { Action::Done }
+///     }
+/// }
+/// let scene = NavScene::from_layout(&generate(SceneId::new(426).unwrap()), &VisibilityConfig::default());
+/// let rec = run_episode(&mut LookAround, &EpisodeSpec::new(&scene, 0, "Sink", 100, 1), &Blind).unwrap();
+/// assert_eq!(rec.path_length(), 9);
+/// ```
 pub trait Agent {
+    /// The agent's name in reports.
     fn name(&self) -> &str;
-    fn begin(&mut self, ctx: &EpisodeContext);
+    /// Steps of exploration the agent takes in a new room before its target is given
+    /// (the map-memory agents; 0, the default, for the others). The runner then calls
+    /// [`Agent::begin_exploration`], [`Agent::explore`] that many times from the
+    /// exploration start, and passes what the agent saw to [`Agent::begin`].
+    fn exploration_steps(&self) -> usize {
+        0
+    }
+    /// Start the exploration stage (seeded like the episode).
+    fn begin_exploration(&mut self, seed: u64) -> Result<(), AgentError> {
+        let _ = seed;
+        Ok(())
+    }
+    /// One exploration step (only called when `exploration_steps() > 0`).
+    fn explore(&mut self, obs: &Observation) -> Action {
+        let _ = obs;
+        Action::RotateRight
+    }
+    /// Start navigating to `ctx.target`.
+    fn begin(&mut self, ctx: &EpisodeContext) -> Result<(), AgentError>;
+    /// The next action.
     fn act(&mut self, obs: &Observation) -> Action;
+}
+
+/// An agent that reads the simulator's truth (the oracle, planners on the true map,
+/// diagnostics of the memory): played through [`Privileged`].
+pub trait PrivilegedAgent {
+    /// The agent's name in reports.
+    fn name(&self) -> &str;
+    /// As [`Agent::exploration_steps`].
+    fn exploration_steps(&self) -> usize {
+        0
+    }
+    /// As [`Agent::begin_exploration`], with the truth at the exploration start.
+    fn begin_exploration(&mut self, seed: u64, truth: &GroundTruth) -> Result<(), AgentError> {
+        let _ = (seed, truth);
+        Ok(())
+    }
+    /// As [`Agent::explore`], with the truth.
+    fn explore(&mut self, obs: &Observation, truth: &GroundTruth) -> Action {
+        let _ = (obs, truth);
+        Action::RotateRight
+    }
+    /// As [`Agent::begin`], with the truth at the episode's start.
+    fn begin(&mut self, ctx: &EpisodeContext, truth: &GroundTruth) -> Result<(), AgentError>;
+    /// As [`Agent::act`], with the truth.
+    fn act(&mut self, obs: &Observation, truth: &GroundTruth) -> Action;
+}
+
+/// Marks an agent or explorer as privileged where it is handed to the runner.
+#[derive(Debug, Clone, Default)]
+pub struct Privileged<P>(pub P);
+
+/// The runner's view of an agent: every [`Agent`] (which ignores the truth) and every
+/// [`Privileged`] agent. Implementing it by hand makes a type privileged: do it only for
+/// a wrapper that dispatches to agents of both kinds.
+pub trait Player {
+    /// The agent's name in reports.
+    fn name(&self) -> &str;
+    /// See [`Agent::exploration_steps`].
+    fn exploration_steps(&self) -> usize;
+    /// See [`Agent::begin_exploration`].
+    fn begin_exploration(&mut self, seed: u64, truth: &GroundTruth) -> Result<(), AgentError>;
+    /// See [`Agent::explore`].
+    fn explore(&mut self, obs: &Observation, truth: &GroundTruth) -> Action;
+    /// See [`Agent::begin`].
+    fn begin(&mut self, ctx: &EpisodeContext, truth: &GroundTruth) -> Result<(), AgentError>;
+    /// See [`Agent::act`].
+    fn act(&mut self, obs: &Observation, truth: &GroundTruth) -> Action;
+}
+
+impl<A: Agent + ?Sized> Player for A {
+    fn name(&self) -> &str {
+        Agent::name(self)
+    }
+    fn exploration_steps(&self) -> usize {
+        Agent::exploration_steps(self)
+    }
+    fn begin_exploration(&mut self, seed: u64, _: &GroundTruth) -> Result<(), AgentError> {
+        Agent::begin_exploration(self, seed)
+    }
+    fn explore(&mut self, obs: &Observation, _: &GroundTruth) -> Action {
+        Agent::explore(self, obs)
+    }
+    fn begin(&mut self, ctx: &EpisodeContext, _: &GroundTruth) -> Result<(), AgentError> {
+        Agent::begin(self, ctx)
+    }
+    fn act(&mut self, obs: &Observation, _: &GroundTruth) -> Action {
+        Agent::act(self, obs)
+    }
+}
+
+impl<P: PrivilegedAgent> Player for Privileged<P> {
+    fn name(&self) -> &str {
+        self.0.name()
+    }
+    fn exploration_steps(&self) -> usize {
+        self.0.exploration_steps()
+    }
+    fn begin_exploration(&mut self, seed: u64, t: &GroundTruth) -> Result<(), AgentError> {
+        self.0.begin_exploration(seed, t)
+    }
+    fn explore(&mut self, obs: &Observation, t: &GroundTruth) -> Action {
+        self.0.explore(obs, t)
+    }
+    fn begin(&mut self, ctx: &EpisodeContext, t: &GroundTruth) -> Result<(), AgentError> {
+        self.0.begin(ctx, t)
+    }
+    fn act(&mut self, obs: &Observation, t: &GroundTruth) -> Action {
+        self.0.act(obs, t)
+    }
 }
 
 /// Uniformly random actions, Done included (the usual lower bound).
@@ -69,48 +295,79 @@ impl Agent for RandomAgent {
     fn name(&self) -> &str {
         "random"
     }
-    fn begin(&mut self, ctx: &EpisodeContext) {
+    fn begin(&mut self, ctx: &EpisodeContext) -> Result<(), AgentError> {
         self.rng = ChaCha8Rng::seed_from_u64(ctx.seed);
+        Ok(())
     }
     fn act(&mut self, _obs: &Observation) -> Action {
         Action::ALL[self.rng.random_range(0..Action::COUNT)]
     }
 }
 
-/// Follows a shortest path to the nearest state that sees the target, then says Done.
+/// Follows a shortest path to the nearest state that sees the target, then says Done
+/// (privileged: it reads the true state graph).
 #[derive(Debug, Clone, Default)]
 pub struct OracleAgent {
     dist: Vec<u32>,
 }
 
-impl Agent for OracleAgent {
+impl PrivilegedAgent for OracleAgent {
     fn name(&self) -> &str {
         "oracle"
     }
-    fn begin(&mut self, ctx: &EpisodeContext) {
-        self.dist = ctx.scene.distances_to_category(ctx.target);
+    fn begin(&mut self, ctx: &EpisodeContext, truth: &GroundTruth) -> Result<(), AgentError> {
+        self.dist = truth.scene.distances_to_category(ctx.target);
+        Ok(())
     }
-    fn act(&mut self, obs: &Observation) -> Action {
-        let d = self.dist[obs.state as usize];
+    fn act(&mut self, _obs: &Observation, truth: &GroundTruth) -> Action {
+        let d = self.dist[truth.state as usize];
         if d == 0 || d == u32::MAX {
             return Action::Done;
         }
-        obs.scene
+        truth
+            .scene
             .graph
-            .successors(obs.state)
+            .successors(truth.state)
             .find(|&(_, t)| self.dist[t as usize] + 1 == d)
-            .map(|(a, _)| a)
-            .expect("a finite distance has a decreasing successor")
+            .map_or(Action::Done, |(a, _)| a)
     }
 }
 
 /// One episode to play.
 pub struct EpisodeSpec<'a> {
+    /// The room.
     pub scene: &'a NavScene,
+    /// The navigation start.
     pub start: StateId,
+    /// The target category.
     pub target: &'a str,
+    /// The step limit (a failure when reached).
     pub max_steps: usize,
+    /// The agent's seed in this episode.
     pub seed: u64,
+    /// Where an agent with an exploration stage starts exploring.
+    pub explore_from: ExplorationStart,
+}
+
+impl<'a> EpisodeSpec<'a> {
+    /// An episode whose exploration (for agents that explore) starts at a seeded random
+    /// state ([`ExplorationStart::default`]).
+    pub fn new(
+        scene: &'a NavScene,
+        start: StateId,
+        target: &'a str,
+        max_steps: usize,
+        seed: u64,
+    ) -> Self {
+        EpisodeSpec {
+            scene,
+            start,
+            target,
+            max_steps,
+            seed,
+            explore_from: ExplorationStart::default(),
+        }
+    }
 }
 
 /// What happened in an episode.
@@ -123,6 +380,9 @@ pub struct EpisodeRecord {
     pub action_success: Vec<bool>,
     pub success: bool,
     pub total_reward: f32,
+    /// The exploration stage before the navigation (agents that explore), with the true
+    /// states it visited (for pictures and diagnostics; the agent saw only its views).
+    pub exploration: Option<ExplorationRecord>,
 }
 
 impl EpisodeRecord {
@@ -132,33 +392,54 @@ impl EpisodeRecord {
     }
 }
 
-/// Play one episode with the navigation reward.
-pub fn run_episode(agent: &mut dyn Agent, spec: &EpisodeSpec) -> EpisodeRecord {
+/// Play one episode with the navigation reward: the exploration stage first for agents
+/// that have one (not counted in the path), then the navigation from `spec.start`.
+pub fn run_episode(
+    agent: &mut (impl Player + ?Sized),
+    spec: &EpisodeSpec,
+    sensor: &dyn Sensor,
+) -> Result<EpisodeRecord, AgentError> {
+    let scene = spec.scene;
+    sensor.check(scene)?;
+    let steps = agent.exploration_steps();
+    let (exploration, experience) = if steps > 0 {
+        let from = spec.explore_from.state(scene, spec.start, spec.seed);
+        let mut stage = explore::AgentExploring(&mut *agent);
+        let (rec, exp) = run_exploration(&mut stage, scene, sensor, from, steps, spec.seed)?;
+        (Some(rec), Some(exp))
+    } else {
+        (None, None)
+    };
     let reward = NavigationReward::default();
-    agent.begin(&EpisodeContext {
-        scene: spec.scene,
-        target: spec.target,
-        start: spec.start,
-        seed: spec.seed,
-    });
     let mut s = spec.start;
+    agent.begin(
+        &EpisodeContext {
+            target: spec.target,
+            seed: spec.seed,
+            experience: experience.as_ref(),
+        },
+        &GroundTruth { scene, state: s },
+    )?;
     let mut rec = EpisodeRecord {
         states: vec![s],
         actions: Vec::new(),
         action_success: Vec::new(),
         success: false,
         total_reward: 0.0,
+        exploration,
     };
+    let mut view = View::default();
     let mut last_ok = true;
     for step in 0..spec.max_steps {
-        let a = agent.act(&Observation {
-            scene: spec.scene,
-            state: s,
+        sensor.observe(scene, s, &mut view);
+        let obs = Observation {
+            view: &view,
             step,
             last_action_success: last_ok,
-        });
-        let out = reward.evaluate(spec.scene, s, a, spec.target);
-        let st = spec.scene.graph.step(s, a);
+        };
+        let a = agent.act(&obs, &GroundTruth { scene, state: s });
+        let out = reward.evaluate(scene, s, a, spec.target);
+        let st = scene.graph.step(s, a);
         rec.actions.push(a);
         rec.action_success.push(st.success);
         rec.total_reward += out.reward;
@@ -170,7 +451,7 @@ pub fn run_episode(agent: &mut dyn Agent, spec: &EpisodeSpec) -> EpisodeRecord {
             break;
         }
     }
-    rec
+    Ok(rec)
 }
 
 #[cfg(test)]
@@ -206,14 +487,8 @@ mod tests {
             .graph
             .id(&StateKey::new(GridPos::new(0, 0), 0, 0))
             .unwrap();
-        let spec = EpisodeSpec {
-            scene: &scene,
-            start,
-            target: "Fridge",
-            max_steps: 100,
-            seed: 0,
-        };
-        let rec = run_episode(&mut OracleAgent::default(), &spec);
+        let spec = EpisodeSpec::new(&scene, start, "Fridge", 100, 0);
+        let rec = run_episode(&mut Privileged(OracleAgent::default()), &spec, &Blind).unwrap();
         assert!(rec.success);
         // Two right turns, five moves, Done.
         assert_eq!(rec.path_length(), 8);
@@ -228,35 +503,103 @@ mod tests {
             fn name(&self) -> &str {
                 "spinner"
             }
-            fn begin(&mut self, _: &EpisodeContext) {}
+            fn begin(&mut self, _: &EpisodeContext) -> Result<(), AgentError> {
+                Ok(())
+            }
             fn act(&mut self, _: &Observation) -> Action {
                 Action::RotateLeft
             }
         }
-        let spec = EpisodeSpec {
-            scene: &scene,
-            start: 0,
-            target: "Fridge",
-            max_steps: 30,
-            seed: 0,
-        };
-        let rec = run_episode(&mut Spinner, &spec);
+        let spec = EpisodeSpec::new(&scene, 0, "Fridge", 30, 0);
+        let rec = run_episode(&mut Spinner, &spec, &Blind).unwrap();
         assert!(!rec.success);
         assert_eq!(rec.path_length(), 30);
+        assert!(rec.exploration.is_none());
     }
 
     #[test]
     fn random_agent_is_deterministic_per_seed() {
         let scene = corridor();
-        let spec = EpisodeSpec {
-            scene: &scene,
-            start: 3,
-            target: "Fridge",
-            max_steps: 50,
-            seed: 7,
-        };
-        let a = run_episode(&mut RandomAgent::default(), &spec);
-        let b = run_episode(&mut RandomAgent::default(), &spec);
+        let spec = EpisodeSpec::new(&scene, 3, "Fridge", 50, 7);
+        let a = run_episode(&mut RandomAgent::default(), &spec, &Blind).unwrap();
+        let b = run_episode(&mut RandomAgent::default(), &spec, &Blind).unwrap();
         assert_eq!(a, b);
+    }
+
+    /// Records what it is given: the views of its exploration and its navigation.
+    #[derive(Default)]
+    struct Recorder {
+        explored: Vec<Vec<f32>>,
+        experience_views: usize,
+        seen: Vec<Vec<f32>>,
+    }
+    impl Agent for Recorder {
+        fn name(&self) -> &str {
+            "recorder"
+        }
+        fn exploration_steps(&self) -> usize {
+            4
+        }
+        fn explore(&mut self, obs: &Observation) -> Action {
+            self.explored.push(obs.view.features.clone());
+            Action::MoveAhead
+        }
+        fn begin(&mut self, ctx: &EpisodeContext) -> Result<(), AgentError> {
+            let exp = ctx.experience.expect("an exploring agent gets its experience");
+            self.experience_views = exp.views.len();
+            assert_eq!(exp.actions.len() + 1, exp.views.len());
+            assert_eq!(exp.success.len(), exp.actions.len());
+            Ok(())
+        }
+        fn act(&mut self, obs: &Observation) -> Action {
+            self.seen.push(obs.view.features.clone());
+            Action::Done
+        }
+    }
+
+    /// A sensor whose view is the state id (to check which states were observed).
+    struct StateSensor;
+    impl Sensor for StateSensor {
+        fn check(&self, _: &NavScene) -> Result<(), AgentError> {
+            Ok(())
+        }
+        fn observe(&self, _: &NavScene, state: StateId, view: &mut View) {
+            view.features = vec![state as f32];
+        }
+    }
+
+    #[test]
+    fn an_exploring_agent_explores_then_navigates_from_the_episode_start() {
+        let scene = corridor();
+        let mut spec = EpisodeSpec::new(&scene, 5, "Fridge", 10, 2);
+        spec.explore_from = ExplorationStart::EpisodeStart;
+        let mut agent = Recorder::default();
+        let rec = run_episode(&mut agent, &spec, &StateSensor).unwrap();
+        let ex = rec.exploration.expect("explored");
+        assert_eq!(ex.states.len(), 5);
+        assert_eq!(ex.states[0], 5);
+        assert_eq!(agent.explored.len(), 4);
+        assert_eq!(agent.explored[0], vec![5.0]);
+        assert_eq!(agent.experience_views, 5);
+        // Navigation starts at the episode's start again, wherever the exploration ended.
+        assert_eq!(agent.seen, vec![vec![5.0]]);
+        assert_eq!(rec.states[0], 5);
+    }
+
+    #[test]
+    fn a_sensor_that_cannot_see_the_scene_is_an_error_not_a_panic() {
+        struct NoFeatures;
+        impl Sensor for NoFeatures {
+            fn check(&self, scene: &NavScene) -> Result<(), AgentError> {
+                Err(AgentError::new(format!("no features for {}", scene.name)))
+            }
+            fn observe(&self, _: &NavScene, _: StateId, _: &mut View) {
+                unreachable!("checked first")
+            }
+        }
+        let scene = corridor();
+        let spec = EpisodeSpec::new(&scene, 0, "Fridge", 10, 0);
+        let err = run_episode(&mut RandomAgent::default(), &spec, &NoFeatures).unwrap_err();
+        assert_eq!(err.to_string(), "no features for corridor");
     }
 }

@@ -5,50 +5,92 @@ use std::path::Path;
 use std::sync::Arc;
 
 use anyhow::{bail, Result};
-use navmem_agent::{Agent, EpisodeContext, Observation, OracleAgent, RandomAgent};
-use navmem_sim::{Action, SceneId};
+use navmem_agent::{
+    Action, AgentError, EpisodeContext, GroundTruth, Observation, OracleAgent, Player, Privileged,
+    RandomAgent,
+};
+use navmem_sim::SceneId;
 use navmem_train::{ActionChoice, MemoryAgent, PlannerAgent, PolicyAgent, SceneBank};
 
 use crate::train::{builtin_embeddings, load_policy, memory_agent, memory_stage, memory_tools};
 use crate::AgentKind;
 
-/// One of the CLI's agents.
+/// One of the CLI's agents. The privileged ones (the oracle, and the memory agents with a
+/// diagnostic that reads the simulator's truth) are wrapped in [`Privileged`].
 #[derive(Clone)]
 pub(crate) enum AnyAgent {
     Random(RandomAgent),
-    Oracle(OracleAgent),
+    Oracle(Privileged<OracleAgent>),
     Policy(Box<PolicyAgent>),
     Memory(Box<MemoryAgent>),
+    MemoryDiagnostic(Box<Privileged<MemoryAgent>>),
     Planner(Box<PlannerAgent>),
+    PlannerDiagnostic(Box<Privileged<PlannerAgent>>),
 }
 
-impl Agent for AnyAgent {
+impl AnyAgent {
+    fn player(&self) -> &dyn Player {
+        match self {
+            AnyAgent::Random(a) => a,
+            AnyAgent::Oracle(a) => a,
+            AnyAgent::Policy(a) => a.as_ref(),
+            AnyAgent::Memory(a) => a.as_ref(),
+            AnyAgent::MemoryDiagnostic(a) => a.as_ref(),
+            AnyAgent::Planner(a) => a.as_ref(),
+            AnyAgent::PlannerDiagnostic(a) => a.as_ref(),
+        }
+    }
+    fn player_mut(&mut self) -> &mut dyn Player {
+        match self {
+            AnyAgent::Random(a) => a,
+            AnyAgent::Oracle(a) => a,
+            AnyAgent::Policy(a) => a.as_mut(),
+            AnyAgent::Memory(a) => a.as_mut(),
+            AnyAgent::MemoryDiagnostic(a) => a.as_mut(),
+            AnyAgent::Planner(a) => a.as_mut(),
+            AnyAgent::PlannerDiagnostic(a) => a.as_mut(),
+        }
+    }
+    /// The memory agent, played plainly or as privileged.
+    pub(crate) fn memory_agent(&self) -> Option<&MemoryAgent> {
+        match self {
+            AnyAgent::Memory(a) => Some(a),
+            AnyAgent::MemoryDiagnostic(a) => Some(&a.0),
+            _ => None,
+        }
+    }
+}
+
+/// The memory agent as it must be played with `tools`: privileged where a diagnostic
+/// reads the simulator's truth.
+pub(crate) fn memory_player(agent: MemoryAgent, tools: &navmem_train::MemoryTools) -> AnyAgent {
+    if tools.privileged_settings().is_empty() {
+        AnyAgent::Memory(Box::new(agent))
+    } else {
+        AnyAgent::MemoryDiagnostic(Box::new(Privileged(agent)))
+    }
+}
+
+/// A dispatcher over agents of both kinds: each variant is played as it would be alone
+/// (the plain agents ignore the truth).
+impl Player for AnyAgent {
     fn name(&self) -> &str {
-        match self {
-            AnyAgent::Random(a) => a.name(),
-            AnyAgent::Oracle(a) => a.name(),
-            AnyAgent::Policy(a) => Agent::name(a.as_ref()),
-            AnyAgent::Memory(a) => a.name(),
-            AnyAgent::Planner(a) => a.name(),
-        }
+        self.player().name()
     }
-    fn begin(&mut self, ctx: &EpisodeContext) {
-        match self {
-            AnyAgent::Random(a) => a.begin(ctx),
-            AnyAgent::Oracle(a) => a.begin(ctx),
-            AnyAgent::Policy(a) => Agent::begin(a.as_mut(), ctx),
-            AnyAgent::Memory(a) => a.begin(ctx),
-            AnyAgent::Planner(a) => a.begin(ctx),
-        }
+    fn exploration_steps(&self) -> usize {
+        self.player().exploration_steps()
     }
-    fn act(&mut self, obs: &Observation) -> Action {
-        match self {
-            AnyAgent::Random(a) => a.act(obs),
-            AnyAgent::Oracle(a) => a.act(obs),
-            AnyAgent::Policy(a) => Agent::act(a.as_mut(), obs),
-            AnyAgent::Memory(a) => a.act(obs),
-            AnyAgent::Planner(a) => a.act(obs),
-        }
+    fn begin_exploration(&mut self, seed: u64, t: &GroundTruth) -> Result<(), AgentError> {
+        self.player_mut().begin_exploration(seed, t)
+    }
+    fn explore(&mut self, obs: &Observation, t: &GroundTruth) -> Action {
+        self.player_mut().explore(obs, t)
+    }
+    fn begin(&mut self, ctx: &EpisodeContext, t: &GroundTruth) -> Result<(), AgentError> {
+        self.player_mut().begin(ctx, t)
+    }
+    fn act(&mut self, obs: &Observation, t: &GroundTruth) -> Action {
+        self.player_mut().act(obs, t)
     }
 }
 
@@ -86,7 +128,10 @@ pub(crate) fn make_agent(
         bank.ok_or_else(|| anyhow::anyhow!("the {} agent needs cached features", kind.name()))
     };
     let check_shape = |p: &navmem_train::Policy, bank: &SceneBank, name: &str| -> Result<()> {
-        let shape = &bank.scenes[0].features.header.shape;
+        let Some(first) = bank.scenes.first() else {
+            bail!("the {name} agent has no scenes to play (no episodes?)");
+        };
+        let shape = &first.features.header.shape;
         if shape[..] != p.config.feature_shape[..] {
             bail!(
                 "the {name} policy wants {:?} features, the cache has {shape:?}",
@@ -97,7 +142,7 @@ pub(crate) fn make_agent(
     };
     Ok(match kind {
         AgentKind::Random => AnyAgent::Random(RandomAgent::default()),
-        AgentKind::Oracle => AnyAgent::Oracle(OracleAgent::default()),
+        AgentKind::Oracle => AnyAgent::Oracle(Privileged(OracleAgent::default())),
         AgentKind::Baseline => {
             let bank = need_bank()?;
             let p = load_policy("baseline", checkpoint)?;
@@ -108,7 +153,6 @@ pub(crate) fn make_agent(
             AnyAgent::Policy(Box::new(PolicyAgent::new(
                 "baseline",
                 p,
-                bank.clone(),
                 Some(builtin_embeddings()),
                 choice,
             )))
@@ -121,22 +165,20 @@ pub(crate) fn make_agent(
                 bail!("--agent memory: this checkpoint has no hint inputs (a baseline policy?)");
             }
             let ex = load_policy("explorer", None)?;
-            AnyAgent::Memory(Box::new(memory_agent(
-                p,
-                ex,
-                bank,
-                Arc::new(memory_tools(&bank.scenes)?),
-                choice,
-            )))
+            let tools = Arc::new(memory_tools(&bank.scenes)?);
+            memory_player(memory_agent(p, ex, tools.clone(), choice), &tools)
         }
         AgentKind::Planner => {
             let bank = need_bank()?;
             let ex = load_policy("explorer", None)?;
-            AnyAgent::Planner(Box::new(PlannerAgent::new(memory_stage(
-                ex,
-                bank,
-                Arc::new(memory_tools(&bank.scenes)?),
-            ))))
+            let tools = Arc::new(memory_tools(&bank.scenes)?);
+            let privileged = !tools.privileged_settings().is_empty();
+            let agent = PlannerAgent::new(memory_stage(ex, tools));
+            if privileged {
+                AnyAgent::PlannerDiagnostic(Box::new(Privileged(agent)))
+            } else {
+                AnyAgent::Planner(Box::new(agent))
+            }
         }
     })
 }

@@ -25,14 +25,18 @@ pub(crate) fn memory_pictures(
     layout: &Layout,
     nav: &NavScene,
     agent: &MemoryAgent,
+    explored: &[navmem_sim::StateId],
     route: &[StateKey],
     actions: &[navmem_sim::Action],
     target: &str,
     title: &str,
     out: &Path,
 ) -> Result<MemoryPictures> {
-    let (map, target_node) = agent.map().expect("the memory agent played an episode");
-    let nodes: Vec<StateKey> = map.nodes.iter().map(|&s| nav.graph.key(s)).collect();
+    let map = agent.memory().expect("the memory agent played an episode");
+    let target_node = map.target;
+    // Node i of the agent's memory is step i of its exploration: the runner's record says
+    // where that was.
+    let nodes: Vec<StateKey> = explored.iter().map(|&s| nav.graph.key(s)).collect();
     let edges: Vec<(usize, usize, bool)> = map
         .graph
         .edges()
@@ -122,6 +126,6 @@ pub(crate) fn memory_pictures(
         files: vec![graph_file, gif_file],
         nodes: nodes.len(),
         shortcuts: map.graph.shortcut_count(),
-        target_node_sees_target: dist_t[map.nodes[target_node] as usize] == 0,
+        target_node_sees_target: dist_t[explored[target_node] as usize] == 0,
     })
 }

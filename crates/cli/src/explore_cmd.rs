@@ -6,7 +6,11 @@ use anyhow::{bail, Context, Result};
 use clap::ValueEnum;
 use serde_json::json;
 
-use navmem_agent::{run_exploration, Explorer, FrontierExplorer, RandomExplorer};
+use navmem_agent::{
+    run_exploration, Action, AgentError, Blind, ExplorationPlayer, Explorer, FrontierExplorer,
+    GroundTruth, Observation, Privileged, RandomExplorer, Sensor,
+};
+use navmem_train::SceneBank;
 use navmem_eval::{evaluate_exploration, ExploreReport};
 use navmem_sim::{SceneId, Split, SplitScheme, StateKey};
 use navmem_viz::{birdview, BirdviewOverlay};
@@ -32,15 +36,16 @@ impl ExplorerKind {
     }
 }
 
-/// Builds explorers; the learned one carries its policy and the scenes' features.
+/// One of the CLI's explorers (the frontier planner is privileged), with the scenes'
+/// features the learned one sees.
 #[derive(Clone)]
-pub enum ExplorerMaker {
-    Random,
-    Frontier,
-    Learned(navmem_train::PolicyAgent),
+pub enum AnyExplorer {
+    Random(RandomExplorer),
+    Frontier(Privileged<FrontierExplorer>),
+    Learned(Box<navmem_train::PolicyAgent>, SceneBank),
 }
 
-impl ExplorerMaker {
+impl AnyExplorer {
     /// `ids`: the scenes the learned explorer will see (their features are loaded).
     pub fn new(
         kind: ExplorerKind,
@@ -50,40 +55,48 @@ impl ExplorerMaker {
         progress: bool,
     ) -> Result<Self> {
         Ok(match kind {
-            ExplorerKind::Random => ExplorerMaker::Random,
-            ExplorerKind::Frontier => ExplorerMaker::Frontier,
+            ExplorerKind::Random => AnyExplorer::Random(RandomExplorer::default()),
+            ExplorerKind::Frontier => AnyExplorer::Frontier(Privileged(FrontierExplorer::default())),
             ExplorerKind::Explorer => {
-                let (a, _) =
+                let (a, bank) =
                     crate::train::policy_agent("explorer", checkpoint, ids, greedy, progress)?;
-                ExplorerMaker::Learned(a)
+                AnyExplorer::Learned(Box::new(a), bank)
             }
         })
     }
-    fn make(&self) -> Box<dyn Explorer + Send> {
+
+    fn player(&mut self) -> &mut dyn ExplorationPlayer {
         match self {
-            ExplorerMaker::Random => Box::new(RandomExplorer::default()),
-            ExplorerMaker::Frontier => Box::new(FrontierExplorer::default()),
-            ExplorerMaker::Learned(a) => Box::new(a.clone()),
+            AnyExplorer::Random(e) => e,
+            AnyExplorer::Frontier(e) => e,
+            AnyExplorer::Learned(e, _) => e.as_mut(),
+        }
+    }
+
+    /// What renders the explorer's views (the learned one's features; the others look
+    /// at nothing).
+    pub fn sensor(&self) -> Box<dyn Sensor> {
+        match self {
+            AnyExplorer::Learned(_, bank) => Box::new(bank.clone()),
+            _ => Box::new(Blind),
         }
     }
 }
 
-struct Boxed(Box<dyn Explorer + Send>);
-impl Explorer for Boxed {
+/// A dispatcher over explorers of both kinds.
+impl ExplorationPlayer for AnyExplorer {
     fn name(&self) -> &str {
-        self.0.name()
+        match self {
+            AnyExplorer::Random(e) => Explorer::name(e),
+            AnyExplorer::Frontier(e) => ExplorationPlayer::name(e),
+            AnyExplorer::Learned(e, _) => Explorer::name(e.as_ref()),
+        }
     }
-    fn begin(&mut self, s: &navmem_sim::NavScene, st: navmem_sim::StateId, seed: u64) {
-        self.0.begin(s, st, seed)
+    fn begin(&mut self, seed: u64, t: &GroundTruth) -> Result<(), AgentError> {
+        self.player().begin(seed, t)
     }
-    fn act(
-        &mut self,
-        s: &navmem_sim::NavScene,
-        st: navmem_sim::StateId,
-        step: usize,
-        ok: bool,
-    ) -> navmem_sim::Action {
-        self.0.act(s, st, step, ok)
+    fn act(&mut self, obs: &Observation, t: &GroundTruth) -> Action {
+        self.player().act(obs, t)
     }
 }
 
@@ -107,8 +120,10 @@ pub fn explore(
             .with_context(|| format!("start {k} is not a state of {scene}"))?,
         None => navmem_eval::exploration_starts(&nav, 1, seed)[0],
     };
-    let maker = ExplorerMaker::new(agent, checkpoint, &[scene], false, false)?;
-    let rec = run_exploration(&mut Boxed(maker.make()), &nav, start_id, steps, seed);
+    let mut explorer = AnyExplorer::new(agent, checkpoint, &[scene], false, false)?;
+    let sensor = explorer.sensor();
+    let (rec, _) = run_exploration(&mut explorer, &nav, sensor.as_ref(), start_id, steps, seed)
+        .map_err(anyhow::Error::msg)?;
     let keys: Vec<StateKey> = rec.states.iter().map(|&s| nav.graph.key(s)).collect();
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     let seq = out.join("states.json");
@@ -185,10 +200,11 @@ pub fn eval_explore(
     let mut reports = serde_json::Map::new();
     let mut table = String::from("| explorer | room type | runs | objects found % (std) | positions |\n|---|---|---|---|---|\n");
     for &a in agents {
-        let maker =
-            std::sync::Mutex::new(ExplorerMaker::new(a, checkpoint, &ids, false, !json_out)?);
-        let make = || Boxed(maker.lock().expect("explorer maker").make());
-        let recs = evaluate_exploration(&scenes, runs_per_scene, steps, make, seed);
+        let explorer = AnyExplorer::new(a, checkpoint, &ids, false, !json_out)?;
+        let sensor = explorer.sensor();
+        let recs =
+            evaluate_exploration(&scenes, runs_per_scene, steps, &explorer, sensor.as_ref(), seed)
+                .map_err(anyhow::Error::msg)?;
         let r = ExploreReport::new(&recs);
         for (k, m) in r
             .by_room_type

@@ -27,6 +27,10 @@ use navmem_viz::{birdview, BirdviewOverlay};
 
 use world::World;
 
+/// The help heading of the flags that only the map-memory pipeline reads.
+const MEMORY_FLAGS: &str =
+    "Map-memory pipeline (eval/demo/report of the memory agents, eval-memory, train memory)";
+
 #[derive(Parser)]
 #[command(
     name = "navmem",
@@ -41,29 +45,29 @@ struct Cli {
     /// `oracle` (the truly nearest explored states: a diagnostic upper bound, privileged)
     /// or `random` (k random nodes, seeded per state: a control for what the hints give
     /// without relocalisation).
-    #[arg(long, global = true, value_enum, default_value_t = Relocalize::Sf)]
+    #[arg(long, global = true, help_heading = MEMORY_FLAGS, value_enum, default_value_t = Relocalize::Sf)]
     relocalize: Relocalize,
     /// How the memory agents choose the target node: `so` (the paper's S_o) or `oracle`
     /// (the explored node truly nearest to a view of the target: a diagnostic, privileged).
-    #[arg(long, global = true, value_enum, default_value_t = TargetNode::So)]
+    #[arg(long, global = true, help_heading = MEMORY_FLAGS, value_enum, default_value_t = TargetNode::So)]
     target_node: TargetNode,
     /// Where the memory agents' exploration starts (eval, demo, eval-memory): `random` (a
     /// seeded random state, the protocol) or `start` (the episode's start: a variant that
     /// puts the start on the graph; `train memory` then starts each training episode where
     /// its pooled graph's exploration began, and the memory agents default to
     /// weights/memory_start.safetensors, the policy trained so).
-    #[arg(long, global = true, value_enum, default_value_t = ExploreFrom::Random)]
+    #[arg(long, global = true, help_heading = MEMORY_FLAGS, value_enum, default_value_t = ExploreFrom::Random)]
     explore_from: ExploreFrom,
     /// Who explores for the memory agents (eval, demo, eval-memory, `train memory`'s graph
     /// pool): `learned` (the trained explorer, the paper's) or `frontier` (a planner with the
     /// true map that covers ~3x more positions: a diagnostic upper bound, privileged).
-    #[arg(long, global = true, value_enum, default_value_t = Exploration::Learned)]
+    #[arg(long, global = true, help_heading = MEMORY_FLAGS, value_enum, default_value_t = Exploration::Learned)]
     exploration: Exploration,
     /// Weights of a compact encoder (`navmem train encoder --out F`, e.g. one trained with
     /// --place-weight) whose features S_f and the map memory graph see, while the policies
     /// and S_o keep the default encoder's. S_f (--weights-dir's sf.safetensors) must have
     /// been trained on them: `navmem --place-encoder F train similarity`.
-    #[arg(long, global = true)]
+    #[arg(long, global = true, help_heading = MEMORY_FLAGS)]
     place_encoder: Option<PathBuf>,
     #[command(subcommand)]
     command: Command,
@@ -796,10 +800,40 @@ fn cmd_render(
 }
 
 pub(crate) fn load_episodes(split: Split, file: Option<&Path>) -> Result<EpisodeSet> {
-    let path = file
-        .map(Path::to_path_buf)
-        .unwrap_or_else(|| world::shipped_episodes(split));
-    EpisodeSet::load(&path).map_err(anyhow::Error::new)
+    let path = episodes_path(split, file);
+    let set = EpisodeSet::load(&path).map_err(anyhow::Error::new)?;
+    if set.episodes.is_empty() {
+        bail!("episode file {} holds no episodes", path.display());
+    }
+    Ok(set)
+}
+
+/// The episode file of `split` (the shipped one unless `file` is given).
+pub(crate) fn episodes_path(split: Split, file: Option<&Path>) -> PathBuf {
+    file.map(Path::to_path_buf)
+        .unwrap_or_else(|| world::shipped_episodes(split))
+}
+
+/// Every episode of `episodes` (read from `path`) is playable in its scene as written
+/// (see [`navmem_sim::Episode::check`]); the error names the file, the episode and the value.
+pub(crate) fn check_episodes(
+    path: &Path,
+    episodes: &[navmem_sim::Episode],
+    scenes: &std::collections::BTreeMap<String, navmem_sim::NavScene>,
+) -> Result<()> {
+    for ep in episodes {
+        let scene = scenes.get(&ep.scene).with_context(|| {
+            format!(
+                "{}: episode {} names scene {}, which is not loaded",
+                path.display(),
+                ep.id,
+                ep.scene
+            )
+        })?;
+        ep.check(scene)
+            .map_err(|e| anyhow::anyhow!("{}: episode {}: {e}", path.display(), ep.id))?;
+    }
+    Ok(())
 }
 
 fn cmd_birdview(
@@ -922,13 +956,8 @@ pub(crate) fn play(
             ep.id, ep.start, ep.scene
         )
     })?;
-    let spec = EpisodeSpec {
-        scene: nav,
-        start,
-        target: &ep.target,
-        max_steps: ep.room_type.eval_step_limit(),
-        seed,
-    };
+    let mut spec = EpisodeSpec::new(nav, start, &ep.target, ep.room_type.eval_step_limit(), seed);
+    spec.explore_from = train::exploration_start();
     let bank = if agent.learned() {
         let id: SceneId = ep.scene.parse().map_err(anyhow::Error::msg)?;
         Some(agents::feature_bank(&[id], false)?)
@@ -936,7 +965,12 @@ pub(crate) fn play(
         None
     };
     let mut a = agents::make_agent(agent, bank.as_ref(), None, false)?;
-    let rec = run_episode(&mut a, &spec);
+    let sensor: &dyn navmem_agent::Sensor = match &bank {
+        Some(b) => b,
+        None => &navmem_agent::Blind,
+    };
+    let rec = run_episode(&mut a, &spec, sensor)
+        .with_context(|| format!("episode {} ({}, {})", ep.id, ep.scene, ep.target))?;
     Ok((rec, a))
 }
 
@@ -984,7 +1018,11 @@ pub(crate) fn evaluate_agents(
         } else {
             (None, false)
         };
-        let proto = std::sync::Mutex::new(agents::make_agent(kind, bank.as_ref(), ck, greedy)?);
+        let agent = agents::make_agent(kind, bank.as_ref(), ck, greedy)?;
+        let sensor: &dyn navmem_agent::Sensor = match &bank {
+            Some(b) => b,
+            None => &navmem_agent::Blind,
+        };
         let mut reports = Vec::new();
         for seed in seeds.clone() {
             let t0 = std::time::Instant::now();
@@ -993,11 +1031,16 @@ pub(crate) fn evaluate_agents(
                 &format!("{} seed {seed}", kind.name()),
                 progress,
             );
-            let outcomes: Vec<EpisodeOutcome> = navmem_eval::evaluate_with_progress(
+            let opts = navmem_eval::EvalOptions {
+                seed,
+                explore_from: train::exploration_start(),
+            };
+            let outcomes: Vec<EpisodeOutcome> = navmem_eval::evaluate(
                 scenes,
                 episodes,
-                || proto.lock().expect("agent").clone(),
-                seed,
+                &agent,
+                sensor,
+                &opts,
                 &|| bar.inc(),
             )
             .map_err(anyhow::Error::msg)?
@@ -1042,10 +1085,13 @@ fn cmd_eval(
         }
         set.episodes = train::sample_episodes(&set.episodes, n);
     }
+    let path = episodes_path(split, episodes);
     let scenes = match dataset {
-        Some(root) => world::dataset_scenes_for(root, &set.episodes, !json)?,
-        None => World::builtin().nav_scenes_for(&set.episodes, !json)?,
-    };
+        Some(root) => world::dataset_scenes_for(root, &set.episodes, !json),
+        None => World::builtin().nav_scenes_for(&set.episodes, !json),
+    }
+    .with_context(|| format!("episode file {}", path.display()))?;
+    check_episodes(&path, &set.episodes, &scenes)?;
     // The memory agents are judged against the baseline and random on the same episodes
     // and seeds (the paper's Table 1).
     let mut kinds = vec![agent];
@@ -1219,11 +1265,12 @@ pub(crate) fn cmd_demo(
         views_file.display().to_string(),
     ];
     let mut memory = serde_json::Value::Null;
-    if let agents::AnyAgent::Memory(m) = &played {
+    if let (Some(m), Some(explored)) = (played.memory_agent(), &rec.exploration) {
         let mp = demo_cmd::memory_pictures(
             &layout,
             &nav,
             m,
+            &explored.states,
             &route,
             &rec.actions,
             &ep.target,

@@ -36,7 +36,6 @@ pub fn diagnose(
     let proto = Mutex::new(navmem_train::PolicyAgent::new(
         "explorer",
         explorer,
-        bank.clone(),
         None,
         navmem_train::ActionChoice::Sample,
     ));

@@ -612,7 +612,8 @@ fn train_explorer(a: PolicyTrainArgs, val_runs: usize, position_bonus: Option<f3
             steps,
             ActionChoice::Sample,
             0,
-        );
+        )
+        .map_err(TrainError::Data)?;
         Ok(Validation {
             score: r.overall.objects_found,
             figures: serde_json::to_value(&r).expect("json"),
@@ -659,38 +660,24 @@ pub fn memory_policy_config() -> PolicyConfig {
     }
 }
 
-/// The navigation stage's memory over `bank`: the explorer, S_f, S_o, the target words.
+/// The navigation stage's memory: the explorer, S_f, S_o, the target words.
 pub fn memory_stage(
     explorer: navmem_train::Policy,
-    bank: &SceneBank,
     tools: Arc<navmem_train::MemoryTools>,
 ) -> navmem_train::MemoryStage {
-    let ex = navmem_train::PolicyAgent::new(
-        "explorer",
-        explorer,
-        bank.clone(),
-        None,
-        ActionChoice::Sample,
-    );
-    navmem_train::MemoryStage::new(ex, tools, bank.clone(), builtin_embeddings())
+    let ex = navmem_train::PolicyAgent::new("explorer", explorer, None, ActionChoice::Sample);
+    navmem_train::MemoryStage::new(ex, tools, builtin_embeddings())
 }
 
-/// The whole memory pipeline as an agent over `bank`: explorer, graph, memory policy.
+/// The whole memory pipeline as an agent: explorer, graph, memory policy.
 pub fn memory_agent(
     policy: navmem_train::Policy,
     explorer: navmem_train::Policy,
-    bank: &SceneBank,
     tools: Arc<navmem_train::MemoryTools>,
     choice: ActionChoice,
 ) -> navmem_train::MemoryAgent {
-    let nav = navmem_train::PolicyAgent::new(
-        "memory",
-        policy,
-        bank.clone(),
-        Some(builtin_embeddings()),
-        choice,
-    );
-    navmem_train::MemoryAgent::new(nav, memory_stage(explorer, bank, tools))
+    let nav = navmem_train::PolicyAgent::new("memory", policy, Some(builtin_embeddings()), choice);
+    navmem_train::MemoryAgent::new(nav, memory_stage(explorer, tools))
 }
 
 fn train_memory(
@@ -734,14 +721,8 @@ fn train_memory(
     } = nav_data(&a, val_episodes)?;
     let tools = Arc::new(memory_tools(&train)?);
     let explorer = load_policy("explorer", explorer_ck)?;
-    let train_bank = SceneBank::new(train.clone());
-    let ex_agent = navmem_train::PolicyAgent::new(
-        "explorer",
-        explorer.clone(),
-        train_bank,
-        None,
-        ActionChoice::Sample,
-    );
+    let ex_agent =
+        navmem_train::PolicyAgent::new("explorer", explorer.clone(), None, ActionChoice::Sample);
     let t0 = std::time::Instant::now();
     let bar =
         crate::world::Progress::new(train.len() as u64, "exploring the training rooms", !a.json);
@@ -794,18 +775,21 @@ fn train_memory(
         progress: !a.json,
     };
     let mut validate = |p: &navmem_train::Policy| -> Result<Validation, TrainError> {
-        let proto = std::sync::Mutex::new(memory_agent(
-            p.clone(),
-            explorer.clone(),
-            &val_bank,
-            tools.clone(),
-            ActionChoice::Sample,
-        ));
+        let agent = crate::agents::memory_player(
+            memory_agent(p.clone(), explorer.clone(), tools.clone(), ActionChoice::Sample),
+            &tools,
+        );
+        let opts = navmem_eval::EvalOptions {
+            seed: 0,
+            explore_from: tools.explore_from,
+        };
         let outs = navmem_eval::evaluate(
             &val_bank.nav_scenes(),
             &val_eps,
-            || proto.lock().expect("agent").clone(),
-            0,
+            &agent,
+            &val_bank,
+            &opts,
+            &|| {},
         )
         .map_err(TrainError::Data)?;
         let outs: Vec<_> = outs.into_iter().map(|(o, _)| o).collect();
@@ -940,7 +924,10 @@ pub fn policy_agent(
 ) -> Result<(navmem_train::PolicyAgent, SceneBank)> {
     let policy = load_policy(name, checkpoint)?;
     let bank = SceneBank::new(Arc::new(env_scenes(ids, None, progress)?));
-    let shape = bank.scenes[0].features.header.shape.clone();
+    let Some(first) = bank.scenes.first() else {
+        bail!("the {name} policy has no scenes to play");
+    };
+    let shape = first.features.header.shape.clone();
     if shape[..] != policy.config.feature_shape[..] {
         bail!(
             "the {name} policy wants {:?} features, the cache has {shape:?}",
@@ -954,7 +941,7 @@ pub fn policy_agent(
         ActionChoice::Sample
     };
     Ok((
-        navmem_train::PolicyAgent::new(name, policy, bank.clone(), emb, choice),
+        navmem_train::PolicyAgent::new(name, policy, emb, choice),
         bank,
     ))
 }

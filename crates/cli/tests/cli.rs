@@ -642,3 +642,70 @@ fn report_writes_table1_with_every_agent() {
     assert!(dir.join("r/img/demo/memory_graph.png").exists());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Malformed episode files are refused by every agent with one line naming the file and
+/// the bad value, exit code 1, never a panic.
+#[test]
+fn malformed_episode_files_are_named_errors_for_every_agent() {
+    let dir = std::env::temp_dir().join(format!("navmem-bad-episodes-{}", std::process::id()));
+    let good = few_test_episodes(&dir, 2);
+    let set: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&good).unwrap()).unwrap();
+    let with_first = |key: &str, value: serde_json::Value| {
+        let mut v = set.clone();
+        v["episodes"][0][key] = value;
+        v.to_string()
+    };
+    let mut no_episodes = set.clone();
+    no_episodes["episodes"] = serde_json::json!([]);
+    // (file contents, what the error must name)
+    let cases: Vec<(&str, String, &str)> = vec![
+        ("empty", no_episodes.to_string(), "holds no episodes"),
+        ("blank", String::new(), "not a valid episode set"),
+        (
+            "scene",
+            with_first("scene", "FloorPlan999".into()),
+            "FloorPlan999",
+        ),
+        (
+            "target",
+            with_first("target", "Spaceship".into()),
+            "Spaceship",
+        ),
+        (
+            "start",
+            with_first("start", "9.75|9.75|0|0".into()),
+            "9.75|9.75|0|0",
+        ),
+        (
+            "length",
+            with_first("optimal_length", 99.into()),
+            "optimal_length 99",
+        ),
+        (
+            "types",
+            with_first("optimal_length", "six".into()),
+            "not a valid episode set",
+        ),
+    ];
+    for (name, text, what) in &cases {
+        let file = dir.join(format!("{name}.json"));
+        std::fs::write(&file, text).unwrap();
+        for agent in ["random", "oracle", "baseline", "memory", "planner"] {
+            let out = navmem_in(dir.join("cache"))
+                .args(["eval", "--agent", agent, "--alone", "--episodes"])
+                .arg(&file)
+                .output()
+                .expect("navmem runs");
+            let err = String::from_utf8_lossy(&out.stderr);
+            assert_eq!(out.status.code(), Some(1), "{agent} on {name}: {err}");
+            assert!(!err.contains("panicked"), "{agent} on {name}: {err}");
+            assert_eq!(err.trim().lines().count(), 1, "{agent} on {name}: {err}");
+            assert!(
+                err.contains(&format!("{name}.json")) && err.contains(what),
+                "{agent} on {name}: want the file and {what:?} in {err}"
+            );
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -10,7 +10,11 @@ use std::collections::BTreeMap;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use navmem_agent::{run_episode, Agent, EpisodeRecord, EpisodeSpec};
+use std::sync::Mutex;
+
+use navmem_agent::{
+    run_episode, EpisodeRecord, EpisodeSpec, ExplorationPlayer, ExplorationStart, Player, Sensor,
+};
 use navmem_sim::{Episode, NavScene, RoomType};
 
 /// The result of one episode that the metrics need.
@@ -227,36 +231,36 @@ pub fn table1(summaries: &[SeedSummary]) -> String {
     s
 }
 
-/// Play every episode with a fresh agent from `make_agent`, in parallel. The agent's
-/// randomness in episode i is seeded by (seed, i), so results do not depend on threads.
-pub fn evaluate<A, F>(
-    scenes: &BTreeMap<String, NavScene>,
-    episodes: &[Episode],
-    make_agent: F,
-    seed: u64,
-) -> Result<Vec<(EpisodeOutcome, EpisodeRecord)>, String>
-where
-    A: Agent,
-    F: Fn() -> A + Sync,
-{
-    evaluate_with_progress(scenes, episodes, make_agent, seed, &|| {})
+/// How [`evaluate`] plays the episodes.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct EvalOptions {
+    /// The evaluation seed: the agent's randomness in episode i is seeded by (seed, i).
+    pub seed: u64,
+    /// Where agents with an exploration stage start exploring.
+    pub explore_from: ExplorationStart,
 }
 
-/// [`evaluate`], calling `done` after each episode (from the worker threads).
-pub fn evaluate_with_progress<A, F>(
+/// Play every episode with a fresh copy of `agent`, in parallel, the views rendered by
+/// `sensor`; `done` is called after each episode (from the worker threads). The agent's
+/// randomness in episode i is seeded by (seed, i), so results do not depend on threads.
+/// A privileged agent is passed as [`navmem_agent::Privileged`].
+pub fn evaluate<A>(
     scenes: &BTreeMap<String, NavScene>,
     episodes: &[Episode],
-    make_agent: F,
-    seed: u64,
+    agent: &A,
+    sensor: &dyn Sensor,
+    opts: &EvalOptions,
     done: &(dyn Fn() + Sync),
 ) -> Result<Vec<(EpisodeOutcome, EpisodeRecord)>, String>
 where
-    A: Agent,
-    F: Fn() -> A + Sync,
+    A: Player + Clone + Send,
 {
+    // One copy per worker thread, cloned from the prototype (agents need not be Sync).
+    let proto = Mutex::new(agent.clone());
+    let fresh = || proto.lock().expect("agent prototype").clone();
     episodes
         .par_iter()
-        .map_init(&make_agent, |agent, ep| {
+        .map_init(fresh, |agent, ep| {
             let scene = scenes.get(&ep.scene).ok_or_else(|| {
                 format!(
                     "episode {} names scene {} which is not loaded",
@@ -269,14 +273,16 @@ where
                     ep.id, ep.start, ep.scene
                 )
             })?;
-            let spec = EpisodeSpec {
+            let mut spec = EpisodeSpec::new(
                 scene,
                 start,
-                target: &ep.target,
-                max_steps: ep.room_type.eval_step_limit(),
-                seed: seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ ep.id as u64,
-            };
-            let rec = run_episode(agent, &spec);
+                &ep.target,
+                ep.room_type.eval_step_limit(),
+                opts.seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ ep.id as u64,
+            );
+            spec.explore_from = opts.explore_from;
+            let rec = run_episode(agent, &spec, sensor)
+                .map_err(|e| format!("episode {} ({}, {}): {e}", ep.id, ep.scene, ep.target))?;
             done();
             Ok((
                 EpisodeOutcome {
@@ -405,33 +411,21 @@ impl ExploreReport {
     }
 }
 
-/// Seeded exploration starts: `per_scene` random states at horizon 0 in each scene.
-pub fn exploration_starts(
-    scene: &NavScene,
-    per_scene: usize,
-    seed: u64,
-) -> Vec<navmem_sim::StateId> {
-    use rand::{Rng, SeedableRng};
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ ((scene.id.number as u64) << 24));
-    let level: Vec<u32> = (0..scene.graph.len() as u32)
-        .filter(|&s| scene.graph.key(s).horizon == 0)
-        .collect();
-    (0..per_scene)
-        .map(|_| level[rng.random_range(0..level.len())])
-        .collect()
-}
+pub use navmem_agent::exploration_starts;
 
-/// Run an explorer from every start of every scene (in parallel; deterministic per run).
-pub fn evaluate_exploration<E, F>(
+/// Run a fresh copy of `explorer` from every start of every scene (in parallel;
+/// deterministic per run), the views rendered by `sensor`. A privileged explorer is passed
+/// as [`navmem_agent::Privileged`].
+pub fn evaluate_exploration<E>(
     scenes: &BTreeMap<String, NavScene>,
     per_scene: usize,
     steps: usize,
-    make_explorer: F,
+    explorer: &E,
+    sensor: &dyn Sensor,
     seed: u64,
-) -> Vec<(RoomType, navmem_agent::ExplorationRecord)>
+) -> Result<Vec<(RoomType, navmem_agent::ExplorationRecord)>, String>
 where
-    E: navmem_agent::Explorer,
-    F: Fn() -> E + Sync,
+    E: ExplorationPlayer + Clone + Send,
 {
     let runs: Vec<(&NavScene, navmem_sim::StateId, u64)> = scenes
         .values()
@@ -442,12 +436,13 @@ where
                 .map(move |(k, st)| (s, st, seed ^ (k as u64) << 8 ^ s.id.number as u64))
         })
         .collect();
+    let proto = Mutex::new(explorer.clone());
+    let fresh = || proto.lock().expect("explorer prototype").clone();
     runs.par_iter()
-        .map_init(&make_explorer, |e, &(s, st, run_seed)| {
-            (
-                s.room_type(),
-                navmem_agent::run_exploration(e, s, st, steps, run_seed),
-            )
+        .map_init(fresh, |e, &(s, st, run_seed)| {
+            let (rec, _) = navmem_agent::run_exploration(e, s, sensor, st, steps, run_seed)
+                .map_err(|err| format!("{}: {err}", s.name))?;
+            Ok((s.room_type(), rec))
         })
         .collect()
 }

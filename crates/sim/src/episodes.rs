@@ -31,6 +31,49 @@ pub struct Episode {
     pub optimal_length: u32,
 }
 
+impl Episode {
+    /// Whether this episode can be played in `scene` (the one it names) as written: the
+    /// room type is the scene's, the start is a state of it, the target is one of the room
+    /// type's target categories and visible from the start, and the optimal length is the
+    /// shortest path's (Done included). The error names the wrong value.
+    pub fn check(&self, scene: &NavScene) -> Result<(), String> {
+        let rt = scene.room_type();
+        if self.room_type != rt {
+            return Err(format!(
+                "says room type {:?} but {} is a {:?}",
+                self.room_type, self.scene, rt
+            ));
+        }
+        let Some(start) = scene.state_id(&self.start) else {
+            return Err(format!("start {} is not a state of {}", self.start, self.scene));
+        };
+        if !rt.targets().contains(&self.target.as_str()) {
+            return Err(format!(
+                "target {:?} is not a target of {:?} rooms (targets: {})",
+                self.target,
+                rt,
+                rt.targets().join(", ")
+            ));
+        }
+        let d = scene.distances_to_category(&self.target)[start as usize];
+        if d == u32::MAX {
+            return Err(format!(
+                "target {} cannot be seen from the start {} in {}",
+                self.target, self.start, self.scene
+            ));
+        }
+        if self.optimal_length != d + 1 {
+            return Err(format!(
+                "optimal_length {} but the shortest path to see the {} takes {} actions (Done included)",
+                self.optimal_length,
+                self.target,
+                d + 1
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// A whole episode set with the parameters that made it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EpisodeSet {

@@ -1,15 +1,19 @@
 //! Trained policies as agents: [`PolicyAgent`] plays navigation episodes (the baseline,
 //! a [`navmem_agent::Agent`]) or explorations (the explorer, a
-//! [`navmem_agent::Explorer`]) from cached features, one batch-1 forward per step with
-//! the LSTM state carried across steps. Actions are sampled from the policy's softmax as
-//! SAVN evaluates, or taken greedily (argmax) on request.
+//! [`navmem_agent::Explorer`]) from the views it observes, one batch-1 forward per step
+//! with the LSTM state carried across steps. Actions are sampled from the policy's
+//! softmax as SAVN evaluates, or taken greedily (argmax) on request. [`SceneBank`], the
+//! scenes' cached features, is the [`Sensor`] that renders those views.
 
 use std::collections::HashMap;
 use std::sync::Arc;
 
 use burn::tensor::activation::softmax;
 use burn::tensor::{Device, Tensor};
-use navmem_agent::{Agent, EpisodeContext, Explorer, Observation};
+use navmem_agent::{
+    Agent, AgentError, EpisodeContext, ExplorationPlayer, Explorer, Observation, Player, Sensor,
+    View,
+};
 use navmem_data::embeddings::TargetEmbeddings;
 use navmem_sim::{Action, NavScene, StateId};
 use rand::{Rng, SeedableRng};
@@ -40,6 +44,14 @@ impl SceneBank {
     pub fn get(&self, name: &str) -> Option<&EnvScene> {
         self.index.get(name).map(|&i| &self.scenes[i])
     }
+    /// The scene's features, or an error naming the scene.
+    pub fn scene(&self, name: &str) -> Result<&EnvScene, AgentError> {
+        self.get(name).ok_or_else(|| {
+            AgentError::new(format!(
+                "no cached features for scene {name} (load its features first)"
+            ))
+        })
+    }
     /// The scenes as the evaluators take them.
     pub fn nav_scenes(&self) -> std::collections::BTreeMap<String, NavScene> {
         self.scenes
@@ -62,17 +74,14 @@ pub enum ActionChoice {
 pub struct PolicyAgent {
     name: String,
     policy: Policy,
-    bank: SceneBank,
     embeddings: Option<TargetEmbeddings>,
     choice: ActionChoice,
     device: Device,
     rng: ChaCha8Rng,
-    scene: Option<usize>,
     target: Vec<f32>,
     prev: [f32; NUM_ACTIONS],
     h: Tensor<2>,
     c: Tensor<2>,
-    feats: Vec<f32>,
 }
 
 impl Clone for PolicyAgent {
@@ -80,7 +89,6 @@ impl Clone for PolicyAgent {
         PolicyAgent::new(
             &self.name,
             self.policy.clone(),
-            self.bank.clone(),
             self.embeddings.clone(),
             self.choice,
         )
@@ -95,7 +103,6 @@ impl PolicyAgent {
     pub fn new(
         name: &str,
         policy: Policy,
-        bank: SceneBank,
         embeddings: Option<TargetEmbeddings>,
         choice: ActionChoice,
     ) -> Self {
@@ -111,28 +118,20 @@ impl PolicyAgent {
         PolicyAgent {
             name: name.to_string(),
             policy,
-            bank,
             embeddings,
             choice,
             rng: ChaCha8Rng::seed_from_u64(0),
-            scene: None,
             target: Vec::new(),
             prev: [0.0; NUM_ACTIONS],
             h: Tensor::zeros([1, hd], &device),
             c: Tensor::zeros([1, hd], &device),
-            feats: Vec::new(),
             device,
         }
     }
 
-    pub(crate) fn reset(&mut self, scene: &NavScene, seed: u64) {
-        self.scene = self.bank.index.get(&scene.name).copied();
-        assert!(
-            self.scene.is_some(),
-            "{}: no cached features for scene {} (load its features first)",
-            self.name,
-            scene.name
-        );
+    /// Start an episode: the LSTM state and the previous action cleared, the action
+    /// sampling seeded.
+    pub(crate) fn reset(&mut self, seed: u64) {
         self.rng = ChaCha8Rng::seed_from_u64(seed);
         self.prev = [0.0; NUM_ACTIONS];
         let hd = self.policy.config.hidden;
@@ -140,19 +139,33 @@ impl PolicyAgent {
         self.c = Tensor::zeros([1, hd], &self.device);
     }
 
+    /// Start a navigation episode to `target`: an error names a target word the
+    /// embeddings do not have.
+    pub(crate) fn begin_navigation(&mut self, target: &str, seed: u64) -> Result<(), AgentError> {
+        self.reset(seed);
+        let emb = self.embeddings.as_ref().ok_or_else(|| {
+            AgentError::new(format!("{}: a navigation policy needs target embeddings", self.name))
+        })?;
+        self.target = emb
+            .get(target)
+            .map_err(|e| AgentError::new(format!("{}: {e}", self.name)))?
+            .to_vec();
+        Ok(())
+    }
+
     /// Hint maps the policy takes per step (0 for the baseline and the explorer).
     pub fn num_hints(&self) -> usize {
         self.policy.config.num_hints()
     }
 
-    /// One forward step from state `s`: the action probabilities.
-    pub fn probabilities(&mut self, s: StateId) -> Vec<f32> {
-        self.probabilities_with_hints(s, &[])
+    /// One forward step on the view `features` (channels-last): the action probabilities.
+    pub fn probabilities(&mut self, features: &[f32]) -> Vec<f32> {
+        self.probabilities_with_hints(features, &[])
     }
 
-    /// One forward step from state `s` with the features of the `hints` states as the
-    /// hint maps (the memory policy; as many as the policy has hint inputs).
-    pub fn probabilities_with_hints(&mut self, s: StateId, hints: &[StateId]) -> Vec<f32> {
+    /// One forward step on the view `features` with `hints` as the hint maps (the memory
+    /// policy; as many as the policy has hint inputs, each shaped like the view).
+    pub fn probabilities_with_hints(&mut self, features: &[f32], hints: &[&[f32]]) -> Vec<f32> {
         let cfg = &self.policy.config;
         assert_eq!(
             hints.len(),
@@ -161,21 +174,22 @@ impl PolicyAgent {
             self.name,
             cfg.num_hints()
         );
-        let es = &self.bank.scenes[self.scene.expect("begin() was called")];
-        self.feats.clear();
-        es.features_hwc(s, &mut self.feats);
         let dev = &self.device;
         let shape = [cfg.positions(), cfg.channels()];
+        assert_eq!(
+            features.len(),
+            shape[0] * shape[1],
+            "{}: the policy takes views of {} x {} values (the caller checks the feature shape)",
+            self.name,
+            shape[0],
+            shape[1]
+        );
         let hint_maps = hints
             .iter()
-            .map(|&h| {
-                let mut v = Vec::with_capacity(shape[0] * shape[1]);
-                es.features_hwc(h, &mut v);
-                tensor2(v, shape, dev)
-            })
+            .map(|h| tensor2(h.to_vec(), shape, dev))
             .collect();
         let input = PolicyInput {
-            features: tensor2(self.feats.clone(), shape, dev),
+            features: tensor2(features.to_vec(), shape, dev),
             hints: hint_maps,
             target: cfg
                 .has_target()
@@ -225,19 +239,11 @@ impl Agent for PolicyAgent {
     fn name(&self) -> &str {
         &self.name
     }
-    fn begin(&mut self, ctx: &EpisodeContext) {
-        self.reset(ctx.scene, ctx.seed);
-        let emb = self
-            .embeddings
-            .as_ref()
-            .expect("a navigation policy needs target embeddings");
-        self.target = emb
-            .get(ctx.target)
-            .unwrap_or_else(|e| panic!("{}: {e}", self.name))
-            .to_vec();
+    fn begin(&mut self, ctx: &EpisodeContext) -> Result<(), AgentError> {
+        self.begin_navigation(ctx.target, ctx.seed)
     }
     fn act(&mut self, obs: &Observation) -> Action {
-        let p = self.probabilities(obs.state);
+        let p = self.probabilities(&obs.view.features);
         self.choose(&p)
     }
 }
@@ -246,13 +252,47 @@ impl Explorer for PolicyAgent {
     fn name(&self) -> &str {
         &self.name
     }
-    fn begin(&mut self, scene: &NavScene, _start: StateId, seed: u64) {
-        self.reset(scene, seed);
+    fn begin(&mut self, seed: u64) -> Result<(), AgentError> {
+        self.reset(seed);
         self.target.clear();
+        Ok(())
     }
-    fn act(&mut self, _scene: &NavScene, state: StateId, _step: usize, _ok: bool) -> Action {
-        let p = self.probabilities(state);
+    fn act(&mut self, obs: &Observation) -> Action {
+        let p = self.probabilities(&obs.view.features);
         self.choose(&p)
+    }
+}
+
+/// The cached features as the agents' sensor: the view of a state is its feature map
+/// (channels-last), with the place features where the scene has them.
+impl Sensor for SceneBank {
+    fn check(&self, scene: &NavScene) -> Result<(), AgentError> {
+        self.scene(&scene.name).map(|_| ())
+    }
+    fn observe(&self, scene: &NavScene, state: StateId, view: &mut View) {
+        self.scenes[self.index[&scene.name]].observe(scene, state, view);
+    }
+}
+
+/// One scene's cached features as a sensor (of that scene only).
+impl Sensor for EnvScene {
+    fn check(&self, scene: &NavScene) -> Result<(), AgentError> {
+        if scene.name == self.scene.name {
+            Ok(())
+        } else {
+            Err(AgentError::new(format!(
+                "the features of {} cannot show {}",
+                self.scene.name, scene.name
+            )))
+        }
+    }
+    fn observe(&self, _scene: &NavScene, state: StateId, view: &mut View) {
+        view.features.clear();
+        self.features_hwc(state, &mut view.features);
+        view.place.clear();
+        if self.has_place_features() {
+            self.place_features_hwc(state, &mut view.place);
+        }
     }
 }
 
@@ -267,20 +307,28 @@ pub fn evaluate_policy(
     choice: ActionChoice,
     seed: u64,
 ) -> Result<Vec<navmem_eval::EpisodeOutcome>, String> {
+    let agent = PolicyAgent::new(name, policy.clone(), Some(embeddings.clone()), choice);
+    evaluate_outcomes(&agent, bank, episodes, seed)
+}
+
+/// The per-episode outcomes of `agent` on `episodes` over `bank`'s scenes.
+pub fn evaluate_outcomes<A: Player + Clone + Send>(
+    agent: &A,
+    bank: &SceneBank,
+    episodes: &[navmem_sim::Episode],
+    seed: u64,
+) -> Result<Vec<navmem_eval::EpisodeOutcome>, String> {
+    let opts = navmem_eval::EvalOptions {
+        seed,
+        ..Default::default()
+    };
     let scenes = bank.nav_scenes();
-    let proto = PolicyAgent::new(
-        name,
-        policy.clone(),
-        bank.clone(),
-        Some(embeddings.clone()),
-        choice,
-    );
-    let proto = std::sync::Mutex::new(proto);
-    let make = || proto.lock().expect("agent prototype").clone();
-    Ok(navmem_eval::evaluate(&scenes, episodes, make, seed)?
-        .into_iter()
-        .map(|(o, _)| o)
-        .collect())
+    Ok(
+        navmem_eval::evaluate(&scenes, episodes, agent, bank, &opts, &|| {})?
+            .into_iter()
+            .map(|(o, _)| o)
+            .collect(),
+    )
 }
 
 /// Exploration figures of an explorer policy: `per_scene` seeded runs of `steps` steps in
@@ -293,18 +341,23 @@ pub fn evaluate_explorer(
     steps: usize,
     choice: ActionChoice,
     seed: u64,
-) -> navmem_eval::ExploreReport {
+) -> Result<navmem_eval::ExploreReport, String> {
+    let explorer = PolicyAgent::new(name, policy.clone(), None, choice);
+    evaluate_exploration_of(&explorer, bank, per_scene, steps, seed)
+}
+
+/// Exploration figures of any explorer over `bank`'s scenes.
+pub fn evaluate_exploration_of<E: ExplorationPlayer + Clone + Send>(
+    explorer: &E,
+    bank: &SceneBank,
+    per_scene: usize,
+    steps: usize,
+    seed: u64,
+) -> Result<navmem_eval::ExploreReport, String> {
     let scenes = bank.nav_scenes();
-    let proto = std::sync::Mutex::new(PolicyAgent::new(
-        name,
-        policy.clone(),
-        bank.clone(),
-        None,
-        choice,
-    ));
-    let make = || proto.lock().expect("agent prototype").clone();
-    let recs = navmem_eval::evaluate_exploration(&scenes, per_scene, steps, make, seed);
-    navmem_eval::ExploreReport::new(&recs)
+    let recs =
+        navmem_eval::evaluate_exploration(&scenes, per_scene, steps, explorer, bank, seed)?;
+    Ok(navmem_eval::ExploreReport::new(&recs))
 }
 
 /// The bank as S_f / S_o training data: flattened channels-last feature maps.

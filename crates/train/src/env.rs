@@ -72,6 +72,11 @@ impl EnvScene {
         Ok(self)
     }
 
+    /// Whether S_f sees other features than the policies (see [`Self::with_place_features`]).
+    pub fn has_place_features(&self) -> bool {
+        self.place.is_some()
+    }
+
     /// [C, H, W] of the features S_f sees (the place features where given).
     pub fn place_shape(&self) -> &[usize] {
         match &self.place {

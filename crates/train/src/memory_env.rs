@@ -1,5 +1,6 @@
 //! `MemoryEnv`: the navigation episodes of [`FeatureEnv`] with the memory policy's hint
-//! maps (issue 7, item 4).
+//! maps. The environment holds the simulator's truth (the pooled explorations' states);
+//! the policy sees only the feature maps it hands out.
 //!
 //! Exploring a room and building its graph per training episode would cost more than the
 //! episode itself (200 explorer steps and ~20,000 S_f pairs for a 30-step episode), so the
@@ -68,14 +69,18 @@ impl MemoryPool {
                                 &tools.rule,
                                 tools.steps,
                                 seed ^ ((r as u64) << 32) ^ es.scene.id.number as u64,
-                            );
+                            )
+                            .map_err(|e| TrainError::Data(e.to_string()))?;
                             let mut target_nodes = Vec::new();
                             let mut routes = Vec::new();
                             for t in 0..es.num_targets() {
                                 let word = embeddings
                                     .get(es.target_name(t))
                                     .map_err(|e| TrainError::Data(e.to_string()))?;
-                                let tn = tools.target_node(es, &map, es.target_name(t), word);
+                                let scores = map.target_scores(es, &tools.so, word);
+                                let truth = map.truth(es, map.nodes[0]);
+                                let tn =
+                                    tools.target_node(&scores, es.target_name(t), Some(&truth));
                                 routes.push(map.graph.routes_to(tn));
                                 target_nodes.push(tn);
                             }
@@ -214,7 +219,9 @@ impl MemoryEnv {
                 .get_or_insert_with(|| view_embedding(es, &self.tools.sf, state).into())
                 .clone();
             let map = &self.pool.maps[scene][m].map;
-            let top = self.tools.relocalize(es, map, state, &e, k);
+            let top = self
+                .tools
+                .relocalize(&map.graph, &e, k, Some(&map.truth(es, state)));
             for j in 0..k {
                 // Fewer nodes than k: repeat the last candidate.
                 let c = top[j.min(top.len() - 1)].0;

@@ -1,20 +1,22 @@
 //! The map memory in the navigation stage, wired to the learned networks: S_f as the
-//! memory graph's [`Similarity`] and S_o as the target-node scorer, plus the diagnostics
-//! the paper names as its weak point (issue 7, item 6): how good the shortcuts, the target
-//! node, the relocalisation and the route hints are, measured against the simulator's
-//! ground truth.
+//! memory graph's [`Similarity`] and S_o as the target-node scorer; the memory agents
+//! ([`MemoryAgent`], [`PlannerAgent`]), which build their memory from their own
+//! observations; and the diagnostics the paper names as its weak point: how good the
+//! shortcuts, the target node, the relocalisation and the route hints are, measured
+//! against the simulator's ground truth.
 
 use std::sync::Arc;
 
 use burn::tensor::activation::sigmoid;
 use burn::tensor::{Device, Tensor, TensorData};
 use navmem_agent::{
-    run_exploration, Agent, EpisodeContext, Explorer, FrontierExplorer, Observation,
+    run_exploration, Agent, AgentError, EpisodeContext, Explorer, FrontierExplorer, GroundTruth,
+    Observation, Privileged, PrivilegedAgent, PrivilegedExplorer, View,
 };
 use navmem_data::embeddings::TargetEmbeddings;
 use navmem_memory::{hints, route_hints, Hint, MemoryGraph, Routes, ShortcutRule, Similarity};
 use navmem_nn::similarity::{true_distance, ObjectNet, PlaceNet, PLACE_EMBED};
-use navmem_sim::{Action, Episode, StateId};
+use navmem_sim::{Action, Episode, NavScene, StateId};
 use serde::{Deserialize, Serialize};
 
 use crate::agent::{PolicyAgent, SceneBank};
@@ -64,8 +66,10 @@ impl Similarity for PlaceSimilarity {
     }
 }
 
-/// One exploration of a room as a map memory: node i is the i-th visited state (the start
-/// first), `actions[i]` led from node i to node i + 1.
+/// The simulator's record of one exploration as a map memory, for the training
+/// environments and the diagnostics (which may read the truth): node i is the i-th
+/// visited state (the start first), `actions[i]` led from node i to node i + 1. Agents
+/// build their own memory from what they observed ([`EpisodeMemory`]).
 #[derive(Debug, Clone)]
 pub struct ExplorationMap {
     pub nodes: Vec<StateId>,
@@ -86,14 +90,17 @@ impl ExplorationMap {
         rule: &ShortcutRule,
         steps: usize,
         seed: u64,
-    ) -> Self {
-        let mut frontier = FrontierExplorer::default();
-        let explorer: &mut dyn Explorer = match who {
-            ExplorationPolicy::Learned => learned,
-            ExplorationPolicy::Frontier => &mut frontier,
+    ) -> Result<Self, AgentError> {
+        let (rec, _) = match who {
+            ExplorationPolicy::Learned => {
+                run_exploration(learned, &es.scene, es, start, steps, seed)?
+            }
+            ExplorationPolicy::Frontier => {
+                let mut frontier = Privileged(FrontierExplorer::default());
+                run_exploration(&mut frontier, &es.scene, es, start, steps, seed)?
+            }
         };
-        let rec = run_exploration(explorer, &es.scene, start, steps, seed);
-        Self::from_walk(es, rec.states, rec.actions, sf, rule)
+        Ok(Self::from_walk(es, rec.states, rec.actions, sf, rule))
     }
 
     /// The map of a given walk (`actions.len() + 1 == states.len()`).
@@ -112,6 +119,11 @@ impl ExplorationMap {
         }
     }
 
+    /// Whether each action of the walk moved the agent (node i and i + 1 differ).
+    pub fn moved(&self) -> Vec<bool> {
+        self.nodes.windows(2).map(|w| w[0] != w[1]).collect()
+    }
+
     /// The target node: the node S_o scores highest for the target word.
     pub fn target_node(&self, es: &EnvScene, so: &ObjectNet, word: &[f32]) -> usize {
         MemoryGraph::best_node(&self.target_scores(es, so, word))
@@ -121,8 +133,23 @@ impl ExplorationMap {
     /// S_o's visibility probability of the target word at every node.
     pub fn target_scores(&self, es: &EnvScene, so: &ObjectNet, word: &[f32]) -> Vec<f32> {
         let d = es.features.header.shape.iter().product();
-        so.score_states(&features_of(es, &self.nodes), d, word, &Device::flex())
+        target_scores(so, &features_of(es, &self.nodes), d, word)
     }
+
+    /// The truth about this map with the agent at `state` (for [`MemoryTools`]).
+    pub fn truth<'a>(&'a self, es: &'a EnvScene, state: StateId) -> MemoryTruth<'a> {
+        MemoryTruth {
+            scene: &es.scene,
+            nodes: &self.nodes,
+            state,
+        }
+    }
+}
+
+/// S_o's visibility probability of the target word for each of the feature rows
+/// `features` (`d` values each, channels-last).
+fn target_scores(so: &ObjectNet, features: &[f32], d: usize, word: &[f32]) -> Vec<f32> {
+    so.score_states(features, d, word, &Device::flex())
 }
 
 /// Flattened channels-last features of `states` (what the policies and S_o see).
@@ -148,13 +175,26 @@ pub fn view_embedding(es: &EnvScene, sf: &PlaceSimilarity, s: StateId) -> Vec<f3
         .expect("one embedding")
 }
 
-/// The states of the `k` hint nodes (next node on the route from each of the top-k
+/// The nodes of the `k` hints (the next node on the route from each of the top-k
 /// relocalisation candidates), padded with the last one when the graph is smaller.
-pub fn hint_states(map: &ExplorationMap, hs: &[Hint], k: usize) -> Vec<StateId> {
-    let mut out: Vec<StateId> = hs.iter().map(|h| map.nodes[h.next]).collect();
-    let last = *out.last().unwrap_or(&map.nodes[0]);
+pub fn hint_nodes(hs: &[Hint], k: usize) -> Vec<usize> {
+    let mut out: Vec<usize> = hs.iter().map(|h| h.next).collect();
+    let last = *out.last().unwrap_or(&0);
     out.resize(k, last);
     out
+}
+
+/// The states of the `k` hint nodes of `map` (see [`hint_nodes`]).
+pub fn hint_states(map: &ExplorationMap, hs: &[Hint], k: usize) -> Vec<StateId> {
+    hint_nodes(hs, k).into_iter().map(|n| map.nodes[n]).collect()
+}
+
+/// The simulator's truth about one map memory, for the privileged diagnostics: the
+/// scene, the true state of every node and the agent's state.
+pub struct MemoryTruth<'a> {
+    pub scene: &'a NavScene,
+    pub nodes: &'a [StateId],
+    pub state: StateId,
 }
 
 /// The networks and rules of the navigation stage, shared (read-only) by agents.
@@ -168,7 +208,8 @@ pub struct MemoryTools {
     pub reloc: Relocalization,
     /// How the target node is chosen (S_o, or the simulator's truth for diagnostics).
     pub target: TargetChoice,
-    /// Where the exploration of an evaluated episode starts.
+    /// Where the exploration of an episode starts (the training environment's episodes;
+    /// evaluation passes it to the runner).
     pub explore_from: ExplorationStart,
     /// Who explores an evaluated episode's room (the trained explorer, or a privileged
     /// planner for diagnostics).
@@ -197,36 +238,7 @@ impl ExplorationPolicy {
     }
 }
 
-/// Where the exploration stage of an evaluated episode starts.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub enum ExplorationStart {
-    /// A seeded random state of the room (issue 7's protocol): the navigation start is
-    /// usually off the explored route.
-    #[default]
-    Random,
-    /// The episode's own start (the agent explores from where it stands, then navigates
-    /// from there again): a protocol variant that puts the start on the graph. In
-    /// training (`MemoryEnv`) each episode starts where its pooled graph's exploration did.
-    EpisodeStart,
-}
-
-impl ExplorationStart {
-    /// The state the exploration of an episode starting at `start` begins at.
-    pub fn state(self, scene: &navmem_sim::NavScene, start: StateId, seed: u64) -> StateId {
-        match self {
-            ExplorationStart::Random => navmem_eval::exploration_starts(scene, 1, seed)[0],
-            ExplorationStart::EpisodeStart => start,
-        }
-    }
-
-    /// Where the exploration starts, in words (for messages).
-    pub fn describe(self) -> &'static str {
-        match self {
-            ExplorationStart::Random => "a seeded random state",
-            ExplorationStart::EpisodeStart => "the episode's start",
-        }
-    }
-}
+pub use navmem_agent::ExplorationStart;
 
 /// How the target node of an episode's graph is chosen.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -285,23 +297,43 @@ impl MemoryTools {
         Ok(())
     }
 
-    /// The top-k relocalisation candidates of state `state` (S_f embedding `query`) among
-    /// the nodes of `map`, best first, with their scores.
+    /// The diagnostics among these settings that read the simulator's truth (empty for
+    /// the paper's pipeline): an agent with any of them must be played as privileged.
+    pub fn privileged_settings(&self) -> Vec<&'static str> {
+        let mut out = Vec::new();
+        match self.reloc {
+            Relocalization::Sf => {}
+            Relocalization::Oracle => out.push("--relocalize oracle"),
+            Relocalization::Random => out.push("--relocalize random"),
+        }
+        if self.target == TargetChoice::Oracle {
+            out.push("--target-node oracle");
+        }
+        if self.exploration == ExplorationPolicy::Frontier {
+            out.push("--exploration frontier");
+        }
+        out
+    }
+
+    /// The top-k relocalisation candidates of the view with S_f embedding `query` among
+    /// the nodes of `graph`, best first, with their scores. The diagnostics read `truth`
+    /// (given wherever [`Self::privileged_settings`] is not empty).
     pub fn relocalize(
         &self,
-        es: &EnvScene,
-        map: &ExplorationMap,
-        state: StateId,
+        graph: &MemoryGraph,
         query: &[f32],
         k: usize,
+        truth: Option<&MemoryTruth>,
     ) -> Vec<(usize, f32)> {
+        let need = || truth.expect("a relocalisation diagnostic is played with the truth");
         match self.reloc {
-            Relocalization::Sf => map.graph.relocalize(&self.sf, query, k),
+            Relocalization::Sf => graph.relocalize(&self.sf, query, k),
             Relocalization::Oracle => {
-                let scores = self.sf.score_all(query, map.graph.embeddings());
-                let dist = es.scene.graph.distances_either_way(state);
-                let d = |n: usize| dist[map.nodes[n] as usize];
-                let mut idx: Vec<usize> = (0..map.nodes.len()).collect();
+                let t = need();
+                let scores = self.sf.score_all(query, graph.embeddings());
+                let dist = t.scene.graph.distances_either_way(t.state);
+                let d = |n: usize| dist[t.nodes[n] as usize];
+                let mut idx: Vec<usize> = (0..t.nodes.len()).collect();
                 idx.sort_by(|&a, &b| {
                     d(a).cmp(&d(b))
                         .then(scores[b].total_cmp(&scores[a]))
@@ -312,10 +344,11 @@ impl MemoryTools {
             }
             Relocalization::Random => {
                 use rand::SeedableRng;
-                let n = map.nodes.len();
-                let seed = ((state as u64) << 32) ^ ((map.nodes[0] as u64) << 12) ^ n as u64;
+                let t = need();
+                let n = t.nodes.len();
+                let seed = ((t.state as u64) << 32) ^ ((t.nodes[0] as u64) << 12) ^ n as u64;
                 let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-                let scores = self.sf.score_all(query, map.graph.embeddings());
+                let scores = self.sf.score_all(query, graph.embeddings());
                 rand::seq::index::sample(&mut rng, n, k.min(n))
                     .into_iter()
                     .map(|i| (i, scores[i]))
@@ -324,23 +357,25 @@ impl MemoryTools {
         }
     }
 
-    /// The target node of `map` for target category `category` (embedding `word`).
+    /// The target node for category `category` given S_o's `scores` of every node (the
+    /// oracle diagnostic reads `truth`).
     pub fn target_node(
         &self,
-        es: &EnvScene,
-        map: &ExplorationMap,
+        scores: &[f32],
         category: &str,
-        word: &[f32],
+        truth: Option<&MemoryTruth>,
     ) -> usize {
         match self.target {
-            TargetChoice::So => map.target_node(es, &self.so, word),
+            TargetChoice::So => {
+                MemoryGraph::best_node(scores).expect("an exploration has at least its start")
+            }
             TargetChoice::Oracle => {
-                let scores = map.target_scores(es, &self.so, word);
-                let dist = es.scene.distances_to_category(category);
-                (0..map.nodes.len())
+                let t = truth.expect("the target-node diagnostic is played with the truth");
+                let dist = t.scene.distances_to_category(category);
+                (0..t.nodes.len())
                     .min_by(|&a, &b| {
-                        dist[map.nodes[a] as usize]
-                            .cmp(&dist[map.nodes[b] as usize])
+                        dist[t.nodes[a] as usize]
+                            .cmp(&dist[t.nodes[b] as usize])
                             .then(scores[b].total_cmp(&scores[a]))
                             .then(a.cmp(&b))
                     })
@@ -349,44 +384,72 @@ impl MemoryTools {
         }
     }
 
-    /// Hints at `state`: for each relocalisation candidate, the next node of its route.
+    /// Hints for the view with S_f embedding `query`: for each relocalisation candidate,
+    /// the next node of its route.
     pub fn hints(
         &self,
-        es: &EnvScene,
-        map: &ExplorationMap,
+        graph: &MemoryGraph,
         routes: &Routes,
-        state: StateId,
         query: &[f32],
         k: usize,
+        truth: Option<&MemoryTruth>,
     ) -> Vec<Hint> {
-        route_hints(routes, self.relocalize(es, map, state, query, k))
+        route_hints(routes, self.relocalize(graph, query, k, truth))
     }
 }
 
-/// What the memory did at one navigation step (for pictures and diagnostics).
+/// What the memory did at one navigation step (for pictures).
 #[derive(Debug, Clone)]
 pub struct MemoryStep {
-    pub state: StateId,
     pub hints: Vec<Hint>,
 }
 
-/// The navigation stage's memory, shared by the memory agents: at `begin` the explorer
-/// explores the episode's room for `steps` steps, the graph is built with S_f and the
-/// target node chosen by S_o; afterwards views are relocalised against the graph.
-pub struct MemoryStage {
-    explorer: PolicyAgent,
-    tools: Arc<MemoryTools>,
-    bank: SceneBank,
-    embeddings: TargetEmbeddings,
-    episode: Option<EpisodeMemory>,
+/// One episode's map memory as the agent built it from its own exploration: the graph
+/// over the views it saw (node i = step i of its exploration), the actions it took and
+/// whether each succeeded, each node's view, S_o's target node and the routes to it.
+#[derive(Debug, Clone)]
+pub struct EpisodeMemory {
+    pub graph: MemoryGraph,
+    pub actions: Vec<Action>,
+    /// Whether each exploration action succeeded (the agent moved or turned).
+    pub moved: Vec<bool>,
+    /// Each node's view, channels-last, `dim` values each (the hint maps).
+    features: Vec<f32>,
+    dim: usize,
+    pub target: usize,
+    pub routes: Routes,
 }
 
-/// One episode's memory: the scene (bank index), its map, target node and routes.
-struct EpisodeMemory {
-    scene: usize,
-    map: ExplorationMap,
-    target: usize,
-    routes: Routes,
+impl EpisodeMemory {
+    /// The number of nodes.
+    pub fn len(&self) -> usize {
+        self.actions.len() + 1
+    }
+    /// Whether the memory is empty (never: an exploration has at least its start).
+    pub fn is_empty(&self) -> bool {
+        false
+    }
+    /// The view seen at node `i`.
+    pub fn node_features(&self, i: usize) -> &[f32] {
+        &self.features[i * self.dim..(i + 1) * self.dim]
+    }
+}
+
+/// The navigation stage's memory, shared by the memory agents: the explorer explores the
+/// episode's room for `steps` steps (the runner drives it through the agent), the graph is
+/// built with S_f over the views it saw and the target node chosen by S_o; afterwards
+/// views are relocalised against the graph. Played as privileged, it also records the
+/// true states of the nodes for the diagnostics of [`MemoryTools`].
+pub struct MemoryStage {
+    explorer: PolicyAgent,
+    frontier: FrontierExplorer,
+    tools: Arc<MemoryTools>,
+    embeddings: TargetEmbeddings,
+    /// True state of each node so far (privileged play only).
+    node_states: Vec<StateId>,
+    /// The last exploration action and the state it was taken in (privileged play only).
+    last: Option<(StateId, Action)>,
+    episode: Option<EpisodeMemory>,
 }
 
 impl Clone for MemoryStage {
@@ -395,85 +458,147 @@ impl Clone for MemoryStage {
         MemoryStage::new(
             self.explorer.clone(),
             self.tools.clone(),
-            self.bank.clone(),
             self.embeddings.clone(),
         )
     }
 }
 
 impl MemoryStage {
-    /// `explorer` is the exploration policy over `bank`'s scenes.
+    /// `explorer` is the exploration policy; `embeddings` give S_o the target words.
     pub fn new(
         explorer: PolicyAgent,
         tools: Arc<MemoryTools>,
-        bank: SceneBank,
         embeddings: TargetEmbeddings,
     ) -> Self {
         MemoryStage {
             explorer,
+            frontier: FrontierExplorer::default(),
             tools,
-            bank,
             embeddings,
+            node_states: Vec::new(),
+            last: None,
             episode: None,
         }
     }
 
-    /// Explore the episode's room and build its memory.
-    pub fn begin(&mut self, ctx: &EpisodeContext) {
-        let si = self
-            .bank
-            .index_of(&ctx.scene.name)
-            .unwrap_or_else(|| panic!("memory agent: no cached features for {}", ctx.scene.name));
-        let es = &self.bank.scenes[si];
+    /// The exploration budget.
+    pub fn steps(&self) -> usize {
+        self.tools.steps
+    }
+
+    /// The diagnostics need the truth: refuse to play them without it.
+    fn check_truth(&self, truth: Option<&GroundTruth>) -> Result<(), AgentError> {
+        let need = self.tools.privileged_settings();
+        if truth.is_none() && !need.is_empty() {
+            return Err(AgentError::new(format!(
+                "{} read the simulator's truth: the memory agent must be played as \
+                 privileged (navmem_agent::Privileged) for them",
+                need.join(", ")
+            )));
+        }
+        Ok(())
+    }
+
+    fn begin_exploration(&mut self, seed: u64, truth: Option<&GroundTruth>) -> Result<(), AgentError> {
+        self.check_truth(truth)?;
+        self.node_states.clear();
+        self.last = None;
+        self.episode = None;
+        match (self.tools.exploration, truth) {
+            (ExplorationPolicy::Frontier, Some(t)) => self.frontier.begin(seed, t),
+            _ => Explorer::begin(&mut self.explorer, seed),
+        }
+    }
+
+    fn explore(&mut self, obs: &Observation, truth: Option<&GroundTruth>) -> Action {
+        let a = match (self.tools.exploration, truth) {
+            (ExplorationPolicy::Frontier, Some(t)) => self.frontier.act(obs, t),
+            _ => Explorer::act(&mut self.explorer, obs),
+        };
+        if let Some(t) = truth {
+            self.node_states.push(t.state);
+            self.last = Some((t.state, a));
+        }
+        a
+    }
+
+    /// Build the episode's memory from what the exploration saw (`ctx.experience`).
+    fn begin(&mut self, ctx: &EpisodeContext, truth: Option<&GroundTruth>) -> Result<(), AgentError> {
+        self.check_truth(truth)?;
+        let exp = ctx.experience.ok_or_else(|| {
+            AgentError::new("the memory agent explores first: play it with navmem_agent::run_episode")
+        })?;
+        if let (Some(t), Some((s, a))) = (truth, self.last) {
+            // The state the last exploration action led to.
+            self.node_states.push(t.scene.graph.step(s, a).state);
+        }
+        let dim = exp.views[0].features.len();
+        let mut features = Vec::with_capacity(dim * exp.views.len());
+        let mut place = Vec::new();
+        for v in &exp.views {
+            features.extend_from_slice(&v.features);
+            place.extend_from_slice(v.place_features());
+        }
         let tools = &self.tools;
-        let xs = tools.explore_from.state(&es.scene, ctx.start, ctx.seed);
-        let map = ExplorationMap::explore(
-            es,
-            tools.exploration,
-            &mut self.explorer,
-            xs,
-            &tools.sf,
-            &tools.rule,
-            tools.steps,
-            ctx.seed,
-        );
+        let graph = MemoryGraph::build(tools.sf.embed(&place), &tools.sf, &tools.rule);
         let word = self
             .embeddings
             .get(ctx.target)
-            .unwrap_or_else(|e| panic!("memory agent: {e}"));
-        let target = tools.target_node(es, &map, ctx.target, word);
-        let routes = map.graph.routes_to(target);
+            .map_err(|e| AgentError::new(format!("memory agent: {e}")))?;
+        let scores = target_scores(&tools.so, &features, dim, word);
+        let mt = truth.map(|t| MemoryTruth {
+            scene: t.scene,
+            nodes: &self.node_states,
+            state: t.state,
+        });
+        let target = tools.target_node(&scores, ctx.target, mt.as_ref());
+        let routes = graph.routes_to(target);
         self.episode = Some(EpisodeMemory {
-            scene: si,
-            map,
+            graph,
+            actions: exp.actions.clone(),
+            moved: exp.success.clone(),
+            features,
+            dim,
             target,
             routes,
         });
+        Ok(())
     }
 
     fn current(&self) -> &EpisodeMemory {
         self.episode.as_ref().expect("begin() was called")
     }
 
-    /// The top-k relocalisation candidates of the view at `state`, each with the next
-    /// node of its route to the target.
-    pub fn hints(&self, state: StateId, k: usize) -> Vec<Hint> {
+    /// The top-k relocalisation candidates of `view`, each with the next node of its
+    /// route to the target.
+    fn hints(&self, view: &View, k: usize, truth: Option<&GroundTruth>) -> Vec<Hint> {
         let e = self.current();
-        let es = &self.bank.scenes[e.scene];
-        let q = view_embedding(es, &self.tools.sf, state);
-        self.tools.hints(es, &e.map, &e.routes, state, &q, k)
+        let q = self
+            .tools
+            .sf
+            .embed(view.place_features())
+            .pop()
+            .expect("one embedding");
+        let mt = truth.map(|t| MemoryTruth {
+            scene: t.scene,
+            nodes: &self.node_states,
+            state: t.state,
+        });
+        self.tools.hints(&e.graph, &e.routes, &q, k, mt.as_ref())
     }
 
-    /// This episode's map and target node (after `begin`).
-    pub fn map(&self) -> Option<(&ExplorationMap, usize)> {
-        self.episode.as_ref().map(|e| (&e.map, e.target))
+    /// This episode's memory (after `begin`).
+    pub fn memory(&self) -> Option<&EpisodeMemory> {
+        self.episode.as_ref()
     }
 }
 
-/// The memory-guided agent of the paper (Algorithm 0): the [`MemoryStage`] explores and
-/// builds the graph at the start of an episode; at each step the view is relocalised to
-/// the top-k nodes and the features of the next node on each route feed the memory
-/// policy's hint branch. Exploration steps do not count in the navigation path.
+/// The memory-guided agent of the paper (Algorithm 0): it explores a new room first
+/// ([`MemoryStage`]) and builds the graph from what it saw; at each step the view is
+/// relocalised to the top-k nodes and the views of the next node on each route feed the
+/// memory policy's hint branch. Exploration steps do not count in the navigation path.
+/// Played as an [`Agent`] it sees observations only; with the diagnostics of
+/// [`MemoryTools`] it is played as [`navmem_agent::Privileged`].
 #[derive(Clone)]
 pub struct MemoryAgent {
     nav: PolicyAgent,
@@ -484,7 +609,7 @@ pub struct MemoryAgent {
 }
 
 impl MemoryAgent {
-    /// `nav` is a policy with hint inputs over the stage's scenes.
+    /// `nav` is a policy with hint inputs.
     pub fn new(nav: PolicyAgent, stage: MemoryStage) -> Self {
         let k = nav.num_hints().max(1);
         MemoryAgent {
@@ -495,9 +620,27 @@ impl MemoryAgent {
         }
     }
 
-    /// This episode's map and target node (after `begin`).
-    pub fn map(&self) -> Option<(&ExplorationMap, usize)> {
-        self.stage.map()
+    /// This episode's memory (after `begin`).
+    pub fn memory(&self) -> Option<&EpisodeMemory> {
+        self.stage.memory()
+    }
+
+    fn start(&mut self, ctx: &EpisodeContext, truth: Option<&GroundTruth>) -> Result<(), AgentError> {
+        self.stage.begin(ctx, truth)?;
+        self.trace.clear();
+        self.nav.begin_navigation(ctx.target, ctx.seed)
+    }
+
+    fn step(&mut self, obs: &Observation, truth: Option<&GroundTruth>) -> Action {
+        let hs = self.stage.hints(obs.view, self.k, truth);
+        let mem = self.stage.current();
+        let maps: Vec<&[f32]> = hint_nodes(&hs, self.k)
+            .into_iter()
+            .map(|n| mem.node_features(n))
+            .collect();
+        let p = self.nav.probabilities_with_hints(&obs.view.features, &maps);
+        self.trace.push(MemoryStep { hints: hs });
+        self.nav.choose(&p)
     }
 }
 
@@ -505,28 +648,49 @@ impl Agent for MemoryAgent {
     fn name(&self) -> &str {
         "memory"
     }
-    fn begin(&mut self, ctx: &EpisodeContext) {
-        self.stage.begin(ctx);
-        self.trace.clear();
-        Agent::begin(&mut self.nav, ctx);
+    fn exploration_steps(&self) -> usize {
+        self.stage.steps()
+    }
+    fn begin_exploration(&mut self, seed: u64) -> Result<(), AgentError> {
+        self.stage.begin_exploration(seed, None)
+    }
+    fn explore(&mut self, obs: &Observation) -> Action {
+        self.stage.explore(obs, None)
+    }
+    fn begin(&mut self, ctx: &EpisodeContext) -> Result<(), AgentError> {
+        self.start(ctx, None)
     }
     fn act(&mut self, obs: &Observation) -> Action {
-        let hs = self.stage.hints(obs.state, self.k);
-        let states = hint_states(&self.stage.current().map, &hs, self.k);
-        self.trace.push(MemoryStep {
-            state: obs.state,
-            hints: hs,
-        });
-        let p = self.nav.probabilities_with_hints(obs.state, &states);
-        self.nav.choose(&p)
+        self.step(obs, None)
     }
 }
 
-/// The classical planner of SPTM, without a learned policy (issue 7, item 6): relocalise
-/// the view to the top-1 node, follow the graph's shortest route to the target node and
-/// replay the exploration's action along the first temporal edge of the route that moves
-/// (a temporal edge walked backwards takes the inverse action; a MoveAhead walked
-/// backwards starts turning round). Done when the top-1 node is the target node.
+impl PrivilegedAgent for MemoryAgent {
+    fn name(&self) -> &str {
+        "memory"
+    }
+    fn exploration_steps(&self) -> usize {
+        self.stage.steps()
+    }
+    fn begin_exploration(&mut self, seed: u64, t: &GroundTruth) -> Result<(), AgentError> {
+        self.stage.begin_exploration(seed, Some(t))
+    }
+    fn explore(&mut self, obs: &Observation, t: &GroundTruth) -> Action {
+        self.stage.explore(obs, Some(t))
+    }
+    fn begin(&mut self, ctx: &EpisodeContext, t: &GroundTruth) -> Result<(), AgentError> {
+        self.start(ctx, Some(t))
+    }
+    fn act(&mut self, obs: &Observation, t: &GroundTruth) -> Action {
+        self.step(obs, Some(t))
+    }
+}
+
+/// The classical planner of SPTM, without a learned policy: relocalise the view to the
+/// top-1 node, follow the graph's shortest route to the target node and replay the
+/// exploration's action along the first temporal edge of the route that moves (a temporal
+/// edge walked backwards takes the inverse action; a MoveAhead walked backwards starts
+/// turning round). Done when the top-1 node is the target node.
 #[derive(Clone)]
 pub struct PlannerAgent {
     stage: MemoryStage,
@@ -535,6 +699,17 @@ pub struct PlannerAgent {
 impl PlannerAgent {
     pub fn new(stage: MemoryStage) -> Self {
         PlannerAgent { stage }
+    }
+
+    /// This episode's memory (after `begin`).
+    pub fn memory(&self) -> Option<&EpisodeMemory> {
+        self.stage.memory()
+    }
+
+    fn step(&mut self, obs: &Observation, truth: Option<&GroundTruth>) -> Action {
+        let c = self.stage.hints(obs.view, 1, truth)[0].candidate;
+        let m = self.stage.current();
+        planner_action(&m.actions, &m.moved, &m.routes, c).unwrap_or(Action::Done)
     }
 }
 
@@ -550,11 +725,12 @@ fn inverse(a: Action) -> Action {
     }
 }
 
-/// The planner's action from node `c` along `routes` (None: at the target).
-pub fn planner_action(map: &ExplorationMap, routes: &Routes, c: usize) -> Option<Action> {
+/// The planner's action from node `c` along `routes` (None: at the target), given the
+/// exploration's `actions` and whether each `moved` the agent.
+pub fn planner_action(actions: &[Action], moved: &[bool], routes: &Routes, c: usize) -> Option<Action> {
     let mut u = c;
     // A route visits each node at most once.
-    for _ in 0..map.nodes.len() {
+    for _ in 0..=actions.len() {
         if u == routes.target {
             return None;
         }
@@ -563,13 +739,11 @@ pub fn planner_action(map: &ExplorationMap, routes: &Routes, c: usize) -> Option
             // Unreachable from here: keep exploring.
             return Some(Action::RotateRight);
         }
-        if map.nodes[u] != map.nodes[v] {
-            if v == u + 1 {
-                return Some(map.actions[u]);
-            }
-            if v + 1 == u {
-                return Some(inverse(map.actions[v]));
-            }
+        if v == u + 1 && moved[u] {
+            return Some(actions[u]);
+        }
+        if v + 1 == u && moved[v] {
+            return Some(inverse(actions[v]));
         }
         // A shortcut (same place) or a step that did not move: go on along the route.
         u = v;
@@ -581,13 +755,41 @@ impl Agent for PlannerAgent {
     fn name(&self) -> &str {
         "planner"
     }
-    fn begin(&mut self, ctx: &EpisodeContext) {
-        self.stage.begin(ctx);
+    fn exploration_steps(&self) -> usize {
+        self.stage.steps()
+    }
+    fn begin_exploration(&mut self, seed: u64) -> Result<(), AgentError> {
+        self.stage.begin_exploration(seed, None)
+    }
+    fn explore(&mut self, obs: &Observation) -> Action {
+        self.stage.explore(obs, None)
+    }
+    fn begin(&mut self, ctx: &EpisodeContext) -> Result<(), AgentError> {
+        self.stage.begin(ctx, None)
     }
     fn act(&mut self, obs: &Observation) -> Action {
-        let c = self.stage.hints(obs.state, 1)[0].candidate;
-        let e = self.stage.current();
-        planner_action(&e.map, &e.routes, c).unwrap_or(Action::Done)
+        self.step(obs, None)
+    }
+}
+
+impl PrivilegedAgent for PlannerAgent {
+    fn name(&self) -> &str {
+        "planner"
+    }
+    fn exploration_steps(&self) -> usize {
+        self.stage.steps()
+    }
+    fn begin_exploration(&mut self, seed: u64, t: &GroundTruth) -> Result<(), AgentError> {
+        self.stage.begin_exploration(seed, Some(t))
+    }
+    fn explore(&mut self, obs: &Observation, t: &GroundTruth) -> Action {
+        self.stage.explore(obs, Some(t))
+    }
+    fn begin(&mut self, ctx: &EpisodeContext, t: &GroundTruth) -> Result<(), AgentError> {
+        self.stage.begin(ctx, Some(t))
+    }
+    fn act(&mut self, obs: &Observation, t: &GroundTruth) -> Action {
+        self.step(obs, Some(t))
     }
 }
 
@@ -696,7 +898,8 @@ pub fn check_episode(
         rule,
         steps,
         seed ^ ep.id as u64,
-    );
+    )
+    .map_err(|e| format!("episode {}: {e}", ep.id))?;
     let (nodes, graph) = (&map.nodes, &map.graph);
     let shortcuts: Vec<(usize, usize)> = graph
         .edges()

@@ -120,7 +120,8 @@ fn tools(steps: usize) -> MemoryTools {
 
 fn explorer(bank: &SceneBank) -> PolicyAgent {
     let p = Policy::init(&policy(false, 0), 4, &Device::flex());
-    PolicyAgent::new("explorer", p, bank.clone(), None, ActionChoice::Sample)
+    let _ = bank;
+    PolicyAgent::new("explorer", p, None, ActionChoice::Sample)
 }
 
 fn setup(
@@ -215,33 +216,58 @@ fn a2c_trains_a_memory_policy_and_its_checkpoint_keeps_the_hint_branch() {
     let _ = std::fs::remove_dir_all(&dir);
 
     // The whole pipeline as an agent: explore, build, navigate; same seed, same episode.
-    let nav = PolicyAgent::new(
-        "memory",
-        p,
-        bank.clone(),
-        Some(embeddings()),
-        ActionChoice::Sample,
-    );
-    let stage = MemoryStage::new(explorer(&bank), tools.clone(), bank.clone(), embeddings());
+    let nav = PolicyAgent::new("memory", p, Some(embeddings()), ActionChoice::Sample);
+    let stage = MemoryStage::new(explorer(&bank), tools.clone(), embeddings());
     let mut agent = MemoryAgent::new(nav, stage);
     let scene = &scenes[0].scene;
-    let spec = EpisodeSpec {
-        scene,
-        start: 0,
-        target: "Fridge",
-        max_steps: 25,
-        seed: 5,
-    };
-    let a = run_episode(&mut agent, &spec);
-    let (map, _) = agent.map().expect("explored");
-    assert_eq!(map.nodes.len(), 13);
+    let spec = EpisodeSpec::new(scene, 0, "Fridge", 25, 5);
+    let a = run_episode(&mut agent, &spec, &bank).unwrap();
+    let memory = agent.memory().expect("explored");
+    assert_eq!(memory.len(), 13);
+    assert_eq!(a.exploration.as_ref().expect("explored").states.len(), 13);
     assert_eq!(
         agent.trace.len(),
         a.actions.len(),
         "one memory step per action"
     );
-    let b = run_episode(&mut agent.clone(), &spec);
+    let b = run_episode(&mut agent.clone(), &spec, &bank).unwrap();
     assert_eq!(a.actions, b.actions);
+
+    // The agent's own memory equals the simulator-side map of the same walk: the same
+    // graph over the views it saw, the same target node, each node's view its state's.
+    let walk = a.exploration.unwrap();
+    let map = ExplorationMap::from_walk(
+        &scenes[0],
+        walk.states.clone(),
+        walk.actions.clone(),
+        &tools.sf,
+        &tools.rule,
+    );
+    let memory = agent.memory().unwrap();
+    assert_eq!(memory.graph.edges(), map.graph.edges());
+    assert_eq!(memory.moved, map.moved());
+    let word = embeddings().get("Fridge").unwrap().to_vec();
+    assert_eq!(memory.target, map.target_node(&scenes[0], &tools.so, &word));
+    for (i, &s) in walk.states.iter().enumerate() {
+        let mut want = Vec::new();
+        scenes[0].features_hwc(s, &mut want);
+        assert_eq!(memory.node_features(i), &want[..]);
+    }
+
+    // Played plainly, a diagnostic that reads the truth is refused with a named error;
+    // played as privileged it runs.
+    let oracle = Arc::new(MemoryTools {
+        sf: PlaceSimilarity::new(tools.sf.net.clone()),
+        so: tools.so.clone(),
+        reloc: navmem_train::memory_nav::Relocalization::Oracle,
+        ..self::tools(12)
+    });
+    let nav = PolicyAgent::new("memory", tr.actor(), Some(embeddings()), ActionChoice::Sample);
+    let mut diag = MemoryAgent::new(nav, MemoryStage::new(explorer(&bank), oracle, embeddings()));
+    let err = run_episode(&mut diag, &spec, &bank).unwrap_err().to_string();
+    assert!(err.contains("--relocalize oracle") && err.contains("privileged"), "{err}");
+    let rec = run_episode(&mut navmem_agent::Privileged(diag), &spec, &bank).unwrap();
+    assert_eq!(rec.exploration.unwrap().states.len(), 13);
 }
 
 #[test]
@@ -268,20 +294,20 @@ fn planner_replays_the_walk_forwards_and_inverts_it_backwards() {
     );
     assert_eq!(map.graph.shortcut_count(), 0);
     let to_end = map.graph.routes_to(3);
-    assert_eq!(planner_action(&map, &to_end, 0), Some(Action::MoveAhead));
-    assert_eq!(planner_action(&map, &to_end, 1), Some(Action::RotateRight));
-    assert_eq!(planner_action(&map, &to_end, 2), Some(Action::LookDown));
+    assert_eq!(planner_action(&map.actions, &map.moved(), &to_end, 0), Some(Action::MoveAhead));
+    assert_eq!(planner_action(&map.actions, &map.moved(), &to_end, 1), Some(Action::RotateRight));
+    assert_eq!(planner_action(&map.actions, &map.moved(), &to_end, 2), Some(Action::LookDown));
     assert_eq!(
-        planner_action(&map, &to_end, 3),
+        planner_action(&map.actions, &map.moved(), &to_end, 3),
         None,
         "at the target: Done"
     );
     let to_start = map.graph.routes_to(0);
-    assert_eq!(planner_action(&map, &to_start, 3), Some(Action::LookUp));
-    assert_eq!(planner_action(&map, &to_start, 2), Some(Action::RotateLeft));
+    assert_eq!(planner_action(&map.actions, &map.moved(), &to_start, 3), Some(Action::LookUp));
+    assert_eq!(planner_action(&map.actions, &map.moved(), &to_start, 2), Some(Action::RotateLeft));
     // MoveAhead cannot be undone in one action: start turning round.
     assert_eq!(
-        planner_action(&map, &to_start, 1),
+        planner_action(&map.actions, &map.moved(), &to_start, 1),
         Some(Action::RotateRight)
     );
 }
@@ -395,7 +421,7 @@ fn oracle_relocalisation_returns_the_truly_nearest_nodes() {
     );
     // A visited state: itself first, then its neighbours along the walk.
     let q = view_embedding(&es, &tools.sf, s2);
-    let c = tools.relocalize(&es, &map, s2, &q, 3);
+    let c = tools.relocalize(&map.graph, &q, 3, Some(&map.truth(&es, s2)));
     assert_eq!(c[0].0, 2);
     let mut rest: Vec<usize> = c[1..].iter().map(|x| x.0).collect();
     rest.sort();
@@ -403,13 +429,16 @@ fn oracle_relocalisation_returns_the_truly_nearest_nodes() {
     // An unvisited state one RotateRight from s3: node 3 is the only one within 1 step.
     let off = g.step(s3, Action::RotateRight).state;
     let q = view_embedding(&es, &tools.sf, off);
-    assert_eq!(tools.relocalize(&es, &map, off, &q, 1)[0].0, 3);
+    assert_eq!(
+        tools.relocalize(&map.graph, &q, 1, Some(&map.truth(&es, off)))[0].0,
+        3
+    );
     // S_f mode ranks by score instead (the same scores the oracle breaks ties with).
     let sf = MemoryTools {
         reloc: Relocalization::Sf,
         ..tools
     };
-    let by_score = sf.relocalize(&es, &map, off, &q, 4);
+    let by_score = sf.relocalize(&map.graph, &q, 4, None);
     let scores = sf.sf.score_all(&q, map.graph.embeddings());
     assert!(by_score.windows(2).all(|w| w[0].1 >= w[1].1));
     assert_eq!(
@@ -441,19 +470,20 @@ fn oracle_target_node_is_the_explored_node_nearest_to_a_view_of_the_target() {
     };
     // s3 looks at the Fridge: node 3, whatever the (untrained) S_o says.
     let map = walk(vec![s0, s1, s2, s3]);
-    assert_eq!(tools.target_node(&es, &map, "Fridge", &word), 3);
+    let target = |tools: &MemoryTools, map: &ExplorationMap| {
+        let scores = map.target_scores(&es, &tools.so, &word);
+        tools.target_node(&scores, "Fridge", Some(&map.truth(&es, map.nodes[0])))
+    };
+    assert_eq!(target(&tools, &map), 3);
     // The Fridge never seen: the node one MoveAhead from seeing it.
     let map = walk(vec![s0, s1, s2]);
-    assert_eq!(tools.target_node(&es, &map, "Fridge", &word), 2);
+    assert_eq!(target(&tools, &map), 2);
     // S_o mode takes S_o's best node, here an untrained net's.
     let so = MemoryTools {
         target: TargetChoice::So,
         ..tools
     };
-    assert_eq!(
-        so.target_node(&es, &map, "Fridge", &word),
-        map.target_node(&es, &so.so, &word)
-    );
+    assert_eq!(target(&so, &map), map.target_node(&es, &so.so, &word));
 }
 
 #[test]
@@ -561,7 +591,7 @@ fn random_relocalisation_draws_distinct_nodes_fixed_per_state_and_blind_to_the_v
     let q3 = view_embedding(&es, &tools.sf, walk[3]);
     let pick = |s, q: &[f32]| -> Vec<usize> {
         tools
-            .relocalize(&es, &map, s, q, 3)
+            .relocalize(&map.graph, q, 3, Some(&map.truth(&es, s)))
             .iter()
             .map(|c| c.0)
             .collect()
@@ -574,7 +604,8 @@ fn random_relocalisation_draws_distinct_nodes_fixed_per_state_and_blind_to_the_v
     assert!(a.iter().all(|&n| n < 4));
     // The same state gets the same nodes whatever the view; k above the graph size gives all.
     assert_eq!(pick(walk[1], &q3), a);
-    assert_eq!(tools.relocalize(&es, &map, walk[1], &q0, 9).len(), 4);
+    let all = tools.relocalize(&map.graph, &q0, 9, Some(&map.truth(&es, walk[1])));
+    assert_eq!(all.len(), 4);
     // Other states draw independently: over all states not every draw is the same.
     let draws: std::collections::BTreeSet<Vec<usize>> =
         (0..g.len() as u32).map(|s| pick(s, &q0)).collect();

@@ -293,15 +293,9 @@ fn exploration_runs_last_exactly_the_budget_and_score_found_objects() {
     };
     let tr = A2cTrainer::new(cfg, ExploreEnv::new(scenes.clone(), 3, 1).unwrap()).unwrap();
     let bank = SceneBank::new(scenes);
-    let mut agent = PolicyAgent::new(
-        "explorer",
-        tr.actor(),
-        bank.clone(),
-        None,
-        ActionChoice::Sample,
-    );
+    let mut agent = PolicyAgent::new("explorer", tr.actor(), None, ActionChoice::Sample);
     let scene = &bank.scenes[0].scene;
-    let rec = run_exploration(&mut agent, scene, 0, 13, 1);
+    let (rec, _) = run_exploration(&mut agent, scene, &bank, 0, 13, 1).unwrap();
     assert_eq!(rec.actions.len(), 13);
     assert_eq!(rec.states.len(), 14);
 }
