@@ -7,8 +7,9 @@ use serde_json::json;
 
 use navmem_sim::{RoomType, SceneId, Split, SplitScheme, StateKey};
 
-use crate::world::SceneSummary;
-use crate::{route_overlay, AgentKind, RouteOverlay};
+use crate::{route_overlay, RouteOverlay};
+use navmem::world::SceneSummary;
+use navmem::{AgentKind, Settings};
 
 pub fn scenes(
     dir: &Path,
@@ -95,6 +96,7 @@ pub fn render(
 
 #[allow(clippy::too_many_arguments)]
 pub fn birdview(
+    settings: &Settings,
     dir: &Path,
     scene: SceneId,
     out: &Path,
@@ -110,7 +112,7 @@ pub fn birdview(
         route,
         highlight,
         title,
-    } = route_overlay(nav, scene, path, episode, agent, split)?;
+    } = route_overlay(settings, nav, scene, path, episode, agent, split)?;
     let title = title.unwrap_or_else(|| format!("{} ({}, dataset)", nav.name, scene.room_type()));
     // Object positions from their AI2-THOR objectIds (Type|x|y|z).
     let objects: Vec<(String, f32, f32)> = nav

@@ -15,7 +15,8 @@ use navmem_eval::{evaluate_exploration, ExploreReport};
 use navmem_sim::{SceneId, Split, SplitScheme, StateKey};
 use navmem_viz::{birdview, BirdviewOverlay};
 
-use crate::world::{self, World};
+use navmem::world::{self, World};
+use navmem::Settings;
 
 #[derive(Clone, Copy, ValueEnum, PartialEq, Debug)]
 pub enum ExplorerKind {
@@ -48,6 +49,7 @@ pub enum AnyExplorer {
 impl AnyExplorer {
     /// `ids`: the scenes the learned explorer will see (their features are loaded).
     pub fn new(
+        settings: &Settings,
         kind: ExplorerKind,
         checkpoint: Option<&Path>,
         ids: &[SceneId],
@@ -59,7 +61,7 @@ impl AnyExplorer {
             ExplorerKind::Frontier => AnyExplorer::Frontier(Privileged(FrontierExplorer::default())),
             ExplorerKind::Explorer => {
                 let (a, bank) =
-                    crate::train::policy_agent("explorer", checkpoint, ids, greedy, progress)?;
+                    navmem::agents::policy_agent(settings, "explorer", checkpoint, ids, greedy, progress)?;
                 AnyExplorer::Learned(Box::new(a), bank)
             }
         })
@@ -102,6 +104,7 @@ impl ExplorationPlayer for AnyExplorer {
 
 #[allow(clippy::too_many_arguments)]
 pub fn explore(
+    settings: &Settings,
     scene: SceneId,
     agent: ExplorerKind,
     checkpoint: Option<&Path>,
@@ -120,7 +123,7 @@ pub fn explore(
             .with_context(|| format!("start {k} is not a state of {scene}"))?,
         None => navmem_eval::exploration_starts(&nav, 1, seed)[0],
     };
-    let mut explorer = AnyExplorer::new(agent, checkpoint, &[scene], false, false)?;
+    let mut explorer = AnyExplorer::new(settings, agent, checkpoint, &[scene], false, false)?;
     let sensor = explorer.sensor();
     let (rec, _) = run_exploration(&mut explorer, &nav, sensor.as_ref(), start_id, steps, seed)
         .map_err(anyhow::Error::msg)?;
@@ -172,6 +175,7 @@ pub fn explore(
 }
 
 pub fn eval_explore(
+    settings: &Settings,
     split: Split,
     agents: &[ExplorerKind],
     checkpoint: Option<&Path>,
@@ -200,7 +204,7 @@ pub fn eval_explore(
     let mut reports = serde_json::Map::new();
     let mut table = String::from("| explorer | room type | runs | objects found % (std) | positions |\n|---|---|---|---|---|\n");
     for &a in agents {
-        let explorer = AnyExplorer::new(a, checkpoint, &ids, false, !json_out)?;
+        let explorer = AnyExplorer::new(settings, a, checkpoint, &ids, false, !json_out)?;
         let sensor = explorer.sensor();
         let recs =
             evaluate_exploration(&scenes, runs_per_scene, steps, &explorer, sensor.as_ref(), seed)

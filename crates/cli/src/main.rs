@@ -1,6 +1,5 @@
 //! The `navmem` command: flags and wiring only; the work lives in the library crates.
 
-mod agents;
 mod bench;
 mod dataset_cmd;
 mod demo_cmd;
@@ -9,7 +8,6 @@ mod features_cmd;
 mod memory_cmd;
 mod report_cmd;
 mod train;
-mod world;
 
 use std::path::{Path, PathBuf};
 
@@ -17,15 +15,15 @@ use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand, ValueEnum};
 use serde_json::json;
 
-use navmem_agent::{run_episode, EpisodeSpec};
-use navmem_eval::{EpisodeOutcome, Report};
 use navmem_sim::render::Outputs;
 use navmem_sim::{
-    Camera, EpisodeSet, RenderScene, Renderer, RoomType, SceneId, Split, SplitScheme, StateKey,
+    Camera, RenderScene, Renderer, RoomType, SceneId, Split, SplitScheme, StateKey,
 };
 use navmem_viz::{birdview, BirdviewOverlay};
 
-use world::World;
+use navmem::evaluate::{check_episodes, episodes_path, evaluate_agents, load_episodes, LearnedOpts};
+use navmem::world::{self, World};
+use navmem::{play, AgentKind, Settings};
 
 /// The help heading of the flags that only the map-memory pipeline reads.
 const MEMORY_FLAGS: &str =
@@ -96,30 +94,6 @@ pub(crate) enum Exploration {
 pub(crate) enum TargetNode {
     So,
     Oracle,
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-pub(crate) enum AgentKind {
-    Random,
-    Oracle,
-    /// The trained no-memory baseline (SAVN's A3C LSTM; --checkpoint, default the shipped weights/baseline.safetensors).
-    Baseline,
-    /// The paper's method: the explorer explores 200 steps, the map memory is built, the memory policy navigates with its hints (--checkpoint, default weights/memory.safetensors).
-    Memory,
-    /// The map memory with a classical SPTM-style planner instead of the policy: relocalise, follow the route, replay the exploration's actions.
-    Planner,
-}
-
-impl AgentKind {
-    pub(crate) fn name(self) -> &'static str {
-        match self {
-            AgentKind::Random => "random",
-            AgentKind::Oracle => "oracle",
-            AgentKind::Baseline => "baseline",
-            AgentKind::Memory => "memory",
-            AgentKind::Planner => "planner",
-        }
-    }
 }
 
 #[derive(Clone, Copy, ValueEnum, PartialEq)]
@@ -288,7 +262,7 @@ enum Command {
     /// Render and encode every state of the chosen scenes once into the feature cache (reused when current).
     Features {
         #[arg(long, value_enum, default_value = "default")]
-        encoder: features_cmd::EncoderKind,
+        encoder: navmem::features::EncoderKind,
         /// Weights file (default encoder: the shipped weights; resnet18: required).
         #[arg(long)]
         weights: Option<PathBuf>,
@@ -425,43 +399,8 @@ fn main() {
 }
 
 fn run(cli: Cli) -> Result<()> {
-    if let Some(w) = &cli.weights_dir {
-        if !w.is_dir() {
-            bail!("--weights-dir {}: not a folder", w.display());
-        }
-        train::set_weights_dir(w)?;
-    }
-    if let Some(p) = &cli.place_encoder {
-        if !p.is_file() {
-            bail!("--place-encoder {}: no such file", p.display());
-        }
-        features_cmd::set_place_encoder(p);
-    }
-    {
-        use navmem_train::memory_nav::Relocalization;
-        train::set_relocalization(match cli.relocalize {
-            Relocalize::Sf => Relocalization::Sf,
-            Relocalize::Oracle => Relocalization::Oracle,
-            Relocalize::Random => Relocalization::Random,
-        });
-    }
-    if cli.target_node == TargetNode::Oracle {
-        train::set_target_choice(navmem_train::memory_nav::TargetChoice::Oracle);
-    }
-    if cli.explore_from == ExploreFrom::Start {
-        train::set_exploration_start(navmem_train::memory_nav::ExplorationStart::EpisodeStart);
-    }
-    if cli.exploration == Exploration::Frontier {
-        let trains_something_else = match &cli.command {
-            Command::Train { what } => !matches!(what, train::TrainWhat::Memory { .. }),
-            Command::Reproduce { .. } => true,
-            _ => false,
-        };
-        if trains_something_else {
-            bail!("--exploration frontier is a diagnostic (privileged: it uses the true map) for evaluating the memory agents and for `train memory`'s graph pool only");
-        }
-        train::set_exploration_policy(navmem_train::memory_nav::ExplorationPolicy::Frontier);
-    }
+    let settings = settings_of(&cli)?;
+    let s = &settings;
     match cli.command {
         Command::Scenes {
             split,
@@ -506,6 +445,7 @@ fn run(cli: Cli) -> Result<()> {
             dataset: Some(dir),
             json,
         } => dataset_cmd::birdview(
+            s,
             &dir,
             scene,
             &out,
@@ -524,7 +464,7 @@ fn run(cli: Cli) -> Result<()> {
             split,
             dataset: None,
             json,
-        } => cmd_birdview(scene, &out, path.as_deref(), episode, agent, split, json),
+        } => cmd_birdview(s, scene, &out, path.as_deref(), episode, agent, split, json),
         Command::Eval {
             agent,
             split,
@@ -538,6 +478,7 @@ fn run(cli: Cli) -> Result<()> {
             alone,
             json,
         } => cmd_eval(
+            s,
             agent,
             split,
             episodes.as_deref(),
@@ -572,7 +513,7 @@ fn run(cli: Cli) -> Result<()> {
             demo_episode,
             json,
         } => {
-            let v = report_cmd::report(&report_cmd::ReportOptions {
+            let v = report_cmd::report(s, &report_cmd::ReportOptions {
                 out: out.clone(),
                 seeds: 0..seeds.max(1),
                 episodes,
@@ -587,13 +528,13 @@ fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
-        Command::Reproduce { preset, out, json } => report_cmd::reproduce(preset, &out, json),
+        Command::Reproduce { preset, out, json } => report_cmd::reproduce(s, preset, &out, json),
         Command::Demo {
             agent,
             episode,
             out,
             json,
-        } => cmd_demo(agent, episode, &out, json, false).map(|_| ()),
+        } => cmd_demo(s, agent, episode, &out, json, false).map(|_| ()),
         Command::Bench { what, json } => match what {
             BenchWhat::Sim => bench::sim(json),
             BenchWhat::Memory => bench::memory(json),
@@ -608,6 +549,7 @@ fn run(cli: Cli) -> Result<()> {
             out,
             json,
         } => explore_cmd::explore(
+            s,
             scene,
             agent,
             checkpoint.as_deref(),
@@ -633,6 +575,7 @@ fn run(cli: Cli) -> Result<()> {
             dataset: None,
             ..
         } => features_cmd::run(
+            s,
             encoder,
             weights.as_deref(),
             split,
@@ -649,6 +592,7 @@ fn run(cli: Cli) -> Result<()> {
             seed,
             json,
         } => explore_cmd::eval_explore(
+            s,
             split,
             &agents,
             checkpoint.as_deref(),
@@ -671,6 +615,7 @@ fn run(cli: Cli) -> Result<()> {
                 bail!("eval-memory measures S_f's relocalisation and S_o's target node against the simulator's truth; --relocalize oracle|random / --target-node oracle do not apply to it (they are for eval, demo and train memory)");
             }
             memory_cmd::run(
+                s,
                 split,
                 episodes,
                 navmem_memory::ShortcutRule {
@@ -685,8 +630,48 @@ fn run(cli: Cli) -> Result<()> {
             )
         }
         Command::GenEpisodes { split, out } => cmd_gen_episodes(split, &out),
-        Command::Train { what } => train::run(what),
+        Command::Train { what } => train::run(s, what),
     }
+}
+
+/// The library's settings from the global flags.
+fn settings_of(cli: &Cli) -> Result<Settings> {
+    use navmem::settings::{ExplorationPolicy, ExplorationStart, Relocalization, TargetChoice};
+    let mut s = Settings::new()?;
+    if let Some(w) = &cli.weights_dir {
+        s = s
+            .with_weights_dir(w)
+            .with_context(|| format!("--weights-dir {}", w.display()))?;
+    }
+    if let Some(p) = &cli.place_encoder {
+        if !p.is_file() {
+            bail!("--place-encoder {}: no such file", p.display());
+        }
+        s.place_encoder = Some(p.clone());
+    }
+    s.memory.relocalize = match cli.relocalize {
+        Relocalize::Sf => Relocalization::Sf,
+        Relocalize::Oracle => Relocalization::Oracle,
+        Relocalize::Random => Relocalization::Random,
+    };
+    if cli.target_node == TargetNode::Oracle {
+        s.memory.target_node = TargetChoice::Oracle;
+    }
+    if cli.explore_from == ExploreFrom::Start {
+        s.memory.explore_from = ExplorationStart::EpisodeStart;
+    }
+    if cli.exploration == Exploration::Frontier {
+        let trains_something_else = match &cli.command {
+            Command::Train { what } => !matches!(what, train::TrainWhat::Memory { .. }),
+            Command::Reproduce { .. } => true,
+            _ => false,
+        };
+        if trains_something_else {
+            bail!("--exploration frontier is a diagnostic (privileged: it uses the true map) for evaluating the memory agents and for `train memory`'s graph pool only");
+        }
+        s.memory.exploration = ExplorationPolicy::Frontier;
+    }
+    Ok(s)
 }
 
 fn print_json(v: &serde_json::Value) {
@@ -799,44 +784,8 @@ fn cmd_render(
     Ok(())
 }
 
-pub(crate) fn load_episodes(split: Split, file: Option<&Path>) -> Result<EpisodeSet> {
-    let path = episodes_path(split, file);
-    let set = EpisodeSet::load(&path).map_err(anyhow::Error::new)?;
-    if set.episodes.is_empty() {
-        bail!("episode file {} holds no episodes", path.display());
-    }
-    Ok(set)
-}
-
-/// The episode file of `split` (the shipped one unless `file` is given).
-pub(crate) fn episodes_path(split: Split, file: Option<&Path>) -> PathBuf {
-    file.map(Path::to_path_buf)
-        .unwrap_or_else(|| world::shipped_episodes(split))
-}
-
-/// Every episode of `episodes` (read from `path`) is playable in its scene as written
-/// (see [`navmem_sim::Episode::check`]); the error names the file, the episode and the value.
-pub(crate) fn check_episodes(
-    path: &Path,
-    episodes: &[navmem_sim::Episode],
-    scenes: &std::collections::BTreeMap<String, navmem_sim::NavScene>,
-) -> Result<()> {
-    for ep in episodes {
-        let scene = scenes.get(&ep.scene).with_context(|| {
-            format!(
-                "{}: episode {} names scene {}, which is not loaded",
-                path.display(),
-                ep.id,
-                ep.scene
-            )
-        })?;
-        ep.check(scene)
-            .map_err(|e| anyhow::anyhow!("{}: episode {}: {e}", path.display(), ep.id))?;
-    }
-    Ok(())
-}
-
 fn cmd_birdview(
+    settings: &Settings,
     scene: SceneId,
     out: &Path,
     path: Option<&Path>,
@@ -853,7 +802,7 @@ fn cmd_birdview(
         route,
         highlight,
         title,
-    } = route_overlay(&nav, scene, path, episode, agent, split)?;
+    } = route_overlay(settings, &nav, scene, path, episode, agent, split)?;
     let hl: Vec<&str> = highlight.iter().map(String::as_str).collect();
     let (img, _) = birdview(
         &layout,
@@ -887,6 +836,7 @@ pub(crate) struct RouteOverlay {
 }
 
 pub(crate) fn route_overlay(
+    settings: &Settings,
     nav: &navmem_sim::NavScene,
     scene: SceneId,
     path: Option<&Path>,
@@ -906,7 +856,7 @@ pub(crate) fn route_overlay(
             .with_context(|| format!("{}: expected a JSON list of state keys", p.display()))?;
     }
     if let Some(id) = episode {
-        let set = load_episodes(split, None)?;
+        let set = load_episodes(settings, split, None)?;
         let ep = set.episodes.get(id).with_context(|| {
             format!(
                 "no episode {id} in the {split} set ({} episodes)",
@@ -919,7 +869,7 @@ pub(crate) fn route_overlay(
                 ep.scene
             );
         }
-        let (rec, _) = play(nav, ep, agent, 0)?;
+        let (rec, _) = play(settings, nav, ep, agent, 0)?;
         out.route = rec.states.iter().map(|&s| nav.graph.key(s)).collect();
         out.highlight.push(ep.target.clone());
         out.title = Some(episode_title(&nav.name, agent, ep, &rec));
@@ -944,130 +894,9 @@ pub(crate) fn episode_title(
     )
 }
 
-pub(crate) fn play(
-    nav: &navmem_sim::NavScene,
-    ep: &navmem_sim::Episode,
-    agent: AgentKind,
-    seed: u64,
-) -> Result<(navmem_agent::EpisodeRecord, agents::AnyAgent)> {
-    let start = nav.state_id(&ep.start).with_context(|| {
-        format!(
-            "episode {}: start {} is not a state of {}",
-            ep.id, ep.start, ep.scene
-        )
-    })?;
-    let mut spec = EpisodeSpec::new(nav, start, &ep.target, ep.room_type.eval_step_limit(), seed);
-    spec.explore_from = train::exploration_start();
-    let bank = if agent.learned() {
-        let id: SceneId = ep.scene.parse().map_err(anyhow::Error::msg)?;
-        Some(agents::feature_bank(&[id], false)?)
-    } else {
-        None
-    };
-    let mut a = agents::make_agent(agent, bank.as_ref(), None, false)?;
-    let sensor: &dyn navmem_agent::Sensor = match &bank {
-        Some(b) => b,
-        None => &navmem_agent::Blind,
-    };
-    let rec = run_episode(&mut a, &spec, sensor)
-        .with_context(|| format!("episode {} ({}, {})", ep.id, ep.scene, ep.target))?;
-    Ok((rec, a))
-}
-
-/// Options of the learned agents.
-#[derive(Clone, Default)]
-pub(crate) struct LearnedOpts {
-    pub checkpoint: Option<PathBuf>,
-    pub greedy: bool,
-}
-
-/// The scene ids named by episodes.
-fn episode_scene_ids(eps: &[navmem_sim::Episode]) -> Result<Vec<SceneId>> {
-    let mut ids: Vec<SceneId> = eps
-        .iter()
-        .map(|e| e.scene.parse().map_err(anyhow::Error::msg))
-        .collect::<Result<_>>()?;
-    ids.sort();
-    ids.dedup();
-    Ok(ids)
-}
-
-/// Success / SPL of each agent on `episodes` over `seeds` (mean and std). `learned`
-/// (checkpoint, greedy) applies to the first agent only; learned agents read the built-in
-/// feature cache.
-pub(crate) fn evaluate_agents(
-    kinds: &[AgentKind],
-    scenes: &std::collections::BTreeMap<String, navmem_sim::NavScene>,
-    episodes: &[navmem_sim::Episode],
-    seeds: std::ops::Range<u64>,
-    learned: &LearnedOpts,
-    progress: bool,
-) -> Result<Vec<navmem_eval::SeedSummary>> {
-    let bank = if kinds.iter().any(|k| k.learned()) {
-        Some(agents::feature_bank(
-            &episode_scene_ids(episodes)?,
-            progress,
-        )?)
-    } else {
-        None
-    };
-    let mut summaries = Vec::new();
-    for (i, &kind) in kinds.iter().enumerate() {
-        let (ck, greedy) = if i == 0 {
-            (learned.checkpoint.as_deref(), learned.greedy)
-        } else {
-            (None, false)
-        };
-        let agent = agents::make_agent(kind, bank.as_ref(), ck, greedy)?;
-        let sensor: &dyn navmem_agent::Sensor = match &bank {
-            Some(b) => b,
-            None => &navmem_agent::Blind,
-        };
-        let mut reports = Vec::new();
-        for seed in seeds.clone() {
-            let t0 = std::time::Instant::now();
-            let bar = world::Progress::new(
-                episodes.len() as u64,
-                &format!("{} seed {seed}", kind.name()),
-                progress,
-            );
-            let opts = navmem_eval::EvalOptions {
-                seed,
-                explore_from: train::exploration_start(),
-            };
-            let outcomes: Vec<EpisodeOutcome> = navmem_eval::evaluate(
-                scenes,
-                episodes,
-                &agent,
-                sensor,
-                &opts,
-                &|| bar.inc(),
-            )
-            .map_err(anyhow::Error::msg)?
-            .into_iter()
-            .map(|(o, _)| o)
-            .collect();
-            bar.finish();
-            if progress {
-                eprintln!(
-                    "{} seed {seed}: {} episodes in {:.0} s",
-                    kind.name(),
-                    outcomes.len(),
-                    t0.elapsed().as_secs_f64()
-                );
-            }
-            reports.push(Report::new(kind.name(), &outcomes));
-        }
-        summaries.push(navmem_eval::SeedSummary::new(
-            seeds.clone().collect(),
-            reports,
-        ));
-    }
-    Ok(summaries)
-}
-
 #[allow(clippy::too_many_arguments)]
 fn cmd_eval(
+    settings: &Settings,
     agent: AgentKind,
     split: Split,
     episodes: Option<&Path>,
@@ -1078,14 +907,14 @@ fn cmd_eval(
     alone: bool,
     json: bool,
 ) -> Result<()> {
-    let mut set = load_episodes(split, episodes)?;
+    let mut set = load_episodes(settings, split, episodes)?;
     if let Some(n) = sample {
         if n == 0 {
             bail!("--sample 0: choose at least one episode");
         }
-        set.episodes = train::sample_episodes(&set.episodes, n);
+        set.episodes = navmem::evaluate::sample_episodes(&set.episodes, n);
     }
-    let path = episodes_path(split, episodes);
+    let path = episodes_path(settings, split, episodes);
     let scenes = match dataset {
         Some(root) => world::dataset_scenes_for(root, &set.episodes, !json),
         None => World::builtin().nav_scenes_for(&set.episodes, !json),
@@ -1102,6 +931,7 @@ fn cmd_eval(
         bail!("--agent {}: learned agents read the built-in feature cache; --dataset is not supported for them yet", agent.name());
     }
     let summaries = evaluate_agents(
+        settings,
         &kinds,
         &scenes,
         &set.episodes,
@@ -1203,13 +1033,14 @@ fn cmd_export(
 /// Play one test episode and write its pictures; prints unless `quiet`; returns the
 /// result as JSON.
 pub(crate) fn cmd_demo(
+    settings: &Settings,
     agent: AgentKind,
     episode: usize,
     out: &Path,
     json: bool,
     quiet: bool,
 ) -> Result<serde_json::Value> {
-    let set = load_episodes(Split::Test, None)?;
+    let set = load_episodes(settings, Split::Test, None)?;
     let ep = set.episodes.get(episode).with_context(|| {
         format!(
             "no test episode {episode} ({} episodes)",
@@ -1220,7 +1051,7 @@ pub(crate) fn cmd_demo(
     let world = World::builtin();
     let layout = world.layout(scene);
     let nav = world.nav_scene(scene);
-    let (rec, played) = play(&nav, ep, agent, 0)?;
+    let (rec, played) = play(settings, &nav, ep, agent, 0)?;
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     let route: Vec<StateKey> = rec.states.iter().map(|&s| nav.graph.key(s)).collect();
     let positions = nav.graph.positions().to_vec();
@@ -1318,9 +1149,9 @@ pub(crate) fn cmd_demo(
         if !memory.is_null() {
             println!(
                 "memory: {} explored {} steps first from {} (not counted in the path); graph of {} nodes, {} shortcuts; the S_o target node {} the {}",
-                train::exploration_policy().describe(),
+                settings.memory.exploration.describe(),
                 memory["exploration_steps"],
-                train::exploration_start().describe(),
+                settings.memory.explore_from.describe(),
                 memory["nodes"], memory["shortcuts"],
                 if memory["target_node_sees_target"] == true { "sees" } else { "does not see" },
                 ep.target

@@ -13,11 +13,13 @@ use navmem_memory::ShortcutRule;
 use navmem_sim::Split;
 use navmem_train::memory_nav::{check_episode, MemoryCheck, MemoryDiagnostics};
 
-use crate::features_cmd::env_scenes;
-use crate::train::{builtin_embeddings, memory_tools};
+use navmem::agents::{builtin_embeddings, load_policy, memory_tools};
+use navmem::features::env_scenes;
+use navmem::Settings;
 
 /// Ground-truth checks of the memory on `eps` (explore, build, check), in parallel.
 pub fn diagnose(
+    settings: &Settings,
     eps: &[navmem_sim::Episode],
     rule: &ShortcutRule,
     steps: usize,
@@ -31,15 +33,15 @@ pub fn diagnose(
         .collect::<Result<_>>()?;
     ids.sort();
     ids.dedup();
-    let bank = navmem_train::SceneBank::new(Arc::new(env_scenes(&ids, None, progress)?));
-    let explorer = crate::train::load_policy("explorer", explorer_ck)?;
+    let bank = navmem_train::SceneBank::new(Arc::new(env_scenes(settings, &ids, None, progress)?));
+    let explorer = load_policy(settings, "explorer", explorer_ck)?;
     let proto = Mutex::new(navmem_train::PolicyAgent::new(
         "explorer",
         explorer,
         None,
         navmem_train::ActionChoice::Sample,
     ));
-    let tools = memory_tools(&bank.scenes)?;
+    let tools = memory_tools(settings, &bank.scenes)?;
     let emb = builtin_embeddings();
     let bar = crate::world::progress_bar(eps.len() as u64, "explore + build + check", progress);
     let checks: Vec<MemoryCheck> = eps
@@ -82,6 +84,7 @@ pub fn table(d: &MemoryDiagnostics) -> String {
 
 #[allow(clippy::too_many_arguments)]
 pub fn run(
+    settings: &Settings,
     split: Split,
     episodes: usize,
     rule: ShortcutRule,
@@ -90,14 +93,14 @@ pub fn run(
     explorer_ck: Option<&Path>,
     json_out: bool,
 ) -> Result<()> {
-    let set = crate::load_episodes(split, None)?;
-    let eps = crate::train::sample_episodes(&set.episodes, episodes.max(1));
-    let d = diagnose(&eps, &rule, steps, seed, explorer_ck, !json_out)?;
+    let set = navmem::load_episodes(settings, split, None)?;
+    let eps = navmem::evaluate::sample_episodes(&set.episodes, episodes.max(1));
+    let d = diagnose(settings, &eps, &rule, steps, seed, explorer_ck, !json_out)?;
     if json_out {
         println!(
             "{}",
             serde_json::to_string_pretty(
-                &json!({"split": split.name(), "steps": steps, "seed": seed, "rule": rule, "exploration": crate::train::exploration_policy(), "diagnostics": d})
+                &json!({"split": split.name(), "steps": steps, "seed": seed, "rule": rule, "exploration": settings.memory.exploration, "diagnostics": d})
             )?
         );
         return Ok(());
@@ -105,7 +108,7 @@ pub fn run(
     println!(
         "memory diagnostics on {} {split} episodes: {} explores {steps} steps, S_f shortcuts (threshold {}, min gap {}, per node {:?}), S_o target node\n",
         d.episodes,
-        crate::train::exploration_policy().describe(),
+        settings.memory.exploration.describe(),
         rule.threshold,
         rule.min_gap,
         rule.per_node

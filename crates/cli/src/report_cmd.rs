@@ -8,8 +8,8 @@ use serde_json::json;
 
 use navmem_sim::Split;
 
-use crate::train::sample_episodes;
-use crate::{evaluate_agents, AgentKind, LearnedOpts};
+use navmem::evaluate::{evaluate_agents, sample_episodes, LearnedOpts};
+use navmem::{AgentKind, Settings};
 
 /// What `navmem report` evaluates and where it writes.
 pub struct ReportOptions {
@@ -33,12 +33,12 @@ fn best_val(run: &Path) -> Option<(u64, f64)> {
         .max_by(|a, b| a.1.total_cmp(&b.1))
 }
 
-pub fn report(o: &ReportOptions) -> Result<serde_json::Value> {
+pub fn report(settings: &Settings, o: &ReportOptions) -> Result<serde_json::Value> {
     let img = o.out.join("img");
     std::fs::create_dir_all(&img).with_context(|| format!("cannot create {}", img.display()))?;
-    let set = crate::load_episodes(Split::Test, None)?;
+    let set = navmem::load_episodes(settings, Split::Test, None)?;
     let eps = sample_episodes(&set.episodes, o.episodes.unwrap_or(usize::MAX));
-    let scenes = crate::world::World::builtin().nav_scenes_for(&eps, o.progress)?;
+    let scenes = navmem::World::builtin().nav_scenes_for(&eps, o.progress)?;
     let kinds = [
         AgentKind::Memory,
         AgentKind::Baseline,
@@ -46,6 +46,7 @@ pub fn report(o: &ReportOptions) -> Result<serde_json::Value> {
         AgentKind::Planner,
     ];
     let summaries = evaluate_agents(
+        settings,
         &kinds,
         &scenes,
         &eps,
@@ -55,6 +56,7 @@ pub fn report(o: &ReportOptions) -> Result<serde_json::Value> {
     )?;
     let diag_eps = sample_episodes(&eps, 200);
     let diag = crate::memory_cmd::diagnose(
+        settings,
         &diag_eps,
         &navmem_memory::ShortcutRule::default(),
         navmem_agent::EXPLORATION_STEPS,
@@ -64,7 +66,9 @@ pub fn report(o: &ReportOptions) -> Result<serde_json::Value> {
     )?;
 
     // Learning curves: from the given runs, else the shipped pictures.
-    let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/img");
+    let shipped = navmem::settings::home()
+        .map(|h| h.join("docs").join("img"))
+        .unwrap_or_default();
     let mut curves = Vec::new();
     for name in ["explorer", "baseline", "memory"] {
         let src = match &o.runs {
@@ -80,6 +84,7 @@ pub fn report(o: &ReportOptions) -> Result<serde_json::Value> {
         }
     }
     let demo = crate::cmd_demo(
+        settings,
         AgentKind::Memory,
         o.demo_episode,
         &img.join("demo"),
@@ -97,7 +102,7 @@ pub fn report(o: &ReportOptions) -> Result<serde_json::Value> {
         set.episodes.len(),
         summaries[0].seeds,
         navmem_agent::EXPLORATION_STEPS,
-        crate::train::weights_dir().display()
+        settings.weights_dir.display()
     ));
     md.push_str("## Table 1 (Success and SPL in %, mean ± std over seeds)\n\n");
     md.push_str(&navmem_eval::table1(&summaries));
@@ -228,14 +233,14 @@ impl Preset {
 /// Retrain explorer, S_f, S_o, baseline and memory policy into OUT/weights (each run in
 /// OUT/runs/<name>, resumable), then write the report to OUT. Stages whose weights exist
 /// are kept, so a killed reproduce continues where it stopped.
-pub fn reproduce(preset: Preset, out: &Path, json_out: bool) -> Result<()> {
+pub fn reproduce(settings: &Settings, preset: Preset, out: &Path, json_out: bool) -> Result<()> {
     use crate::train::{PolicyTrainArgs, SimilarityArgs, TrainWhat};
     let b = preset.budgets();
     let weights = out.join("weights");
     let runs = out.join("runs");
     std::fs::create_dir_all(&weights)
         .with_context(|| format!("cannot create {}", weights.display()))?;
-    crate::train::set_weights_dir(&weights)?;
+    let settings = &settings.clone().with_weights_dir(&weights)?;
     let t0 = std::time::Instant::now();
     let policy_args = |name: &str, frames: u64| PolicyTrainArgs {
         config: None,
@@ -281,7 +286,7 @@ pub fn reproduce(preset: Preset, out: &Path, json_out: bool) -> Result<()> {
         f()
     };
     stage("explorer", &mut || {
-        crate::train::run(TrainWhat::Explorer {
+        crate::train::run(settings, TrainWhat::Explorer {
             args: policy_args("explorer", b.explorer_frames),
             val_runs: 2,
             position_bonus: None,
@@ -289,25 +294,25 @@ pub fn reproduce(preset: Preset, out: &Path, json_out: bool) -> Result<()> {
         ship("explorer")
     })?;
     stage("sf", &mut || {
-        crate::train::run(TrainWhat::Similarity {
+        crate::train::run(settings, TrainWhat::Similarity {
             sim: sim_args("sf", b.sim_steps),
             true_distance: false,
         })
     })?;
     stage("so", &mut || {
-        crate::train::run(TrainWhat::ObjectSimilarity {
+        crate::train::run(settings, TrainWhat::ObjectSimilarity {
             sim: sim_args("so", b.so_steps),
         })
     })?;
     stage("baseline", &mut || {
-        crate::train::run(TrainWhat::Baseline {
+        crate::train::run(settings, TrainWhat::Baseline {
             args: policy_args("baseline", b.baseline_frames),
             val_episodes: b.val_episodes,
         })?;
         ship("baseline")
     })?;
     stage("memory", &mut || {
-        crate::train::run(TrainWhat::Memory {
+        crate::train::run(settings, TrainWhat::Memory {
             args: policy_args("memory", b.memory_frames),
             val_episodes: b.val_episodes,
             pool: b.pool,
@@ -320,7 +325,7 @@ pub fn reproduce(preset: Preset, out: &Path, json_out: bool) -> Result<()> {
         "reproduce: writing the report ({:.0} s so far)",
         t0.elapsed().as_secs_f64()
     );
-    let v = report(&ReportOptions {
+    let v = report(settings, &ReportOptions {
         out: out.to_path_buf(),
         seeds: 0..b.report_seeds,
         episodes: b.report_episodes,

@@ -15,7 +15,8 @@ use navmem_train::{
     ExploreEnv, FeatureEnv, PolicyConfig, SceneBank, TrainError,
 };
 
-use crate::features_cmd::{env_scenes, split_ids};
+use navmem::features::split_ids;
+use navmem::Settings;
 
 /// Options shared by the policy trainers (baseline, explorer).
 #[derive(Args, Debug, Clone)]
@@ -182,9 +183,9 @@ impl SimilarityArgs {
             ..Default::default()
         }
     }
-    fn banks(&self) -> Result<(SceneBank, SceneBank)> {
+    fn banks(&self, settings: &Settings) -> Result<(SceneBank, SceneBank)> {
         let load = |sp| -> Result<SceneBank> {
-            Ok(SceneBank::new(Arc::new(env_scenes(
+            Ok(SceneBank::new(Arc::new(navmem::features::env_scenes(settings, 
                 &split_ids(sp),
                 self.cache.as_deref(),
                 !self.json,
@@ -194,14 +195,14 @@ impl SimilarityArgs {
     }
 }
 
-fn train_similarity(a: SimilarityArgs, true_distance: bool) -> Result<()> {
+fn train_similarity(settings: &Settings, a: SimilarityArgs, true_distance: bool) -> Result<()> {
     use navmem_nn::similarity::{train_place, LabelRule};
     let mut cfg = a.config(navmem_nn::similarity::SimilarityConfig::default().steps);
     if true_distance {
         cfg.rule = LabelRule::TrueDistance;
     }
-    let out = a.out.clone().unwrap_or_else(|| shipped_checkpoint("sf"));
-    let (train, val) = a.banks()?;
+    let out = a.out.clone().unwrap_or_else(|| settings.checkpoint("sf"));
+    let (train, val) = a.banks(settings)?;
     // S_f learns on the features it will score: the --place-encoder's where given.
     let (train, val) = (
         navmem_train::PlaceFeatures(&train),
@@ -226,11 +227,11 @@ fn train_similarity(a: SimilarityArgs, true_distance: bool) -> Result<()> {
     Ok(())
 }
 
-fn train_object_similarity(a: SimilarityArgs) -> Result<()> {
+fn train_object_similarity(settings: &Settings, a: SimilarityArgs) -> Result<()> {
     let cfg = a.config(navmem_nn::similarity::OBJECT_STEPS);
-    let out = a.out.clone().unwrap_or_else(|| shipped_checkpoint("so"));
-    let (train, val) = a.banks()?;
-    let emb = builtin_embeddings();
+    let out = a.out.clone().unwrap_or_else(|| settings.checkpoint("so"));
+    let (train, val) = a.banks(settings)?;
+    let emb = navmem::agents::builtin_embeddings();
     let words: std::collections::BTreeMap<String, Vec<f32>> = emb
         .names()
         .map(|n| (n.to_string(), emb.get(n).expect("listed").to_vec()))
@@ -248,86 +249,6 @@ fn train_object_similarity(a: SimilarityArgs) -> Result<()> {
         }
     }
     Ok(())
-}
-
-static WEIGHTS_DIR: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
-static RELOCALIZATION: std::sync::OnceLock<navmem_train::memory_nav::Relocalization> =
-    std::sync::OnceLock::new();
-
-static EXPLORE_FROM: std::sync::OnceLock<navmem_train::memory_nav::ExplorationStart> =
-    std::sync::OnceLock::new();
-
-/// Where [`memory_tools`]' evaluated explorations start (the global `--explore-from`).
-pub fn set_exploration_start(x: navmem_train::memory_nav::ExplorationStart) {
-    let _ = EXPLORE_FROM.set(x);
-}
-
-/// The global `--explore-from` (random unless set).
-pub fn exploration_start() -> navmem_train::memory_nav::ExplorationStart {
-    EXPLORE_FROM.get().copied().unwrap_or_default()
-}
-
-/// The default memory policy for the exploration protocol: `memory` (trained with a
-/// random exploration start, the protocol) or, with `--explore-from start`,
-/// `memory_start` (trained so) when the weights folder has it.
-pub fn memory_policy_name() -> &'static str {
-    use navmem_train::memory_nav::ExplorationStart;
-    if exploration_start() == ExplorationStart::EpisodeStart
-        && shipped_checkpoint("memory_start").exists()
-    {
-        "memory_start"
-    } else {
-        "memory"
-    }
-}
-
-static TARGET_CHOICE: std::sync::OnceLock<navmem_train::memory_nav::TargetChoice> =
-    std::sync::OnceLock::new();
-
-static EXPLORATION: std::sync::OnceLock<navmem_train::memory_nav::ExplorationPolicy> =
-    std::sync::OnceLock::new();
-
-/// Who explores for [`memory_tools`]' evaluated episodes (the global `--exploration`
-/// flag). Once per process.
-pub fn set_exploration_policy(x: navmem_train::memory_nav::ExplorationPolicy) {
-    let _ = EXPLORATION.set(x);
-}
-
-/// The global `--exploration` (the learned explorer unless set).
-pub fn exploration_policy() -> navmem_train::memory_nav::ExplorationPolicy {
-    EXPLORATION.get().copied().unwrap_or_default()
-}
-
-/// How [`memory_tools`] picks the target node (the global `--target-node` flag). Once per
-/// process.
-pub fn set_target_choice(t: navmem_train::memory_nav::TargetChoice) {
-    let _ = TARGET_CHOICE.set(t);
-}
-
-/// How [`memory_tools`] relocalises (the global `--relocalize` flag). Once per process.
-pub fn set_relocalization(r: navmem_train::memory_nav::Relocalization) {
-    let _ = RELOCALIZATION.set(r);
-}
-
-/// Use `dir` instead of the shipped weights/ folder for every default checkpoint (the
-/// global `--weights-dir` flag, `navmem reproduce`). Once per process.
-pub fn set_weights_dir(dir: &Path) -> Result<()> {
-    WEIGHTS_DIR
-        .set(dir.to_path_buf())
-        .map_err(|_| anyhow::anyhow!("the weights folder is already set"))
-}
-
-/// The folder of the default checkpoints: `--weights-dir`, else the repository's weights/.
-pub fn weights_dir() -> PathBuf {
-    WEIGHTS_DIR.get().cloned().unwrap_or_else(|| {
-        let d = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../weights");
-        d.canonicalize().unwrap_or(d)
-    })
-}
-
-/// Where a network's default checkpoint lives (`<weights>/<name>.safetensors`).
-pub fn shipped_checkpoint(name: &str) -> PathBuf {
-    weights_dir().join(format!("{name}.safetensors"))
 }
 
 /// Defaults, then the TOML file, then the flags.
@@ -359,14 +280,6 @@ fn build_config(a: &PolicyTrainArgs, mut base: A2cConfig) -> Result<A2cConfig> {
         );
     }
     Ok(base)
-}
-
-/// An even sample of `n` episodes (all when n >= len).
-pub(crate) fn sample_episodes(eps: &[Episode], n: usize) -> Vec<Episode> {
-    if n >= eps.len() {
-        return eps.to_vec();
-    }
-    (0..n).map(|i| eps[i * eps.len() / n].clone()).collect()
 }
 
 /// The trainer: fresh, or resumed from `out/last.safetensors`. The environment's RNG is
@@ -442,27 +355,27 @@ struct NavData {
     val_bank: SceneBank,
 }
 
-fn nav_data(a: &PolicyTrainArgs, val_episodes: usize) -> Result<NavData> {
-    let train = Arc::new(env_scenes(
+fn nav_data(settings: &Settings, a: &PolicyTrainArgs, val_episodes: usize) -> Result<NavData> {
+    let train = Arc::new(navmem::features::env_scenes(settings, 
         &split_ids(Split::Train),
         a.cache.as_deref(),
         !a.json,
     )?);
-    let val_set = crate::load_episodes(Split::Val, None)?;
-    let val_bank = SceneBank::new(Arc::new(env_scenes(
+    let val_set = navmem::load_episodes(settings, Split::Val, None)?;
+    let val_bank = SceneBank::new(Arc::new(navmem::features::env_scenes(settings, 
         &split_ids(Split::Val),
         a.cache.as_deref(),
         !a.json,
     )?));
     Ok(NavData {
-        emb: builtin_embeddings(),
+        emb: navmem::agents::builtin_embeddings(),
         train,
-        val_eps: sample_episodes(&val_set.episodes, val_episodes),
+        val_eps: navmem::evaluate::sample_episodes(&val_set.episodes, val_episodes),
         val_bank,
     })
 }
 
-fn train_baseline(a: PolicyTrainArgs, val_episodes: usize) -> Result<()> {
+fn train_baseline(settings: &Settings, a: PolicyTrainArgs, val_episodes: usize) -> Result<()> {
     // The measured budget and learning rate of the shipped checkpoint (README); the
     // rest is SAVN's.
     let base = A2cConfig {
@@ -481,7 +394,7 @@ fn train_baseline(a: PolicyTrainArgs, val_episodes: usize) -> Result<()> {
         train,
         val_eps,
         val_bank,
-    } = nav_data(&a, val_episodes)?;
+    } = nav_data(settings, &a, val_episodes)?;
     let (b, e2) = (cfg.num_envs, emb.clone());
     let mut tr: Box<dyn run::PolicyTrainer> = match a.mode {
         TrainerMode::A2c => Box::new(trainer(cfg, &out, a.resume, |seed| {
@@ -552,7 +465,12 @@ fn train_baseline(a: PolicyTrainArgs, val_episodes: usize) -> Result<()> {
     finish(&out, &summary, a.json)
 }
 
-fn train_explorer(a: PolicyTrainArgs, val_runs: usize, position_bonus: Option<f32>) -> Result<()> {
+fn train_explorer(
+    settings: &Settings,
+    a: PolicyTrainArgs,
+    val_runs: usize,
+    position_bonus: Option<f32>,
+) -> Result<()> {
     if a.mode == TrainerMode::A3c {
         bail!("--mode a3c is implemented for `train baseline` only");
     }
@@ -575,12 +493,12 @@ fn train_explorer(a: PolicyTrainArgs, val_runs: usize, position_bonus: Option<f3
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("runs/explorer"));
-    let train = Arc::new(env_scenes(
+    let train = Arc::new(navmem::features::env_scenes(settings, 
         &split_ids(Split::Train),
         a.cache.as_deref(),
         !a.json,
     )?);
-    let val_bank = SceneBank::new(Arc::new(env_scenes(
+    let val_bank = SceneBank::new(Arc::new(navmem::features::env_scenes(settings, 
         &split_ids(Split::Val),
         a.cache.as_deref(),
         !a.json,
@@ -623,31 +541,6 @@ fn train_explorer(a: PolicyTrainArgs, val_runs: usize, position_bonus: Option<f3
     finish(&out, &summary, a.json)
 }
 
-/// S_f, S_o (shipped weights) and the default graph rule of the navigation stage, checked
-/// against the features of `scenes` (S_f's input against the place features).
-pub fn memory_tools(scenes: &[navmem_train::EnvScene]) -> Result<navmem_train::MemoryTools> {
-    use navmem_nn::similarity::{ObjectNet, PlaceNet};
-    let dev = navmem_nn::Device::flex();
-    let (sf_path, so_path) = (shipped_checkpoint("sf"), shipped_checkpoint("so"));
-    let tools = navmem_train::MemoryTools {
-        sf: navmem_train::memory_nav::PlaceSimilarity::new(
-            PlaceNet::load(&sf_path, &dev).with_context(|| format!("S_f {}", sf_path.display()))?,
-        ),
-        so: ObjectNet::load(&so_path, &dev)
-            .with_context(|| format!("S_o {}", so_path.display()))?,
-        rule: navmem_memory::ShortcutRule::default(),
-        steps: navmem_agent::EXPLORATION_STEPS,
-        reloc: RELOCALIZATION.get().copied().unwrap_or_default(),
-        target: TARGET_CHOICE.get().copied().unwrap_or_default(),
-        explore_from: exploration_start(),
-        exploration: exploration_policy(),
-    };
-    tools
-        .check_scenes(scenes)
-        .with_context(|| format!("S_f {} / S_o {}", sf_path.display(), so_path.display()))?;
-    Ok(tools)
-}
-
 /// The memory policy's architecture: the baseline plus 3 hint maps through one shared
 /// 1x1 conv (each hint keeps its own rows of the fusion conv, so their order counts).
 pub fn memory_policy_config() -> PolicyConfig {
@@ -660,27 +553,8 @@ pub fn memory_policy_config() -> PolicyConfig {
     }
 }
 
-/// The navigation stage's memory: the explorer, S_f, S_o, the target words.
-pub fn memory_stage(
-    explorer: navmem_train::Policy,
-    tools: Arc<navmem_train::MemoryTools>,
-) -> navmem_train::MemoryStage {
-    let ex = navmem_train::PolicyAgent::new("explorer", explorer, None, ActionChoice::Sample);
-    navmem_train::MemoryStage::new(ex, tools, builtin_embeddings())
-}
-
-/// The whole memory pipeline as an agent: explorer, graph, memory policy.
-pub fn memory_agent(
-    policy: navmem_train::Policy,
-    explorer: navmem_train::Policy,
-    tools: Arc<navmem_train::MemoryTools>,
-    choice: ActionChoice,
-) -> navmem_train::MemoryAgent {
-    let nav = navmem_train::PolicyAgent::new("memory", policy, Some(builtin_embeddings()), choice);
-    navmem_train::MemoryAgent::new(nav, memory_stage(explorer, tools))
-}
-
 fn train_memory(
+    settings: &Settings,
     a: PolicyTrainArgs,
     val_episodes: usize,
     per_scene: usize,
@@ -718,9 +592,9 @@ fn train_memory(
         train,
         val_eps,
         val_bank,
-    } = nav_data(&a, val_episodes)?;
-    let tools = Arc::new(memory_tools(&train)?);
-    let explorer = load_policy("explorer", explorer_ck)?;
+    } = nav_data(settings, &a, val_episodes)?;
+    let tools = Arc::new(navmem::agents::memory_tools(settings, &train)?);
+    let explorer = navmem::agents::load_policy(settings, "explorer", explorer_ck)?;
     let ex_agent =
         navmem_train::PolicyAgent::new("explorer", explorer.clone(), None, ActionChoice::Sample);
     let t0 = std::time::Instant::now();
@@ -775,8 +649,8 @@ fn train_memory(
         progress: !a.json,
     };
     let mut validate = |p: &navmem_train::Policy| -> Result<Validation, TrainError> {
-        let agent = crate::agents::memory_player(
-            memory_agent(p.clone(), explorer.clone(), tools.clone(), ActionChoice::Sample),
+        let agent = navmem::agents::memory_player(
+            navmem::agents::memory_agent(p.clone(), explorer.clone(), tools.clone(), ActionChoice::Sample),
             &tools,
         );
         let opts = navmem_eval::EvalOptions {
@@ -803,7 +677,7 @@ fn train_memory(
     finish(&out, &summary, a.json)
 }
 
-pub fn run(what: TrainWhat) -> Result<()> {
+pub fn run(settings: &Settings, what: TrainWhat) -> Result<()> {
     match what {
         TrainWhat::Memory {
             args,
@@ -812,20 +686,21 @@ pub fn run(what: TrainWhat) -> Result<()> {
             explorer,
             init_from,
         } => train_memory(
+            settings,
             args,
             val_episodes,
             pool,
             explorer.as_deref(),
             init_from.as_deref(),
         ),
-        TrainWhat::Baseline { args, val_episodes } => train_baseline(args, val_episodes),
+        TrainWhat::Baseline { args, val_episodes } => train_baseline(settings, args, val_episodes),
         TrainWhat::Explorer {
             args,
             val_runs,
             position_bonus,
-        } => train_explorer(args, val_runs, position_bonus),
-        TrainWhat::Similarity { sim, true_distance } => train_similarity(sim, true_distance),
-        TrainWhat::ObjectSimilarity { sim } => train_object_similarity(sim),
+        } => train_explorer(settings, args, val_runs, position_bonus),
+        TrainWhat::Similarity { sim, true_distance } => train_similarity(settings, sim, true_distance),
+        TrainWhat::ObjectSimilarity { sim } => train_object_similarity(settings, sim),
         TrainWhat::Encoder {
             images,
             epochs,
@@ -889,59 +764,3 @@ pub fn run(what: TrainWhat) -> Result<()> {
     }
 }
 
-/// GloVe vectors of every built-in object category (the targets are among them).
-pub fn builtin_embeddings() -> TargetEmbeddings {
-    let cats: Vec<String> = navmem_sim::generate::builtin_categories()
-        .into_iter()
-        .map(|c| c.to_string())
-        .collect();
-    TargetEmbeddings::builtin(&cats)
-}
-
-/// A trained policy from `checkpoint` (default: the shipped `weights/<name>.safetensors`),
-/// on the inference device.
-pub fn load_policy(name: &str, checkpoint: Option<&Path>) -> Result<navmem_train::Policy> {
-    let path = checkpoint
-        .map(Path::to_path_buf)
-        .unwrap_or_else(|| shipped_checkpoint(name));
-    if !path.exists() {
-        bail!(
-            "no {name} checkpoint at {} (train one with `navmem train {name}` and pass --checkpoint OUT/best.safetensors)",
-            path.display()
-        );
-    }
-    let ck = Checkpoint::load(&path)?;
-    Ok(ck.inference_policy()?)
-}
-
-/// The policy as an agent over the features of `ids` (from the cache, built if missing).
-pub fn policy_agent(
-    name: &str,
-    checkpoint: Option<&Path>,
-    ids: &[navmem_sim::SceneId],
-    greedy: bool,
-    progress: bool,
-) -> Result<(navmem_train::PolicyAgent, SceneBank)> {
-    let policy = load_policy(name, checkpoint)?;
-    let bank = SceneBank::new(Arc::new(env_scenes(ids, None, progress)?));
-    let Some(first) = bank.scenes.first() else {
-        bail!("the {name} policy has no scenes to play");
-    };
-    let shape = first.features.header.shape.clone();
-    if shape[..] != policy.config.feature_shape[..] {
-        bail!(
-            "the {name} policy wants {:?} features, the cache has {shape:?}",
-            policy.config.feature_shape
-        );
-    }
-    let emb = policy.config.has_target().then(builtin_embeddings);
-    let choice = if greedy {
-        ActionChoice::Greedy
-    } else {
-        ActionChoice::Sample
-    };
-    Ok((
-        navmem_train::PolicyAgent::new(name, policy, emb, choice),
-        bank,
-    ))
-}

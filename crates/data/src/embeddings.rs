@@ -4,8 +4,8 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-/// The GloVe vectors navmem ships (see `assets/glove/README.md`).
-pub const BUILTIN_GLOVE_50D: &str = include_str!("../../../assets/glove/glove.6B.50d.navmem.txt");
+/// The GloVe vectors navmem ships (see `crates/data/assets/glove/README.md`).
+pub const BUILTIN_GLOVE_50D: &str = include_str!("../assets/glove/glove.6B.50d.navmem.txt");
 
 /// Why an embedding could not be had.
 #[derive(Debug, thiserror::Error)]
@@ -85,7 +85,7 @@ impl WordVectors {
 
     /// The 50-d GloVe vectors shipped with navmem.
     pub fn builtin() -> Self {
-        Self::parse_glove_text(BUILTIN_GLOVE_50D, "assets/glove/glove.6B.50d.navmem.txt")
+        Self::parse_glove_text(BUILTIN_GLOVE_50D, "crates/data/assets/glove/glove.6B.50d.navmem.txt")
             .expect("the shipped GloVe table parses")
     }
 

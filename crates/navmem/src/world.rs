@@ -2,7 +2,7 @@
 
 use std::collections::BTreeMap;
 use std::io::IsTerminal;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
 
@@ -16,21 +16,25 @@ use navmem_sim::{
     SplitScheme, StateKey, VisibilityConfig,
 };
 
+/// The built-in rooms: generated layouts and their navigation scenes.
 pub struct World {
     vis: VisibilityConfig,
 }
 
 impl World {
+    /// The built-in rooms with the default visibility rule (1.5 m).
     pub fn builtin() -> Self {
         World {
             vis: VisibilityConfig::default(),
         }
     }
 
+    /// The room's geometry.
     pub fn layout(&self, id: SceneId) -> Layout {
         generate(id)
     }
 
+    /// The room's state graph, objects and visibility.
     pub fn nav_scene(&self, id: SceneId) -> NavScene {
         NavScene::from_layout(&generate(id), &self.vis)
     }
@@ -96,6 +100,7 @@ pub struct Progress {
 }
 
 impl Progress {
+    /// Progress over `len` items of `what`, shown when `visible`.
     pub fn new(len: u64, what: &str, visible: bool) -> Self {
         if visible && !std::io::stderr().is_terminal() {
             return Progress {
@@ -109,6 +114,7 @@ impl Progress {
         }
     }
 
+    /// One item done (from any thread).
     pub fn inc(&self) {
         self.bar.inc(1);
         if let Some((what, len, done, t0)) = &self.log {
@@ -120,11 +126,13 @@ impl Progress {
         }
     }
 
+    /// Clear the bar.
     pub fn finish(&self) {
         self.bar.finish_and_clear();
     }
 }
 
+/// A progress bar over `len` items of `what` (hidden unless `visible`).
 pub fn progress_bar(len: u64, what: &str, visible: bool) -> ProgressBar {
     if !visible {
         return ProgressBar::hidden();
@@ -159,17 +167,26 @@ pub fn central_state(layout: &Layout, positions: &[GridPos]) -> StateKey {
     StateKey::new(p, 0, 0)
 }
 
+/// One room in a line (`navmem scenes`).
 #[derive(Serialize)]
 pub struct SceneSummary {
+    /// The room's name (`FloorPlan28`).
     pub name: String,
+    /// Kitchen, living room, bedroom or bathroom.
     pub room_type: String,
+    /// Train, val or test.
     pub split: String,
+    /// Reachable grid positions.
     pub positions: usize,
+    /// States (16 per position).
     pub states: usize,
+    /// Object instances.
     pub objects: usize,
+    /// The room type's target categories present in the room.
     pub targets_present: Vec<String>,
 }
 
+/// A summary line of each room (in parallel).
 pub fn scene_summaries(ids: &[SceneId], scheme: SplitScheme) -> Vec<SceneSummary> {
     use rayon::prelude::*;
     ids.par_iter()
@@ -194,13 +211,6 @@ pub fn scene_summaries(ids: &[SceneId], scheme: SplitScheme) -> Vec<SceneSummary
             }
         })
         .collect()
-}
-
-/// The repository's shipped episode file of a split.
-pub fn shipped_episodes(split: Split) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../episodes")
-        .join(format!("{split}.json"))
 }
 
 /// Generate the shipped episode set of a split (paper split scheme).

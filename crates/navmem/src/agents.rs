@@ -1,0 +1,330 @@
+//! The agents of Table 1 (random, oracle, baseline, memory, planner) built from the
+//! settings' weights, behind one enum so every front end builds and plays them the same
+//! way; and the pieces they are made of (policies, S_f / S_o, target words).
+
+use std::path::Path;
+use std::sync::Arc;
+
+use anyhow::{bail, Result};
+use navmem_agent::{
+    Action, AgentError, EpisodeContext, GroundTruth, Observation, OracleAgent, Player, Privileged,
+    RandomAgent,
+};
+use navmem_sim::SceneId;
+use navmem_train::{ActionChoice, MemoryAgent, PlannerAgent, PolicyAgent, SceneBank};
+
+use anyhow::Context;
+use navmem_data::embeddings::TargetEmbeddings;
+
+use crate::Settings;
+
+/// Which agent of Table 1.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+pub enum AgentKind {
+    /// Uniformly random actions (the lower bound).
+    Random,
+    /// The shortest path to a view of the target (privileged: the true map).
+    Oracle,
+    /// The trained no-memory baseline (SAVN's A3C LSTM; default checkpoint weights/baseline.safetensors).
+    Baseline,
+    /// The paper's method: the explorer explores 200 steps, the map memory is built, the memory policy navigates with its hints (default checkpoint weights/memory.safetensors).
+    Memory,
+    /// The map memory with a classical SPTM-style planner instead of the policy: relocalise, follow the route, replay the exploration's actions.
+    Planner,
+}
+
+impl AgentKind {
+    /// The agent's name in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            AgentKind::Random => "random",
+            AgentKind::Oracle => "oracle",
+            AgentKind::Baseline => "baseline",
+            AgentKind::Memory => "memory",
+            AgentKind::Planner => "planner",
+        }
+    }
+
+    /// Whether the agent reads features (learned networks).
+    pub fn learned(self) -> bool {
+        matches!(
+            self,
+            AgentKind::Baseline | AgentKind::Memory | AgentKind::Planner
+        )
+    }
+}
+
+/// One of the agents of Table 1. The privileged ones (the oracle, and the memory agents with a
+/// diagnostic that reads the simulator's truth) are wrapped in [`Privileged`].
+#[derive(Clone)]
+pub enum AnyAgent {
+    /// Uniformly random actions.
+    Random(RandomAgent),
+    /// The shortest path on the true map (privileged).
+    Oracle(Privileged<OracleAgent>),
+    /// A trained policy without memory (the baseline).
+    Policy(Box<PolicyAgent>),
+    /// The paper's memory agent (observations only).
+    Memory(Box<MemoryAgent>),
+    /// The memory agent with a diagnostic that reads the simulator's truth.
+    MemoryDiagnostic(Box<Privileged<MemoryAgent>>),
+    /// The graph planner over the memory (observations only).
+    Planner(Box<PlannerAgent>),
+    /// The graph planner with a diagnostic that reads the simulator's truth.
+    PlannerDiagnostic(Box<Privileged<PlannerAgent>>),
+}
+
+impl AnyAgent {
+    fn player(&self) -> &dyn Player {
+        match self {
+            AnyAgent::Random(a) => a,
+            AnyAgent::Oracle(a) => a,
+            AnyAgent::Policy(a) => a.as_ref(),
+            AnyAgent::Memory(a) => a.as_ref(),
+            AnyAgent::MemoryDiagnostic(a) => a.as_ref(),
+            AnyAgent::Planner(a) => a.as_ref(),
+            AnyAgent::PlannerDiagnostic(a) => a.as_ref(),
+        }
+    }
+    fn player_mut(&mut self) -> &mut dyn Player {
+        match self {
+            AnyAgent::Random(a) => a,
+            AnyAgent::Oracle(a) => a,
+            AnyAgent::Policy(a) => a.as_mut(),
+            AnyAgent::Memory(a) => a.as_mut(),
+            AnyAgent::MemoryDiagnostic(a) => a.as_mut(),
+            AnyAgent::Planner(a) => a.as_mut(),
+            AnyAgent::PlannerDiagnostic(a) => a.as_mut(),
+        }
+    }
+    /// The memory agent, played plainly or as privileged.
+    pub fn memory_agent(&self) -> Option<&MemoryAgent> {
+        match self {
+            AnyAgent::Memory(a) => Some(a),
+            AnyAgent::MemoryDiagnostic(a) => Some(&a.0),
+            _ => None,
+        }
+    }
+}
+
+/// The memory agent as it must be played with `tools`: privileged where a diagnostic
+/// reads the simulator's truth.
+pub fn memory_player(agent: MemoryAgent, tools: &navmem_train::MemoryTools) -> AnyAgent {
+    if tools.privileged_settings().is_empty() {
+        AnyAgent::Memory(Box::new(agent))
+    } else {
+        AnyAgent::MemoryDiagnostic(Box::new(Privileged(agent)))
+    }
+}
+
+/// A dispatcher over agents of both kinds: each variant is played as it would be alone
+/// (the plain agents ignore the truth).
+impl Player for AnyAgent {
+    fn name(&self) -> &str {
+        self.player().name()
+    }
+    fn exploration_steps(&self) -> usize {
+        self.player().exploration_steps()
+    }
+    fn begin_exploration(&mut self, seed: u64, t: &GroundTruth) -> Result<(), AgentError> {
+        self.player_mut().begin_exploration(seed, t)
+    }
+    fn explore(&mut self, obs: &Observation, t: &GroundTruth) -> Action {
+        self.player_mut().explore(obs, t)
+    }
+    fn begin(&mut self, ctx: &EpisodeContext, t: &GroundTruth) -> Result<(), AgentError> {
+        self.player_mut().begin(ctx, t)
+    }
+    fn act(&mut self, obs: &Observation, t: &GroundTruth) -> Action {
+        self.player_mut().act(obs, t)
+    }
+}
+
+/// Build an agent. Learned agents need `bank` (the scenes they will play) and read
+/// `checkpoint` (default: the shipped weights of their policy).
+pub fn make_agent(
+    settings: &Settings,
+    kind: AgentKind,
+    bank: Option<&SceneBank>,
+    checkpoint: Option<&Path>,
+    greedy: bool,
+) -> Result<AnyAgent> {
+    let choice = if greedy {
+        ActionChoice::Greedy
+    } else {
+        ActionChoice::Sample
+    };
+    let need_bank = || -> Result<&SceneBank> {
+        bank.ok_or_else(|| anyhow::anyhow!("the {} agent needs cached features", kind.name()))
+    };
+    let check_shape = |p: &navmem_train::Policy, bank: &SceneBank, name: &str| -> Result<()> {
+        let Some(first) = bank.scenes.first() else {
+            bail!("the {name} agent has no scenes to play (no episodes?)");
+        };
+        let shape = &first.features.header.shape;
+        if shape[..] != p.config.feature_shape[..] {
+            bail!(
+                "the {name} policy wants {:?} features, the cache has {shape:?}",
+                p.config.feature_shape
+            );
+        }
+        Ok(())
+    };
+    Ok(match kind {
+        AgentKind::Random => AnyAgent::Random(RandomAgent::default()),
+        AgentKind::Oracle => AnyAgent::Oracle(Privileged(OracleAgent::default())),
+        AgentKind::Baseline => {
+            let bank = need_bank()?;
+            let p = load_policy(settings, "baseline", checkpoint)?;
+            check_shape(&p, bank, "baseline")?;
+            if p.config.num_hints() > 0 {
+                bail!("--agent baseline: this checkpoint has hint inputs (a memory policy: use --agent memory)");
+            }
+            AnyAgent::Policy(Box::new(PolicyAgent::new(
+                "baseline",
+                p,
+                Some(builtin_embeddings()),
+                choice,
+            )))
+        }
+        AgentKind::Memory => {
+            let bank = need_bank()?;
+            let p = load_policy(settings, settings.memory_policy_name(), checkpoint)?;
+            check_shape(&p, bank, "memory")?;
+            if p.config.num_hints() == 0 {
+                bail!("--agent memory: this checkpoint has no hint inputs (a baseline policy?)");
+            }
+            let ex = load_policy(settings, "explorer", None)?;
+            let tools = Arc::new(memory_tools(settings, &bank.scenes)?);
+            memory_player(memory_agent(p, ex, tools.clone(), choice), &tools)
+        }
+        AgentKind::Planner => {
+            let bank = need_bank()?;
+            let ex = load_policy(settings, "explorer", None)?;
+            let tools = Arc::new(memory_tools(settings, &bank.scenes)?);
+            let privileged = !tools.privileged_settings().is_empty();
+            let agent = PlannerAgent::new(memory_stage(ex, tools));
+            if privileged {
+                AnyAgent::PlannerDiagnostic(Box::new(Privileged(agent)))
+            } else {
+                AnyAgent::Planner(Box::new(agent))
+            }
+        }
+    })
+}
+
+/// The scenes' features for learned agents (from the cache, built if missing).
+pub fn feature_bank(settings: &Settings, ids: &[SceneId], progress: bool) -> Result<SceneBank> {
+    Ok(SceneBank::new(Arc::new(crate::features::env_scenes(
+        settings, ids, None, progress,
+    )?)))
+}
+
+/// The target words of every built-in category (GloVe 6B 50-d, shipped in the binary).
+pub fn builtin_embeddings() -> TargetEmbeddings {
+    let cats: Vec<String> = navmem_sim::generate::builtin_categories()
+        .into_iter()
+        .map(|c| c.to_string())
+        .collect();
+    TargetEmbeddings::builtin(&cats)
+}
+
+/// A trained policy from `checkpoint` (default: the settings' `<name>.safetensors`), as
+/// an inference copy.
+pub fn load_policy(
+    settings: &Settings,
+    name: &str,
+    checkpoint: Option<&Path>,
+) -> Result<navmem_train::Policy> {
+    let path = checkpoint.map_or_else(|| settings.checkpoint(name), Path::to_path_buf);
+    if !path.exists() {
+        bail!(
+            "no {name} checkpoint at {} (train one with `navmem train {name}` and pass --checkpoint OUT/best.safetensors)",
+            path.display()
+        );
+    }
+    let ck = navmem_train::Checkpoint::load(&path)?;
+    Ok(ck.inference_policy()?)
+}
+
+/// The policy `name` as an agent over the features of `ids` (from the cache, built if
+/// missing), with those features.
+pub fn policy_agent(
+    settings: &Settings,
+    name: &str,
+    checkpoint: Option<&Path>,
+    ids: &[SceneId],
+    greedy: bool,
+    progress: bool,
+) -> Result<(PolicyAgent, SceneBank)> {
+    let policy = load_policy(settings, name, checkpoint)?;
+    let bank = feature_bank(settings, ids, progress)?;
+    let Some(first) = bank.scenes.first() else {
+        bail!("the {name} policy has no scenes to play");
+    };
+    let shape = first.features.header.shape.clone();
+    if shape[..] != policy.config.feature_shape[..] {
+        bail!(
+            "the {name} policy wants {:?} features, the cache has {shape:?}",
+            policy.config.feature_shape
+        );
+    }
+    let emb = policy.config.has_target().then(builtin_embeddings);
+    let choice = if greedy {
+        ActionChoice::Greedy
+    } else {
+        ActionChoice::Sample
+    };
+    Ok((PolicyAgent::new(name, policy, emb, choice), bank))
+}
+
+/// S_f, S_o (the settings' weights), the default graph rule and the settings' memory
+/// options, checked against the features of `scenes` (S_f's input against the place
+/// features).
+pub fn memory_tools(
+    settings: &Settings,
+    scenes: &[navmem_train::EnvScene],
+) -> Result<navmem_train::MemoryTools> {
+    use navmem_nn::similarity::{ObjectNet, PlaceNet};
+    let dev = navmem_nn::Device::flex();
+    let (sf_path, so_path) = (settings.checkpoint("sf"), settings.checkpoint("so"));
+    let m = &settings.memory;
+    let tools = navmem_train::MemoryTools {
+        sf: navmem_train::memory_nav::PlaceSimilarity::new(
+            PlaceNet::load(&sf_path, &dev).with_context(|| format!("S_f {}", sf_path.display()))?,
+        ),
+        so: ObjectNet::load(&so_path, &dev)
+            .with_context(|| format!("S_o {}", so_path.display()))?,
+        rule: navmem_memory::ShortcutRule::default(),
+        steps: navmem_agent::EXPLORATION_STEPS,
+        reloc: m.relocalize,
+        target: m.target_node,
+        explore_from: m.explore_from,
+        exploration: m.exploration,
+    };
+    tools
+        .check_scenes(scenes)
+        .with_context(|| format!("S_f {} / S_o {}", sf_path.display(), so_path.display()))?;
+    Ok(tools)
+}
+
+/// The navigation stage's memory: the explorer, S_f, S_o, the target words.
+pub fn memory_stage(
+    explorer: navmem_train::Policy,
+    tools: Arc<navmem_train::MemoryTools>,
+) -> navmem_train::MemoryStage {
+    let ex = PolicyAgent::new("explorer", explorer, None, ActionChoice::Sample);
+    navmem_train::MemoryStage::new(ex, tools, builtin_embeddings())
+}
+
+/// The whole memory pipeline as an agent: explorer, graph, memory policy.
+pub fn memory_agent(
+    policy: navmem_train::Policy,
+    explorer: navmem_train::Policy,
+    tools: Arc<navmem_train::MemoryTools>,
+    choice: ActionChoice,
+) -> MemoryAgent {
+    let nav = PolicyAgent::new("memory", policy, Some(builtin_embeddings()), choice);
+    MemoryAgent::new(nav, memory_stage(explorer, tools))
+}

@@ -1,0 +1,241 @@
+//! Evaluation: episode files checked and loaded, and the Table 1 figures (Success, SPL,
+//! over all episodes and L >= 5, mean and std over seeds) of the agents on them.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+
+use navmem_eval::{EpisodeOutcome, Report, SeedSummary};
+use navmem_sim::{Episode, EpisodeSet, NavScene, SceneId, Split};
+
+use crate::agents::{self, AgentKind};
+use crate::world;
+use crate::Settings;
+
+/// The episodes of `file`, else the shipped file of `split`; an empty or malformed file is
+/// an error naming it.
+pub fn load_episodes(settings: &Settings, split: Split, file: Option<&Path>) -> Result<EpisodeSet> {
+    let path = episodes_path(settings, split, file);
+    let set = EpisodeSet::load(&path).map_err(anyhow::Error::new)?;
+    if set.episodes.is_empty() {
+        bail!("episode file {} holds no episodes", path.display());
+    }
+    Ok(set)
+}
+
+/// The episode file of `split` (the shipped one unless `file` is given).
+pub fn episodes_path(settings: &Settings, split: Split, file: Option<&Path>) -> PathBuf {
+    file.map_or_else(|| settings.episodes(split), Path::to_path_buf)
+}
+
+/// Every episode of `episodes` (read from `path`) is playable in its scene as written
+/// (see [`navmem_sim::Episode::check`]); the error names the file, the episode and the value.
+pub fn check_episodes(
+    path: &Path,
+    episodes: &[Episode],
+    scenes: &BTreeMap<String, NavScene>,
+) -> Result<()> {
+    for ep in episodes {
+        let scene = scenes.get(&ep.scene).with_context(|| {
+            format!(
+                "{}: episode {} names scene {}, which is not loaded",
+                path.display(),
+                ep.id,
+                ep.scene
+            )
+        })?;
+        ep.check(scene)
+            .map_err(|e| anyhow::anyhow!("{}: episode {}: {e}", path.display(), ep.id))?;
+    }
+    Ok(())
+}
+
+/// Options of the learned agents.
+#[derive(Clone, Debug, Default)]
+pub struct LearnedOpts {
+    /// The first agent's checkpoint instead of the settings' default.
+    pub checkpoint: Option<PathBuf>,
+    /// Argmax actions instead of sampling (SAVN samples).
+    pub greedy: bool,
+}
+
+/// The scene ids named by episodes.
+pub fn episode_scene_ids(eps: &[Episode]) -> Result<Vec<SceneId>> {
+    let mut ids: Vec<SceneId> = eps
+        .iter()
+        .map(|e| e.scene.parse().map_err(anyhow::Error::msg))
+        .collect::<Result<_>>()?;
+    ids.sort();
+    ids.dedup();
+    Ok(ids)
+}
+
+/// Success / SPL of each agent on `episodes` over `seeds` (mean and std). `learned`
+/// (checkpoint, greedy) applies to the first agent only; learned agents read the built-in
+/// feature cache.
+pub fn evaluate_agents(
+    settings: &Settings,
+    kinds: &[AgentKind],
+    scenes: &BTreeMap<String, NavScene>,
+    episodes: &[Episode],
+    seeds: std::ops::Range<u64>,
+    learned: &LearnedOpts,
+    progress: bool,
+) -> Result<Vec<SeedSummary>> {
+    let bank = if kinds.iter().any(|k| k.learned()) {
+        Some(agents::feature_bank(
+            settings,
+            &episode_scene_ids(episodes)?,
+            progress,
+        )?)
+    } else {
+        None
+    };
+    let mut summaries = Vec::new();
+    for (i, &kind) in kinds.iter().enumerate() {
+        let (ck, greedy) = if i == 0 {
+            (learned.checkpoint.as_deref(), learned.greedy)
+        } else {
+            (None, false)
+        };
+        let agent = agents::make_agent(settings, kind, bank.as_ref(), ck, greedy)?;
+        let sensor: &dyn navmem_agent::Sensor = match &bank {
+            Some(b) => b,
+            None => &navmem_agent::Blind,
+        };
+        let mut reports = Vec::new();
+        for seed in seeds.clone() {
+            let t0 = std::time::Instant::now();
+            let bar = world::Progress::new(
+                episodes.len() as u64,
+                &format!("{} seed {seed}", kind.name()),
+                progress,
+            );
+            let opts = navmem_eval::EvalOptions {
+                seed,
+                explore_from: settings.memory.explore_from,
+            };
+            let outcomes: Vec<EpisodeOutcome> = navmem_eval::evaluate(
+                scenes,
+                episodes,
+                &agent,
+                sensor,
+                &opts,
+                &|| bar.inc(),
+            )
+            .map_err(anyhow::Error::msg)?
+            .into_iter()
+            .map(|(o, _)| o)
+            .collect();
+            bar.finish();
+            if progress {
+                eprintln!(
+                    "{} seed {seed}: {} episodes in {:.0} s",
+                    kind.name(),
+                    outcomes.len(),
+                    t0.elapsed().as_secs_f64()
+                );
+            }
+            reports.push(Report::new(kind.name(), &outcomes));
+        }
+        summaries.push(SeedSummary::new(
+            seeds.clone().collect(),
+            reports,
+        ));
+    }
+    Ok(summaries)
+}
+
+
+/// An even sample of `n` episodes (all when n >= len).
+pub fn sample_episodes(eps: &[Episode], n: usize) -> Vec<Episode> {
+    if n >= eps.len() {
+        return eps.to_vec();
+    }
+    (0..n).map(|i| eps[i * eps.len() / n].clone()).collect()
+}
+
+/// What [`evaluate`] plays.
+#[derive(Clone, Debug)]
+pub struct Evaluation {
+    /// The split whose shipped episodes are played (unless `episodes` is given).
+    pub split: Split,
+    /// An episode file instead of the shipped one.
+    pub episodes: Option<PathBuf>,
+    /// An even sample of this many episodes instead of all.
+    pub sample: Option<usize>,
+    /// The evaluation seeds.
+    pub seeds: std::ops::Range<u64>,
+    /// Options of the first agent.
+    pub learned: LearnedOpts,
+    /// Progress on stderr.
+    pub progress: bool,
+}
+
+impl Evaluation {
+    /// Every shipped episode of `split`, seeds `0..seeds`.
+    pub fn new(split: Split, seeds: u64) -> Self {
+        Evaluation {
+            split,
+            episodes: None,
+            sample: None,
+            seeds: 0..seeds.max(1),
+            learned: LearnedOpts::default(),
+            progress: false,
+        }
+    }
+}
+
+/// The Table 1 figures of each agent of `kinds` on the built-in rooms (mean and std over
+/// the seeds), every agent on the same episodes.
+pub fn evaluate(settings: &Settings, kinds: &[AgentKind], e: &Evaluation) -> Result<Vec<SeedSummary>> {
+    let mut set = load_episodes(settings, e.split, e.episodes.as_deref())?;
+    if let Some(n) = e.sample {
+        if n == 0 {
+            bail!("a sample of 0 episodes: choose at least one");
+        }
+        set.episodes = sample_episodes(&set.episodes, n);
+    }
+    let path = episodes_path(settings, e.split, e.episodes.as_deref());
+    let scenes = world::World::builtin()
+        .nav_scenes_for(&set.episodes, e.progress)
+        .with_context(|| format!("episode file {}", path.display()))?;
+    check_episodes(&path, &set.episodes, &scenes)?;
+    evaluate_agents(settings, kinds, &scenes, &set.episodes, e.seeds.clone(), &e.learned, e.progress)
+}
+
+/// Play episode `ep` in its room `nav` with the agent `agent` built from the settings
+/// (seeded by `seed`): the record (with the exploration stage for the memory agents) and
+/// the agent after it (its memory, for pictures).
+pub fn play(
+    settings: &Settings,
+    nav: &NavScene,
+    ep: &Episode,
+    agent: AgentKind,
+    seed: u64,
+) -> Result<(navmem_agent::EpisodeRecord, agents::AnyAgent)> {
+    let start = nav.state_id(&ep.start).with_context(|| {
+        format!(
+            "episode {}: start {} is not a state of {}",
+            ep.id, ep.start, ep.scene
+        )
+    })?;
+    let mut spec = navmem_agent::EpisodeSpec::new(nav, start, &ep.target, ep.room_type.eval_step_limit(), seed);
+    spec.explore_from = settings.memory.explore_from;
+    let bank = if agent.learned() {
+        let id: SceneId = ep.scene.parse().map_err(anyhow::Error::msg)?;
+        Some(agents::feature_bank(settings, &[id], false)?)
+    } else {
+        None
+    };
+    let mut a = agents::make_agent(settings, agent, bank.as_ref(), None, false)?;
+    let sensor: &dyn navmem_agent::Sensor = match &bank {
+        Some(b) => b,
+        None => &navmem_agent::Blind,
+    };
+    let rec = navmem_agent::run_episode(&mut a, &spec, sensor)
+        .with_context(|| format!("episode {} ({}, {})", ep.id, ep.scene, ep.target))?;
+    Ok((rec, a))
+}
+

@@ -1,0 +1,157 @@
+//! [`Settings`]: where the weights, the episode files and the feature cache are, and how
+//! the map-memory pipeline runs. One value replaces process-wide state: every builder
+//! and [`crate::evaluate()`] takes it.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Result};
+
+pub use navmem_agent::ExplorationStart;
+pub use navmem_train::memory_nav::{ExplorationPolicy, Relocalization, TargetChoice};
+
+/// How the memory agents run: the paper's pipeline by default; the other values are
+/// diagnostics and controls (those that read the simulator's truth make the agent
+/// privileged).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct MemoryOptions {
+    /// How the view is matched to graph nodes (S_f, or a diagnostic).
+    pub relocalize: Relocalization,
+    /// How the target node is chosen (S_o, or the oracle diagnostic).
+    pub target_node: TargetChoice,
+    /// Where the exploration stage starts.
+    pub explore_from: ExplorationStart,
+    /// Who explores (the trained explorer, or the privileged frontier planner).
+    pub exploration: ExplorationPolicy,
+}
+
+/// Everything the library reads from outside: found at run time, never compiled in.
+#[derive(Debug, Clone)]
+pub struct Settings {
+    /// The default checkpoints (`explorer`, `sf`, `so`, `baseline`, `memory`,
+    /// `memory_start`, `encoder_default` `.safetensors`).
+    pub weights_dir: PathBuf,
+    /// The default encoder's weights (the features every policy and S_o were trained
+    /// on): `$NAVMEM_ENCODER_WEIGHTS`, else the shipped `encoder_default.safetensors`; a
+    /// weights folder of retrained networks keeps it.
+    pub encoder_weights: PathBuf,
+    /// The shipped episode files (`val.json`, `test.json`).
+    pub episodes_dir: PathBuf,
+    /// The feature cache.
+    pub cache_dir: PathBuf,
+    /// Weights of a compact encoder whose features S_f and the memory graph see instead
+    /// of the default encoder's (the policies and S_o keep the default's).
+    pub place_encoder: Option<PathBuf>,
+    /// How the memory agents run.
+    pub memory: MemoryOptions,
+}
+
+impl Settings {
+    /// The shipped weights and episodes, found in this order: `$NAVMEM_HOME`, the folder
+    /// of the running program and its `../share/navmem` (an installed binary with the
+    /// data beside it), then the source checkout this library was built from; the cache
+    /// in `$NAVMEM_CACHE`, else `$XDG_CACHE_HOME/navmem/features`, else
+    /// `~/.cache/navmem/features`.
+    pub fn new() -> Result<Self> {
+        let home = home()?;
+        let encoder_weights = match std::env::var_os("NAVMEM_ENCODER_WEIGHTS") {
+            Some(p) => PathBuf::from(p),
+            None => home.join("weights").join("encoder_default.safetensors"),
+        };
+        Ok(Settings {
+            weights_dir: home.join("weights"),
+            encoder_weights,
+            episodes_dir: home.join("episodes"),
+            cache_dir: default_cache_dir(),
+            place_encoder: None,
+            memory: MemoryOptions::default(),
+        })
+    }
+
+    /// Use `dir` for the default checkpoints (it must be a folder).
+    pub fn with_weights_dir(mut self, dir: impl Into<PathBuf>) -> Result<Self> {
+        let dir = dir.into();
+        if !dir.is_dir() {
+            bail!("weights folder {}: not a folder", dir.display());
+        }
+        self.weights_dir = dir;
+        Ok(self)
+    }
+
+    /// The default checkpoint of network `name` (`<weights>/<name>.safetensors`).
+    pub fn checkpoint(&self, name: &str) -> PathBuf {
+        self.weights_dir.join(format!("{name}.safetensors"))
+    }
+
+    /// The shipped episode file of `split`.
+    pub fn episodes(&self, split: navmem_sim::Split) -> PathBuf {
+        self.episodes_dir.join(format!("{split}.json"))
+    }
+
+    /// The memory policy for the exploration protocol: `memory` or, exploring from the
+    /// episode's start, `memory_start` (trained so) where the weights folder has it.
+    pub fn memory_policy_name(&self) -> &'static str {
+        if self.memory.explore_from == ExplorationStart::EpisodeStart
+            && self.checkpoint("memory_start").exists()
+        {
+            "memory_start"
+        } else {
+            "memory"
+        }
+    }
+}
+
+/// Whether `dir` holds the shipped data (weights and episodes).
+fn is_home(dir: &Path) -> bool {
+    dir.join("weights").is_dir() && dir.join("episodes").is_dir()
+}
+
+/// The folder with `weights/` and `episodes/` (see [`Settings::new`]).
+pub fn home() -> Result<PathBuf> {
+    let mut tried = Vec::new();
+    if let Some(h) = std::env::var_os("NAVMEM_HOME") {
+        let h = PathBuf::from(h);
+        if is_home(&h) {
+            return Ok(h);
+        }
+        bail!(
+            "NAVMEM_HOME={} holds no weights/ and episodes/ folders",
+            h.display()
+        );
+    }
+    if let Some(bin) = std::env::current_exe().ok().and_then(|e| e.parent().map(Path::to_path_buf))
+    {
+        for d in [bin.clone(), bin.join("../share/navmem")] {
+            if is_home(&d) {
+                return Ok(d.canonicalize().unwrap_or(d));
+            }
+            tried.push(d);
+        }
+    }
+    let checkout = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    if is_home(&checkout) {
+        return Ok(checkout.canonicalize().unwrap_or(checkout));
+    }
+    tried.push(checkout);
+    bail!(
+        "cannot find navmem's weights/ and episodes/ (looked in {}); set NAVMEM_HOME to the \
+         folder that holds them (the repository's root)",
+        tried
+            .iter()
+            .map(|p| p.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    )
+}
+
+/// The feature cache folder: `$NAVMEM_CACHE`, else `$XDG_CACHE_HOME/navmem/features`,
+/// else `~/.cache/navmem/features`.
+pub fn default_cache_dir() -> PathBuf {
+    if let Some(p) = std::env::var_os("NAVMEM_CACHE") {
+        return PathBuf::from(p);
+    }
+    let base = std::env::var_os("XDG_CACHE_HOME")
+        .map(PathBuf::from)
+        .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache")))
+        .unwrap_or_else(|| PathBuf::from(".cache"));
+    base.join("navmem").join("features")
+}
