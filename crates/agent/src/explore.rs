@@ -178,7 +178,13 @@ pub fn run_exploration(
     seed: u64,
 ) -> Result<(ExplorationRecord, Experience), AgentError> {
     sensor.check(scene)?;
-    explorer.begin(seed, &GroundTruth { scene, state: start })?;
+    explorer.begin(
+        seed,
+        &GroundTruth {
+            scene,
+            state: start,
+        },
+    )?;
     let mut reward = ExplorationReward::new(scene);
     let mut total = reward.observe(scene, start).max(0.0);
     let mut s = start;

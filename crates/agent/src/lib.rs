@@ -32,8 +32,8 @@ use rand_chacha::ChaCha8Rng;
 
 pub mod explore;
 pub use explore::{
-    exploration_starts, run_exploration, ExplorationPlayer, ExplorationRecord, ExplorationStart,
-    Experience, Explorer, FrontierExplorer, PrivilegedExplorer, RandomExplorer,
+    exploration_starts, run_exploration, Experience, ExplorationPlayer, ExplorationRecord,
+    ExplorationStart, Explorer, FrontierExplorer, PrivilegedExplorer, RandomExplorer,
     EXPLORATION_STEPS,
 };
 
@@ -545,7 +545,9 @@ mod tests {
             Action::MoveAhead
         }
         fn begin(&mut self, ctx: &EpisodeContext) -> Result<(), AgentError> {
-            let exp = ctx.experience.expect("an exploring agent gets its experience");
+            let exp = ctx
+                .experience
+                .expect("an exploring agent gets its experience");
             self.experience_views = exp.views.len();
             assert_eq!(exp.actions.len() + 1, exp.views.len());
             assert_eq!(exp.success.len(), exp.actions.len());

@@ -10,9 +10,9 @@ use navmem_agent::{
     run_exploration, Action, AgentError, Blind, ExplorationPlayer, Explorer, FrontierExplorer,
     GroundTruth, Observation, Privileged, RandomExplorer, Sensor,
 };
-use navmem_train::SceneBank;
 use navmem_eval::{evaluate_exploration, ExploreReport};
 use navmem_sim::{SceneId, Split, SplitScheme, StateKey};
+use navmem_train::SceneBank;
 use navmem_viz::{birdview, BirdviewOverlay};
 
 use navmem::world::{self, World};
@@ -58,10 +58,13 @@ impl AnyExplorer {
     ) -> Result<Self> {
         Ok(match kind {
             ExplorerKind::Random => AnyExplorer::Random(RandomExplorer::default()),
-            ExplorerKind::Frontier => AnyExplorer::Frontier(Privileged(FrontierExplorer::default())),
+            ExplorerKind::Frontier => {
+                AnyExplorer::Frontier(Privileged(FrontierExplorer::default()))
+            }
             ExplorerKind::Explorer => {
-                let (a, bank) =
-                    navmem::agents::policy_agent(settings, "explorer", checkpoint, ids, greedy, progress)?;
+                let (a, bank) = navmem::agents::policy_agent(
+                    settings, "explorer", checkpoint, ids, greedy, progress,
+                )?;
                 AnyExplorer::Learned(Box::new(a), bank)
             }
         })
@@ -206,9 +209,15 @@ pub fn eval_explore(
     for &a in agents {
         let explorer = AnyExplorer::new(settings, a, checkpoint, &ids, false, !json_out)?;
         let sensor = explorer.sensor();
-        let recs =
-            evaluate_exploration(&scenes, runs_per_scene, steps, &explorer, sensor.as_ref(), seed)
-                .map_err(anyhow::Error::msg)?;
+        let recs = evaluate_exploration(
+            &scenes,
+            runs_per_scene,
+            steps,
+            &explorer,
+            sensor.as_ref(),
+            seed,
+        )
+        .map_err(anyhow::Error::msg)?;
         let r = ExploreReport::new(&recs);
         for (k, m) in r
             .by_room_type

@@ -103,4 +103,3 @@ pub fn dataset(dir: &Path, file: &str, json_out: bool) -> Result<()> {
     }
     Ok(())
 }
-

@@ -16,12 +16,12 @@ use clap::{Parser, Subcommand, ValueEnum};
 use serde_json::json;
 
 use navmem_sim::render::Outputs;
-use navmem_sim::{
-    Camera, RenderScene, Renderer, RoomType, SceneId, Split, SplitScheme, StateKey,
-};
+use navmem_sim::{Camera, RenderScene, Renderer, RoomType, SceneId, Split, SplitScheme, StateKey};
 use navmem_viz::{birdview, BirdviewOverlay};
 
-use navmem::evaluate::{check_episodes, episodes_path, evaluate_agents, load_episodes, LearnedOpts};
+use navmem::evaluate::{
+    check_episodes, episodes_path, evaluate_agents, load_episodes, LearnedOpts,
+};
 use navmem::world::{self, World};
 use navmem::{play, AgentKind, Settings};
 
@@ -513,14 +513,17 @@ fn run(cli: Cli) -> Result<()> {
             demo_episode,
             json,
         } => {
-            let v = report_cmd::report(s, &report_cmd::ReportOptions {
-                out: out.clone(),
-                seeds: 0..seeds.max(1),
-                episodes,
-                runs,
-                demo_episode,
-                progress: !json,
-            })?;
+            let v = report_cmd::report(
+                s,
+                &report_cmd::ReportOptions {
+                    out: out.clone(),
+                    seeds: 0..seeds.max(1),
+                    episodes,
+                    runs,
+                    demo_episode,
+                    progress: !json,
+                },
+            )?;
             if json {
                 print_json(&v);
             } else {

@@ -286,53 +286,71 @@ pub fn reproduce(settings: &Settings, preset: Preset, out: &Path, json_out: bool
         f()
     };
     stage("explorer", &mut || {
-        crate::train::run(settings, TrainWhat::Explorer {
-            args: policy_args("explorer", b.explorer_frames),
-            val_runs: 2,
-            position_bonus: None,
-        })?;
+        crate::train::run(
+            settings,
+            TrainWhat::Explorer {
+                args: policy_args("explorer", b.explorer_frames),
+                val_runs: 2,
+                position_bonus: None,
+            },
+        )?;
         ship("explorer")
     })?;
     stage("sf", &mut || {
-        crate::train::run(settings, TrainWhat::Similarity {
-            sim: sim_args("sf", b.sim_steps),
-            true_distance: false,
-        })
+        crate::train::run(
+            settings,
+            TrainWhat::Similarity {
+                sim: sim_args("sf", b.sim_steps),
+                true_distance: false,
+            },
+        )
     })?;
     stage("so", &mut || {
-        crate::train::run(settings, TrainWhat::ObjectSimilarity {
-            sim: sim_args("so", b.so_steps),
-        })
+        crate::train::run(
+            settings,
+            TrainWhat::ObjectSimilarity {
+                sim: sim_args("so", b.so_steps),
+            },
+        )
     })?;
     stage("baseline", &mut || {
-        crate::train::run(settings, TrainWhat::Baseline {
-            args: policy_args("baseline", b.baseline_frames),
-            val_episodes: b.val_episodes,
-        })?;
+        crate::train::run(
+            settings,
+            TrainWhat::Baseline {
+                args: policy_args("baseline", b.baseline_frames),
+                val_episodes: b.val_episodes,
+            },
+        )?;
         ship("baseline")
     })?;
     stage("memory", &mut || {
-        crate::train::run(settings, TrainWhat::Memory {
-            args: policy_args("memory", b.memory_frames),
-            val_episodes: b.val_episodes,
-            pool: b.pool,
-            explorer: None,
-            init_from: None,
-        })?;
+        crate::train::run(
+            settings,
+            TrainWhat::Memory {
+                args: policy_args("memory", b.memory_frames),
+                val_episodes: b.val_episodes,
+                pool: b.pool,
+                explorer: None,
+                init_from: None,
+            },
+        )?;
         ship("memory")
     })?;
     eprintln!(
         "reproduce: writing the report ({:.0} s so far)",
         t0.elapsed().as_secs_f64()
     );
-    let v = report(settings, &ReportOptions {
-        out: out.to_path_buf(),
-        seeds: 0..b.report_seeds,
-        episodes: b.report_episodes,
-        runs: Some(runs.clone()),
-        demo_episode: 753,
-        progress: !json_out,
-    })?;
+    let v = report(
+        settings,
+        &ReportOptions {
+            out: out.to_path_buf(),
+            seeds: 0..b.report_seeds,
+            episodes: b.report_episodes,
+            runs: Some(runs.clone()),
+            demo_episode: 753,
+            progress: !json_out,
+        },
+    )?;
     if json_out {
         crate::print_json(
             &json!({"preset": format!("{preset:?}").to_lowercase(), "seconds": t0.elapsed().as_secs_f64(), "report": v}),

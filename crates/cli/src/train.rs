@@ -185,7 +185,8 @@ impl SimilarityArgs {
     }
     fn banks(&self, settings: &Settings) -> Result<(SceneBank, SceneBank)> {
         let load = |sp| -> Result<SceneBank> {
-            Ok(SceneBank::new(Arc::new(navmem::features::env_scenes(settings, 
+            Ok(SceneBank::new(Arc::new(navmem::features::env_scenes(
+                settings,
                 &split_ids(sp),
                 self.cache.as_deref(),
                 !self.json,
@@ -356,13 +357,15 @@ struct NavData {
 }
 
 fn nav_data(settings: &Settings, a: &PolicyTrainArgs, val_episodes: usize) -> Result<NavData> {
-    let train = Arc::new(navmem::features::env_scenes(settings, 
+    let train = Arc::new(navmem::features::env_scenes(
+        settings,
         &split_ids(Split::Train),
         a.cache.as_deref(),
         !a.json,
     )?);
     let val_set = navmem::load_episodes(settings, Split::Val, None)?;
-    let val_bank = SceneBank::new(Arc::new(navmem::features::env_scenes(settings, 
+    let val_bank = SceneBank::new(Arc::new(navmem::features::env_scenes(
+        settings,
         &split_ids(Split::Val),
         a.cache.as_deref(),
         !a.json,
@@ -493,12 +496,14 @@ fn train_explorer(
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("runs/explorer"));
-    let train = Arc::new(navmem::features::env_scenes(settings, 
+    let train = Arc::new(navmem::features::env_scenes(
+        settings,
         &split_ids(Split::Train),
         a.cache.as_deref(),
         !a.json,
     )?);
-    let val_bank = SceneBank::new(Arc::new(navmem::features::env_scenes(settings, 
+    let val_bank = SceneBank::new(Arc::new(navmem::features::env_scenes(
+        settings,
         &split_ids(Split::Val),
         a.cache.as_deref(),
         !a.json,
@@ -650,7 +655,12 @@ fn train_memory(
     };
     let mut validate = |p: &navmem_train::Policy| -> Result<Validation, TrainError> {
         let agent = navmem::agents::memory_player(
-            navmem::agents::memory_agent(p.clone(), explorer.clone(), tools.clone(), ActionChoice::Sample),
+            navmem::agents::memory_agent(
+                p.clone(),
+                explorer.clone(),
+                tools.clone(),
+                ActionChoice::Sample,
+            ),
             &tools,
         );
         let opts = navmem_eval::EvalOptions {
@@ -699,7 +709,9 @@ pub fn run(settings: &Settings, what: TrainWhat) -> Result<()> {
             val_runs,
             position_bonus,
         } => train_explorer(settings, args, val_runs, position_bonus),
-        TrainWhat::Similarity { sim, true_distance } => train_similarity(settings, sim, true_distance),
+        TrainWhat::Similarity { sim, true_distance } => {
+            train_similarity(settings, sim, true_distance)
+        }
         TrainWhat::ObjectSimilarity { sim } => train_object_similarity(settings, sim),
         TrainWhat::Encoder {
             images,
@@ -763,4 +775,3 @@ pub fn run(settings: &Settings, what: TrainWhat) -> Result<()> {
         }
     }
 }
-

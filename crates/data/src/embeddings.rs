@@ -85,8 +85,11 @@ impl WordVectors {
 
     /// The 50-d GloVe vectors shipped with navmem.
     pub fn builtin() -> Self {
-        Self::parse_glove_text(BUILTIN_GLOVE_50D, "crates/data/assets/glove/glove.6B.50d.navmem.txt")
-            .expect("the shipped GloVe table parses")
+        Self::parse_glove_text(
+            BUILTIN_GLOVE_50D,
+            "crates/data/assets/glove/glove.6B.50d.navmem.txt",
+        )
+        .expect("the shipped GloVe table parses")
     }
 
     pub fn dim(&self) -> usize {

@@ -116,18 +116,12 @@ pub fn evaluate_agents(
                 seed,
                 explore_from: settings.memory.explore_from,
             };
-            let outcomes: Vec<EpisodeOutcome> = navmem_eval::evaluate(
-                scenes,
-                episodes,
-                &agent,
-                sensor,
-                &opts,
-                &|| bar.inc(),
-            )
-            .map_err(anyhow::Error::msg)?
-            .into_iter()
-            .map(|(o, _)| o)
-            .collect();
+            let outcomes: Vec<EpisodeOutcome> =
+                navmem_eval::evaluate(scenes, episodes, &agent, sensor, &opts, &|| bar.inc())
+                    .map_err(anyhow::Error::msg)?
+                    .into_iter()
+                    .map(|(o, _)| o)
+                    .collect();
             bar.finish();
             if progress {
                 eprintln!(
@@ -139,14 +133,10 @@ pub fn evaluate_agents(
             }
             reports.push(Report::new(kind.name(), &outcomes));
         }
-        summaries.push(SeedSummary::new(
-            seeds.clone().collect(),
-            reports,
-        ));
+        summaries.push(SeedSummary::new(seeds.clone().collect(), reports));
     }
     Ok(summaries)
 }
-
 
 /// An even sample of `n` episodes (all when n >= len).
 pub fn sample_episodes(eps: &[Episode], n: usize) -> Vec<Episode> {
@@ -189,7 +179,11 @@ impl Evaluation {
 
 /// The Table 1 figures of each agent of `kinds` on the built-in rooms (mean and std over
 /// the seeds), every agent on the same episodes.
-pub fn evaluate(settings: &Settings, kinds: &[AgentKind], e: &Evaluation) -> Result<Vec<SeedSummary>> {
+pub fn evaluate(
+    settings: &Settings,
+    kinds: &[AgentKind],
+    e: &Evaluation,
+) -> Result<Vec<SeedSummary>> {
     let mut set = load_episodes(settings, e.split, e.episodes.as_deref())?;
     if let Some(n) = e.sample {
         if n == 0 {
@@ -202,7 +196,15 @@ pub fn evaluate(settings: &Settings, kinds: &[AgentKind], e: &Evaluation) -> Res
         .nav_scenes_for(&set.episodes, e.progress)
         .with_context(|| format!("episode file {}", path.display()))?;
     check_episodes(&path, &set.episodes, &scenes)?;
-    evaluate_agents(settings, kinds, &scenes, &set.episodes, e.seeds.clone(), &e.learned, e.progress)
+    evaluate_agents(
+        settings,
+        kinds,
+        &scenes,
+        &set.episodes,
+        e.seeds.clone(),
+        &e.learned,
+        e.progress,
+    )
 }
 
 /// Play episode `ep` in its room `nav` with the agent `agent` built from the settings
@@ -221,7 +223,13 @@ pub fn play(
             ep.id, ep.start, ep.scene
         )
     })?;
-    let mut spec = navmem_agent::EpisodeSpec::new(nav, start, &ep.target, ep.room_type.eval_step_limit(), seed);
+    let mut spec = navmem_agent::EpisodeSpec::new(
+        nav,
+        start,
+        &ep.target,
+        ep.room_type.eval_step_limit(),
+        seed,
+    );
     spec.explore_from = settings.memory.explore_from;
     let bank = if agent.learned() {
         let id: SceneId = ep.scene.parse().map_err(anyhow::Error::msg)?;
@@ -238,4 +246,3 @@ pub fn play(
         .with_context(|| format!("episode {} ({}, {})", ep.id, ep.scene, ep.target))?;
     Ok((rec, a))
 }
-

@@ -8,7 +8,9 @@ use rayon::prelude::*;
 
 use navmem_data::features::{cache_path, SceneFeatures};
 use navmem_nn::{CompactEncoder, ImageEncoder, ResNetEncoder};
-use navmem_sim::{Camera, Outputs, RenderScene, Renderer, SceneId, Split, SplitScheme, DEFAULT_FOV};
+use navmem_sim::{
+    Camera, Outputs, RenderScene, Renderer, SceneId, Split, SplitScheme, DEFAULT_FOV,
+};
 
 use crate::world::{self, World};
 use crate::Settings;

@@ -118,7 +118,9 @@ pub fn home() -> Result<PathBuf> {
             h.display()
         );
     }
-    if let Some(bin) = std::env::current_exe().ok().and_then(|e| e.parent().map(Path::to_path_buf))
+    if let Some(bin) = std::env::current_exe()
+        .ok()
+        .and_then(|e| e.parent().map(Path::to_path_buf))
     {
         for d in [bin.clone(), bin.join("../share/navmem")] {
             if is_home(&d) {

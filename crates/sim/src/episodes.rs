@@ -45,7 +45,10 @@ impl Episode {
             ));
         }
         let Some(start) = scene.state_id(&self.start) else {
-            return Err(format!("start {} is not a state of {}", self.start, self.scene));
+            return Err(format!(
+                "start {} is not a state of {}",
+                self.start, self.scene
+            ));
         };
         if !rt.targets().contains(&self.target.as_str()) {
             return Err(format!(

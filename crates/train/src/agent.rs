@@ -144,7 +144,10 @@ impl PolicyAgent {
     pub(crate) fn begin_navigation(&mut self, target: &str, seed: u64) -> Result<(), AgentError> {
         self.reset(seed);
         let emb = self.embeddings.as_ref().ok_or_else(|| {
-            AgentError::new(format!("{}: a navigation policy needs target embeddings", self.name))
+            AgentError::new(format!(
+                "{}: a navigation policy needs target embeddings",
+                self.name
+            ))
         })?;
         self.target = emb
             .get(target)
@@ -355,8 +358,7 @@ pub fn evaluate_exploration_of<E: ExplorationPlayer + Clone + Send>(
     seed: u64,
 ) -> Result<navmem_eval::ExploreReport, String> {
     let scenes = bank.nav_scenes();
-    let recs =
-        navmem_eval::evaluate_exploration(&scenes, per_scene, steps, explorer, bank, seed)?;
+    let recs = navmem_eval::evaluate_exploration(&scenes, per_scene, steps, explorer, bank, seed)?;
     Ok(navmem_eval::ExploreReport::new(&recs))
 }
 

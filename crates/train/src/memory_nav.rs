@@ -186,7 +186,10 @@ pub fn hint_nodes(hs: &[Hint], k: usize) -> Vec<usize> {
 
 /// The states of the `k` hint nodes of `map` (see [`hint_nodes`]).
 pub fn hint_states(map: &ExplorationMap, hs: &[Hint], k: usize) -> Vec<StateId> {
-    hint_nodes(hs, k).into_iter().map(|n| map.nodes[n]).collect()
+    hint_nodes(hs, k)
+        .into_iter()
+        .map(|n| map.nodes[n])
+        .collect()
 }
 
 /// The simulator's truth about one map memory, for the privileged diagnostics: the
@@ -499,7 +502,11 @@ impl MemoryStage {
         Ok(())
     }
 
-    fn begin_exploration(&mut self, seed: u64, truth: Option<&GroundTruth>) -> Result<(), AgentError> {
+    fn begin_exploration(
+        &mut self,
+        seed: u64,
+        truth: Option<&GroundTruth>,
+    ) -> Result<(), AgentError> {
         self.check_truth(truth)?;
         self.node_states.clear();
         self.last = None;
@@ -523,10 +530,16 @@ impl MemoryStage {
     }
 
     /// Build the episode's memory from what the exploration saw (`ctx.experience`).
-    fn begin(&mut self, ctx: &EpisodeContext, truth: Option<&GroundTruth>) -> Result<(), AgentError> {
+    fn begin(
+        &mut self,
+        ctx: &EpisodeContext,
+        truth: Option<&GroundTruth>,
+    ) -> Result<(), AgentError> {
         self.check_truth(truth)?;
         let exp = ctx.experience.ok_or_else(|| {
-            AgentError::new("the memory agent explores first: play it with navmem_agent::run_episode")
+            AgentError::new(
+                "the memory agent explores first: play it with navmem_agent::run_episode",
+            )
         })?;
         if let (Some(t), Some((s, a))) = (truth, self.last) {
             // The state the last exploration action led to.
@@ -625,7 +638,11 @@ impl MemoryAgent {
         self.stage.memory()
     }
 
-    fn start(&mut self, ctx: &EpisodeContext, truth: Option<&GroundTruth>) -> Result<(), AgentError> {
+    fn start(
+        &mut self,
+        ctx: &EpisodeContext,
+        truth: Option<&GroundTruth>,
+    ) -> Result<(), AgentError> {
         self.stage.begin(ctx, truth)?;
         self.trace.clear();
         self.nav.begin_navigation(ctx.target, ctx.seed)
@@ -727,7 +744,12 @@ fn inverse(a: Action) -> Action {
 
 /// The planner's action from node `c` along `routes` (None: at the target), given the
 /// exploration's `actions` and whether each `moved` the agent.
-pub fn planner_action(actions: &[Action], moved: &[bool], routes: &Routes, c: usize) -> Option<Action> {
+pub fn planner_action(
+    actions: &[Action],
+    moved: &[bool],
+    routes: &Routes,
+    c: usize,
+) -> Option<Action> {
     let mut u = c;
     // A route visits each node at most once.
     for _ in 0..=actions.len() {

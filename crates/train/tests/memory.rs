@@ -262,10 +262,20 @@ fn a2c_trains_a_memory_policy_and_its_checkpoint_keeps_the_hint_branch() {
         reloc: navmem_train::memory_nav::Relocalization::Oracle,
         ..self::tools(12)
     });
-    let nav = PolicyAgent::new("memory", tr.actor(), Some(embeddings()), ActionChoice::Sample);
+    let nav = PolicyAgent::new(
+        "memory",
+        tr.actor(),
+        Some(embeddings()),
+        ActionChoice::Sample,
+    );
     let mut diag = MemoryAgent::new(nav, MemoryStage::new(explorer(&bank), oracle, embeddings()));
-    let err = run_episode(&mut diag, &spec, &bank).unwrap_err().to_string();
-    assert!(err.contains("--relocalize oracle") && err.contains("privileged"), "{err}");
+    let err = run_episode(&mut diag, &spec, &bank)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("--relocalize oracle") && err.contains("privileged"),
+        "{err}"
+    );
     let rec = run_episode(&mut navmem_agent::Privileged(diag), &spec, &bank).unwrap();
     assert_eq!(rec.exploration.unwrap().states.len(), 13);
 }
@@ -294,17 +304,32 @@ fn planner_replays_the_walk_forwards_and_inverts_it_backwards() {
     );
     assert_eq!(map.graph.shortcut_count(), 0);
     let to_end = map.graph.routes_to(3);
-    assert_eq!(planner_action(&map.actions, &map.moved(), &to_end, 0), Some(Action::MoveAhead));
-    assert_eq!(planner_action(&map.actions, &map.moved(), &to_end, 1), Some(Action::RotateRight));
-    assert_eq!(planner_action(&map.actions, &map.moved(), &to_end, 2), Some(Action::LookDown));
+    assert_eq!(
+        planner_action(&map.actions, &map.moved(), &to_end, 0),
+        Some(Action::MoveAhead)
+    );
+    assert_eq!(
+        planner_action(&map.actions, &map.moved(), &to_end, 1),
+        Some(Action::RotateRight)
+    );
+    assert_eq!(
+        planner_action(&map.actions, &map.moved(), &to_end, 2),
+        Some(Action::LookDown)
+    );
     assert_eq!(
         planner_action(&map.actions, &map.moved(), &to_end, 3),
         None,
         "at the target: Done"
     );
     let to_start = map.graph.routes_to(0);
-    assert_eq!(planner_action(&map.actions, &map.moved(), &to_start, 3), Some(Action::LookUp));
-    assert_eq!(planner_action(&map.actions, &map.moved(), &to_start, 2), Some(Action::RotateLeft));
+    assert_eq!(
+        planner_action(&map.actions, &map.moved(), &to_start, 3),
+        Some(Action::LookUp)
+    );
+    assert_eq!(
+        planner_action(&map.actions, &map.moved(), &to_start, 2),
+        Some(Action::RotateLeft)
+    );
     // MoveAhead cannot be undone in one action: start turning round.
     assert_eq!(
         planner_action(&map.actions, &map.moved(), &to_start, 1),
