@@ -1,5 +1,8 @@
 //! The training pipeline end to end at a tiny size, and the shipped default encoder.
 
+use std::collections::BTreeMap;
+
+use navmem_nn::weights::{safetensors_bytes, NamedTensor, StoreDtype, WeightMap};
 use navmem_nn::{
     cpu_device, train_encoder, CompactConfig, CompactEncoder, ImageEncoder, TrainConfig,
 };
@@ -54,21 +57,33 @@ fn tiny_training_run_writes_loadable_weights_and_a_report() {
     for (a, b) in f1.iter().zip(&f[..8 * 16]) {
         assert!((a - b).abs() < 1e-4);
     }
-    // The id changes with the weights.
+    // The id follows the weights file's content: a byte-identical copy keeps it, the
+    // same file with one weight changed gets another.
     let id = enc.id();
-    std::fs::write(
-        &out,
-        std::fs::read(&out)
-            .unwrap()
-            .iter()
-            .rev()
-            .copied()
-            .collect::<Vec<_>>(),
-    )
-    .ok();
-    assert!(CompactEncoder::load(&out, &cpu_device())
-        .map(|e| e.id() != id)
-        .unwrap_or(true));
+    let copy = dir.join("copy.safetensors");
+    std::fs::copy(&out, &copy).expect("copy the trained weights");
+    let same = CompactEncoder::load(&copy, &cpu_device()).expect("load the copied weights");
+    assert_eq!(same.id(), id, "a byte-identical copy has another id");
+    let wm = WeightMap::load(&out).expect("read the trained weights");
+    let meta: BTreeMap<String, String> = wm.metadata.clone().into_iter().collect();
+    let mut tensors: BTreeMap<String, NamedTensor> = wm.tensors.into_iter().collect();
+    let rewrite = |tensors: &BTreeMap<String, NamedTensor>, path: &std::path::Path| {
+        std::fs::write(path, safetensors_bytes(tensors, StoreDtype::F16, &meta))
+            .unwrap_or_else(|e| panic!("write {}: {e}", path.display()));
+        CompactEncoder::load(path, &cpu_device())
+            .unwrap_or_else(|e| panic!("load {}: {e}", path.display()))
+            .id()
+    };
+    let unchanged = rewrite(&tensors, &dir.join("unchanged.safetensors"));
+    // A weight of the encoder itself, not of a training head.
+    let (name, t) = tensors
+        .iter_mut()
+        .find(|(k, _)| !k.starts_with("heads."))
+        .expect("the file has encoder tensors");
+    let name = name.clone();
+    t.data[0] += 1.0;
+    let changed = rewrite(&tensors, &dir.join("changed.safetensors"));
+    assert_ne!(changed, unchanged, "changing {name}[0] kept the encoder id");
     std::fs::remove_dir_all(dir).ok();
 }
 
@@ -92,18 +107,21 @@ fn tiny_training_run_with_the_place_term() {
         assert!(loss.is_finite() && *loss >= 0.0 && *loss < 6.0, "{loss}");
         assert!((0.0..=1.0).contains(top1));
     }
-    assert!(CompactEncoder::load(&out, &cpu_device()).is_ok());
+    CompactEncoder::load(&out, &cpu_device())
+        .unwrap_or_else(|e| panic!("load {}: {e}", out.display()));
     std::fs::remove_dir_all(dir).ok();
 }
 
 #[test]
 fn shipped_default_encoder_loads() {
     let path = navmem_nn::default_weights_path();
-    if !path.exists() {
-        eprintln!("no shipped weights at {}", path.display());
-        return;
-    }
-    let enc = CompactEncoder::load_default(&cpu_device()).unwrap();
+    assert!(
+        path.exists(),
+        "the shipped encoder weights are missing: {}",
+        path.display()
+    );
+    let enc = CompactEncoder::load_default(&cpu_device())
+        .unwrap_or_else(|e| panic!("load {}: {e}", path.display()));
     assert_eq!(enc.input_size(), (128, 128));
     assert_eq!(enc.output_shape(), [32, 7, 7]);
     let rgb = vec![128u8; 128 * 128 * 3];

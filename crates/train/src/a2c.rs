@@ -356,6 +356,17 @@ struct Rollout {
     values: Vec<f32>,
 }
 
+/// Test hook, not an API: what [`A2cTrainer::replay_probe`] records of the last update,
+/// time-major `T x B` rows (logits `[T * B * 6]`, values `[T * B]`).
+#[doc(hidden)]
+#[derive(Debug, Clone, Default)]
+pub struct ReplayProbe {
+    pub acting_logits: Vec<f32>,
+    pub acting_values: Vec<f32>,
+    pub train_logits: Vec<f32>,
+    pub train_values: Vec<f32>,
+}
+
 /// The batched A2C trainer: policy on the autodiff device, B episodes, hidden states.
 /// Generic over the environment: navigation ([`FeatureEnv`], the default) or exploration
 /// ([`crate::env::ExploreEnv`]).
@@ -372,6 +383,11 @@ pub struct A2cTrainer<E: TrainEnv = FeatureEnv> {
     c: Vec<f32>,
     /// Whether each slot's next frame starts a new episode.
     starts: Vec<bool>,
+    /// Test hook: when `Some`, each update records the acting pass's and the training
+    /// pass's logits and values here (tests check that the training pass replays the
+    /// rollout).
+    #[doc(hidden)]
+    pub replay_probe: Option<ReplayProbe>,
 }
 
 /// Softmax probabilities to a sampled action index.
@@ -468,6 +484,7 @@ impl<E: TrainEnv> A2cTrainer<E> {
             h: vec![0.0; b * hd],
             c: vec![0.0; b * hd],
             starts: vec![true; b],
+            replay_probe: None,
         })
     }
 
@@ -516,6 +533,9 @@ impl<E: TrainEnv> A2cTrainer<E> {
             tensor2(c0.clone(), [b, hd], &idev),
         );
         let mut bootstrap = vec![0.0; b];
+        if let Some(p) = &mut self.replay_probe {
+            *p = ReplayProbe::default();
+        }
         for t in 0..=t_len {
             let (mut f, mut tg, mut pv) = (Vec::new(), Vec::new(), Vec::new());
             self.env.observe(&mut f, &mut tg, &mut pv);
@@ -548,6 +568,15 @@ impl<E: TrainEnv> A2cTrainer<E> {
             }
             h = out.h;
             c = out.c;
+            if let Some(p) = &mut self.replay_probe {
+                p.acting_logits.extend(
+                    out.logits
+                        .clone()
+                        .into_data()
+                        .try_to_vec::<f32>()
+                        .expect("f32"),
+                );
+            }
             let probs: Vec<f32> = softmax(out.logits, 1)
                 .into_data()
                 .try_to_vec::<f32>()
@@ -618,6 +647,12 @@ impl<E: TrainEnv> A2cTrainer<E> {
         let out = self
             .policy
             .forward(input, tensor2(h0, [b, hd], dev), tensor2(c0, [b, hd], dev));
+        if let Some(p) = &mut self.replay_probe {
+            let host = |t: Tensor<2>| t.into_data().try_to_vec::<f32>().expect("f32");
+            p.acting_values = ro.values.clone();
+            p.train_logits = host(out.logits.clone());
+            p.train_values = host(out.values.clone().unsqueeze_dim(1));
+        }
         let (loss, [lp, lv, le]) = loss_tensor(
             out.logits,
             out.values,

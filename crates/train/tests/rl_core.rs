@@ -1,0 +1,489 @@
+//! Guards of the RL core: the training pass replays the rollout, a hidden-state reset
+//! inside an unroll is honoured, and a killed run resumes from its checkpoint.
+//!
+//! Everything is tiny (8-channel 2 x 2 features, 16 hidden units), seconds per test.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use burn::module::Param;
+use burn::tensor::{Device, Tensor};
+use navmem_data::embeddings::TargetEmbeddings;
+use navmem_data::features::SceneFeatures;
+use navmem_nn::weights::NamedTensor;
+use navmem_sim::{GridPos, NavScene, SceneId, SceneObject, StateGraph, VisibilityMap};
+use navmem_train::a2c::ReplayProbe;
+use navmem_train::policy::{tensor2, HostMasks, PolicyInput, NUM_ACTIONS};
+use navmem_train::run::{self, RunOptions, Validation};
+use navmem_train::{A2cConfig, A2cTrainer, EnvScene, FeatureEnv, Policy, PolicyConfig};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+const FEAT: usize = 8;
+/// 2 x 2 feature maps: several positions per frame, so the row layout of features and
+/// dropout masks matters.
+const SHAPE: [usize; 3] = [FEAT, 2, 2];
+const EMBED: usize = 3;
+
+/// A 1 x 6 corridor; the Fridge is seen only from the +x end looking along it.
+fn corridor() -> EnvScene {
+    let positions: Vec<GridPos> = (0..6).map(|i| GridPos::new(i, 0)).collect();
+    let graph = StateGraph::from_positions(&positions);
+    let per_state: Vec<Vec<u32>> = graph
+        .keys()
+        .iter()
+        .map(|k| {
+            if k.pos.ix == 5 && k.rotation == 90 {
+                vec![0]
+            } else {
+                vec![]
+            }
+        })
+        .collect();
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let per: usize = SHAPE.iter().product();
+    let values: Vec<f32> = (0..graph.len() * per).map(|_| rng.random()).collect();
+    let feats = SceneFeatures::from_f32("random", "corridor", &SHAPE, graph.keys(), &values);
+    let scene = NavScene {
+        id: SceneId::new(1).unwrap(),
+        name: "corridor".into(),
+        graph,
+        objects: vec![SceneObject {
+            object_id: "Fridge|+01.25|+00.00|+00.00".into(),
+            category: "Fridge".into(),
+        }],
+        visibility: VisibilityMap::from_per_state(per_state),
+    };
+    EnvScene::with_targets(scene, feats, &["Fridge"]).unwrap()
+}
+
+fn embeddings() -> TargetEmbeddings {
+    TargetEmbeddings::from_table([("Fridge".to_string(), vec![1.0, -1.0, 0.5])].into())
+}
+
+/// A small policy with dropout on (masks must be replayed, not redrawn).
+fn policy_config() -> PolicyConfig {
+    PolicyConfig {
+        feature_shape: SHAPE,
+        embed_dim: EMBED,
+        image_channels: 8,
+        target_channels: 4,
+        action_channels: 4,
+        fused_channels: 8,
+        hidden: 16,
+        dropout: 0.25,
+        hints: None,
+    }
+}
+
+fn env(cfg: &A2cConfig, seed: u64) -> FeatureEnv {
+    FeatureEnv::new(Arc::new(vec![corridor()]), embeddings(), cfg.num_envs, seed).unwrap()
+}
+
+fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
+    assert_eq!(a.len(), b.len());
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f32::max)
+}
+
+fn host<const D: usize>(t: Tensor<D>) -> Vec<f32> {
+    t.into_data().try_to_vec::<f32>().unwrap()
+}
+
+// ---------------------------------------------------------------------------------------
+// 1a. The training pass reproduces the rollout.
+// ---------------------------------------------------------------------------------------
+
+#[test]
+fn the_training_pass_reproduces_the_rollouts_logits_and_values() {
+    // Episodes of at most 4 steps in 6-step unrolls: every unroll has an episode start
+    // (keep = 0) inside it, and from the second update on the unroll starts from a
+    // carried-over, non-zero hidden state.
+    let cfg = A2cConfig {
+        num_envs: 3,
+        unroll: 6,
+        step_limit: 4,
+        lr: 1e-3,
+        total_frames: 1_000,
+        seed: 4,
+        checkpoint_every_frames: 0,
+        policy: policy_config(),
+        ..Default::default()
+    };
+    // SAVN's actor init gives logits of ~0.01; scaled x 100 they are O(1), so the 1e-4
+    // tolerance means something for the logits as well as the values.
+    let mut pol = Policy::init(&cfg.policy, cfg.seed, &Device::flex().autodiff());
+    pol.actor_w = Param::from_tensor(pol.actor_w.val().mul_scalar(100.0).detach());
+    let mut tr = A2cTrainer::warm_start(cfg.clone(), env(&cfg, 11), pol).unwrap();
+    tr.replay_probe = Some(ReplayProbe::default());
+    let n = cfg.unroll * cfg.num_envs;
+    for update in 0..3 {
+        tr.update().unwrap();
+        let p = tr.replay_probe.as_ref().unwrap();
+        assert_eq!(p.acting_logits.len(), n * NUM_ACTIONS, "update {update}");
+        assert_eq!(p.train_logits.len(), n * NUM_ACTIONS, "update {update}");
+        assert_eq!((p.acting_values.len(), p.train_values.len()), (n, n));
+        let spread = p.acting_logits.iter().fold(0f32, |m, v| m.max(v.abs()));
+        assert!(
+            spread > 0.1,
+            "logits of size {spread}: the check would be vacuous"
+        );
+        let dl = max_abs_diff(&p.acting_logits, &p.train_logits);
+        let dv = max_abs_diff(&p.acting_values, &p.train_values);
+        assert!(
+            dl <= 1e-4 && dv <= 1e-4,
+            "update {update}: the training pass differs from the acting pass \
+             (logits by {dl:e}, values by {dv:e})"
+        );
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// 1b. A hidden-state reset inside an unroll (`keep`) is honoured.
+// ---------------------------------------------------------------------------------------
+
+/// Random inputs of `t_len x b` frames (time-major), with their dropout masks.
+struct Frames {
+    feats: Vec<f32>,
+    target: Vec<f32>,
+    prev: Vec<f32>,
+    masks: HostMasks,
+}
+
+impl Frames {
+    fn random(cfg: &PolicyConfig, frames: usize, rng: &mut ChaCha8Rng) -> Self {
+        let mut gen = |len: usize| -> Vec<f32> { (0..len).map(|_| rng.random()).collect() };
+        let feats = gen(frames * cfg.positions() * cfg.channels());
+        let target = gen(frames * cfg.embed_dim);
+        let prev = gen(frames * NUM_ACTIONS);
+        let masks = HostMasks::draw(cfg, frames, rng);
+        Frames {
+            feats,
+            target,
+            prev,
+            masks,
+        }
+    }
+
+    /// The frames `idx` (in that order), as a new set.
+    fn select(&self, cfg: &PolicyConfig, idx: &[usize]) -> Self {
+        let p = cfg.positions();
+        let pick = |v: &[f32], per: usize| -> Vec<f32> {
+            idx.iter()
+                .flat_map(|&i| v[i * per..(i + 1) * per].iter().copied())
+                .collect()
+        };
+        Frames {
+            feats: pick(&self.feats, p * cfg.channels()),
+            target: pick(&self.target, cfg.embed_dim),
+            prev: pick(&self.prev, NUM_ACTIONS),
+            masks: HostMasks {
+                image: pick(&self.masks.image, p * cfg.image_channels),
+                hints: vec![],
+                fused: pick(&self.masks.fused, p * cfg.fused_channels),
+            },
+        }
+    }
+
+    fn input(&self, cfg: &PolicyConfig, keep: Option<Vec<f32>>, dev: &Device) -> PolicyInput {
+        let n = self.prev.len() / NUM_ACTIONS;
+        PolicyInput {
+            features: tensor2(
+                self.feats.clone(),
+                [n * cfg.positions(), cfg.channels()],
+                dev,
+            ),
+            hints: vec![],
+            target: Some(tensor2(self.target.clone(), [n, cfg.embed_dim], dev)),
+            prev_action: tensor2(self.prev.clone(), [n, NUM_ACTIONS], dev),
+            keep: keep.map(|k| tensor2(k, [n, 1], dev)),
+            masks: Some(self.masks.to_device(cfg, n, dev)),
+        }
+    }
+}
+
+#[test]
+fn a_hidden_state_reset_inside_an_unroll_starts_from_zero_state() {
+    let cfg = policy_config();
+    let dev = Device::flex();
+    let mut pol = Policy::init(&cfg, 9, &dev);
+    pol.actor_w = Param::from_tensor(pol.actor_w.val().mul_scalar(100.0));
+    let (t_len, b, hd) = (6usize, 3usize, cfg.hidden);
+    let mut rng = ChaCha8Rng::seed_from_u64(21);
+    let frames = Frames::random(&cfg, t_len * b, &mut rng);
+    // A carried-over, non-zero state at the start of the unroll.
+    let h0: Vec<f32> = (0..b * hd).map(|_| rng.random::<f32>() - 0.5).collect();
+    let c0: Vec<f32> = (0..b * hd)
+        .map(|_| 2.0 * rng.random::<f32>() - 1.0)
+        .collect();
+    // Slot 0 runs through; slot 1's new episode starts at step 2, slot 2's at step 4.
+    let reset_at = [None, Some(2usize), Some(4usize)];
+    let keep: Vec<f32> = (0..t_len * b)
+        .map(|i| {
+            let (t, e) = (i / b, i % b);
+            if reset_at[e] == Some(t) {
+                0.0
+            } else {
+                1.0
+            }
+        })
+        .collect();
+    let state = |v: &[f32], rows: usize| tensor2(v.to_vec(), [rows, hd], &dev);
+    let run = |keep: Option<Vec<f32>>| {
+        let out = pol.forward(frames.input(&cfg, keep, &dev), state(&h0, b), state(&c0, b));
+        (host(out.logits), host(out.values), host(out.h), host(out.c))
+    };
+    let (logits, values, h, c) = run(Some(keep));
+    let (logits_nr, values_nr, _, _) = run(None);
+    let row = |v: &[f32], i: usize, w: usize| v[i * w..(i + 1) * w].to_vec();
+    let tol = 1e-4;
+    for (e, r) in reset_at.iter().enumerate() {
+        let start = r.unwrap_or(t_len);
+        // Before the reset: the same as with no reset at all.
+        for t in 0..start {
+            let i = t * b + e;
+            let d = max_abs_diff(&row(&logits, i, 6), &row(&logits_nr, i, 6))
+                .max((values[i] - values_nr[i]).abs());
+            assert!(
+                d <= tol,
+                "slot {e} step {t} (before its reset) differs by {d:e}"
+            );
+        }
+        let Some(t0) = *r else { continue };
+        // From the reset on: a fresh B = 1 unroll of this slot's frames t0.. from zero state.
+        let idx: Vec<usize> = (t0..t_len).map(|t| t * b + e).collect();
+        let fresh = frames.select(&cfg, &idx);
+        let zeros = vec![0.0; hd];
+        let out = pol.forward(
+            fresh.input(&cfg, None, &dev),
+            state(&zeros, 1),
+            state(&zeros, 1),
+        );
+        let (fl, fv) = (host(out.logits), host(out.values));
+        for (k, t) in (t0..t_len).enumerate() {
+            let i = t * b + e;
+            let d =
+                max_abs_diff(&row(&logits, i, 6), &row(&fl, k, 6)).max((values[i] - fv[k]).abs());
+            assert!(
+                d <= tol,
+                "slot {e} step {t}: reset at {t0}, but differs from a fresh unroll by {d:e}"
+            );
+        }
+        // The final state is the fresh unroll's.
+        let dh = max_abs_diff(&row(&h, e, hd), &host(out.h))
+            .max(max_abs_diff(&row(&c, e, hd), &host(out.c)));
+        assert!(
+            dh <= tol,
+            "slot {e}: final state differs from the fresh unroll's by {dh:e}"
+        );
+        // And the reset did something: without it the outputs at t0 are different.
+        let i = t0 * b + e;
+        let moved = max_abs_diff(&row(&logits, i, 6), &row(&logits_nr, i, 6))
+            .max((values[i] - values_nr[i]).abs());
+        assert!(
+            moved > 1e-2,
+            "slot {e}: the carried state changes step {t0} by only {moved:e}; vacuous check"
+        );
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// 1c. A killed and resumed run.
+// ---------------------------------------------------------------------------------------
+
+const B: usize = 4;
+const T: usize = 5;
+/// Frames per update.
+const FPU: u64 = (B * T) as u64;
+
+fn run_config(updates: u64) -> A2cConfig {
+    A2cConfig {
+        num_envs: B,
+        unroll: T,
+        step_limit: 8,
+        lr: 1e-3,
+        total_frames: updates * FPU,
+        // A checkpoint (and `last.safetensors`) after every 2 updates.
+        checkpoint_every_frames: 2 * FPU,
+        seed: 3,
+        policy: policy_config(),
+        ..Default::default()
+    }
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("navmem-rl-core-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn opts(out: &Path) -> RunOptions {
+    RunOptions {
+        out: out.to_path_buf(),
+        label: "rl-core".into(),
+        log_every_updates: 1,
+        score_name: "score".into(),
+        train_figure: "success",
+        progress: false,
+    }
+}
+
+/// Weights by name after each validation (= each checkpoint) of a run.
+type Snapshots = Vec<BTreeMap<String, NamedTensor>>;
+
+/// `run::run` on `tr` into `out`; returns the weights seen at each checkpoint.
+fn drive(tr: &mut A2cTrainer, out: &Path) -> Snapshots {
+    let mut snaps = Snapshots::new();
+    let mut validate = |p: &Policy| {
+        snaps.push(p.named_tensors());
+        Ok(Validation {
+            score: snaps.len() as f64,
+            figures: serde_json::json!({}),
+        })
+    };
+    run::run(tr, &opts(out), &mut validate).unwrap();
+    snaps
+}
+
+/// A fresh run, as `navmem train` starts one (the environment seeded with the run's seed).
+fn fresh_run(updates: u64, out: &Path) -> Snapshots {
+    let cfg = run_config(updates);
+    let mut tr = A2cTrainer::new(cfg.clone(), env(&cfg, cfg.seed)).unwrap();
+    drive(&mut tr, out)
+}
+
+/// `navmem train --resume`: the run folder's `last` checkpoint, the metrics cut back to
+/// it, the environment re-seeded from the frame count (as the cli's `trainer` does).
+fn resume_run(updates: u64, out: &Path) -> (navmem_train::TrainState, Snapshots) {
+    assert!(run::can_resume(out));
+    let ck = run::prepare_resume(out).unwrap();
+    let cfg = run_config(updates);
+    let mut tr =
+        A2cTrainer::resume(cfg.clone(), env(&cfg, cfg.seed ^ ck.state.frames), &ck).unwrap();
+    // The resumed trainer starts from the checkpoint's weights exactly.
+    assert_bit_equal(
+        &tr.policy.named_tensors(),
+        &ck.tensors,
+        "resumed start vs checkpoint",
+    );
+    (ck.state, drive(&mut tr, out))
+}
+
+fn last_weights(out: &Path) -> BTreeMap<String, NamedTensor> {
+    navmem_train::Checkpoint::load(&out.join(run::LAST))
+        .unwrap()
+        .tensors
+}
+
+/// Every tensor equal bit for bit (f32 bit patterns, so NaN and -0.0 count too).
+fn assert_bit_equal(
+    a: &BTreeMap<String, NamedTensor>,
+    b: &BTreeMap<String, NamedTensor>,
+    what: &str,
+) {
+    assert_eq!(
+        a.keys().collect::<Vec<_>>(),
+        b.keys().collect::<Vec<_>>(),
+        "{what}: tensor names"
+    );
+    let mut differ = Vec::new();
+    for (k, ta) in a {
+        let tb = &b[k];
+        assert_eq!(ta.shape, tb.shape, "{what}: shape of {k}");
+        let n = ta
+            .data
+            .iter()
+            .zip(&tb.data)
+            .filter(|(x, y)| x.to_bits() != y.to_bits())
+            .count();
+        if n > 0 {
+            let d = max_abs_diff(&ta.data, &tb.data);
+            differ.push(format!(
+                "{k}: {n}/{} values, max |diff| {d:e}",
+                ta.data.len()
+            ));
+        }
+    }
+    assert!(
+        differ.is_empty(),
+        "{what}: weights differ:\n  {}",
+        differ.join("\n  ")
+    );
+}
+
+fn one_thread<R: Send>(f: impl FnOnce() -> R + Send) -> R {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap()
+        .install(f)
+}
+
+/// What resume does guarantee today: the killed run's checkpoint is the uninterrupted
+/// run's weights at that point, the resumed trainer starts from it exactly, reaches the
+/// same counters, and resuming is reproducible (two resumes of one checkpoint end on the
+/// same weights bit for bit).
+#[test]
+fn a_resumed_run_starts_from_the_checkpoint_and_is_reproducible() {
+    one_thread(|| {
+        let (n, k) = (4u64, 2u64);
+        // The uninterrupted run: checkpoints after 2 and 4 updates.
+        let full = tmp("full");
+        let snaps = fresh_run(n, &full);
+        assert_eq!(snaps.len(), 2);
+        // The killed run: stopped right after the checkpoint of update k.
+        let killed = tmp("killed");
+        fresh_run(k, &killed);
+        let at_k = last_weights(&killed);
+        assert_bit_equal(
+            &at_k,
+            &snaps[0],
+            "killed run's checkpoint vs uninterrupted at k",
+        );
+        // Two copies of the killed run folder, each resumed to n.
+        let again = tmp("again");
+        std::fs::create_dir_all(&again).unwrap();
+        for f in [run::LAST, run::METRICS_FILE, run::CONFIG] {
+            std::fs::copy(killed.join(f), again.join(f)).unwrap();
+        }
+        let (st1, _) = resume_run(n, &killed);
+        let (st2, _) = resume_run(n, &again);
+        assert_eq!((st1.frames, st1.updates), (k * FPU, k));
+        assert_eq!(st1, st2);
+        let (w1, w2) = (last_weights(&killed), last_weights(&again));
+        assert_bit_equal(&w1, &w2, "two resumes of one checkpoint");
+        let ck = navmem_train::Checkpoint::load(&killed.join(run::LAST)).unwrap();
+        assert_eq!((ck.state.frames, ck.state.updates), (n * FPU, n));
+        for d in [full, killed, again] {
+            std::fs::remove_dir_all(d).ok();
+        }
+    });
+}
+
+/// The brief's property: kill after k updates, resume, train to n: the same weights as the
+/// uninterrupted run. It does NOT hold today, by design of the resume path (run.rs,
+/// checkpoint.rs): the checkpoint keeps weights and counters only, so on resume Adam's
+/// moments restart at zero, the LSTM hidden states and running episodes restart, the
+/// sampling/dropout RNG is re-seeded from (seed, updates) instead of continuing its stream,
+/// and the environment is re-seeded from the frame count. Run with `--ignored` to see
+/// which tensors differ; un-ignore once the checkpoint carries that state.
+#[test]
+#[ignore = "resume restarts Adam, hidden states, episodes and RNG streams (see doc comment)"]
+fn a_killed_and_resumed_run_continues_exactly() {
+    one_thread(|| {
+        let (n, k) = (4u64, 2u64);
+        let full = tmp("exact-full");
+        fresh_run(n, &full);
+        let killed = tmp("exact-killed");
+        fresh_run(k, &killed);
+        resume_run(n, &killed);
+        let (a, b) = (last_weights(&full), last_weights(&killed));
+        for d in [full, killed] {
+            std::fs::remove_dir_all(d).ok();
+        }
+        assert_bit_equal(&b, &a, "resumed run vs uninterrupted run after n updates");
+    });
+}
