@@ -661,48 +661,6 @@ impl MemoryAgent {
     }
 }
 
-impl Agent for MemoryAgent {
-    fn name(&self) -> &str {
-        "memory"
-    }
-    fn exploration_steps(&self) -> usize {
-        self.stage.steps()
-    }
-    fn begin_exploration(&mut self, seed: u64) -> Result<(), AgentError> {
-        self.stage.begin_exploration(seed, None)
-    }
-    fn explore(&mut self, obs: &Observation) -> Action {
-        self.stage.explore(obs, None)
-    }
-    fn begin(&mut self, ctx: &EpisodeContext) -> Result<(), AgentError> {
-        self.start(ctx, None)
-    }
-    fn act(&mut self, obs: &Observation) -> Action {
-        self.step(obs, None)
-    }
-}
-
-impl PrivilegedAgent for MemoryAgent {
-    fn name(&self) -> &str {
-        "memory"
-    }
-    fn exploration_steps(&self) -> usize {
-        self.stage.steps()
-    }
-    fn begin_exploration(&mut self, seed: u64, t: &GroundTruth) -> Result<(), AgentError> {
-        self.stage.begin_exploration(seed, Some(t))
-    }
-    fn explore(&mut self, obs: &Observation, t: &GroundTruth) -> Action {
-        self.stage.explore(obs, Some(t))
-    }
-    fn begin(&mut self, ctx: &EpisodeContext, t: &GroundTruth) -> Result<(), AgentError> {
-        self.start(ctx, Some(t))
-    }
-    fn act(&mut self, obs: &Observation, t: &GroundTruth) -> Action {
-        self.step(obs, Some(t))
-    }
-}
-
 /// The classical planner of SPTM, without a learned policy: relocalise the view to the
 /// top-1 node, follow the graph's shortest route to the target node and replay the
 /// exploration's action along the first temporal edge of the route that moves (a temporal
@@ -721,6 +679,14 @@ impl PlannerAgent {
     /// This episode's memory (after `begin`).
     pub fn memory(&self) -> Option<&EpisodeMemory> {
         self.stage.memory()
+    }
+
+    fn start(
+        &mut self,
+        ctx: &EpisodeContext,
+        truth: Option<&GroundTruth>,
+    ) -> Result<(), AgentError> {
+        self.stage.begin(ctx, truth)
     }
 
     fn step(&mut self, obs: &Observation, truth: Option<&GroundTruth>) -> Action {
@@ -773,47 +739,57 @@ pub fn planner_action(
     None
 }
 
-impl Agent for PlannerAgent {
-    fn name(&self) -> &str {
-        "planner"
-    }
-    fn exploration_steps(&self) -> usize {
-        self.stage.steps()
-    }
-    fn begin_exploration(&mut self, seed: u64) -> Result<(), AgentError> {
-        self.stage.begin_exploration(seed, None)
-    }
-    fn explore(&mut self, obs: &Observation) -> Action {
-        self.stage.explore(obs, None)
-    }
-    fn begin(&mut self, ctx: &EpisodeContext) -> Result<(), AgentError> {
-        self.stage.begin(ctx, None)
-    }
-    fn act(&mut self, obs: &Observation) -> Action {
-        self.step(obs, None)
-    }
+/// The two ways to play a memory agent, running the same code: as an [`Agent`] it sees
+/// observations only (the truth is `None`), as a [`PrivilegedAgent`] the diagnostics of
+/// [`MemoryTools`] read the truth.
+macro_rules! memory_agent_impls {
+    ($agent:ty, $name:literal) => {
+        impl Agent for $agent {
+            fn name(&self) -> &str {
+                $name
+            }
+            fn exploration_steps(&self) -> usize {
+                self.stage.steps()
+            }
+            fn begin_exploration(&mut self, seed: u64) -> Result<(), AgentError> {
+                self.stage.begin_exploration(seed, None)
+            }
+            fn explore(&mut self, obs: &Observation) -> Action {
+                self.stage.explore(obs, None)
+            }
+            fn begin(&mut self, ctx: &EpisodeContext) -> Result<(), AgentError> {
+                self.start(ctx, None)
+            }
+            fn act(&mut self, obs: &Observation) -> Action {
+                self.step(obs, None)
+            }
+        }
+
+        impl PrivilegedAgent for $agent {
+            fn name(&self) -> &str {
+                $name
+            }
+            fn exploration_steps(&self) -> usize {
+                self.stage.steps()
+            }
+            fn begin_exploration(&mut self, seed: u64, t: &GroundTruth) -> Result<(), AgentError> {
+                self.stage.begin_exploration(seed, Some(t))
+            }
+            fn explore(&mut self, obs: &Observation, t: &GroundTruth) -> Action {
+                self.stage.explore(obs, Some(t))
+            }
+            fn begin(&mut self, ctx: &EpisodeContext, t: &GroundTruth) -> Result<(), AgentError> {
+                self.start(ctx, Some(t))
+            }
+            fn act(&mut self, obs: &Observation, t: &GroundTruth) -> Action {
+                self.step(obs, Some(t))
+            }
+        }
+    };
 }
 
-impl PrivilegedAgent for PlannerAgent {
-    fn name(&self) -> &str {
-        "planner"
-    }
-    fn exploration_steps(&self) -> usize {
-        self.stage.steps()
-    }
-    fn begin_exploration(&mut self, seed: u64, t: &GroundTruth) -> Result<(), AgentError> {
-        self.stage.begin_exploration(seed, Some(t))
-    }
-    fn explore(&mut self, obs: &Observation, t: &GroundTruth) -> Action {
-        self.stage.explore(obs, Some(t))
-    }
-    fn begin(&mut self, ctx: &EpisodeContext, t: &GroundTruth) -> Result<(), AgentError> {
-        self.stage.begin(ctx, Some(t))
-    }
-    fn act(&mut self, obs: &Observation, t: &GroundTruth) -> Action {
-        self.step(obs, Some(t))
-    }
-}
+memory_agent_impls!(MemoryAgent, "memory");
+memory_agent_impls!(PlannerAgent, "planner");
 
 /// Ground-truth checks of one episode's memory.
 #[derive(Debug, Clone, Serialize, Deserialize)]
