@@ -41,7 +41,7 @@ impl ExplorerKind {
 /// features the learned one sees.
 #[derive(Clone)]
 pub enum AnyExplorer {
-    Random(RandomExplorer),
+    Random(Box<RandomExplorer>),
     Frontier(Privileged<FrontierExplorer>),
     Learned(Box<navmem_train::PolicyAgent>, SceneBank),
 }
@@ -57,7 +57,7 @@ impl AnyExplorer {
         progress: bool,
     ) -> Result<Self> {
         Ok(match kind {
-            ExplorerKind::Random => AnyExplorer::Random(RandomExplorer::default()),
+            ExplorerKind::Random => AnyExplorer::Random(Box::default()),
             ExplorerKind::Frontier => {
                 AnyExplorer::Frontier(Privileged(FrontierExplorer::default()))
             }
@@ -72,7 +72,7 @@ impl AnyExplorer {
 
     fn player(&mut self) -> &mut dyn ExplorationPlayer {
         match self {
-            AnyExplorer::Random(e) => e,
+            AnyExplorer::Random(e) => e.as_mut(),
             AnyExplorer::Frontier(e) => e,
             AnyExplorer::Learned(e, _) => e.as_mut(),
         }
@@ -92,7 +92,7 @@ impl AnyExplorer {
 impl ExplorationPlayer for AnyExplorer {
     fn name(&self) -> &str {
         match self {
-            AnyExplorer::Random(e) => Explorer::name(e),
+            AnyExplorer::Random(e) => Explorer::name(e.as_ref()),
             AnyExplorer::Frontier(e) => ExplorationPlayer::name(e),
             AnyExplorer::Learned(e, _) => Explorer::name(e.as_ref()),
         }
@@ -177,6 +177,7 @@ pub fn explore(
     Ok(())
 }
 
+#[allow(clippy::too_many_arguments)]
 pub fn eval_explore(
     settings: &Settings,
     split: Split,
@@ -233,7 +234,7 @@ pub fn eval_explore(
                 m.positions
             ));
         }
-        let mut v = serde_json::to_value(&r.overall)?;
+        let mut v = serde_json::to_value(r.overall)?;
         v["by_room_type"] = serde_json::to_value(&r.by_room_type)?;
         if a == ExplorerKind::Frontier {
             v["privileged"] = json!(true);

@@ -787,6 +787,7 @@ fn cmd_render(
     Ok(())
 }
 
+#[allow(clippy::too_many_arguments)]
 fn cmd_birdview(
     settings: &Settings,
     scene: SceneId,

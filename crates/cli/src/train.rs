@@ -272,7 +272,7 @@ fn build_config(a: &PolicyTrainArgs, mut base: A2cConfig) -> Result<A2cConfig> {
     if let Some(c) = a.checkpoint_every {
         base.checkpoint_every_frames = c;
     }
-    if base.num_envs == 0 || base.unroll == 0 || !(base.lr > 0.0) {
+    if base.num_envs == 0 || base.unroll == 0 || base.lr.is_nan() || base.lr <= 0.0 {
         bail!(
             "bad config: num_envs {} unroll {} lr {} (all must be positive)",
             base.num_envs,

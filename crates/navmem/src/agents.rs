@@ -60,7 +60,7 @@ impl AgentKind {
 #[derive(Clone)]
 pub enum AnyAgent {
     /// Uniformly random actions.
-    Random(RandomAgent),
+    Random(Box<RandomAgent>),
     /// The shortest path on the true map (privileged).
     Oracle(Privileged<OracleAgent>),
     /// A trained policy without memory (the baseline).
@@ -78,7 +78,7 @@ pub enum AnyAgent {
 impl AnyAgent {
     fn player(&self) -> &dyn Player {
         match self {
-            AnyAgent::Random(a) => a,
+            AnyAgent::Random(a) => a.as_ref(),
             AnyAgent::Oracle(a) => a,
             AnyAgent::Policy(a) => a.as_ref(),
             AnyAgent::Memory(a) => a.as_ref(),
@@ -89,7 +89,7 @@ impl AnyAgent {
     }
     fn player_mut(&mut self) -> &mut dyn Player {
         match self {
-            AnyAgent::Random(a) => a,
+            AnyAgent::Random(a) => a.as_mut(),
             AnyAgent::Oracle(a) => a,
             AnyAgent::Policy(a) => a.as_mut(),
             AnyAgent::Memory(a) => a.as_mut(),
@@ -172,7 +172,7 @@ pub fn make_agent(
         Ok(())
     };
     Ok(match kind {
-        AgentKind::Random => AnyAgent::Random(RandomAgent::default()),
+        AgentKind::Random => AnyAgent::Random(Box::default()),
         AgentKind::Oracle => AnyAgent::Oracle(Privileged(OracleAgent::default())),
         AgentKind::Baseline => {
             let bank = need_bank()?;

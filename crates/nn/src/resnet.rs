@@ -45,6 +45,7 @@ pub fn images_to_tensor(rgb: &[u8], n: usize, h: usize, w: usize, device: &Devic
 }
 
 /// A conv layer without bias from `{key}.weight` of shape [cout, cin, k, k].
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn load_conv(
     wm: &WeightMap,
     key: &str,

@@ -645,7 +645,7 @@ pub fn train_object(
     }
     let d = train.dim();
     let c = train.channels();
-    if c == 0 || d % c != 0 {
+    if c == 0 || !d.is_multiple_of(c) {
         return Err(NnError::Format(
             out.to_path_buf(),
             format!("features of {d} values are not positions of {c} channels"),

@@ -538,8 +538,8 @@ pub fn train_encoder(cfg: &TrainConfig) -> Result<EncoderReport, NnError> {
     let cells = grid * grid;
     let mut depth_mean = vec![0.0f64; cells];
     for i in 0..train.len {
-        for j in 0..cells {
-            depth_mean[j] += train.depth[i * cells + j] as f64 / train.len as f64;
+        for (j, m) in depth_mean.iter_mut().enumerate() {
+            *m += train.depth[i * cells + j] as f64 / train.len as f64;
         }
     }
 
@@ -927,6 +927,8 @@ fn false_negative_mask(
 /// InfoNCE between the first `b` maps (anchors) and the next `b` (their positives), by
 /// cosine of the flattened maps over `temperature`, both directions; returns the loss and
 /// the in-batch top-1 accuracy of the anchor-to-positive direction.
+// `slice([0..b])` is burn's one-range-per-dimension slice, not a vec of ranges.
+#[allow(clippy::single_range_in_vec_init)]
 fn place_loss(
     feats: Tensor<4>,
     b: usize,

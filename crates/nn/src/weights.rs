@@ -77,10 +77,10 @@ impl WeightMap {
     }
 }
 
-fn read_safetensors(
-    path: &Path,
-    bytes: &[u8],
-) -> Result<(HashMap<String, NamedTensor>, HashMap<String, String>), NnError> {
+/// Tensors by name and the file's metadata.
+type TensorsAndMetadata = (HashMap<String, NamedTensor>, HashMap<String, String>);
+
+fn read_safetensors(path: &Path, bytes: &[u8]) -> Result<TensorsAndMetadata, NnError> {
     use safetensors::{Dtype, SafeTensors};
     let bad = |msg: String| NnError::Format(path.to_path_buf(), msg);
     let st =
@@ -221,7 +221,7 @@ pub fn safetensors_bytes(
         );
     }
     let mut h = serde_json::to_vec(&serde_json::Value::Object(header)).expect("json");
-    while h.len() % 8 != 0 {
+    while !h.len().is_multiple_of(8) {
         h.push(b' ');
     }
     let mut out = Vec::with_capacity(8 + h.len() + data.len());

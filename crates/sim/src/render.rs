@@ -539,9 +539,9 @@ impl Renderer {
                 continue;
             }
             let nv = face.n_verts as usize;
-            for i in 0..nv {
-                let d = sub(face.verts[i], c);
-                poly[i] = [dot(d, right), dot(d, up), dot(d, fwd)];
+            for (p, &v) in poly.iter_mut().zip(&face.verts[..nv]) {
+                let d = sub(v, c);
+                *p = [dot(d, right), dot(d, up), dot(d, fwd)];
             }
             // Clip against near and the four side planes (Sutherland-Hodgman).
             let mut n = nv;
@@ -856,7 +856,11 @@ fn texel(p: Pattern, u: f32, v: f32, i: usize, j: usize) -> f32 {
             }
         }
         Pattern::Fabric => {
-            let weave = if (i + j) % 2 == 0 { 1.04 } else { 0.94 };
+            let weave = if (i + j).is_multiple_of(2) {
+                1.04
+            } else {
+                0.94
+            };
             weave * (0.88 + 0.22 * fbm(u, v, 8, 9))
         }
         Pattern::Marble => {
@@ -868,7 +872,7 @@ fn texel(p: Pattern, u: f32, v: f32, i: usize, j: usize) -> f32 {
         Pattern::Metal => 0.9 + 0.12 * noise(u * 2.0, v * 64.0, 64, 12) + 0.08 * (1.0 - v),
         Pattern::Panels => {
             // One door per tile: a recessed panel with a handle.
-            let edge = u < 0.04 || u > 0.96 || v < 0.04 || v > 0.96;
+            let edge = !(0.04..=0.96).contains(&u) || !(0.04..=0.96).contains(&v);
             let inset = (0.12..0.88).contains(&u) && (0.12..0.88).contains(&v);
             let handle = (0.82..0.88).contains(&u) && (0.45..0.6).contains(&v);
             if edge {

@@ -195,6 +195,7 @@ pub struct LossParts {
 }
 
 /// Host reference of [`loss_tensor`] (tests, and the definition).
+#[allow(clippy::too_many_arguments)]
 pub fn loss_host(
     logits: &[f32],
     actions: &[usize],
@@ -716,7 +717,10 @@ impl<E: TrainEnv> A2cTrainer<E> {
         while self.state.frames < self.cfg.total_frames {
             let st = self.update()?;
             if self.cfg.log_every_updates > 0
-                && self.state.updates % self.cfg.log_every_updates == 0
+                && self
+                    .state
+                    .updates
+                    .is_multiple_of(self.cfg.log_every_updates)
             {
                 let last: Vec<&UpdateStats> = log
                     .iter()

@@ -455,38 +455,6 @@ pub fn save_gif(frames: &[RgbImage], delay_ms: u32, path: &Path) -> Result<(), S
         .map_err(|e| format!("cannot rename {} to {}: {e}", tmp.display(), path.display()))
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use navmem_sim::{generate, GridPos, SceneId};
-
-    #[test]
-    fn graph_overlay_and_gif_are_drawn_and_written() {
-        let layout = generate(SceneId::new(401).unwrap());
-        let (mut img, t) = birdview(&layout, &BirdviewOverlay::default());
-        let before = img.clone();
-        let nodes: Vec<StateKey> = (0..4)
-            .map(|i| StateKey::new(GridPos::new(i, 0), 90, 0))
-            .collect();
-        let g = GraphOverlay {
-            nodes: &nodes,
-            edges: &[(0, 1, false), (1, 2, false), (0, 3, true)],
-            target: Some(3),
-            candidates: &[1],
-            hints: &[2],
-            agent: Some(nodes[0]),
-        };
-        draw_graph(&mut img, &t, &g);
-        assert_ne!(img, before);
-        let dir = std::env::temp_dir().join(format!("navmem-viz-{}", std::process::id()));
-        let path = dir.join("a.gif");
-        save_gif(&[img.clone(), before], 200, &path).unwrap();
-        let decoded = image::open(&path).unwrap();
-        assert_eq!(decoded.width(), img.width());
-        let _ = std::fs::remove_dir_all(&dir);
-    }
-}
-
 /// A bird's-eye map of a scene known only from its state graph and objectIds (a SAVN
 /// dataset folder has no geometry): reachable positions, objects at the positions their
 /// ids give (labelled), and an optional path.
@@ -572,4 +540,36 @@ pub fn positions_birdview(
     }
     draw_text(&mut img, 6, 4, title, Rgb([0, 0, 0]), 1);
     img
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use navmem_sim::{generate, GridPos, SceneId};
+
+    #[test]
+    fn graph_overlay_and_gif_are_drawn_and_written() {
+        let layout = generate(SceneId::new(401).unwrap());
+        let (mut img, t) = birdview(&layout, &BirdviewOverlay::default());
+        let before = img.clone();
+        let nodes: Vec<StateKey> = (0..4)
+            .map(|i| StateKey::new(GridPos::new(i, 0), 90, 0))
+            .collect();
+        let g = GraphOverlay {
+            nodes: &nodes,
+            edges: &[(0, 1, false), (1, 2, false), (0, 3, true)],
+            target: Some(3),
+            candidates: &[1],
+            hints: &[2],
+            agent: Some(nodes[0]),
+        };
+        draw_graph(&mut img, &t, &g);
+        assert_ne!(img, before);
+        let dir = std::env::temp_dir().join(format!("navmem-viz-{}", std::process::id()));
+        let path = dir.join("a.gif");
+        save_gif(&[img.clone(), before], 200, &path).unwrap();
+        let decoded = image::open(&path).unwrap();
+        assert_eq!(decoded.width(), img.width());
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }

@@ -105,6 +105,7 @@ impl Item {
             blocks: true,
         }
     }
+    #[allow(clippy::too_many_arguments)]
     fn boxed(mut self, u0: f32, u1: f32, v0: f32, v1: f32, y0: f32, y1: f32, m: Material) -> Self {
         self.parts.push((
             LocalShape::Box {
