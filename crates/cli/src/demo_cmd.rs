@@ -5,9 +5,9 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::Result;
+use navmem_mapnav::MemoryAgent;
 use navmem_sim::render::{Camera, Outputs, RenderScene, Renderer};
 use navmem_sim::{Layout, NavScene, StateKey};
-use navmem_train::MemoryAgent;
 use navmem_viz::{birdview, draw_graph, BirdviewOverlay, GraphOverlay};
 
 /// What the memory looked like in the episode (for the demo's JSON).

@@ -10,9 +10,9 @@ use navmem_agent::{
     run_exploration, Action, AgentError, Blind, ExplorationPlayer, Explorer, FrontierExplorer,
     GroundTruth, Observation, Privileged, RandomExplorer, Sensor,
 };
+use navmem_envs::SceneBank;
 use navmem_eval::{evaluate_exploration, ExploreReport};
 use navmem_sim::{SceneId, Split, SplitScheme, StateKey};
-use navmem_train::SceneBank;
 use navmem_viz::{birdview, BirdviewOverlay};
 
 use navmem::world::{self, World};
@@ -43,7 +43,7 @@ impl ExplorerKind {
 pub enum AnyExplorer {
     Random(Box<RandomExplorer>),
     Frontier(Privileged<FrontierExplorer>),
-    Learned(Box<navmem_train::PolicyAgent>, SceneBank),
+    Learned(Box<navmem_rl::PolicyAgent>, SceneBank),
 }
 
 impl AnyExplorer {

@@ -9,9 +9,9 @@ use anyhow::Result;
 use rayon::prelude::*;
 use serde_json::json;
 
+use navmem_mapnav::memory_nav::{check_episode, MemoryCheck, MemoryDiagnostics};
 use navmem_memory::ShortcutRule;
 use navmem_sim::Split;
-use navmem_train::memory_nav::{check_episode, MemoryCheck, MemoryDiagnostics};
 
 use navmem::agents::{builtin_embeddings, load_policy, memory_tools};
 use navmem::features::env_scenes;
@@ -33,13 +33,13 @@ pub fn diagnose(
         .collect::<Result<_>>()?;
     ids.sort();
     ids.dedup();
-    let bank = navmem_train::SceneBank::new(Arc::new(env_scenes(settings, &ids, None, progress)?));
+    let bank = navmem_envs::SceneBank::new(Arc::new(env_scenes(settings, &ids, None, progress)?));
     let explorer = load_policy(settings, "explorer", explorer_ck)?;
-    let proto = Mutex::new(navmem_train::PolicyAgent::new(
+    let proto = Mutex::new(navmem_rl::PolicyAgent::new(
         "explorer",
         explorer,
         None,
-        navmem_train::ActionChoice::Sample,
+        navmem_rl::ActionChoice::Sample,
     ));
     let tools = memory_tools(settings, &bank.scenes)?;
     let emb = builtin_embeddings();

@@ -26,7 +26,7 @@ pub struct ReportOptions {
 
 /// Best validation row of a run's metrics (frames, score).
 fn best_val(run: &Path) -> Option<(u64, f64)> {
-    let rows = navmem_train::run::read_metrics(run).ok()?;
+    let rows = navmem_rl::run::read_metrics(run).ok()?;
     rows.iter()
         .filter(|r| r["kind"] == "val")
         .filter_map(|r| Some((r["frames"].as_u64()?, r["score"].as_f64()?)))
@@ -246,7 +246,7 @@ pub fn reproduce(settings: &Settings, preset: Preset, out: &Path, json_out: bool
         config: None,
         frames: Some(frames),
         out: Some(runs.join(name)),
-        resume: navmem_train::run::can_resume(&runs.join(name)),
+        resume: navmem_rl::run::can_resume(&runs.join(name)),
         lr: None,
         num_envs: None,
         seed: None,

@@ -8,12 +8,10 @@ use clap::{Args, Subcommand};
 use serde_json::json;
 
 use navmem_data::embeddings::TargetEmbeddings;
+use navmem_envs::{evaluate_explorer, evaluate_policy, ExploreEnv, FeatureEnv, SceneBank};
+use navmem_rl::run::{self, RunOptions, Validation};
+use navmem_rl::{A2cConfig, A2cTrainer, ActionChoice, Checkpoint, PolicyConfig, TrainError};
 use navmem_sim::{Episode, Split};
-use navmem_train::run::{self, RunOptions, Validation};
-use navmem_train::{
-    evaluate_explorer, evaluate_policy, A2cConfig, A2cTrainer, ActionChoice, Checkpoint,
-    ExploreEnv, FeatureEnv, PolicyConfig, SceneBank, TrainError,
-};
 
 use navmem::features::split_ids;
 use navmem::Settings;
@@ -206,8 +204,8 @@ fn train_similarity(settings: &Settings, a: SimilarityArgs, true_distance: bool)
     let (train, val) = a.banks(settings)?;
     // S_f learns on the features it will score: the --place-encoder's where given.
     let (train, val) = (
-        navmem_train::PlaceFeatures(&train),
-        navmem_train::PlaceFeatures(&val),
+        navmem_envs::PlaceFeatures(&train),
+        navmem_envs::PlaceFeatures(&val),
     );
     let r = train_place(&train, &val, &cfg, &out)?;
     if a.json {
@@ -283,9 +281,20 @@ fn build_config(a: &PolicyTrainArgs, mut base: A2cConfig) -> Result<A2cConfig> {
     Ok(base)
 }
 
+/// The learning curve of a run (`OUT/learning_curve.png`), redrawn at each validation.
+fn plot_curve(rows: &[serde_json::Value], o: &RunOptions) -> Result<(), String> {
+    navmem_viz::plot::learning_curve(
+        rows,
+        &o.label,
+        &o.score_name,
+        o.train_figure,
+        &o.out.join(run::CURVE),
+    )
+}
+
 /// The trainer: fresh, or resumed from `out/last.safetensors`. The environment's RNG is
 /// re-seeded from the frame count so a resumed run does not replay the same episodes.
-fn trainer<E: navmem_train::TrainEnv>(
+fn trainer<E: navmem_rl::TrainEnv>(
     cfg: A2cConfig,
     out: &Path,
     resume: bool,
@@ -351,7 +360,7 @@ fn finish(out: &Path, summary: &run::RunSummary, json_out: bool) -> Result<()> {
 /// training rooms' features, and the validation episodes with their rooms' features.
 struct NavData {
     emb: TargetEmbeddings,
-    train: Arc<Vec<navmem_train::EnvScene>>,
+    train: Arc<Vec<navmem_envs::EnvScene>>,
     val_eps: Vec<Episode>,
     val_bank: SceneBank,
 }
@@ -426,7 +435,7 @@ fn train_baseline(settings: &Settings, a: PolicyTrainArgs, val_episodes: usize) 
                     );
                 }
                 let ck = run::prepare_resume(&out)?;
-                Box::new(navmem_train::A3cTrainer::resume(
+                Box::new(navmem_rl::A3cTrainer::resume(
                     cfg.clone(),
                     envs(cfg.seed ^ ck.state.frames)?,
                     &ck,
@@ -435,7 +444,7 @@ fn train_baseline(settings: &Settings, a: PolicyTrainArgs, val_episodes: usize) 
                 if run::can_resume(&out) {
                     bail!("{} already holds a run ({}); pass --resume to continue it or choose another --out", out.display(), run::LAST);
                 }
-                Box::new(navmem_train::A3cTrainer::new(cfg.clone(), envs(cfg.seed)?)?)
+                Box::new(navmem_rl::A3cTrainer::new(cfg.clone(), envs(cfg.seed)?)?)
             }
         }
     };
@@ -446,8 +455,9 @@ fn train_baseline(settings: &Settings, a: PolicyTrainArgs, val_episodes: usize) 
         score_name: "val success %".into(),
         train_figure: "success",
         progress: !a.json,
+        curve: Some(plot_curve),
     };
-    let mut validate = |p: &navmem_train::Policy| -> Result<Validation, TrainError> {
+    let mut validate = |p: &navmem_rl::Policy| -> Result<Validation, TrainError> {
         let outs = evaluate_policy(
             "baseline",
             p,
@@ -525,8 +535,9 @@ fn train_explorer(
         score_name: "val objects found %".into(),
         train_figure: "found",
         progress: !a.json,
+        curve: Some(plot_curve),
     };
-    let mut validate = |p: &navmem_train::Policy| -> Result<Validation, TrainError> {
+    let mut validate = |p: &navmem_rl::Policy| -> Result<Validation, TrainError> {
         let r = evaluate_explorer(
             "explorer",
             p,
@@ -550,7 +561,7 @@ fn train_explorer(
 /// 1x1 conv (each hint keeps its own rows of the fusion conv, so their order counts).
 pub fn memory_policy_config() -> PolicyConfig {
     PolicyConfig {
-        hints: Some(navmem_train::HintConfig {
+        hints: Some(navmem_rl::HintConfig {
             count: 3,
             shared: true,
         }),
@@ -566,7 +577,7 @@ fn train_memory(
     explorer_ck: Option<&Path>,
     init_from: Option<&Path>,
 ) -> Result<()> {
-    use navmem_train::{MemoryEnv, MemoryPool};
+    use navmem_mapnav::{MemoryEnv, MemoryPool};
     if a.mode == TrainerMode::A3c {
         bail!("--mode a3c is implemented for `train baseline` only");
     }
@@ -601,7 +612,7 @@ fn train_memory(
     let tools = Arc::new(navmem::agents::memory_tools(settings, &train)?);
     let explorer = navmem::agents::load_policy(settings, "explorer", explorer_ck)?;
     let ex_agent =
-        navmem_train::PolicyAgent::new("explorer", explorer.clone(), None, ActionChoice::Sample);
+        navmem_rl::PolicyAgent::new("explorer", explorer.clone(), None, ActionChoice::Sample);
     let t0 = std::time::Instant::now();
     let bar =
         crate::world::Progress::new(train.len() as u64, "exploring the training rooms", !a.json);
@@ -652,8 +663,9 @@ fn train_memory(
         score_name: "val success %".into(),
         train_figure: "success",
         progress: !a.json,
+        curve: Some(plot_curve),
     };
-    let mut validate = |p: &navmem_train::Policy| -> Result<Validation, TrainError> {
+    let mut validate = |p: &navmem_rl::Policy| -> Result<Validation, TrainError> {
         let agent = navmem::agents::memory_player(
             navmem::agents::memory_agent(
                 p.clone(),

@@ -10,8 +10,10 @@ use navmem_agent::{
     Action, AgentError, EpisodeContext, GroundTruth, Observation, OracleAgent, Player, Privileged,
     RandomAgent,
 };
+use navmem_envs::SceneBank;
+use navmem_mapnav::{MemoryAgent, PlannerAgent};
+use navmem_rl::{ActionChoice, PolicyAgent};
 use navmem_sim::SceneId;
-use navmem_train::{ActionChoice, MemoryAgent, PlannerAgent, PolicyAgent, SceneBank};
 
 use anyhow::Context;
 use navmem_data::embeddings::TargetEmbeddings;
@@ -110,7 +112,7 @@ impl AnyAgent {
 
 /// The memory agent as it must be played with `tools`: privileged where a diagnostic
 /// reads the simulator's truth.
-pub fn memory_player(agent: MemoryAgent, tools: &navmem_train::MemoryTools) -> AnyAgent {
+pub fn memory_player(agent: MemoryAgent, tools: &navmem_mapnav::MemoryTools) -> AnyAgent {
     if tools.privileged_settings().is_empty() {
         AnyAgent::Memory(Box::new(agent))
     } else {
@@ -158,7 +160,7 @@ pub fn make_agent(
     let need_bank = || -> Result<&SceneBank> {
         bank.ok_or_else(|| anyhow::anyhow!("the {} agent needs cached features", kind.name()))
     };
-    let check_shape = |p: &navmem_train::Policy, bank: &SceneBank, name: &str| -> Result<()> {
+    let check_shape = |p: &navmem_rl::Policy, bank: &SceneBank, name: &str| -> Result<()> {
         let Some(first) = bank.scenes.first() else {
             bail!("the {name} agent has no scenes to play (no episodes?)");
         };
@@ -236,7 +238,7 @@ pub fn load_policy(
     settings: &Settings,
     name: &str,
     checkpoint: Option<&Path>,
-) -> Result<navmem_train::Policy> {
+) -> Result<navmem_rl::Policy> {
     let path = checkpoint.map_or_else(|| settings.checkpoint(name), Path::to_path_buf);
     if !path.exists() {
         bail!(
@@ -244,7 +246,7 @@ pub fn load_policy(
             path.display()
         );
     }
-    let ck = navmem_train::Checkpoint::load(&path)?;
+    let ck = navmem_rl::Checkpoint::load(&path)?;
     Ok(ck.inference_policy()?)
 }
 
@@ -284,14 +286,14 @@ pub fn policy_agent(
 /// features).
 pub fn memory_tools(
     settings: &Settings,
-    scenes: &[navmem_train::EnvScene],
-) -> Result<navmem_train::MemoryTools> {
+    scenes: &[navmem_envs::EnvScene],
+) -> Result<navmem_mapnav::MemoryTools> {
     use navmem_nn::similarity::{ObjectNet, PlaceNet};
     let dev = navmem_nn::Device::flex();
     let (sf_path, so_path) = (settings.checkpoint("sf"), settings.checkpoint("so"));
     let m = &settings.memory;
-    let tools = navmem_train::MemoryTools {
-        sf: navmem_train::memory_nav::PlaceSimilarity::new(
+    let tools = navmem_mapnav::MemoryTools {
+        sf: navmem_mapnav::memory_nav::PlaceSimilarity::new(
             PlaceNet::load(&sf_path, &dev).with_context(|| format!("S_f {}", sf_path.display()))?,
         ),
         so: ObjectNet::load(&so_path, &dev)
@@ -311,18 +313,18 @@ pub fn memory_tools(
 
 /// The navigation stage's memory: the explorer, S_f, S_o, the target words.
 pub fn memory_stage(
-    explorer: navmem_train::Policy,
-    tools: Arc<navmem_train::MemoryTools>,
-) -> navmem_train::MemoryStage {
+    explorer: navmem_rl::Policy,
+    tools: Arc<navmem_mapnav::MemoryTools>,
+) -> navmem_mapnav::MemoryStage {
     let ex = PolicyAgent::new("explorer", explorer, None, ActionChoice::Sample);
-    navmem_train::MemoryStage::new(ex, tools, builtin_embeddings())
+    navmem_mapnav::MemoryStage::new(ex, tools, builtin_embeddings())
 }
 
 /// The whole memory pipeline as an agent: explorer, graph, memory policy.
 pub fn memory_agent(
-    policy: navmem_train::Policy,
-    explorer: navmem_train::Policy,
-    tools: Arc<navmem_train::MemoryTools>,
+    policy: navmem_rl::Policy,
+    explorer: navmem_rl::Policy,
+    tools: Arc<navmem_mapnav::MemoryTools>,
     choice: ActionChoice,
 ) -> MemoryAgent {
     let nav = PolicyAgent::new("memory", policy, Some(builtin_embeddings()), choice);

@@ -97,7 +97,7 @@ pub fn env_scenes(
     ids: &[SceneId],
     cache: Option<&Path>,
     progress: bool,
-) -> Result<Vec<navmem_train::EnvScene>> {
+) -> Result<Vec<navmem_envs::EnvScene>> {
     let enc = load_encoder(settings, EncoderKind::Default, None)?;
     let place = match &settings.place_encoder {
         Some(w) => Some(
@@ -114,7 +114,7 @@ pub fn env_scenes(
         bar.set_message(id.name());
         let (f, _) = scene_features(&world, enc.as_ref(), &root, id)?;
         let nav = world.nav_scene(id);
-        let mut es = navmem_train::EnvScene::new(nav, f).with_context(|| id.name())?;
+        let mut es = navmem_envs::EnvScene::new(nav, f).with_context(|| id.name())?;
         if let Some(p) = &place {
             let (pf, _) = scene_features(&world, p.as_ref(), &root, id)?;
             es = es.with_place_features(pf).with_context(|| id.name())?;

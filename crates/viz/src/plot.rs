@@ -205,6 +205,62 @@ pub fn moving_average(points: &[(f64, f64)], window: usize) -> Vec<(f64, f64)> {
     out
 }
 
+/// The learning curve of a training run from its metrics rows (`kind` "train" rows with
+/// `frames`, `reward` and `train_figure`, a fraction; "val" rows with `frames` and `score`):
+/// the training figure (moving average, in %) beside the validation score, and the training
+/// return, written to `path`.
+pub fn learning_curve(
+    rows: &[serde_json::Value],
+    label: &str,
+    score_name: &str,
+    train_figure: &str,
+    path: &Path,
+) -> Result<(), String> {
+    let pick = |kind: &str, key: &str| -> Vec<(f64, f64)> {
+        rows.iter()
+            .filter(|r| r["kind"] == kind)
+            .filter_map(|r| Some((r["frames"].as_f64()?, r[key].as_f64()?)))
+            .collect()
+    };
+    let tf = train_figure;
+    let train = moving_average(&pick("train", tf), 10);
+    let val = pick("val", "score");
+    let reward = moving_average(&pick("train", "reward"), 10);
+    let charts = vec![
+        Chart {
+            title: format!("{label}: {score_name}"),
+            x_label: "frames".into(),
+            series: vec![
+                Series {
+                    label: format!("train {tf} % (moving avg)"),
+                    color: PALETTE[0],
+                    points: train.iter().map(|&(x, y)| (x, 100.0 * y)).collect(),
+                    dots: false,
+                },
+                Series {
+                    label: score_name.to_string(),
+                    color: PALETTE[1],
+                    points: val,
+                    dots: true,
+                },
+            ],
+            y_range: None,
+        },
+        Chart {
+            title: format!("{label}: training episode return"),
+            x_label: "frames".into(),
+            series: vec![Series {
+                label: "return (moving avg)".into(),
+                color: PALETTE[2],
+                points: reward,
+                dots: false,
+            }],
+            y_range: None,
+        },
+    ];
+    save_charts(&charts, path)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

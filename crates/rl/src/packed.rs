@@ -1,8 +1,8 @@
 //! Batch-1 products for acting, with the weight matrix kept in f16.
 //!
 //! Why: one acting step of the SAVN policy multiplies one row by the LSTM's input and
-//! recurrent weights (3136 x 2048 and 512 x 2048: 30 MB in f32, far above this machine's
-//! 8 MB L3), so it streams every weight from memory once and memory bandwidth, not
+//! recurrent weights (3136 x 2048 and 512 x 2048: 30 MB in f32, far above a
+//! desktop CPU's last-level cache), so it streams every weight from memory once and memory bandwidth, not
 //! arithmetic, sets its time. Kept in f16 the same weights are half the bytes. The
 //! checkpoints are stored in f16 (weights/), so for them the f16 copy is exact and only
 //! the order of the f32 sums changes; for f32 weights (a policy in training) it rounds

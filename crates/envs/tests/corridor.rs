@@ -5,9 +5,10 @@ use std::sync::Arc;
 use burn::tensor::{Device, Tensor};
 use navmem_data::embeddings::TargetEmbeddings;
 use navmem_data::features::SceneFeatures;
+use navmem_envs::{EnvScene, FeatureEnv};
+use navmem_rl::policy::{tensor2, PolicyInput};
+use navmem_rl::{A2cConfig, A2cTrainer, Checkpoint, PolicyConfig};
 use navmem_sim::{GridPos, NavScene, SceneId, SceneObject, StateGraph, VisibilityMap};
-use navmem_train::policy::{tensor2, PolicyInput};
-use navmem_train::{A2cConfig, A2cTrainer, Checkpoint, EnvScene, FeatureEnv, PolicyConfig};
 use rand::{Rng, SeedableRng};
 
 const FEAT: usize = 8;
@@ -73,7 +74,7 @@ fn config(frames: u64) -> A2cConfig {
     }
 }
 
-fn trainer(frames: u64) -> A2cTrainer {
+fn trainer(frames: u64) -> A2cTrainer<FeatureEnv> {
     let cfg = config(frames);
     let env = FeatureEnv::new(Arc::new(vec![corridor()]), embeddings(), cfg.num_envs, 11).unwrap();
     A2cTrainer::new(cfg, env).unwrap()
@@ -90,8 +91,11 @@ fn a2c_learns_the_corridor() {
         .map(|v| v.parse().unwrap())
         .unwrap_or(0);
     let t = std::time::Instant::now();
-    let log = tr.train(None).unwrap();
-    let rate = |s: &[navmem_train::UpdateStats]| {
+    let mut log = Vec::new();
+    while tr.state.frames < tr.cfg.total_frames {
+        log.push(tr.update().unwrap());
+    }
+    let rate = |s: &[navmem_rl::UpdateStats]| {
         let e: u64 = s.iter().map(|u| u.episodes).sum();
         s.iter().map(|u| u.successes).sum::<u64>() as f64 / e.max(1) as f64
     };
@@ -189,7 +193,7 @@ fn a3c_workers_learn_the_corridor() {
     // The interleaving of the workers' updates depends on the machine's load, so a run is
     // not reproducible; about 1 run in 10 on a loaded machine collapses onto a policy that
     // never says Done (success 0.03 -> 0.00), and a run on a loaded machine can stop just
-    // short of the bar (session 7: 0.06 -> 0.06, then 0.04 -> 0.69). Up to three runs with
+    // short of the bar (0.06 -> 0.06, then 0.04 -> 0.69, seen once). Up to three runs with
     // other episode seeds make the test about A3C learning, not about one unlucky
     // interleaving; a broken trainer stays at the ~0.05 of a policy that never learns.
     let frames = std::env::var("A3C_CORRIDOR_FRAMES")
@@ -213,13 +217,13 @@ fn a3c_workers_learn_the_corridor() {
                 .unwrap()
             })
             .collect();
-        let mut tr = navmem_train::A3cTrainer::new(cfg, envs).unwrap();
+        let mut tr = navmem_rl::A3cTrainer::new(cfg, envs).unwrap();
         tr.rollouts_per_update = 25;
         let mut log = Vec::new();
         while tr.state().frames < frames {
             log.push(tr.update().unwrap());
         }
-        let rate = |s: &[navmem_train::UpdateStats]| {
+        let rate = |s: &[navmem_rl::UpdateStats]| {
             let e: u64 = s.iter().map(|u| u.episodes).sum();
             s.iter().map(|u| u.successes).sum::<u64>() as f64 / e.max(1) as f64
         };

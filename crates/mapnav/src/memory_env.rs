@@ -18,10 +18,10 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
-use crate::agent::PolicyAgent;
-use crate::env::{EnvScene, FeatureEnv, StepResult, TrainEnv};
+use navmem_envs::{EnvScene, FeatureEnv};
+use navmem_rl::{PolicyAgent, StepResult, TrainEnv, TrainError};
+
 use crate::memory_nav::{view_embedding, ExplorationMap, MemoryTools};
-use crate::TrainError;
 
 /// One pooled exploration with the route of every target of its room.
 pub struct PooledMap {

@@ -54,7 +54,13 @@ pub struct RunOptions {
     /// Training figure to plot beside the score: "success" or "found".
     pub train_figure: &'static str,
     pub progress: bool,
+    /// Draws `OUT/learning_curve.png` from the metrics rows after each validation (the
+    /// trainer draws nothing itself; the command passes a plotter).
+    pub curve: Option<CurveFn>,
 }
+
+/// A learning-curve plotter: the metrics rows so far and the run's options.
+pub type CurveFn = fn(&[Value], &RunOptions) -> Result<(), String>;
 
 /// The run's outcome.
 #[derive(Debug, Clone, Serialize)]
@@ -115,54 +121,6 @@ fn truncate_metrics(out: &Path, frames: u64) -> Result<(), TrainError> {
         .collect();
     navmem_nn::weights::write_atomic(&out.join(METRICS_FILE), kept.as_bytes())?;
     Ok(())
-}
-
-/// Draw the learning curve of a metrics log.
-pub fn plot_metrics(rows: &[Value], opts: &RunOptions) -> Result<(), TrainError> {
-    use navmem_viz::plot::{moving_average, save_charts, Chart, Series, PALETTE};
-    let pick = |kind: &str, key: &str| -> Vec<(f64, f64)> {
-        rows.iter()
-            .filter(|r| r["kind"] == kind)
-            .filter_map(|r| Some((r["frames"].as_f64()?, r[key].as_f64()?)))
-            .collect()
-    };
-    let tf = opts.train_figure;
-    let train = moving_average(&pick("train", tf), 10);
-    let val = pick("val", "score");
-    let reward = moving_average(&pick("train", "reward"), 10);
-    let charts = vec![
-        Chart {
-            title: format!("{}: {}", opts.label, opts.score_name),
-            x_label: "frames".into(),
-            series: vec![
-                Series {
-                    label: format!("train {tf} % (moving avg)"),
-                    color: PALETTE[0],
-                    points: train.iter().map(|&(x, y)| (x, 100.0 * y)).collect(),
-                    dots: false,
-                },
-                Series {
-                    label: opts.score_name.clone(),
-                    color: PALETTE[1],
-                    points: val,
-                    dots: true,
-                },
-            ],
-            y_range: None,
-        },
-        Chart {
-            title: format!("{}: training episode return", opts.label),
-            x_label: "frames".into(),
-            series: vec![Series {
-                label: "return (moving avg)".into(),
-                color: PALETTE[2],
-                points: reward,
-                dots: false,
-            }],
-            y_range: None,
-        },
-    ];
-    save_charts(&charts, &opts.out.join(CURVE)).map_err(TrainError::Data)
 }
 
 /// Whether `out` holds a run to resume.
@@ -323,7 +281,9 @@ pub fn run(
                         "best": better, "figures": v.figures}),
             )?;
             trainer.checkpoint()?.save(&out.join(LAST))?;
-            plot_metrics(&read_metrics(out)?, opts)?;
+            if let Some(draw) = opts.curve {
+                draw(&read_metrics(out)?, opts).map_err(TrainError::Data)?;
+            }
             bar.println(format!(
                 "{} frames {}: {} {:.2}{}",
                 opts.label,

@@ -17,8 +17,9 @@ use rand::seq::SliceRandom;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
-use crate::policy::{chw_to_hwc, NUM_ACTIONS};
-use crate::TrainError;
+use navmem_rl::env::{EpisodeEnd, StepResult, TrainEnv};
+use navmem_rl::policy::{chw_to_hwc, NUM_ACTIONS};
+use navmem_rl::TrainError;
 
 /// One scene with its features and the distances to each of its reachable targets.
 #[derive(Debug, Clone)]
@@ -175,53 +176,6 @@ struct Slot {
     cycle: Vec<usize>,
     cycle_pos: usize,
     optimal: u32,
-}
-
-/// A finished episode.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct EpisodeEnd {
-    pub success: bool,
-    pub reward: f32,
-    pub length: usize,
-    /// Optimal length L (actions including the Done); 0 for exploration runs.
-    pub optimal: u32,
-    /// Exploration runs: the fraction of the room's objects seen (0 for navigation).
-    pub objects_found: f32,
-}
-
-/// What one batched step returns per slot.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct StepResult {
-    pub reward: f32,
-    /// The episode ended with this step (Done or the step limit); the slot has already
-    /// started a new episode.
-    pub done: bool,
-    pub end: Option<EpisodeEnd>,
-}
-
-/// What the trainer needs of an environment: B slots that step in lock-step, each
-/// restarting a new episode by itself when one ends. Navigation ([`FeatureEnv`]) and
-/// exploration ([`ExploreEnv`]) share the trainer through it.
-pub trait TrainEnv {
-    fn num_envs(&self) -> usize;
-    /// [C, H, W] of one observation's features.
-    fn feature_shape(&self) -> [usize; 3];
-    /// Target embedding size (0: no target input).
-    fn embed_dim(&self) -> usize;
-    fn set_step_limit(&mut self, steps: usize);
-    /// Append every slot's observation: features `[B * H * W, C]` channels-last, target
-    /// embeddings `[B, E]` (nothing when E = 0), previous action probabilities `[B, 6]`.
-    fn observe(&self, feats: &mut Vec<f32>, target: &mut Vec<f32>, prev: &mut Vec<f32>);
-    /// Apply one action per slot (with the probabilities it was drawn from).
-    fn step(&mut self, actions: &[usize], probs: &[f32]) -> Vec<StepResult>;
-    /// Hint maps per observation (the memory policy's next-node features; 0 for others).
-    fn num_hints(&self) -> usize {
-        0
-    }
-    /// Append every slot's hint maps of the current observation: `out[k]` gets hint k of
-    /// all slots, `[B * H * W, C]` channels-last like the features. `&mut` so an
-    /// environment can cache relocalisations.
-    fn observe_hints(&mut self, _out: &mut [Vec<f32>]) {}
 }
 
 /// B parallel episodes over feature-cached scenes.
@@ -446,7 +400,7 @@ struct ExploreSlot {
     cycle_pos: usize,
 }
 
-/// B parallel exploration runs (issue 6, paper Sec. 3.3.1): no target; the reward is
+/// B parallel exploration runs (paper Sec. 3.3.1): no target; the reward is
 /// Eq. 1 (+10 / N_obj for each object seen for the first time in this run, else -0.01);
 /// each run lasts `step_limit` steps (200). Done is a no-op that costs a step, as in
 /// [`navmem_agent::run_exploration`]. Runs start at a random horizon-0 state of a random

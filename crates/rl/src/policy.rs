@@ -8,7 +8,7 @@
 //! - concatenation (138 channels) -> 1x1 conv to 64, ReLU, dropout, flatten (64 H W);
 //! - LSTMCell(64 H W, 512) -> actor linear(512, 6) and critic linear(512, 1).
 //!
-//! Optional hint branch (for the memory policy, issue 7): K extra feature maps of the same
+//! Optional hint branch (for the memory policy): K extra feature maps of the same
 //! shape as the image, each through a 1x1 conv C -> 64 + ReLU + dropout (weights shared by
 //! the K hints or one conv each), concatenated before the 1x1 fusion conv.
 //!
@@ -43,7 +43,7 @@ pub const NUM_ACTIONS: usize = 6;
 /// How the K hint maps are processed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct HintConfig {
-    /// Number of hint feature maps (issue 7: 3).
+    /// Number of hint feature maps (the memory policy: 3).
     pub count: usize,
     /// One 1x1 conv shared by all hints (else one conv per hint).
     pub shared: bool,
@@ -92,7 +92,7 @@ impl PolicyConfig {
             ..Default::default()
         }
     }
-    /// The exploration policy (issue 6): the baseline without the target branch.
+    /// The exploration policy: the baseline without the target branch.
     pub fn explorer() -> Self {
         PolicyConfig {
             embed_dim: 0,
@@ -713,8 +713,8 @@ pub fn chw_to_hwc_f32(src: &[f32], c: usize, p: usize, out: &mut Vec<f32>) {
 /// `x @ w`; for one row of `x` outside autodiff (a batch-1 acting step) the inner
 /// dimension is cut in two halves, each a contiguous half of `w`, multiplied on two rayon
 /// threads and summed. Why: such a step streams all of `w` (the LSTM's 3136 x 2048 input
-/// weights are 25.7 MB, above this machine's 8 MB L3) and burn flex runs a product this
-/// small on one thread, so one core's memory bandwidth bounds it (README, performance).
+/// weights are 25.7 MB, above a desktop CPU's last-level cache) and burn flex runs a product this
+/// small on one thread, so one core's memory bandwidth bounds it (docs/performance.md).
 /// The split is the same at any thread count (with one thread the halves run in turn),
 /// so evaluation results do not depend on the number of threads.
 fn matmul_rows(x: Tensor<2>, w: Tensor<2>) -> Tensor<2> {

@@ -6,12 +6,10 @@ use std::sync::Arc;
 use navmem_agent::run_exploration;
 use navmem_data::embeddings::TargetEmbeddings;
 use navmem_data::features::SceneFeatures;
+use navmem_envs::{evaluate_policy, EnvScene, ExploreEnv, FeatureEnv, SceneBank};
+use navmem_rl::run::{self, RunOptions, Validation};
+use navmem_rl::{A2cConfig, A2cTrainer, ActionChoice, PolicyAgent, PolicyConfig, TrainEnv};
 use navmem_sim::{GridPos, NavScene, SceneId, SceneObject, StateGraph, VisibilityMap};
-use navmem_train::run::{self, RunOptions, Validation};
-use navmem_train::{
-    evaluate_policy, A2cConfig, A2cTrainer, ActionChoice, EnvScene, ExploreEnv, FeatureEnv,
-    PolicyAgent, PolicyConfig, SceneBank, TrainEnv,
-};
 use rand::{Rng, SeedableRng};
 
 const FEAT: usize = 8;
@@ -89,7 +87,7 @@ fn tmp(name: &str) -> std::path::PathBuf {
     d
 }
 
-fn nav_trainer(frames: u64, seed: u64) -> A2cTrainer {
+fn nav_trainer(frames: u64, seed: u64) -> A2cTrainer<FeatureEnv> {
     let cfg = A2cConfig {
         num_envs: 4,
         unroll: 5,
@@ -111,6 +109,15 @@ fn opts(out: &std::path::Path) -> RunOptions {
         score_name: "score".into(),
         train_figure: "success",
         progress: false,
+        curve: Some(|rows, o| {
+            navmem_viz::plot::learning_curve(
+                rows,
+                &o.label,
+                &o.score_name,
+                o.train_figure,
+                &o.out.join(run::CURVE),
+            )
+        }),
     }
 }
 
@@ -121,7 +128,7 @@ fn a_run_writes_metrics_checkpoints_and_curve_and_resumes() {
     // A validation whose score rises then falls: best must stay at the peak.
     let scores = [10.0, 30.0, 20.0];
     let mut k = 0;
-    let mut validate = |_: &navmem_train::Policy| {
+    let mut validate = |_: &navmem_rl::Policy| {
         let s = scores[k.min(2)];
         k += 1;
         Ok(Validation {
@@ -141,7 +148,7 @@ fn a_run_writes_metrics_checkpoints_and_curve_and_resumes() {
     ] {
         assert!(out.join(f).exists(), "{f} missing");
     }
-    let best = navmem_train::Checkpoint::load(&out.join(run::BEST)).unwrap();
+    let best = navmem_rl::Checkpoint::load(&out.join(run::BEST)).unwrap();
     assert_eq!(
         best.state.frames, 200,
         "best is the checkpoint of the peak score"
@@ -167,7 +174,7 @@ fn a_run_writes_metrics_checkpoints_and_curve_and_resumes() {
     };
     let env = FeatureEnv::new(Arc::new(vec![env_scene(2)]), embeddings(), 4, 9).unwrap();
     let mut tr2 = A2cTrainer::resume(cfg, env, &ck).unwrap();
-    let mut low = |_: &navmem_train::Policy| {
+    let mut low = |_: &navmem_rl::Policy| {
         Ok(Validation {
             score: 5.0,
             figures: serde_json::json!({}),
@@ -181,7 +188,7 @@ fn a_run_writes_metrics_checkpoints_and_curve_and_resumes() {
         "a worse score keeps the old best"
     );
     assert_eq!(
-        navmem_train::Checkpoint::load(&out.join(run::LAST))
+        navmem_rl::Checkpoint::load(&out.join(run::LAST))
             .unwrap()
             .state
             .frames,
@@ -194,7 +201,7 @@ fn a_run_writes_metrics_checkpoints_and_curve_and_resumes() {
 fn a_non_finite_loss_stops_the_run_and_keeps_the_last_good_checkpoint() {
     let out = tmp("nan");
     let mut tr = nav_trainer(200, 2);
-    let mut ok = |_: &navmem_train::Policy| {
+    let mut ok = |_: &navmem_rl::Policy| {
         Ok(Validation {
             score: 1.0,
             figures: serde_json::json!({}),

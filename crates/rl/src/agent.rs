@@ -2,64 +2,17 @@
 //! a [`navmem_agent::Agent`]) or explorations (the explorer, a
 //! [`navmem_agent::Explorer`]) from the views it observes, one batch-1 forward per step
 //! with the LSTM state carried across steps. Actions are sampled from the policy's
-//! softmax as SAVN evaluates, or taken greedily (argmax) on request. [`SceneBank`], the
-//! scenes' cached features, is the [`Sensor`] that renders those views.
-
-use std::collections::HashMap;
-use std::sync::Arc;
+//! softmax as SAVN evaluates, or taken greedily (argmax) on request.
 
 use burn::tensor::activation::softmax;
 use burn::tensor::{Device, Tensor};
-use navmem_agent::{
-    Agent, AgentError, EpisodeContext, ExplorationPlayer, Explorer, Observation, Player, Sensor,
-    View,
-};
+use navmem_agent::{Agent, AgentError, EpisodeContext, Explorer, Observation};
 use navmem_data::embeddings::TargetEmbeddings;
-use navmem_sim::{Action, NavScene, StateId};
+use navmem_sim::Action;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::env::EnvScene;
 use crate::policy::{tensor2, Policy, PolicyInput, NUM_ACTIONS};
-
-/// Scenes with their cached features, found by scene name.
-#[derive(Clone)]
-pub struct SceneBank {
-    pub scenes: Arc<Vec<EnvScene>>,
-    index: HashMap<String, usize>,
-}
-
-impl SceneBank {
-    pub fn new(scenes: Arc<Vec<EnvScene>>) -> Self {
-        let index = scenes
-            .iter()
-            .enumerate()
-            .map(|(i, s)| (s.scene.name.clone(), i))
-            .collect();
-        SceneBank { scenes, index }
-    }
-    pub fn index_of(&self, name: &str) -> Option<usize> {
-        self.index.get(name).copied()
-    }
-    pub fn get(&self, name: &str) -> Option<&EnvScene> {
-        self.index.get(name).map(|&i| &self.scenes[i])
-    }
-    /// The scene's features, or an error naming the scene.
-    pub fn scene(&self, name: &str) -> Result<&EnvScene, AgentError> {
-        self.get(name).ok_or_else(|| {
-            AgentError::new(format!(
-                "no cached features for scene {name} (load its features first)"
-            ))
-        })
-    }
-    /// The scenes as the evaluators take them.
-    pub fn nav_scenes(&self) -> std::collections::BTreeMap<String, NavScene> {
-        self.scenes
-            .iter()
-            .map(|s| (s.scene.name.clone(), s.scene.clone()))
-            .collect()
-    }
-}
 
 /// How a policy picks its action from the softmax.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -131,7 +84,7 @@ impl PolicyAgent {
 
     /// Start an episode: the LSTM state and the previous action cleared, the action
     /// sampling seeded.
-    pub(crate) fn reset(&mut self, seed: u64) {
+    pub fn reset(&mut self, seed: u64) {
         self.rng = ChaCha8Rng::seed_from_u64(seed);
         self.prev = [0.0; NUM_ACTIONS];
         let hd = self.policy.config.hidden;
@@ -141,7 +94,7 @@ impl PolicyAgent {
 
     /// Start a navigation episode to `target`: an error names a target word the
     /// embeddings do not have.
-    pub(crate) fn begin_navigation(&mut self, target: &str, seed: u64) -> Result<(), AgentError> {
+    pub fn begin_navigation(&mut self, target: &str, seed: u64) -> Result<(), AgentError> {
         self.reset(seed);
         let emb = self.embeddings.as_ref().ok_or_else(|| {
             AgentError::new(format!(
@@ -212,7 +165,8 @@ impl PolicyAgent {
         probs
     }
 
-    pub(crate) fn choose(&mut self, probs: &[f32]) -> Action {
+    /// The action from the probabilities: sampled with this episode's stream, or the argmax.
+    pub fn choose(&mut self, probs: &[f32]) -> Action {
         let i = match self.choice {
             ActionChoice::Greedy => probs
                 .iter()
@@ -263,149 +217,5 @@ impl Explorer for PolicyAgent {
     fn act(&mut self, obs: &Observation) -> Action {
         let p = self.probabilities(&obs.view.features);
         self.choose(&p)
-    }
-}
-
-/// The cached features as the agents' sensor: the view of a state is its feature map
-/// (channels-last), with the place features where the scene has them.
-impl Sensor for SceneBank {
-    fn check(&self, scene: &NavScene) -> Result<(), AgentError> {
-        self.scene(&scene.name).map(|_| ())
-    }
-    fn observe(&self, scene: &NavScene, state: StateId, view: &mut View) {
-        self.scenes[self.index[&scene.name]].observe(scene, state, view);
-    }
-}
-
-/// One scene's cached features as a sensor (of that scene only).
-impl Sensor for EnvScene {
-    fn check(&self, scene: &NavScene) -> Result<(), AgentError> {
-        if scene.name == self.scene.name {
-            Ok(())
-        } else {
-            Err(AgentError::new(format!(
-                "the features of {} cannot show {}",
-                self.scene.name, scene.name
-            )))
-        }
-    }
-    fn observe(&self, _scene: &NavScene, state: StateId, view: &mut View) {
-        view.features.clear();
-        self.features_hwc(state, &mut view.features);
-        view.place.clear();
-        if self.has_place_features() {
-            self.place_features_hwc(state, &mut view.place);
-        }
-    }
-}
-
-/// Navigation figures of a policy on fixed episodes (validation and evaluation):
-/// the per-episode outcomes, played in parallel, deterministic for a seed.
-pub fn evaluate_policy(
-    name: &str,
-    policy: &Policy,
-    bank: &SceneBank,
-    embeddings: &TargetEmbeddings,
-    episodes: &[navmem_sim::Episode],
-    choice: ActionChoice,
-    seed: u64,
-) -> Result<Vec<navmem_eval::EpisodeOutcome>, String> {
-    let agent = PolicyAgent::new(name, policy.clone(), Some(embeddings.clone()), choice);
-    evaluate_outcomes(&agent, bank, episodes, seed)
-}
-
-/// The per-episode outcomes of `agent` on `episodes` over `bank`'s scenes.
-pub fn evaluate_outcomes<A: Player + Clone + Send>(
-    agent: &A,
-    bank: &SceneBank,
-    episodes: &[navmem_sim::Episode],
-    seed: u64,
-) -> Result<Vec<navmem_eval::EpisodeOutcome>, String> {
-    let opts = navmem_eval::EvalOptions {
-        seed,
-        ..Default::default()
-    };
-    let scenes = bank.nav_scenes();
-    Ok(
-        navmem_eval::evaluate(&scenes, episodes, agent, bank, &opts, &|| {})?
-            .into_iter()
-            .map(|(o, _)| o)
-            .collect(),
-    )
-}
-
-/// Exploration figures of an explorer policy: `per_scene` seeded runs of `steps` steps in
-/// every scene of the bank.
-pub fn evaluate_explorer(
-    name: &str,
-    policy: &Policy,
-    bank: &SceneBank,
-    per_scene: usize,
-    steps: usize,
-    choice: ActionChoice,
-    seed: u64,
-) -> Result<navmem_eval::ExploreReport, String> {
-    let explorer = PolicyAgent::new(name, policy.clone(), None, choice);
-    evaluate_exploration_of(&explorer, bank, per_scene, steps, seed)
-}
-
-/// Exploration figures of any explorer over `bank`'s scenes.
-pub fn evaluate_exploration_of<E: ExplorationPlayer + Clone + Send>(
-    explorer: &E,
-    bank: &SceneBank,
-    per_scene: usize,
-    steps: usize,
-    seed: u64,
-) -> Result<navmem_eval::ExploreReport, String> {
-    let scenes = bank.nav_scenes();
-    let recs = navmem_eval::evaluate_exploration(&scenes, per_scene, steps, explorer, bank, seed)?;
-    Ok(navmem_eval::ExploreReport::new(&recs))
-}
-
-/// The bank as S_f / S_o training data: flattened channels-last feature maps.
-impl navmem_nn::similarity::FeatureSource for SceneBank {
-    fn dim(&self) -> usize {
-        self.scenes
-            .first()
-            .map_or(0, |s| s.features.header.shape.iter().product())
-    }
-    fn channels(&self) -> usize {
-        self.scenes
-            .first()
-            .map_or(0, |s| s.features.header.shape[0])
-    }
-    fn num_scenes(&self) -> usize {
-        self.scenes.len()
-    }
-    fn scene(&self, i: usize) -> &NavScene {
-        &self.scenes[i].scene
-    }
-    fn features(&self, i: usize, s: StateId, out: &mut Vec<f32>) {
-        self.scenes[i].features_hwc(s, out);
-    }
-}
-
-/// The bank as S_f sees it: the scenes' place features where they have them (see
-/// [`crate::EnvScene::with_place_features`]), so S_f trains on what it will score.
-pub struct PlaceFeatures<'a>(pub &'a SceneBank);
-
-impl navmem_nn::similarity::FeatureSource for PlaceFeatures<'_> {
-    fn dim(&self) -> usize {
-        self.0
-            .scenes
-            .first()
-            .map_or(0, |s| s.place_shape().iter().product())
-    }
-    fn channels(&self) -> usize {
-        self.0.scenes.first().map_or(0, |s| s.place_shape()[0])
-    }
-    fn num_scenes(&self) -> usize {
-        self.0.scenes.len()
-    }
-    fn scene(&self, i: usize) -> &NavScene {
-        &self.0.scenes[i].scene
-    }
-    fn features(&self, i: usize, s: StateId, out: &mut Vec<f32>) {
-        self.0.scenes[i].place_features_hwc(s, out);
     }
 }

@@ -1,7 +1,7 @@
 //! Throughput of the batched A2C trainer on the exact SAVN network (512x7x7 features,
 //! 300-d embedding, T x B unroll) and batch-1 acting latency, on synthetic features.
 //!
-//!   cargo run --release -p navmem-train --example bench_train -- [threads=2] [updates=10] [T=20] [B=16] [a3c=0]
+//!   cargo run --release -p navmem-envs --example bench_train -- [threads=2] [updates=10] [T=20] [B=16] [a3c=0]
 //!
 //! With a3c = 1: the asynchronous trainer with B workers, one batch-1 episode each, T-step
 //! unrolls (SAVN's per-worker mode; the torch script's `--mode a3c` uses T = 30).
@@ -15,9 +15,10 @@ use std::time::Instant;
 use burn::tensor::{Device, Tensor};
 use navmem_data::embeddings::TargetEmbeddings;
 use navmem_data::features::SceneFeatures;
+use navmem_envs::{EnvScene, FeatureEnv};
+use navmem_rl::policy::{tensor2, PolicyInput};
+use navmem_rl::{A2cConfig, A2cTrainer, PolicyConfig};
 use navmem_sim::{GridPos, NavScene, SceneId, SceneObject, StateGraph, VisibilityMap};
-use navmem_train::policy::{tensor2, PolicyInput};
-use navmem_train::{A2cConfig, A2cTrainer, EnvScene, FeatureEnv, PolicyConfig};
 use rand::{Rng, SeedableRng};
 
 fn main() {
@@ -87,7 +88,7 @@ fn main() {
         let envs = (0..b)
             .map(|i| FeatureEnv::new(scenes.clone(), emb.clone(), 1, 3 + i as u64).unwrap())
             .collect();
-        let mut tr = navmem_train::A3cTrainer::new(cfg, envs).unwrap();
+        let mut tr = navmem_rl::A3cTrainer::new(cfg, envs).unwrap();
         tr.rollouts_per_update = 5;
         tr.update().unwrap();
         let t0 = Instant::now();
@@ -98,11 +99,11 @@ fn main() {
         }
         let wall = t0.elapsed().as_secs_f64();
         let frames = (tr.state().frames - f0) as f64;
-        let per = |f: &dyn Fn(&navmem_train::UpdateStats) -> f64| {
+        let per = |f: &dyn Fn(&navmem_rl::UpdateStats) -> f64| {
             st.iter().map(f).sum::<f64>() * 1e3 / (frames / t_len as f64)
         };
         println!(
-            "navmem-train bench: SAVN network, A3C with {b} workers (batch 1, T={t_len} unroll), {threads} rayon threads"
+            "navmem bench_train: SAVN network, A3C with {b} workers (batch 1, T={t_len} unroll), {threads} rayon threads"
         );
         println!(
             "{:.0} frames/s in all, {:.0} frames/s per worker ({frames} frames in {wall:.1} s)",
@@ -133,7 +134,7 @@ fn main() {
     }
     let wall = t0.elapsed().as_secs_f64();
     let frames = (updates * t_len * b) as f64;
-    let med = |f: &dyn Fn(&navmem_train::UpdateStats) -> f64| {
+    let med = |f: &dyn Fn(&navmem_rl::UpdateStats) -> f64| {
         let mut v: Vec<f64> = stats.iter().map(|(_, s)| f(s)).collect();
         v.sort_by(|a, b| a.partial_cmp(b).unwrap());
         v[v.len() / 2] * 1e3
@@ -148,7 +149,7 @@ fn main() {
     );
     let upd = fw + bw + op;
     println!(
-        "navmem-train bench: SAVN network ({} params), T={t_len} x B={b}, {threads} threads",
+        "navmem bench_train: SAVN network ({} params), T={t_len} x B={b}, {threads} threads",
         {
             use burn::module::Module;
             tr.policy.num_params()
@@ -226,9 +227,9 @@ impl burn::module::ModuleVisitor for RandomGrads {
 
 /// The optimiser step alone on the SAVN network: burn's AMSGrad against navmem's fused
 /// one (the trainers' default), same parameters, same random gradients, median of 10.
-fn optimiser_step(policy: navmem_train::Policy, cfg: &A2cConfig) {
+fn optimiser_step(policy: navmem_rl::Policy, cfg: &A2cConfig) {
     use burn::module::Module;
-    let grads = |m: &navmem_train::Policy| {
+    let grads = |m: &navmem_rl::Policy| {
         let mut v = RandomGrads(burn::optim::GradientsParams::new(), 0);
         m.visit(&mut v);
         v.0

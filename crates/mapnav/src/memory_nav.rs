@@ -19,8 +19,8 @@ use navmem_nn::similarity::{true_distance, ObjectNet, PlaceNet, PLACE_EMBED};
 use navmem_sim::{Action, Episode, NavScene, StateId};
 use serde::{Deserialize, Serialize};
 
-use crate::agent::{PolicyAgent, SceneBank};
-use crate::env::EnvScene;
+use navmem_envs::{EnvScene, SceneBank};
+use navmem_rl::PolicyAgent;
 
 /// S_f over node embeddings (computed once per node by [`PlaceNet::embed_all`]).
 pub struct PlaceSimilarity {
@@ -275,13 +275,13 @@ pub enum Relocalization {
 impl MemoryTools {
     /// Whether S_f and S_o fit the scenes' features: S_f reads the place features (or
     /// the features where there are none), S_o the features' channels.
-    pub fn check_scenes(&self, scenes: &[EnvScene]) -> Result<(), crate::TrainError> {
+    pub fn check_scenes(&self, scenes: &[EnvScene]) -> Result<(), navmem_rl::TrainError> {
         let Some(es) = scenes.first() else {
             return Ok(());
         };
         let place: usize = es.place_shape().iter().product();
         if self.sf.net.input_dim() != place {
-            return Err(crate::TrainError::Config(format!(
+            return Err(navmem_rl::TrainError::Config(format!(
                 "S_f takes {} values per state but the features it sees have shape {:?} \
                  ({place}); train S_f on these features (`navmem train similarity`, with \
                  the same --place-encoder) or pass the encoder it was trained on",
@@ -291,7 +291,7 @@ impl MemoryTools {
         }
         let c = es.features.header.shape[0];
         if self.so.input_dims().0 != c {
-            return Err(crate::TrainError::Config(format!(
+            return Err(navmem_rl::TrainError::Config(format!(
                 "S_o takes {} channels but the features have shape {:?}",
                 self.so.input_dims().0,
                 es.features.header.shape

@@ -7,16 +7,17 @@ use std::sync::Arc;
 use navmem_agent::{run_episode, EpisodeSpec};
 use navmem_data::embeddings::TargetEmbeddings;
 use navmem_data::features::SceneFeatures;
+use navmem_envs::{EnvScene, FeatureEnv, SceneBank};
+use navmem_mapnav::memory_nav::{planner_action, view_embedding, ExplorationMap, PlaceSimilarity};
+use navmem_mapnav::{MemoryAgent, MemoryEnv, MemoryPool, MemoryStage, MemoryTools};
 use navmem_memory::{hints, ShortcutRule, Similarity};
 use navmem_nn::similarity::{ObjectNet, PlaceNet};
 use navmem_nn::Device;
-use navmem_sim::{Action, GridPos, NavScene, SceneId, SceneObject, StateGraph, VisibilityMap};
-use navmem_train::memory_nav::{planner_action, view_embedding, ExplorationMap, PlaceSimilarity};
-use navmem_train::{
-    A2cConfig, A2cTrainer, ActionChoice, Checkpoint, EnvScene, FeatureEnv, HintConfig, MemoryAgent,
-    MemoryEnv, MemoryPool, MemoryStage, MemoryTools, Policy, PolicyAgent, PolicyConfig, SceneBank,
+use navmem_rl::{
+    A2cConfig, A2cTrainer, ActionChoice, Checkpoint, HintConfig, Policy, PolicyAgent, PolicyConfig,
     TrainEnv,
 };
+use navmem_sim::{Action, GridPos, NavScene, SceneId, SceneObject, StateGraph, VisibilityMap};
 use rand::{Rng, SeedableRng};
 
 const FEAT: usize = 8;
@@ -259,7 +260,7 @@ fn a2c_trains_a_memory_policy_and_its_checkpoint_keeps_the_hint_branch() {
     let oracle = Arc::new(MemoryTools {
         sf: PlaceSimilarity::new(tools.sf.net.clone()),
         so: tools.so.clone(),
-        reloc: navmem_train::memory_nav::Relocalization::Oracle,
+        reloc: navmem_mapnav::memory_nav::Relocalization::Oracle,
         ..self::tools(12)
     });
     let nav = PolicyAgent::new(
@@ -339,7 +340,7 @@ fn planner_replays_the_walk_forwards_and_inverts_it_backwards() {
 
 #[test]
 fn a_hint_branch_added_to_a_baseline_changes_nothing_until_trained() {
-    use navmem_train::policy::tensor2;
+    use navmem_rl::policy::tensor2;
     let dev = Device::flex();
     let base = Policy::init(&policy(true, 0), 9, &dev);
     let mem = base
@@ -361,7 +362,7 @@ fn a_hint_branch_added_to_a_baseline_changes_nothing_until_trained() {
     let feats = v(n * FEAT);
     let target = v(n * 3);
     let prev = v(n * 6);
-    let input = |hints: Vec<Vec<f32>>| navmem_train::PolicyInput {
+    let input = |hints: Vec<Vec<f32>>| navmem_rl::PolicyInput {
         features: tensor2(feats.clone(), [n, FEAT], &dev),
         hints: hints
             .into_iter()
@@ -429,7 +430,7 @@ fn a_hint_branch_added_to_a_baseline_changes_nothing_until_trained() {
 
 #[test]
 fn oracle_relocalisation_returns_the_truly_nearest_nodes() {
-    use navmem_train::memory_nav::Relocalization;
+    use navmem_mapnav::memory_nav::Relocalization;
     let es = env_scene();
     let g = &es.scene.graph;
     let [s0, s1, s2, s3] = east_walk(g);
@@ -474,7 +475,7 @@ fn oracle_relocalisation_returns_the_truly_nearest_nodes() {
 
 #[test]
 fn oracle_target_node_is_the_explored_node_nearest_to_a_view_of_the_target() {
-    use navmem_train::memory_nav::TargetChoice;
+    use navmem_mapnav::memory_nav::TargetChoice;
     let es = env_scene();
     let g = &es.scene.graph;
     let [s0, s1, s2, s3] = east_walk(g);
@@ -513,7 +514,7 @@ fn oracle_target_node_is_the_explored_node_nearest_to_a_view_of_the_target() {
 
 #[test]
 fn episodes_start_where_their_graph_was_explored_when_asked() {
-    use navmem_train::memory_nav::ExplorationStart;
+    use navmem_mapnav::memory_nav::ExplorationStart;
     let (scenes, _, tools, pool) = setup(20);
     let tools = Arc::new(MemoryTools {
         sf: PlaceSimilarity::new(tools.sf.net.clone()),
@@ -597,7 +598,7 @@ fn place_features_feed_s_f_and_the_graph_while_s_o_keeps_the_features() {
 
 #[test]
 fn random_relocalisation_draws_distinct_nodes_fixed_per_state_and_blind_to_the_view() {
-    use navmem_train::memory_nav::Relocalization;
+    use navmem_mapnav::memory_nav::Relocalization;
     let es = env_scene();
     let g = &es.scene.graph;
     let walk = east_walk(g);

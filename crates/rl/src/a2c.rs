@@ -16,7 +16,6 @@
 //! - The loss is SAVN's per-worker sum over time steps, averaged over the B episodes.
 //! - Hitting the step limit ends the episode without bootstrap (as SAVN's done flag).
 
-use std::path::PathBuf;
 use std::time::Instant;
 
 use burn::module::{Module, ModuleVisitor, Param, ParamId};
@@ -28,7 +27,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::checkpoint::{Checkpoint, TrainState};
-use crate::env::{FeatureEnv, TrainEnv};
+use crate::env::TrainEnv;
 use crate::policy::{tensor2, HostMasks, Policy, PolicyConfig, PolicyInput, NUM_ACTIONS};
 use crate::TrainError;
 
@@ -369,9 +368,8 @@ pub struct ReplayProbe {
 }
 
 /// The batched A2C trainer: policy on the autodiff device, B episodes, hidden states.
-/// Generic over the environment: navigation ([`FeatureEnv`], the default) or exploration
-/// ([`crate::env::ExploreEnv`]).
-pub struct A2cTrainer<E: TrainEnv = FeatureEnv> {
+/// Generic over the environment (navigation, exploration, the memory environment).
+pub struct A2cTrainer<E: TrainEnv> {
     pub cfg: A2cConfig,
     pub policy: Policy,
     pub env: E,
@@ -705,57 +703,6 @@ impl<E: TrainEnv> A2cTrainer<E> {
             return Err(self.non_finite(format!("weight tensor {k} has NaN/inf")));
         }
         Ok(ck)
-    }
-
-    /// Train until `total_frames`, writing checkpoints to `out` (atomically; the last good
-    /// one stays when training stops on NaN/inf). Returns the per-update figures.
-    pub fn train(&mut self, out: Option<&PathBuf>) -> Result<Vec<UpdateStats>, TrainError> {
-        let mut log = Vec::new();
-        let mut next_ck = self.state.frames + self.cfg.checkpoint_every_frames;
-        let t0 = Instant::now();
-        let f0 = self.state.frames;
-        while self.state.frames < self.cfg.total_frames {
-            let st = self.update()?;
-            if self.cfg.log_every_updates > 0
-                && self
-                    .state
-                    .updates
-                    .is_multiple_of(self.cfg.log_every_updates)
-            {
-                let last: Vec<&UpdateStats> = log
-                    .iter()
-                    .rev()
-                    .take(self.cfg.log_every_updates as usize)
-                    .collect();
-                let eps: u64 = last.iter().map(|s| s.episodes).sum::<u64>() + st.episodes;
-                let suc: u64 = last.iter().map(|s| s.successes).sum::<u64>() + st.successes;
-                let rew: f64 = last.iter().map(|s| s.reward_sum).sum::<f64>() + st.reward_sum;
-                eprintln!(
-                    "frames {:>8} | {:>6.0} frames/s | episodes {:>5} success {:.3} reward {:+.3} | loss {:+.3} (pi {:+.3} v {:.3} H {:.3}) | |g| {:.2}",
-                    self.state.frames,
-                    (self.state.frames - f0) as f64 / t0.elapsed().as_secs_f64(),
-                    eps,
-                    suc as f64 / eps.max(1) as f64,
-                    rew / eps.max(1) as f64,
-                    st.loss.total,
-                    st.loss.policy,
-                    st.loss.value,
-                    st.loss.entropy,
-                    st.grad_norm
-                );
-            }
-            log.push(st);
-            if let Some(dir) = out {
-                if self.cfg.checkpoint_every_frames > 0 && self.state.frames >= next_ck {
-                    self.checkpoint()?.save(&dir.join("last.safetensors"))?;
-                    next_ck = self.state.frames + self.cfg.checkpoint_every_frames;
-                }
-            }
-        }
-        if let Some(dir) = out {
-            self.checkpoint()?.save(&dir.join("last.safetensors"))?;
-        }
-        Ok(log)
     }
 
     /// Inference-mode copy of the policy (batch-1 acting, evaluation).

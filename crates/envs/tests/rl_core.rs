@@ -11,12 +11,13 @@ use burn::module::Param;
 use burn::tensor::{Device, Tensor};
 use navmem_data::embeddings::TargetEmbeddings;
 use navmem_data::features::SceneFeatures;
+use navmem_envs::{EnvScene, FeatureEnv};
 use navmem_nn::weights::NamedTensor;
+use navmem_rl::a2c::ReplayProbe;
+use navmem_rl::policy::{tensor2, HostMasks, PolicyInput, NUM_ACTIONS};
+use navmem_rl::run::{self, RunOptions, Validation};
+use navmem_rl::{A2cConfig, A2cTrainer, Policy, PolicyConfig};
 use navmem_sim::{GridPos, NavScene, SceneId, SceneObject, StateGraph, VisibilityMap};
-use navmem_train::a2c::ReplayProbe;
-use navmem_train::policy::{tensor2, HostMasks, PolicyInput, NUM_ACTIONS};
-use navmem_train::run::{self, RunOptions, Validation};
-use navmem_train::{A2cConfig, A2cTrainer, EnvScene, FeatureEnv, Policy, PolicyConfig};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -328,6 +329,7 @@ fn opts(out: &Path) -> RunOptions {
         score_name: "score".into(),
         train_figure: "success",
         progress: false,
+        curve: None,
     }
 }
 
@@ -335,7 +337,7 @@ fn opts(out: &Path) -> RunOptions {
 type Snapshots = Vec<BTreeMap<String, NamedTensor>>;
 
 /// `run::run` on `tr` into `out`; returns the weights seen at each checkpoint.
-fn drive(tr: &mut A2cTrainer, out: &Path) -> Snapshots {
+fn drive(tr: &mut A2cTrainer<FeatureEnv>, out: &Path) -> Snapshots {
     let mut snaps = Snapshots::new();
     let mut validate = |p: &Policy| {
         snaps.push(p.named_tensors());
@@ -357,7 +359,7 @@ fn fresh_run(updates: u64, out: &Path) -> Snapshots {
 
 /// `navmem train --resume`: the run folder's `last` checkpoint, the metrics cut back to
 /// it, the environment re-seeded from the frame count (as the cli's `trainer` does).
-fn resume_run(updates: u64, out: &Path) -> (navmem_train::TrainState, Snapshots) {
+fn resume_run(updates: u64, out: &Path) -> (navmem_rl::TrainState, Snapshots) {
     assert!(run::can_resume(out));
     let ck = run::prepare_resume(out).unwrap();
     let cfg = run_config(updates);
@@ -373,7 +375,7 @@ fn resume_run(updates: u64, out: &Path) -> (navmem_train::TrainState, Snapshots)
 }
 
 fn last_weights(out: &Path) -> BTreeMap<String, NamedTensor> {
-    navmem_train::Checkpoint::load(&out.join(run::LAST))
+    navmem_rl::Checkpoint::load(&out.join(run::LAST))
         .unwrap()
         .tensors
 }
@@ -455,7 +457,7 @@ fn a_resumed_run_starts_from_the_checkpoint_and_is_reproducible() {
         assert_eq!(st1, st2);
         let (w1, w2) = (last_weights(&killed), last_weights(&again));
         assert_bit_equal(&w1, &w2, "two resumes of one checkpoint");
-        let ck = navmem_train::Checkpoint::load(&killed.join(run::LAST)).unwrap();
+        let ck = navmem_rl::Checkpoint::load(&killed.join(run::LAST)).unwrap();
         assert_eq!((ck.state.frames, ck.state.updates), (n * FPU, n));
         for d in [full, killed, again] {
             std::fs::remove_dir_all(d).ok();

@@ -1,0 +1,14 @@
+//! # navmem-mapnav
+//!
+//! The paper's map-memory navigation: S_f as the memory graph's similarity and S_o as the
+//! target-node scorer ([`memory_nav`]), the memory agents built from their own exploration
+//! (the memory-guided policy, [`MemoryAgent`], and the SPTM-style [`PlannerAgent`]), the
+//! training environment that hands the memory policy its hint maps from a pool of explorer
+//! graphs ([`memory_env`]), and the diagnostics that check each step against the
+//! simulator.
+
+pub mod memory_env;
+pub mod memory_nav;
+
+pub use memory_env::{MemoryEnv, MemoryPool};
+pub use memory_nav::{EpisodeMemory, MemoryAgent, MemoryStage, MemoryTools, PlannerAgent};

@@ -1,0 +1,47 @@
+//! # navmem-rl
+//!
+//! SAVN's navigation policy and how it learns, readable top to bottom: the A3C LSTM
+//! policy with optional target and hint branches ([`policy`], f16 acting in [`packed`]),
+//! the synchronous batched advantage actor-critic trainer ([`a2c`]) and SAVN's
+//! asynchronous A3C ([`a3c`]) over any [`env::TrainEnv`], the fused Adam ([`optim`]),
+//! atomic safetensors checkpoints ([`checkpoint`]), the one on-disk training loop
+//! ([`run`]: metrics, validation, best / last checkpoints, resume) and a trained policy as
+//! an agent or explorer ([`agent`]). burn 0.22 on the CPU `flex` backend.
+
+pub mod a2c;
+pub mod a3c;
+pub mod agent;
+pub mod checkpoint;
+pub mod env;
+pub mod optim;
+pub mod packed;
+pub mod policy;
+pub mod run;
+
+use std::path::PathBuf;
+
+pub use a2c::{gae, A2cConfig, A2cTrainer, LossParts, UpdateStats};
+pub use a3c::A3cTrainer;
+pub use agent::{ActionChoice, PolicyAgent};
+pub use checkpoint::{Checkpoint, TrainState};
+pub use env::{EpisodeEnd, StepResult, TrainEnv};
+pub use policy::{HintConfig, Policy, PolicyConfig, PolicyInput};
+
+/// Errors of training.
+#[derive(Debug, thiserror::Error)]
+pub enum TrainError {
+    #[error("{0}: {1}")]
+    Io(PathBuf, #[source] std::io::Error),
+    #[error("bad training config: {0}")]
+    Config(String),
+    #[error("training data: {0}")]
+    Data(String),
+    #[error("training stopped: {what} at update {update} ({frames} frames); the last good checkpoint is kept")]
+    NonFinite {
+        what: String,
+        update: u64,
+        frames: u64,
+    },
+    #[error(transparent)]
+    Nn(#[from] navmem_nn::NnError),
+}
