@@ -7,7 +7,7 @@ use serde_json::json;
 
 use navmem_sim::{RoomType, SceneId, Split, SplitScheme, StateKey};
 
-use crate::{route_overlay, RouteOverlay};
+use crate::render_cmd::{route_overlay, RouteOverlay};
 use navmem::world::SceneSummary;
 use navmem::{AgentKind, Settings};
 
@@ -43,7 +43,7 @@ pub fn scenes(
             targets_present: targets,
         });
     }
-    crate::print_scene_rows(&rows, json_out)
+    crate::scenes_cmd::print_scene_rows(&rows, json_out)
 }
 
 fn scene_folder(dir: &Path, scene: SceneId) -> Result<navmem_data::SceneFolder> {

@@ -43,7 +43,7 @@ pub fn diagnose(
     ));
     let tools = memory_tools(settings, &bank.scenes)?;
     let emb = builtin_embeddings();
-    let bar = crate::world::progress_bar(eps.len() as u64, "explore + build + check", progress);
+    let bar = navmem::world::progress_bar(eps.len() as u64, "explore + build + check", progress);
     let checks: Vec<MemoryCheck> = eps
         .par_iter()
         .map_init(

@@ -83,7 +83,7 @@ pub fn report(settings: &Settings, o: &ReportOptions) -> Result<serde_json::Valu
             curves.push((name, dst, best));
         }
     }
-    let demo = crate::cmd_demo(
+    let demo = crate::demo_cmd::cmd_demo(
         settings,
         AgentKind::Memory,
         o.demo_episode,

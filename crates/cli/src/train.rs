@@ -615,7 +615,7 @@ fn train_memory(
         navmem_rl::PolicyAgent::new("explorer", explorer.clone(), None, ActionChoice::Sample);
     let t0 = std::time::Instant::now();
     let bar =
-        crate::world::Progress::new(train.len() as u64, "exploring the training rooms", !a.json);
+        navmem::world::Progress::new(train.len() as u64, "exploring the training rooms", !a.json);
     let tick = || bar.inc();
     let pool = Arc::new(MemoryPool::build(
         &train,

@@ -1,0 +1,371 @@
+//! The `navmem` command's flags: `Cli` (the global flags), `Command` (one variant per
+//! subcommand) and their value enums.
+
+use std::path::PathBuf;
+
+use clap::{Parser, Subcommand, ValueEnum};
+
+use navmem_sim::{RoomType, SceneId, Split, SplitScheme, StateKey};
+
+use navmem::AgentKind;
+
+use crate::{explore_cmd, report_cmd, train};
+
+/// The help heading of the flags that only the map-memory pipeline reads.
+const MEMORY_FLAGS: &str =
+    "Map-memory pipeline (eval/demo/report of the memory agents, eval-memory, train memory)";
+
+#[derive(Parser)]
+#[command(
+    name = "navmem",
+    version,
+    about = "Target-driven visual navigation with an environment map memory"
+)]
+pub(crate) struct Cli {
+    /// Folder of the default checkpoints (explorer, sf, so, baseline, memory, memory_start .safetensors) instead of the shipped weights/.
+    #[arg(long, global = true)]
+    pub(crate) weights_dir: Option<PathBuf>,
+    /// How the memory agents match the view to graph nodes: `sf` (the paper's S_f),
+    /// `oracle` (the truly nearest explored states: a diagnostic upper bound, privileged)
+    /// or `random` (k random nodes, seeded per state: a control for what the hints give
+    /// without relocalisation).
+    #[arg(long, global = true, help_heading = MEMORY_FLAGS, value_enum, default_value_t = Relocalize::Sf)]
+    pub(crate) relocalize: Relocalize,
+    /// How the memory agents choose the target node: `so` (the paper's S_o) or `oracle`
+    /// (the explored node truly nearest to a view of the target: a diagnostic, privileged).
+    #[arg(long, global = true, help_heading = MEMORY_FLAGS, value_enum, default_value_t = TargetNode::So)]
+    pub(crate) target_node: TargetNode,
+    /// Where the memory agents' exploration starts (eval, demo, eval-memory): `random` (a
+    /// seeded random state, the protocol) or `start` (the episode's start: a variant that
+    /// puts the start on the graph; `train memory` then starts each training episode where
+    /// its pooled graph's exploration began, and the memory agents default to
+    /// weights/memory_start.safetensors, the policy trained so).
+    #[arg(long, global = true, help_heading = MEMORY_FLAGS, value_enum, default_value_t = ExploreFrom::Random)]
+    pub(crate) explore_from: ExploreFrom,
+    /// Who explores for the memory agents (eval, demo, eval-memory, `train memory`'s graph
+    /// pool): `learned` (the trained explorer, the paper's) or `frontier` (a planner with the
+    /// true map that covers ~3x more positions: a diagnostic upper bound, privileged).
+    #[arg(long, global = true, help_heading = MEMORY_FLAGS, value_enum, default_value_t = Exploration::Learned)]
+    pub(crate) exploration: Exploration,
+    /// Weights of a compact encoder (`navmem train encoder --out F`, e.g. one trained with
+    /// --place-weight) whose features S_f and the map memory graph see, while the policies
+    /// and S_o keep the default encoder's. S_f (--weights-dir's sf.safetensors) must have
+    /// been trained on them: `navmem --place-encoder F train similarity`.
+    #[arg(long, global = true, help_heading = MEMORY_FLAGS)]
+    pub(crate) place_encoder: Option<PathBuf>,
+    #[command(subcommand)]
+    pub(crate) command: Command,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub(crate) enum Relocalize {
+    Sf,
+    Oracle,
+    Random,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub(crate) enum ExploreFrom {
+    Random,
+    Start,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub(crate) enum Exploration {
+    Learned,
+    Frontier,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub(crate) enum TargetNode {
+    So,
+    Oracle,
+}
+
+#[derive(Clone, Copy, ValueEnum, PartialEq)]
+pub(crate) enum View {
+    Rgb,
+    Depth,
+    Instance,
+    /// RGB, depth and instance side by side.
+    All,
+}
+
+#[derive(Subcommand)]
+pub(crate) enum Command {
+    /// List scenes: type, split, reachable positions, states, objects, targets present.
+    Scenes {
+        #[arg(long)]
+        split: Option<Split>,
+        #[arg(long = "type")]
+        room_type: Option<RoomType>,
+        #[arg(long, default_value = "paper")]
+        scheme: SplitScheme,
+        /// List the scene folders of a SAVN-format dataset instead of the built-in rooms.
+        #[arg(long)]
+        dataset: Option<PathBuf>,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Render a first-person view of a state.
+    Render {
+        scene: SceneId,
+        /// State key `x|z|rotation|horizon`; default: the reachable position nearest the room centre, heading 0.
+        #[arg(long, allow_hyphen_values = true)]
+        state: Option<StateKey>,
+        /// Image size WxH.
+        #[arg(long, default_value = "300x300")]
+        size: String,
+        #[arg(long, default_value_t = navmem_sim::DEFAULT_FOV)]
+        fov: f32,
+        #[arg(long, value_enum, default_value = "rgb")]
+        view: View,
+        /// Show the stored image of a SAVN-format dataset folder (its images.hdf5) instead of rendering.
+        #[arg(long)]
+        dataset: Option<PathBuf>,
+        #[arg(short, long)]
+        out: PathBuf,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Top-down map of a scene with reachable positions and labelled objects.
+    Birdview {
+        scene: SceneId,
+        #[arg(short, long)]
+        out: PathBuf,
+        /// Overlay a path: a JSON list of state keys (as written by `navmem demo`).
+        #[arg(long)]
+        path: Option<PathBuf>,
+        /// Overlay the path of this shipped episode, played by --agent.
+        #[arg(long)]
+        episode: Option<usize>,
+        #[arg(long, value_enum, default_value = "oracle")]
+        agent: AgentKind,
+        #[arg(long, default_value = "test")]
+        split: Split,
+        /// Map a SAVN-format dataset scene (positions and objects from its files) instead of a built-in room.
+        #[arg(long)]
+        dataset: Option<PathBuf>,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Success and SPL of an agent on the shipped episodes of a split.
+    Eval {
+        #[arg(long, value_enum)]
+        agent: AgentKind,
+        #[arg(long, default_value = "test")]
+        split: Split,
+        /// Episode file (default: the shipped episodes/<split>.json).
+        #[arg(long)]
+        episodes: Option<PathBuf>,
+        /// Only an even sample of this many of the episodes (every len/N-th).
+        #[arg(long)]
+        sample: Option<usize>,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Evaluate with this many seeds (seed, seed+1, ...) and report mean and std.
+        #[arg(long, default_value_t = 1)]
+        seeds: u64,
+        /// Learned agents: policy checkpoint (default: the shipped one under weights/).
+        #[arg(long)]
+        checkpoint: Option<PathBuf>,
+        /// Learned agents: take the most probable action instead of sampling (SAVN samples).
+        #[arg(long)]
+        greedy: bool,
+        /// Load the scenes from a SAVN-format dataset folder (as `navmem export` writes) instead of the built-in rooms.
+        #[arg(long)]
+        dataset: Option<PathBuf>,
+        /// --agent memory / planner: skip the baseline and random rows of Table 1.
+        #[arg(long)]
+        alone: bool,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Evaluate memory, baseline, random and the planner on the test episodes and write OUT/report.md (Table 1, per room type, memory diagnostics, learning curves, the demo's pictures) and report.json.
+    Report {
+        #[arg(long, default_value = "report")]
+        out: PathBuf,
+        #[arg(long, default_value_t = 3)]
+        seeds: u64,
+        /// An even sample of this many test episodes (default: all 1000).
+        #[arg(long)]
+        episodes: Option<usize>,
+        /// Training runs folder with explorer/, baseline/, memory/ (default: the shipped learning curves).
+        #[arg(long)]
+        runs: Option<PathBuf>,
+        #[arg(long, default_value_t = 753)]
+        demo_episode: usize,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Retrain explorer, S_f, S_o, baseline and the memory policy from scratch into OUT/weights (runs in OUT/runs, resumable), then write OUT/report.md.
+    Reproduce {
+        #[arg(long, value_enum, default_value = "quick")]
+        preset: report_cmd::Preset,
+        #[arg(long, default_value = "reproduce")]
+        out: PathBuf,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Write built-in scenes in SAVN's offline format: <out>/FloorPlanN_physics/{graph,grid,visible_object_map}.json [+ images.hdf5].
+    Export {
+        #[arg(short, long)]
+        out: PathBuf,
+        /// Comma-separated scenes, e.g. FloorPlan26,FloorPlan27.
+        #[arg(
+            long,
+            value_delimiter = ',',
+            conflicts_with = "split",
+            required_unless_present = "split"
+        )]
+        scenes: Vec<SceneId>,
+        /// All scenes of a split.
+        #[arg(long)]
+        split: Option<Split>,
+        #[arg(long, default_value = "paper")]
+        scheme: SplitScheme,
+        /// Also render images.hdf5 (one uint8 HxWx3 RGB image per state).
+        #[arg(long)]
+        images: bool,
+        /// Image size WxH for --images.
+        #[arg(long, default_value = "300x300")]
+        size: String,
+        #[arg(long)]
+        json: bool,
+    },
+    /// One episode in a test room: the explorer explores, the map memory is built and the memory agent navigates to the target (default); prints the result and writes pictures (map, views, memory graph, episode GIF).
+    Demo {
+        #[arg(long, value_enum, default_value = "memory")]
+        agent: AgentKind,
+        /// Shipped test episode to play (753: bathroom FloorPlan426, SoapBottle, optimal length 6).
+        #[arg(long, default_value_t = 753)]
+        episode: usize,
+        #[arg(long, default_value = "demo")]
+        out: PathBuf,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Render and encode every state of the chosen scenes once into the feature cache (reused when current).
+    Features {
+        #[arg(long, value_enum, default_value = "default")]
+        encoder: navmem::features::EncoderKind,
+        /// Weights file (default encoder: the shipped weights; resnet18: required).
+        #[arg(long)]
+        weights: Option<PathBuf>,
+        /// Only the scenes of this split (default: all 120).
+        #[arg(long, conflicts_with = "scenes")]
+        split: Option<Split>,
+        /// Only these scenes (comma-separated).
+        #[arg(long, value_delimiter = ',')]
+        scenes: Vec<SceneId>,
+        /// Cache folder (default: $NAVMEM_CACHE or ~/.cache/navmem/features).
+        #[arg(long)]
+        cache: Option<PathBuf>,
+        /// A SAVN-format dataset: its feature files are used as they are (read and checked, not re-encoded).
+        #[arg(long)]
+        dataset: Option<PathBuf>,
+        /// The dataset's feature file in each scene folder.
+        #[arg(long, default_value = navmem_data::RESNET18_FEATURES_FILE)]
+        file: String,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Explore a room for a fixed budget; writes the visited states (JSON) and a bird's-eye map with the route.
+    Explore {
+        scene: SceneId,
+        #[arg(long, value_enum, default_value = "random")]
+        agent: explore_cmd::ExplorerKind,
+        /// --agent explorer: policy checkpoint (default: weights/explorer.safetensors).
+        #[arg(long)]
+        checkpoint: Option<PathBuf>,
+        #[arg(long, default_value_t = navmem_agent::EXPLORATION_STEPS)]
+        steps: usize,
+        /// Start state (default: a seeded random state at horizon 0).
+        #[arg(long, allow_hyphen_values = true)]
+        start: Option<StateKey>,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        #[arg(short, long)]
+        out: PathBuf,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Objects found and positions visited by explorers on the rooms of a split.
+    EvalExplore {
+        #[arg(long, default_value = "test")]
+        split: Split,
+        /// Explorers to compare (comma-separated).
+        #[arg(
+            long,
+            value_enum,
+            value_delimiter = ',',
+            default_value = "explorer,random,frontier"
+        )]
+        agents: Vec<explore_cmd::ExplorerKind>,
+        /// The learned explorer's checkpoint (default: weights/explorer.safetensors).
+        #[arg(long)]
+        checkpoint: Option<PathBuf>,
+        /// Seeded starts per room.
+        #[arg(long, default_value_t = 10)]
+        runs: usize,
+        #[arg(long, default_value_t = navmem_agent::EXPLORATION_STEPS)]
+        steps: usize,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Map-memory diagnostics against the simulator's ground truth: per episode the
+    /// learned explorer explores, the S_f graph is built, S_o picks the target node and the
+    /// start is relocalised; reports shortcut precision, target-node and relocalisation
+    /// accuracy and how often the route hint points closer to the target.
+    EvalMemory {
+        #[arg(long, default_value = "test")]
+        split: Split,
+        /// Episodes (an even sample of the split's shipped episodes).
+        #[arg(long, default_value_t = 200)]
+        episodes: usize,
+        /// S_f score for a shortcut.
+        #[arg(long, default_value_t = navmem_memory::ShortcutRule::default().threshold)]
+        threshold: f32,
+        /// Minimum steps apart along the exploration for a shortcut.
+        #[arg(long, default_value_t = navmem_memory::ShortcutRule::default().min_gap)]
+        min_gap: usize,
+        #[arg(long, default_value_t = navmem_agent::EXPLORATION_STEPS)]
+        steps: usize,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Explorer checkpoint (default: weights/explorer.safetensors).
+        #[arg(long)]
+        checkpoint: Option<PathBuf>,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Benchmarks: `sim` (render frames/s per core, graph steps/s, scene builds) and `memory` (memory-graph cost against its size).
+    Bench {
+        #[arg(value_enum)]
+        what: BenchWhat,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Train a network (`navmem train encoder`: the compact default image encoder).
+    Train {
+        #[command(subcommand)]
+        what: train::TrainWhat,
+    },
+    /// Regenerate a shipped episode set (maintainers: the files under episodes/).
+    GenEpisodes {
+        #[arg(long)]
+        split: Split,
+        #[arg(short, long)]
+        out: PathBuf,
+    },
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub(crate) enum BenchWhat {
+    /// Rendering, stepping and scene building.
+    Sim,
+    /// Memory graph building, routes and per-step relocalisation against graph size.
+    Memory,
+}

@@ -1,0 +1,121 @@
+//! `navmem eval` (success and SPL of agents on an episode set) and `navmem gen-episodes`
+//! (regenerate a shipped episode set).
+
+use std::path::Path;
+
+use anyhow::{bail, Context, Result};
+use serde_json::json;
+
+use navmem_sim::Split;
+
+use navmem::evaluate::{
+    check_episodes, episodes_path, evaluate_agents, load_episodes, LearnedOpts,
+};
+use navmem::world::{self, World};
+use navmem::{AgentKind, Settings};
+
+use crate::print_json;
+
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn cmd_eval(
+    settings: &Settings,
+    agent: AgentKind,
+    split: Split,
+    episodes: Option<&Path>,
+    sample: Option<usize>,
+    seeds: std::ops::Range<u64>,
+    learned: LearnedOpts,
+    dataset: Option<&Path>,
+    alone: bool,
+    json: bool,
+) -> Result<()> {
+    let mut set = load_episodes(settings, split, episodes)?;
+    if let Some(n) = sample {
+        if n == 0 {
+            bail!("--sample 0: choose at least one episode");
+        }
+        set.episodes = navmem::evaluate::sample_episodes(&set.episodes, n);
+    }
+    let path = episodes_path(settings, split, episodes);
+    let scenes = match dataset {
+        Some(root) => world::dataset_scenes_for(root, &set.episodes, !json),
+        None => World::builtin().nav_scenes_for(&set.episodes, !json),
+    }
+    .with_context(|| format!("episode file {}", path.display()))?;
+    check_episodes(&path, &set.episodes, &scenes)?;
+    // The memory agents are judged against the baseline and random on the same episodes
+    // and seeds (the paper's Table 1).
+    let mut kinds = vec![agent];
+    if matches!(agent, AgentKind::Memory | AgentKind::Planner) && !alone {
+        kinds.extend([AgentKind::Baseline, AgentKind::Random]);
+    }
+    if dataset.is_some() && kinds.iter().any(|k| k.learned()) {
+        bail!("--agent {}: learned agents read the built-in feature cache; --dataset is not supported for them yet", agent.name());
+    }
+    let summaries = evaluate_agents(
+        settings,
+        &kinds,
+        &scenes,
+        &set.episodes,
+        seeds.clone(),
+        &learned,
+        !json,
+    )?;
+    let mode = if learned.greedy { ", greedy" } else { "" };
+    if json {
+        let per_agent = |summary: &navmem_eval::SeedSummary| -> Result<serde_json::Value> {
+            let mut v = serde_json::to_value(&summary.mean)?;
+            v["split"] = json!(split.name());
+            v["seed"] = json!(seeds.start);
+            v["seeds"] = json!(summary.seeds);
+            v["std"] = serde_json::to_value(&summary.std)?;
+            v["per_seed"] = serde_json::to_value(&summary.per_seed)?;
+            Ok(v)
+        };
+        let mut v = per_agent(&summaries[0])?;
+        if summaries.len() > 1 {
+            let mut others = serde_json::Map::new();
+            for s in &summaries[1..] {
+                others.insert(s.agent.clone(), per_agent(s)?);
+            }
+            v["compared"] = serde_json::Value::Object(others);
+        }
+        print_json(&v);
+        return Ok(());
+    }
+    for summary in &summaries {
+        if summary.seeds.len() == 1 {
+            println!(
+                "agent {} on the {split} episodes (seed {}{mode}):\n",
+                summary.agent, seeds.start
+            );
+            print!("{}", summary.mean.table());
+        } else {
+            println!(
+                "agent {} on the {split} episodes, mean ± std over seeds {:?}{mode}:\n",
+                summary.agent, summary.seeds
+            );
+            print!("{}", summary.table());
+        }
+        println!();
+    }
+    if summaries.len() > 1 {
+        println!(
+            "Table 1 ({split} episodes, {} seed(s)):\n\n{}",
+            seeds.end - seeds.start,
+            navmem_eval::table1(&summaries)
+        );
+    }
+    Ok(())
+}
+
+pub(crate) fn cmd_gen_episodes(split: Split, out: &Path) -> Result<()> {
+    let set = world::generate_episode_set(split, true)?;
+    navmem_data::write_atomic(out, set.to_json().as_bytes())?;
+    println!(
+        "{} episodes of the {split} split -> {}",
+        set.episodes.len(),
+        out.display()
+    );
+    Ok(())
+}
