@@ -24,6 +24,13 @@ use navmem::Settings;
 use crate::cli::{BenchWhat, Cli, Command, Exploration, ExploreFrom, Relocalize, TargetNode, View};
 
 fn main() {
+    // Output piped into a reader that stops early (`navmem scenes | head`) ends when the
+    // pipe closes: exit quietly as Unix tools do instead of panicking on the write.
+    #[cfg(unix)]
+    // SAFETY: restoring the default disposition of SIGPIPE before any thread starts.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     tracing_subscriber::fmt()
         .with_env_filter(
             tracing_subscriber::EnvFilter::try_from_env("NAVMEM_LOG")

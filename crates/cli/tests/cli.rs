@@ -709,3 +709,19 @@ fn malformed_episode_files_are_named_errors_for_every_agent() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A reader that stops early (`navmem scenes | head -1`) ends the command quietly.
+#[test]
+fn a_closed_output_pipe_ends_the_command_without_a_panic() {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_navmem"))
+        .args(["scenes"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("navmem runs");
+    // Close the read end before the rows are written (building them takes milliseconds).
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+}
