@@ -81,7 +81,7 @@ fn trainer(frames: u64) -> A2cTrainer<FeatureEnv> {
 }
 
 #[test]
-fn a2c_learns_the_corridor() {
+fn slow_a2c_learns_the_corridor() {
     let mut tr = trainer(
         std::env::var("CORRIDOR_FRAMES")
             .map(|v| v.parse().unwrap())
@@ -188,7 +188,7 @@ fn checkpoint_save_load_resume_round_trip() {
 }
 
 #[test]
-fn a3c_workers_learn_the_corridor() {
+fn slow_a3c_workers_learn_the_corridor() {
     // SAVN's asynchronous mode: 2 worker threads with one episode each, one shared Adam.
     // The interleaving of the workers' updates depends on the machine's load, so a run is
     // not reproducible; about 1 run in 10 on a loaded machine collapses onto a policy that
