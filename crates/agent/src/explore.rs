@@ -12,8 +12,8 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use navmem_sim::task::ExplorationReward;
 use navmem_sim::{Action, NavScene, StateId};
+use navmem_task::ExplorationReward;
 
 use crate::{AgentError, GroundTruth, Observation, Player, Privileged, Sensor, View};
 

@@ -37,9 +37,9 @@ pub use explore::{
     EXPLORATION_STEPS,
 };
 
-use navmem_sim::task::NavigationReward;
 pub use navmem_sim::Action;
 use navmem_sim::{NavScene, StateId};
+use navmem_task::NavigationReward;
 
 /// Why an agent cannot play an episode (an unknown target word, a view it cannot read,
 /// a scene its sensor has no features for): one line naming the value.

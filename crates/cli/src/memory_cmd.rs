@@ -20,7 +20,7 @@ use navmem::Settings;
 /// Ground-truth checks of the memory on `eps` (explore, build, check), in parallel.
 pub fn diagnose(
     settings: &Settings,
-    eps: &[navmem_sim::Episode],
+    eps: &[navmem_task::Episode],
     rule: &ShortcutRule,
     steps: usize,
     seed: u64,

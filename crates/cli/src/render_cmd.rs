@@ -179,7 +179,7 @@ pub(crate) fn route_overlay(
 pub(crate) fn episode_title(
     scene: &str,
     agent: AgentKind,
-    ep: &navmem_sim::Episode,
+    ep: &navmem_task::Episode,
     rec: &navmem_agent::EpisodeRecord,
 ) -> String {
     format!(

@@ -11,7 +11,8 @@ use navmem_data::embeddings::TargetEmbeddings;
 use navmem_envs::{evaluate_explorer, evaluate_policy, ExploreEnv, FeatureEnv, SceneBank};
 use navmem_rl::run::{self, RunOptions, Validation};
 use navmem_rl::{A2cConfig, A2cTrainer, ActionChoice, Checkpoint, PolicyConfig, TrainError};
-use navmem_sim::{Episode, Split};
+use navmem_sim::Split;
+use navmem_task::Episode;
 
 use navmem::features::split_ids;
 use navmem::Settings;

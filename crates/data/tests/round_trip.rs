@@ -3,7 +3,8 @@
 use std::path::{Path, PathBuf};
 
 use navmem_data::{export_scene, load_scene, scene_folder_name};
-use navmem_sim::{generate, Action, EpisodeSet, NavScene, SceneId, StateId, VisibilityConfig};
+use navmem_sim::{generate, Action, NavScene, SceneId, StateId, VisibilityConfig};
+use navmem_task::EpisodeSet;
 
 fn temp_dir(tag: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("navmem-data-{tag}-{}", std::process::id()));

@@ -92,7 +92,7 @@ pub fn evaluate_policy(
     policy: &Policy,
     bank: &SceneBank,
     embeddings: &TargetEmbeddings,
-    episodes: &[navmem_sim::Episode],
+    episodes: &[navmem_task::Episode],
     choice: ActionChoice,
     seed: u64,
 ) -> Result<Vec<navmem_eval::EpisodeOutcome>, String> {
@@ -104,7 +104,7 @@ pub fn evaluate_policy(
 pub fn evaluate_outcomes<A: Player + Clone + Send>(
     agent: &A,
     bank: &SceneBank,
-    episodes: &[navmem_sim::Episode],
+    episodes: &[navmem_task::Episode],
     seed: u64,
 ) -> Result<Vec<navmem_eval::EpisodeOutcome>, String> {
     let opts = navmem_eval::EvalOptions {

@@ -11,8 +11,8 @@ use std::sync::Arc;
 
 use navmem_data::embeddings::TargetEmbeddings;
 use navmem_data::features::SceneFeatures;
-use navmem_sim::task::{ExplorationReward, NavigationReward, TRAIN_STEP_LIMIT};
 use navmem_sim::{Action, NavScene, RoomType, StateId};
+use navmem_task::{ExplorationReward, NavigationReward, TRAIN_STEP_LIMIT};
 use rand::seq::SliceRandom;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;

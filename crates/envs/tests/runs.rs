@@ -226,8 +226,8 @@ fn policy_evaluation_is_deterministic_for_a_seed() {
     let tr = nav_trainer(100, 3);
     let bank = SceneBank::new(Arc::new(vec![env_scene(2)]));
     let scene = &bank.scenes[0].scene;
-    let episodes: Vec<navmem_sim::Episode> = (0..12u32)
-        .map(|i| navmem_sim::Episode {
+    let episodes: Vec<navmem_task::Episode> = (0..12u32)
+        .map(|i| navmem_task::Episode {
             id: i as usize,
             scene: scene.name.clone(),
             room_type: navmem_sim::RoomType::Kitchen,

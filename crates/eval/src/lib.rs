@@ -15,7 +15,8 @@ use std::sync::Mutex;
 use navmem_agent::{
     run_episode, EpisodeRecord, EpisodeSpec, ExplorationPlayer, ExplorationStart, Player, Sensor,
 };
-use navmem_sim::{Episode, NavScene, RoomType};
+use navmem_sim::{NavScene, RoomType};
+use navmem_task::Episode;
 
 /// The result of one episode that the metrics need.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

@@ -16,7 +16,8 @@ use navmem_agent::{
 use navmem_data::embeddings::TargetEmbeddings;
 use navmem_memory::{hints, route_hints, Hint, MemoryGraph, Routes, ShortcutRule, Similarity};
 use navmem_nn::similarity::{true_distance, ObjectNet, PlaceNet, PLACE_EMBED};
-use navmem_sim::{Action, Episode, NavScene, StateId};
+use navmem_sim::{Action, NavScene, StateId};
+use navmem_task::Episode;
 use serde::{Deserialize, Serialize};
 
 use navmem_envs::{EnvScene, SceneBank};

@@ -7,7 +7,8 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context, Result};
 
 use navmem_eval::{EpisodeOutcome, Report, SeedSummary};
-use navmem_sim::{Episode, EpisodeSet, NavScene, SceneId, Split};
+use navmem_sim::{NavScene, SceneId, Split};
+use navmem_task::{Episode, EpisodeSet};
 
 use crate::agents::{self, AgentKind};
 use crate::world;
@@ -30,7 +31,7 @@ pub fn episodes_path(settings: &Settings, split: Split, file: Option<&Path>) -> 
 }
 
 /// Every episode of `episodes` (read from `path`) is playable in its scene as written
-/// (see [`navmem_sim::Episode::check`]); the error names the file, the episode and the value.
+/// (see [`navmem_task::Episode::check`]); the error names the file, the episode and the value.
 pub fn check_episodes(
     path: &Path,
     episodes: &[Episode],

@@ -12,9 +12,9 @@ use serde::Serialize;
 
 use navmem_sim::layout::{largest_connected_region, Layout};
 use navmem_sim::{
-    generate, generate_episodes, Episode, EpisodeSet, GridPos, NavScene, SceneId, Split,
-    SplitScheme, StateKey, VisibilityConfig,
+    generate, GridPos, NavScene, SceneId, Split, SplitScheme, StateKey, VisibilityConfig,
 };
+use navmem_task::{generate_episodes, Episode, EpisodeSet};
 
 /// The built-in rooms: generated layouts and their navigation scenes.
 pub struct World {
@@ -234,13 +234,13 @@ pub fn generate_episode_set(split: Split, progress: bool) -> Result<EpisodeSet> 
     let refs: Vec<&NavScene> = scenes.iter().collect();
     let episodes = generate_episodes(
         &refs,
-        navmem_sim::episodes::EPISODES_PER_ROOM_TYPE,
-        navmem_sim::episodes::EPISODE_SEED,
+        navmem_task::episodes::EPISODES_PER_ROOM_TYPE,
+        navmem_task::episodes::EPISODE_SEED,
     );
     Ok(EpisodeSet {
         split,
         scheme,
-        seed: navmem_sim::episodes::EPISODE_SEED,
+        seed: navmem_task::episodes::EPISODE_SEED,
         visibility_distance: world.vis.max_distance,
         episodes,
     })

@@ -86,7 +86,7 @@ impl Default for A2cConfig {
             beta2: 0.999,
             adam_eps: 1e-3,
             amsgrad: true,
-            step_limit: navmem_sim::task::TRAIN_STEP_LIMIT,
+            step_limit: navmem_task::TRAIN_STEP_LIMIT,
             total_frames: 5_000_000,
             seed: 1,
             checkpoint_every_frames: 200_000,

@@ -3,8 +3,9 @@
 //! A fast, deterministic simulator of the *discrete* AI2-THOR set-up used by SAVN and the
 //! map-memory navigation paper: 120 built-in rooms (kitchens FloorPlan1-30, living rooms
 //! 201-230, bedrooms 301-330, bathrooms 401-430), a 0.25 m grid with 8 headings and two
-//! camera horizons, first-person RGB / depth / instance rendering, object visibility,
-//! oracle shortest paths, rewards and fixed episode sets. No deep-learning dependency.
+//! camera horizons, first-person RGB / depth / instance rendering, object visibility and
+//! shortest paths. No task rules (rewards and episodes are `navmem-task`'s), no
+//! deep-learning dependency.
 //!
 //! ```
 //! use navmem_sim::{generate, Action, NavScene, SceneId, VisibilityConfig};
@@ -21,23 +22,18 @@
 //! Layers inside the crate, each used only by the ones after it:
 //! [`types`] (state keys, actions, scene names) → [`layout`] (room geometry) →
 //! [`generate`] (the built-in rooms) → [`state`] (state graph, BFS) → [`render`]
-//! (rasteriser) → [`scene`] (visibility, the task-facing [`NavScene`]) → [`task`]
-//! (rewards) and [`episodes`] (fixed evaluation episodes).
+//! (rasteriser) → [`scene`] (visibility, the task-facing [`NavScene`]).
 
-pub mod episodes;
 pub mod generate;
 pub mod layout;
 pub mod render;
 pub mod scene;
 pub mod state;
-pub mod task;
 pub mod types;
 
-pub use episodes::{generate_episodes, Episode, EpisodeSet};
 pub use generate::{builtin_categories, generate};
 pub use layout::Layout;
 pub use render::{Camera, Frame, Outputs, RenderScene, Renderer, DEFAULT_FOV};
 pub use scene::{NavScene, SceneObject, VisibilityConfig, VisibilityMap};
 pub use state::{StateGraph, StateId, Step};
-pub use task::{ExplorationReward, NavigationReward};
 pub use types::{Action, GridPos, RoomType, SceneId, Split, SplitScheme, StateKey};

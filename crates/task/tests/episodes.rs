@@ -3,11 +3,9 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use navmem_sim::episodes::{EPISODES_PER_ROOM_TYPE, EPISODE_SEED};
-use navmem_sim::{
-    generate, generate_episodes, EpisodeSet, NavScene, RoomType, SceneId, Split, SplitScheme,
-    VisibilityConfig,
-};
+use navmem_sim::{generate, NavScene, RoomType, SceneId, Split, SplitScheme, VisibilityConfig};
+use navmem_task::episodes::{EPISODES_PER_ROOM_TYPE, EPISODE_SEED};
+use navmem_task::{generate_episodes, EpisodeSet};
 
 fn shipped(split: &str) -> EpisodeSet {
     let p = Path::new(env!("CARGO_MANIFEST_DIR"))

@@ -11,8 +11,8 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::scene::NavScene;
-use crate::types::{RoomType, Split, SplitScheme, StateKey};
+use navmem_sim::NavScene;
+use navmem_sim::{RoomType, Split, SplitScheme, StateKey};
 
 /// Episodes per room type in a shipped split (1,000 per split in all).
 pub const EPISODES_PER_ROOM_TYPE: usize = 250;

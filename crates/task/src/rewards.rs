@@ -1,9 +1,9 @@
 //! Rewards of the two tasks on top of the simulator: target navigation (SAVN) and
 //! object-discovery exploration (the paper's Eq. 1).
 
-use crate::scene::NavScene;
-use crate::state::StateId;
-use crate::types::Action;
+use navmem_sim::Action;
+use navmem_sim::NavScene;
+use navmem_sim::StateId;
 
 /// Reward of the navigation task.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -154,8 +154,8 @@ impl ExplorationReward {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scene::{SceneObject, VisibilityMap};
-    use crate::{GridPos, SceneId, StateGraph};
+    use navmem_sim::scene::{SceneObject, VisibilityMap};
+    use navmem_sim::{GridPos, SceneId, StateGraph};
 
     /// Four states in a line; state 1 sees objects 0 and 1, state 2 sees object 1, state 3 sees 2.
     fn scene() -> NavScene {

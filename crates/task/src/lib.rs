@@ -1,0 +1,12 @@
+//! # navmem-task
+//!
+//! The navigation task over the world of `navmem-sim`: the rewards ([`rewards`]: SAVN's
+//! navigation reward with its Done rule, the exploration reward of the paper's Eq. 1) and
+//! the fixed evaluation episodes ([`episodes`]: generation, the shipped sets, the check
+//! that an episode is playable as written). The world knows nothing of them.
+
+pub mod episodes;
+pub mod rewards;
+
+pub use episodes::{generate_episodes, Episode, EpisodeError, EpisodeSet};
+pub use rewards::{ExplorationReward, NavigationOutcome, NavigationReward, TRAIN_STEP_LIMIT};
