@@ -21,6 +21,24 @@ use crate::{AgentError, GroundTruth, Observation, Player, Privileged, Sensor, Vi
 pub const EXPLORATION_STEPS: usize = 200;
 
 /// An exploration policy that sees observations only.
+///
+/// ```
+/// use navmem_agent::{run_exploration, Action, AgentError, Blind, Explorer, Observation};
+/// use navmem_sim::{generate, NavScene, SceneId, VisibilityConfig};
+///
+/// /// Turns right on the spot at every step.
+/// struct TurnRight;
+/// impl Explorer for TurnRight {
+///     fn name(&self) -> &str { "turn-right" }
+///     fn begin(&mut self, _seed: u64) -> Result<(), AgentError> { Ok(()) }
+///     fn act(&mut self, _obs: &Observation) -> Action { Action::RotateRight }
+/// }
+/// let scene = NavScene::from_layout(&generate(SceneId::new(426).unwrap()), &VisibilityConfig::default());
+/// let (rec, exp) = run_exploration(&mut TurnRight, &scene, &Blind, 0, 8, 1).unwrap();
+/// assert_eq!(rec.actions, vec![Action::RotateRight; 8]);
+/// assert_eq!(rec.positions_visited, 1); // turning never leaves the start cell
+/// assert_eq!(exp.views.len(), 9);
+/// ```
 pub trait Explorer {
     /// The explorer's name in reports.
     fn name(&self) -> &str;
@@ -138,11 +156,16 @@ pub fn exploration_starts(scene: &NavScene, per_scene: usize, seed: u64) -> Vec<
 pub struct ExplorationRecord {
     /// Visited states, the start first, one per step after it (the memory graph's nodes).
     pub states: Vec<StateId>,
+    /// The action taken at each step, one per step of the budget (Done included if chosen).
     pub actions: Vec<Action>,
     /// Distinct objects seen (with the scene's visibility map).
     pub objects_found: usize,
+    /// The number of objects in the room (N_obj of Eq. 1).
     pub objects_total: usize,
+    /// Distinct grid positions among the visited states (headings and horizons merged).
     pub positions_visited: usize,
+    /// The summed exploration reward of Eq. 1, the start's view included (its negative step
+    /// reward dropped).
     pub total_reward: f32,
 }
 
@@ -162,8 +185,11 @@ impl ExplorationRecord {
 /// there and `success[i]` says whether it succeeded.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Experience {
+    /// The view at each step, the start first: one more than there are actions.
     pub views: Vec<View>,
+    /// The action taken after each view (`actions[i]` after `views[i]`).
     pub actions: Vec<Action>,
+    /// Whether each action succeeded (a blocked move or a Done reads false).
     pub success: Vec<bool>,
 }
 

@@ -27,6 +27,8 @@
 //! assert!(rec.success);
 //! ```
 
+#![warn(missing_docs)]
+
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -375,10 +377,15 @@ impl<'a> EpisodeSpec<'a> {
 pub struct EpisodeRecord {
     /// Visited states, the start first; one entry per action after it.
     pub states: Vec<StateId>,
+    /// The action taken at each step, the last one the Done (when the agent said it).
     pub actions: Vec<Action>,
     /// Whether each action succeeded (failed moves leave the state unchanged).
     pub action_success: Vec<bool>,
+    /// Whether the episode succeeded: a Done with the target visible (reaching the step limit
+    /// is a failure).
     pub success: bool,
+    /// The summed navigation reward ([`NavigationReward`]) of the navigation's actions (the
+    /// exploration stage not included).
     pub total_reward: f32,
     /// The exploration stage before the navigation (agents that explore), with the true
     /// states it visited (for pictures and diagnostics; the agent saw only its views).
