@@ -21,6 +21,8 @@
 //! assert_eq!(routes.next_hop(4), 0); // 4 -> 0 -> 1 over the shortcut beats 4 -> 3 -> 2 -> 1
 //! ```
 
+#![warn(missing_docs)]
+
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
@@ -30,6 +32,28 @@ use serde::{Deserialize, Serialize};
 
 /// A place-similarity function over node embeddings (S_f). Siamese: each state's embedding
 /// is computed once, a pair costs only [`Similarity::score`].
+///
+/// ```
+/// use navmem_memory::{MemoryGraph, ShortcutRule, Similarity};
+///
+/// /// Cosine similarity with negative values clipped to 0.
+/// struct ClippedCosine;
+/// impl Similarity for ClippedCosine {
+///     fn score(&self, a: &[f32], b: &[f32]) -> f32 {
+///         let dot: f32 = a.iter().zip(b).map(|(x, y)| x * y).sum();
+///         let norm = |v: &[f32]| v.iter().map(|x| x * x).sum::<f32>().sqrt();
+///         (dot / (norm(a) * norm(b)).max(1e-12)).clamp(0.0, 1.0)
+///     }
+/// }
+/// // A walk that turns a full circle: node 4 looks like node 0.
+/// let emb = vec![vec![1.0, 0.0], vec![0.0, 1.0], vec![-1.0, 0.0], vec![0.0, -1.0], vec![0.98, 0.1]];
+/// let rule = ShortcutRule { threshold: 0.9, min_gap: 3, ..Default::default() };
+/// let g = MemoryGraph::build(emb, &ClippedCosine, &rule);
+/// assert_eq!(g.shortcut_count(), 1);
+/// // A view close to node 1 is relocalised there first.
+/// let best = g.relocalize(&ClippedCosine, &[0.1, 1.0], 2);
+/// assert_eq!(best[0].0, 1);
+/// ```
 pub trait Similarity: Sync {
     /// Score in [0, 1]: how likely two embeddings show the same place.
     fn score(&self, a: &[f32], b: &[f32]) -> f32;
@@ -151,15 +175,19 @@ impl MemoryGraph {
         MemoryGraph { embeddings, graph }
     }
 
+    /// Number of nodes (states of the exploration run).
     pub fn len(&self) -> usize {
         self.embeddings.len()
     }
+    /// Whether the graph has no nodes.
     pub fn is_empty(&self) -> bool {
         self.embeddings.is_empty()
     }
+    /// Node `node`'s embedding, as given to [`MemoryGraph::build`].
     pub fn embedding(&self, node: usize) -> &[f32] {
         &self.embeddings[node]
     }
+    /// Every node's embedding, in node order.
     pub fn embeddings(&self) -> &[Vec<f32>] {
         &self.embeddings
     }
@@ -175,6 +203,7 @@ impl MemoryGraph {
             .collect()
     }
 
+    /// Number of shortcut edges (temporal edges not counted).
     pub fn shortcut_count(&self) -> usize {
         self.graph
             .edge_references()
@@ -238,6 +267,7 @@ impl MemoryGraph {
 /// Every node's shortest route length to one target and its next node on that route.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Routes {
+    /// The node the routes lead to.
     pub target: usize,
     dist: Vec<f32>,
     next: Vec<usize>,
@@ -252,6 +282,8 @@ impl Routes {
             n => n,
         }
     }
+    /// Length of the shortest route from `node` to the target, in summed edge weights (0 at
+    /// the target, infinite when it cannot reach it).
     pub fn distance(&self, node: usize) -> f32 {
         self.dist[node]
     }
@@ -320,8 +352,14 @@ pub fn route_hints(routes: &Routes, candidates: Vec<(usize, f32)>) -> Vec<Hint> 
 /// One relocalisation candidate and where the route from it goes next.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Hint {
+    /// The candidate node the current view was relocalised to.
     pub candidate: usize,
+    /// Its S_f score against the current view, in [0, 1].
     pub score: f32,
+    /// The next node from the candidate towards the target (the candidate itself at the target
+    /// or when unreachable).
     pub next: usize,
+    /// Length of the candidate's shortest route to the target, in summed edge weights
+    /// (infinite when unreachable).
     pub route_length: f32,
 }
