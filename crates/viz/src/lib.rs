@@ -4,6 +4,8 @@
 //! bird's-eye maps of a room (reachable positions, furniture, labelled objects, a path),
 //! in the style of the paper's Fig. 4. PNG files are written atomically.
 
+#![warn(missing_docs)]
+
 pub mod plot;
 
 use std::path::Path;
@@ -47,6 +49,7 @@ pub fn instance_color(id: u32) -> Rgb<u8> {
     ])
 }
 
+/// Instance ids as colours, one per id ([`instance_color`]).
 pub fn frame_instance(f: &Frame) -> RgbImage {
     RgbImage::from_fn(f.width as u32, f.height as u32, |x, y| {
         instance_color(f.instance[y as usize * f.width + x as usize])
@@ -162,18 +165,24 @@ pub struct BirdviewOverlay<'a> {
     pub path: &'a [StateKey],
     /// Categories whose objects are labelled in bold red (e.g. the episode's target).
     pub highlight: &'a [&'a str],
+    /// Title drawn at the top left (None: the scene's name and room type).
     pub title: Option<String>,
 }
 
 /// Maps world metres to image pixels.
 pub struct MapTransform {
+    /// World x in metres at the map's left edge (the footprint's minimum x).
     pub x0: f32,
+    /// World z in metres at the map's top edge (the footprint's maximum z: +z points up).
     pub z1: f32,
+    /// Scale in pixels per metre.
     pub px_per_m: f32,
+    /// Blank border in pixels around the room (a 16-pixel title strip is added above).
     pub margin: f32,
 }
 
 impl MapTransform {
+    /// The pixel (x, y) of the world point (x, z) in metres.
     pub fn px(&self, x: f32, z: f32) -> (f32, f32) {
         // Image y grows downwards; draw +z upwards like a map.
         (
@@ -366,9 +375,11 @@ pub struct GraphOverlay<'a> {
     pub nodes: &'a [StateKey],
     /// Edges (a, b, is_shortcut).
     pub edges: &'a [(usize, usize, bool)],
+    /// The target node (orange), if any.
     pub target: Option<usize>,
     /// Relocalisation candidates (green) and their hint nodes (blue) at one step.
     pub candidates: &'a [usize],
+    /// The hint nodes at that step (blue): each candidate's next node towards the target.
     pub hints: &'a [usize],
     /// The agent's true state at that step.
     pub agent: Option<StateKey>,

@@ -13,7 +13,9 @@ use crate::{draw_text, save_png};
 /// One line of a chart.
 #[derive(Debug, Clone)]
 pub struct Series {
+    /// Legend text.
     pub label: String,
+    /// Line colour (see [`PALETTE`]).
     pub color: Rgb<u8>,
     /// (x, y) points in drawing order.
     pub points: Vec<(f64, f64)>,
@@ -24,8 +26,11 @@ pub struct Series {
 /// One panel.
 #[derive(Debug, Clone)]
 pub struct Chart {
+    /// Panel title, drawn above the plot area.
     pub title: String,
+    /// Label under the x axis.
     pub x_label: String,
+    /// The lines of the panel, drawn in order and listed in the legend.
     pub series: Vec<Series>,
     /// Fixed y range (else the data's range, padded).
     pub y_range: Option<(f64, f64)>,
