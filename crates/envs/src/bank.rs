@@ -16,11 +16,13 @@ use crate::env::EnvScene;
 /// Scenes with their cached features, found by scene name.
 #[derive(Clone)]
 pub struct SceneBank {
+    /// The scenes, shared with the environments built over them.
     pub scenes: Arc<Vec<EnvScene>>,
     index: HashMap<String, usize>,
 }
 
 impl SceneBank {
+    /// A bank over these scenes, indexed by scene name.
     pub fn new(scenes: Arc<Vec<EnvScene>>) -> Self {
         let index = scenes
             .iter()
@@ -29,9 +31,11 @@ impl SceneBank {
             .collect();
         SceneBank { scenes, index }
     }
+    /// Position of the scene named `name` in [`SceneBank::scenes`], if it is there.
     pub fn index_of(&self, name: &str) -> Option<usize> {
         self.index.get(name).copied()
     }
+    /// The scene named `name` with its features, if it is there.
     pub fn get(&self, name: &str) -> Option<&EnvScene> {
         self.index.get(name).map(|&i| &self.scenes[i])
     }

@@ -24,7 +24,9 @@ use navmem_rl::TrainError;
 /// One scene with its features and the distances to each of its reachable targets.
 #[derive(Debug, Clone)]
 pub struct EnvScene {
+    /// The scene: state graph, objects and visibility.
     pub scene: NavScene,
+    /// The scene's cached features, one row per state (C x H x W for the environments).
     pub features: SceneFeatures,
     /// Feature row of each state id.
     row: Vec<u32>,
@@ -106,6 +108,8 @@ impl EnvScene {
         Ok(s)
     }
 
+    /// Number of the room type's target categories reachable in this scene (each has at
+    /// least one horizon-0 start that reaches it).
     pub fn num_targets(&self) -> usize {
         self.targets.len()
     }
@@ -184,7 +188,9 @@ pub struct FeatureEnv {
     /// Scene indices per room type that has scenes with targets (RoomType::ALL order).
     by_type: Vec<Vec<usize>>,
     embeddings: TargetEmbeddings,
+    /// Rewards of the navigation task (SAVN's by default).
     pub reward: NavigationReward,
+    /// Steps before an episode is cut off as a failure (30, SAVN's training limit, by default).
     pub step_limit: usize,
     slots: Vec<Slot>,
     rng: ChaCha8Rng,
@@ -192,6 +198,8 @@ pub struct FeatureEnv {
 }
 
 impl FeatureEnv {
+    /// `num_envs` parallel episodes over `scenes`, seeded; an error if the scenes' feature
+    /// shapes differ, a target has no embedding, or no scene has a reachable target.
     pub fn new(
         scenes: Arc<Vec<EnvScene>>,
         embeddings: TargetEmbeddings,
@@ -280,6 +288,7 @@ impl FeatureEnv {
         (s.scene, s.target, s.state)
     }
 
+    /// The scenes the episodes are drawn from.
     pub fn scenes(&self) -> &Arc<Vec<EnvScene>> {
         &self.scenes
     }
@@ -410,6 +419,7 @@ struct ExploreSlot {
 pub struct ExploreEnv {
     scenes: Arc<Vec<EnvScene>>,
     by_type: Vec<Vec<usize>>,
+    /// Steps per exploration run ([`navmem_agent::EXPLORATION_STEPS`], 200, by default).
     pub step_limit: usize,
     slots: Vec<ExploreSlot>,
     rng: ChaCha8Rng,

@@ -6,6 +6,8 @@
 //! features ([`EnvScene`]) and the [`SceneBank`] that is the agents' sensor and the
 //! evaluators' world.
 
+#![warn(missing_docs)]
+
 pub mod bank;
 pub mod env;
 
