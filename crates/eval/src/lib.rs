@@ -5,6 +5,8 @@
 //! and P every action taken; the "L>=5" subset is averaged over itself. Figures are in
 //! percent, overall and per room type.
 
+#![warn(missing_docs)]
+
 use std::collections::BTreeMap;
 
 use rayon::prelude::*;
@@ -21,9 +23,13 @@ use navmem_task::Episode;
 /// The result of one episode that the metrics need.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct EpisodeOutcome {
+    /// The room type of the episode's scene.
     pub room_type: RoomType,
+    /// Whether the agent said Done with the target visible (S).
     pub success: bool,
+    /// L: the optimal number of actions from the start, the Done included.
     pub optimal_length: u32,
+    /// P: every action the agent took, failed moves and the Done included.
     pub path_length: u32,
 }
 
@@ -41,15 +47,22 @@ impl EpisodeOutcome {
 /// Success and SPL (percent) over all episodes and over those with L >= 5.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Metrics {
+    /// Number of episodes.
     pub episodes: usize,
+    /// Success rate over all episodes, in percent.
     pub success: f64,
+    /// SPL over all episodes, in percent.
     pub spl: f64,
+    /// Number of episodes with L >= 5.
     pub episodes_l5: usize,
+    /// Success rate over the episodes with L >= 5, in percent (0 when there are none).
     pub success_l5: f64,
+    /// SPL over the episodes with L >= 5, in percent (0 when there are none).
     pub spl_l5: f64,
 }
 
 impl Metrics {
+    /// The metrics of these outcomes (all zero for none).
     pub fn of<'a>(outcomes: impl IntoIterator<Item = &'a EpisodeOutcome>) -> Self {
         let (mut n, mut s, mut spl, mut n5, mut s5, mut spl5) =
             (0usize, 0.0, 0.0, 0usize, 0.0, 0.0);
@@ -78,12 +91,16 @@ impl Metrics {
 /// Metrics overall and per room type.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Report {
+    /// The agent's name.
     pub agent: String,
+    /// Metrics over all episodes.
     pub overall: Metrics,
+    /// Metrics per room type with episodes, keyed by the room type's name.
     pub by_room_type: BTreeMap<String, Metrics>,
 }
 
 impl Report {
+    /// The report of `agent`'s outcomes: overall and per room type that has episodes.
     pub fn new(agent: &str, outcomes: &[EpisodeOutcome]) -> Self {
         let mut by_room_type = BTreeMap::new();
         for rt in RoomType::ALL {
@@ -121,15 +138,21 @@ impl Report {
 /// Mean and standard deviation of the same agent's reports over several seeds.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SeedSummary {
+    /// The agent's name (from the first seed's report).
     pub agent: String,
+    /// The seeds, in the order of `per_seed`.
     pub seeds: Vec<u64>,
+    /// Mean over the seeds of every rate (episode counts are the first seed's).
     pub mean: Report,
     /// Population standard deviation over the seeds (0 for one seed).
     pub std: Report,
+    /// Each seed's own report.
     pub per_seed: Vec<Report>,
 }
 
 impl SeedSummary {
+    /// The summary of one report per seed, in the order of `seeds`; panics when the lengths
+    /// differ or there are no seeds. Room types are those of the first seed's report.
     pub fn new(seeds: Vec<u64>, per_seed: Vec<Report>) -> Self {
         assert_eq!(seeds.len(), per_seed.len(), "one report per seed");
         assert!(!per_seed.is_empty(), "at least one seed");
@@ -355,6 +378,7 @@ mod tests {
 /// Mean exploration figures of one explorer over some runs.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct ExploreMetrics {
+    /// Number of runs.
     pub runs: usize,
     /// Percent of the room's objects seen, mean over runs.
     pub objects_found: f64,
@@ -365,6 +389,7 @@ pub struct ExploreMetrics {
 }
 
 impl ExploreMetrics {
+    /// The mean figures of these runs, each with its room type (all zero for none).
     pub fn of(records: &[(RoomType, navmem_agent::ExplorationRecord)]) -> Self {
         let n = records.len();
         if n == 0 {
@@ -392,11 +417,14 @@ impl ExploreMetrics {
 /// Exploration figures overall and per room type.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ExploreReport {
+    /// Figures over all runs.
     pub overall: ExploreMetrics,
+    /// Figures per room type with runs, keyed by the room type's name.
     pub by_room_type: BTreeMap<String, ExploreMetrics>,
 }
 
 impl ExploreReport {
+    /// The report of these runs: overall and per room type that has runs.
     pub fn new(records: &[(RoomType, navmem_agent::ExplorationRecord)]) -> Self {
         let mut by_room_type = BTreeMap::new();
         for rt in RoomType::ALL {
