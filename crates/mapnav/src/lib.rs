@@ -7,6 +7,8 @@
 //! graphs ([`memory_env`]), and the diagnostics that check each step against the
 //! simulator.
 
+#![warn(missing_docs)]
+
 pub mod memory_env;
 pub mod memory_nav;
 

@@ -25,9 +25,11 @@ use crate::memory_nav::{view_embedding, ExplorationMap, MemoryTools};
 
 /// One pooled exploration with the route of every target of its room.
 pub struct PooledMap {
+    /// The exploration and its memory graph.
     pub map: ExplorationMap,
     /// Target node per target index of the scene (`EnvScene::target_name`).
     pub target_nodes: Vec<usize>,
+    /// Routes to each target node, in the order of `target_nodes`.
     pub routes: Vec<Routes>,
 }
 
@@ -119,6 +121,9 @@ pub struct MemoryEnv {
 }
 
 impl MemoryEnv {
+    /// Wrap the navigation episodes of `nav` with `k` hint maps per step (1..=16) from
+    /// `pool`, which must hold at least one map for every scene of `nav`; seeded draws of the
+    /// pool entry per episode.
     pub fn new(
         nav: FeatureEnv,
         pool: Arc<MemoryPool>,
@@ -175,6 +180,7 @@ impl MemoryEnv {
         (self.nav.slot(i), self.slot_map[i])
     }
 
+    /// The pooled explorations the episodes draw from.
     pub fn pool(&self) -> &MemoryPool {
         &self.pool
     }

@@ -25,11 +25,13 @@ use navmem_rl::PolicyAgent;
 
 /// S_f over node embeddings (computed once per node by [`PlaceNet::embed_all`]).
 pub struct PlaceSimilarity {
+    /// The trained place network (its embedding and pair head).
     pub net: PlaceNet,
     device: Device,
 }
 
 impl PlaceSimilarity {
+    /// S_f with this trained place network.
     pub fn new(net: PlaceNet) -> Self {
         PlaceSimilarity {
             net,
@@ -73,8 +75,11 @@ impl Similarity for PlaceSimilarity {
 /// build their own memory from what they observed ([`EpisodeMemory`]).
 #[derive(Debug, Clone)]
 pub struct ExplorationMap {
+    /// The true state of each node, the start first.
     pub nodes: Vec<StateId>,
+    /// The explorer's actions: `actions[i]` led from node i to node i + 1.
     pub actions: Vec<Action>,
+    /// The memory graph over the nodes' S_f embeddings.
     pub graph: MemoryGraph,
 }
 
@@ -196,15 +201,21 @@ pub fn hint_states(map: &ExplorationMap, hs: &[Hint], k: usize) -> Vec<StateId> 
 /// The simulator's truth about one map memory, for the privileged diagnostics: the
 /// scene, the true state of every node and the agent's state.
 pub struct MemoryTruth<'a> {
+    /// The room the memory was built in.
     pub scene: &'a NavScene,
+    /// The true state of each node.
     pub nodes: &'a [StateId],
+    /// The agent's true state now.
     pub state: StateId,
 }
 
 /// The networks and rules of the navigation stage, shared (read-only) by agents.
 pub struct MemoryTools {
+    /// S_f: the place similarity of the memory graph and the relocalisation.
     pub sf: PlaceSimilarity,
+    /// S_o: scores each node's view for the target word (the target node).
     pub so: ObjectNet,
+    /// How shortcut edges of the graph are chosen.
     pub rule: ShortcutRule,
     /// Exploration budget (200).
     pub steps: usize,
@@ -405,6 +416,7 @@ impl MemoryTools {
 /// What the memory did at one navigation step (for pictures).
 #[derive(Debug, Clone)]
 pub struct MemoryStep {
+    /// The hints given to the policy at that step, one per relocalisation candidate.
     pub hints: Vec<Hint>,
 }
 
@@ -413,14 +425,18 @@ pub struct MemoryStep {
 /// whether each succeeded, each node's view, S_o's target node and the routes to it.
 #[derive(Debug, Clone)]
 pub struct EpisodeMemory {
+    /// The graph over the views of the exploration.
     pub graph: MemoryGraph,
+    /// The exploration's actions: `actions[i]` led from node i to node i + 1.
     pub actions: Vec<Action>,
     /// Whether each exploration action succeeded (the agent moved or turned).
     pub moved: Vec<bool>,
     /// Each node's view, channels-last, `dim` values each (the hint maps).
     features: Vec<f32>,
     dim: usize,
+    /// The target node (S_o's choice, or the truth's with [`TargetChoice::Oracle`]).
     pub target: usize,
+    /// Every node's route to the target node.
     pub routes: Routes,
 }
 
@@ -673,6 +689,7 @@ pub struct PlannerAgent {
 }
 
 impl PlannerAgent {
+    /// A planner whose memory `stage` explores and builds the graph.
     pub fn new(stage: MemoryStage) -> Self {
         PlannerAgent { stage }
     }
@@ -795,8 +812,11 @@ memory_agent_impls!(PlannerAgent, "planner");
 /// Ground-truth checks of one episode's memory.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct MemoryCheck {
+    /// The episode's id.
     pub episode: usize,
+    /// Nodes of the memory graph (explored states, the start included).
     pub nodes: usize,
+    /// Shortcut edges in the graph.
     pub shortcuts: usize,
     /// Shortcuts joining states less than 2 steps apart.
     pub shortcuts_correct: usize,
@@ -806,6 +826,7 @@ pub struct MemoryCheck {
     pub target_node_correct: bool,
     /// True steps from the start state to the top-1 / nearest of top-3 candidates.
     pub reloc_top1_distance: u32,
+    /// True steps from the start state to the nearest of the top-3 candidates.
     pub reloc_top3_distance: u32,
     /// True steps from the start to the nearest explored state (the best relocalisation).
     pub nearest_node_distance: u32,
@@ -819,24 +840,40 @@ pub struct MemoryCheck {
 /// Aggregates in percent.
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct MemoryDiagnostics {
+    /// Episodes checked.
     pub episodes: usize,
+    /// Mean nodes per graph.
     pub mean_nodes: f64,
+    /// Mean shortcut edges per graph.
     pub mean_shortcuts: f64,
+    /// Percent of all shortcuts that join states less than 2 true steps apart.
     pub shortcut_precision: f64,
+    /// Percent of episodes whose exploration saw the target.
     pub target_seen_in_exploration: f64,
+    /// Percent of episodes whose target node sees the target.
     pub target_node_accuracy: f64,
+    /// Percent of episodes whose top-1 candidate is within 1 true step of the start.
     pub reloc_top1_within1: f64,
+    /// Percent of episodes whose top-1 candidate is within 2 true steps of the start.
     pub reloc_top1_within2: f64,
+    /// Percent of episodes with one of the top-3 candidates within 1 true step of the start.
     pub reloc_top3_within1: f64,
+    /// Percent of episodes with one of the top-3 candidates within 2 true steps of the start.
     pub reloc_top3_within2: f64,
     /// Some explored state is within 1 / 2 steps of the start (the ceiling of the above).
     pub reloc_possible_within1: f64,
+    /// Percent of episodes with an explored state within 2 true steps of the start.
     pub reloc_possible_within2: f64,
+    /// Percent of episodes whose top-1 candidate's next hop is truly closer to the target
+    /// than the start.
     pub hint_closer: f64,
+    /// Percent of episodes whose random node's next hop is truly closer to the target than
+    /// the start (the control).
     pub random_hint_closer: f64,
 }
 
 impl MemoryDiagnostics {
+    /// The aggregates of these checks (divided by at least 1, so all zero for none).
     pub fn of(checks: &[MemoryCheck]) -> Self {
         let n = checks.len().max(1) as f64;
         let pct = |f: &dyn Fn(&MemoryCheck) -> bool| {
