@@ -88,13 +88,16 @@ impl CompactConfig {
 /// conv (no bias) + BatchNorm (+ ReLU in the forward pass).
 #[derive(Module, Debug)]
 pub struct ConvBn {
+    /// The convolution (no bias).
     pub conv: Conv2d,
+    /// The batch normalisation after it.
     pub bn: BatchNorm,
 }
 
 /// The compact CNN trunk.
 #[derive(Module, Debug)]
 pub struct CompactCnn {
+    /// The conv + BatchNorm blocks, in order (see [`CompactConfig`]).
     pub layers: Vec<ConvBn>,
 }
 

@@ -11,6 +11,34 @@ use crate::weights::WeightMap;
 use crate::NnError;
 
 /// Turns first-person RGB images into feature maps.
+///
+/// ```
+/// use navmem_nn::ImageEncoder;
+///
+/// /// The mean colour of each 4 x 4 image, in [0, 1], as 3 x 1 x 1 features.
+/// struct MeanColour;
+/// impl ImageEncoder for MeanColour {
+///     fn id(&self) -> String { "mean-colour-4x4".into() }
+///     fn input_size(&self) -> (usize, usize) { (4, 4) }
+///     fn output_shape(&self) -> [usize; 3] { [3, 1, 1] }
+///     fn encode(&self, rgb: &[u8], n: usize) -> Vec<f32> {
+///         let px = 4 * 4;
+///         let mut out = Vec::with_capacity(n * 3);
+///         for img in rgb.chunks(px * 3).take(n) {
+///             for c in 0..3 {
+///                 let sum: u32 = img.iter().skip(c).step_by(3).map(|&v| v as u32).sum();
+///                 out.push(sum as f32 / (255.0 * px as f32));
+///             }
+///         }
+///         out
+///     }
+/// }
+/// // Two images: all red, then all mid-grey.
+/// let mut rgb = [255u8, 0, 0].repeat(16);
+/// rgb.extend([51u8; 48]);
+/// let f = MeanColour.encode(&rgb, 2);
+/// assert_eq!(f, vec![1.0, 0.0, 0.0, 0.2, 0.2, 0.2]);
+/// ```
 pub trait ImageEncoder {
     /// Identity of the encoder, including a hash of its weights file: feature caches built
     /// with a different id are stale.
@@ -141,6 +169,7 @@ impl CompactEncoder {
         }
     }
 
+    /// The CNN's architecture.
     pub fn config(&self) -> &CompactConfig {
         &self.cfg
     }

@@ -10,6 +10,8 @@
 //!   on rendered images of training rooms ([`train`]), weights shipped in `weights/`.
 //! - [`encoder`]: the [`ImageEncoder`] trait both implement.
 
+#![warn(missing_docs)]
+
 pub mod compact;
 pub mod encoder;
 pub mod metrics;
@@ -30,19 +32,33 @@ pub use weights::WeightMap;
 /// Errors of weight loading and training.
 #[derive(Debug, thiserror::Error)]
 pub enum NnError {
+    /// A file could not be read (or written).
     #[error("{0}: {1}")]
     Io(PathBuf, #[source] std::io::Error),
+    /// A file's contents are not in the expected format.
     #[error("{0}: {1}")]
     Format(PathBuf, String),
+    /// A weights file lacks a tensor the network needs.
     #[error("{file}: missing tensor {key:?}")]
-    MissingKey { file: PathBuf, key: String },
+    MissingKey {
+        /// The weights file.
+        file: PathBuf,
+        /// The missing tensor's key.
+        key: String,
+    },
+    /// A tensor of a weights file has the wrong shape.
     #[error("{file}: tensor {key:?} has shape {found:?}, expected {expected:?}")]
     BadShape {
+        /// The weights file.
         file: PathBuf,
+        /// The tensor's key.
         key: String,
+        /// The shape the network needs.
         expected: Vec<usize>,
+        /// The shape in the file.
         found: Vec<usize>,
     },
+    /// Any other failure, in words.
     #[error("{0}")]
     Other(String),
 }

@@ -19,6 +19,7 @@ use crate::NnError;
 
 /// ImageNet channel means and standard deviations (torchvision's).
 pub const IMAGENET_MEAN: [f32; 3] = [0.485, 0.456, 0.406];
+/// ImageNet channel standard deviations (torchvision's), R, G, B.
 pub const IMAGENET_STD: [f32; 3] = [0.229, 0.224, 0.225];
 
 /// uint8 RGB images (n x H x W x 3, interleaved, as rendered) to a normalised NCHW tensor.

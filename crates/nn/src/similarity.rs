@@ -36,12 +36,15 @@ use crate::NnError;
 /// Scenes with per-state features: flattened channels-last maps of `dim` values
 /// (`dim / channels` positions of `channels` values each).
 pub trait FeatureSource: Sync {
+    /// Values per state: the length of one state's flattened feature map.
     fn dim(&self) -> usize;
     /// Values per image position (S_o reads each position); `dim()` for a plain vector.
     fn channels(&self) -> usize {
         self.dim()
     }
+    /// Number of scenes.
     fn num_scenes(&self) -> usize;
+    /// Scene `i` (its state graph and visibility give the training labels).
     fn scene(&self, i: usize) -> &NavScene;
     /// Append state `s`'s features of scene `i`.
     fn features(&self, i: usize, s: StateId, out: &mut Vec<f32>);
@@ -109,13 +112,18 @@ fn bce(logits: Tensor<1>, y: Tensor<1>) -> Tensor<1> {
 /// S_f: siamese place-similarity network.
 #[derive(Module, Debug)]
 pub struct PlaceNet {
+    /// Embedding layer 1: D features -> 512 (ReLU after it).
     pub embed1: Linear,
+    /// Embedding layer 2: 512 -> 128 ([`PLACE_EMBED`]).
     pub embed2: Linear,
+    /// Head layer 1: the pair's [abs(a - b), a * b] (256) -> 64 (ReLU after it).
     pub head1: Linear,
+    /// Head layer 2: 64 -> the pair's logit.
     pub head2: Linear,
 }
 
 impl PlaceNet {
+    /// A freshly initialised S_f for `dim` features per state.
     pub fn init(dim: usize, device: &Device) -> Self {
         PlaceNet {
             embed1: LinearConfig::new(dim, 512).init(device),
@@ -124,6 +132,7 @@ impl PlaceNet {
             head2: LinearConfig::new(64, 1).init(device),
         }
     }
+    /// Features per state the network takes (D).
     pub fn input_dim(&self) -> usize {
         self.embed1.weight.dims()[0]
     }
@@ -145,6 +154,7 @@ impl PlaceNet {
             ("head2", &self.head2),
         ])
     }
+    /// Load S_f weights written by [`train_place`]; an error if the file is not an S_f file.
     pub fn load(path: &Path, device: &Device) -> Result<Self, NnError> {
         let wm = WeightMap::load(path)?;
         check_format(&wm, path, PLACE_FORMAT)?;
@@ -288,16 +298,23 @@ pub fn true_distance(scene: &NavScene, a: StateId, b: StateId) -> u32 {
 /// Training settings of S_f and S_o.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct SimilarityConfig {
+    /// Training steps (one batch each).
     pub steps: usize,
+    /// Pairs (S_f) or (state, word) samples (S_o) per step.
     pub batch: usize,
+    /// Peak learning rate (cosine decay to 2% of it over `steps`).
     pub lr: f64,
+    /// Seed of the sampling and of the initial weights.
     pub seed: u64,
     /// S_f: walks per training room and their length.
     pub walks_per_scene: usize,
+    /// Steps per walk.
     pub walk_len: usize,
+    /// S_f: how training pairs are labelled.
     pub rule: LabelRule,
     /// Validation pairs / queries.
     pub val_pairs: usize,
+    /// Whether to show a progress bar.
     pub progress: bool,
 }
 
@@ -328,22 +345,31 @@ impl Default for SimilarityConfig {
 /// S_f's validation figures.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct PlaceReport {
+    /// How the training pairs were labelled.
     pub rule: LabelRule,
+    /// Training pairs seen (steps x batch).
     pub train_pairs: usize,
+    /// Wall-clock seconds of training and validation.
     pub seconds: f64,
+    /// Trainable parameters of the network.
     pub parameters: usize,
     /// Val rooms, pairs labelled like training (sequence rule unless TrueDistance).
     pub val_pairs: usize,
+    /// ROC AUC of the validation pairs (0.5 = chance).
     pub auc: f64,
     /// At score 0.5.
     pub precision: f64,
+    /// Fraction of the same-place validation pairs scored at least 0.5.
     pub recall: f64,
     /// Same pairs labelled by the true shortest-path distance (< 2 = same place).
     pub auc_true_distance: f64,
     /// Place retrieval: the top-scoring other state of the room is within 1 / 2 steps.
     pub retrieval_queries: usize,
+    /// Fraction of retrieval queries whose best match is within 1 step.
     pub retrieval_within1: f64,
+    /// Fraction of retrieval queries whose best match is within 2 steps.
     pub retrieval_within2: f64,
+    /// Where the weights were written.
     pub weights_file: String,
 }
 
@@ -502,7 +528,9 @@ pub struct ObjectNet {
     pub image: Linear,
     /// Word embedding E -> 64, added to every position.
     pub word: Linear,
+    /// Per position: 64 -> 32 (ReLU before and after it).
     pub hidden: Linear,
+    /// Per position: 32 -> the position's logit (the image's is their maximum).
     pub out: Linear,
 }
 
@@ -567,6 +595,7 @@ impl ObjectNet {
             ("out", &self.out),
         ])
     }
+    /// Load S_o weights written by [`train_object`]; an error if the file is not an S_o file.
     pub fn load(path: &Path, device: &Device) -> Result<Self, NnError> {
         let wm = WeightMap::load(path)?;
         check_format(&wm, path, OBJECT_FORMAT)?;
@@ -584,16 +613,21 @@ impl ObjectNet {
 /// S_o's validation figures.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct ObjectReport {
+    /// Wall-clock seconds of training and validation.
     pub seconds: f64,
+    /// Trainable parameters of the network.
     pub parameters: usize,
     /// Val rooms: every state x every target category of the room type present in the room.
     pub val_pairs: usize,
+    /// ROC AUC over all validation pairs (0.5 = chance).
     pub auc: f64,
     /// Mean of the per-category AUCs (categories with positives).
     pub mean_category_auc: f64,
+    /// ROC AUC per target category, keyed by category name.
     pub per_category_auc: BTreeMap<String, f64>,
     /// Does the top-scoring state of the room see the target? (the target-node choice)
     pub top1_sees_target: f64,
+    /// Where the weights were written.
     pub weights_file: String,
 }
 

@@ -48,7 +48,9 @@ use crate::NnError;
 pub struct TrainConfig {
     /// Training images, sampled evenly over the training rooms (random states).
     pub images: usize,
+    /// Passes over the training images.
     pub epochs: usize,
+    /// Images per optimiser step.
     pub batch: usize,
     /// Adam learning rate (cosine-decayed to 5% over the run).
     pub lr: f64,
@@ -63,9 +65,11 @@ pub struct TrainConfig {
     /// States of one room per batch group when the place term is on (batch / group rooms).
     #[serde(default = "default_place_group")]
     pub place_group: usize,
+    /// Seed of the image sampling, the batch order and the initial weights.
     pub seed: u64,
     /// Weights file (f16 safetensors); the report goes beside it as `.json`.
     pub out: PathBuf,
+    /// The CNN's layers (and so its output shape).
     pub arch: CompactConfig,
     /// Val images scored after every epoch (a quick check; the final validation uses every
     /// state of the val rooms).
@@ -74,7 +78,9 @@ pub struct TrainConfig {
     pub retrieval_queries: usize,
     /// Use only the first N training / val rooms (tests).
     pub max_train_scenes: Option<usize>,
+    /// Use only the first N val rooms (tests).
     pub max_val_scenes: Option<usize>,
+    /// Whether to show progress bars.
     pub progress: bool,
 }
 
@@ -111,44 +117,65 @@ fn default_place_group() -> usize {
 /// Visibility AUC of one category on the val rooms.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct CategoryAuc {
+    /// The object category.
     pub category: String,
     /// Val states that see it.
     pub positives: usize,
+    /// ROC AUC of the visibility logit (None without both positive and negative states).
     pub auc: Option<f64>,
 }
 
 /// Nearest-neighbour place retrieval on the val rooms.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Retrieval {
+    /// Queries made (the states retrieved for).
     pub queries: usize,
     /// Fraction of queries whose nearest other state (cosine) is within 1 / 2 actions (BFS
     /// on the state graph, either direction).
     pub trained_within1: f64,
+    /// As `trained_within1`, within 2 actions.
     pub trained_within2: f64,
+    /// The same retrieval on the features of an untrained (randomly initialised) CNN, within 1.
     pub random_cnn_within1: f64,
+    /// The same retrieval on the untrained CNN, within 2.
     pub random_cnn_within2: f64,
     /// 16x16 RGB thumbnails, mean-centred.
     pub pixels_within1: f64,
+    /// As `pixels_within1`, within 2 actions.
     pub pixels_within2: f64,
     /// A random other state of the room.
     pub chance_within1: f64,
+    /// As `chance_within1`, within 2 actions.
     pub chance_within2: f64,
 }
 
 /// Training and validation figures, also written next to the weights as JSON.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct EncoderReport {
+    /// The settings of the run.
     pub config: TrainConfig,
+    /// [C, H, W] of one image's features.
     pub output_shape: [usize; 3],
+    /// Parameters of the CNN (the heads not counted).
     pub parameters: usize,
+    /// Bytes of one state's features cached as f16.
     pub bytes_per_state_f16: usize,
+    /// The visibility head's categories, in logit order.
     pub categories: Vec<String>,
+    /// Training rooms used.
     pub train_scenes: usize,
+    /// Training images rendered.
     pub train_images: usize,
+    /// Val rooms used.
     pub val_scenes: usize,
+    /// Val states scored (every state of the val rooms).
     pub val_states: usize,
+    /// Seconds spent preparing the data: rendering the training and monitor images, building
+    /// the val rooms.
     pub seconds_data: f64,
+    /// Seconds spent training.
     pub seconds_train: f64,
+    /// Seconds spent on the final validation.
     pub seconds_validate: f64,
     /// Mean training loss of each epoch (visibility BCE, depth MSE).
     pub epoch_loss: Vec<(f64, f64)>,
@@ -158,30 +185,41 @@ pub struct EncoderReport {
     pub epoch_place: Vec<(f64, f64)>,
     /// Mean AUC on the monitor images after each epoch.
     pub epoch_monitor_auc: Vec<f64>,
+    /// Visibility AUC of every category on the val states.
     pub per_category_auc: Vec<CategoryAuc>,
     /// Mean over categories with at least 20 positive and 20 negative val states.
     pub mean_auc: f64,
+    /// Number of categories in `mean_auc`.
     pub auc_categories: usize,
     /// Mean absolute error of the depth head per map cell, metres; and of predicting the
     /// training mean depth of each cell.
     pub depth_mae_m: f64,
+    /// Mean absolute depth error per map cell in metres of the per-cell training mean
+    /// (the baseline of `depth_mae_m`).
     pub depth_mae_baseline_m: f64,
+    /// Place retrieval of the trained features against the baselines.
     pub retrieval: Retrieval,
     /// Single-thread encode speed at the input size (batches of 32).
     pub encode_images_per_s_1thread: f64,
+    /// Where the weights were written.
     pub weights_file: PathBuf,
+    /// Size of the weights file in bytes.
     pub weights_bytes: usize,
 }
 
 /// The encoder plus its training heads.
 #[derive(Module, Debug)]
 pub struct TrainNet {
+    /// The encoder being trained.
     pub cnn: CompactCnn,
+    /// Visibility head: mean- and max-pooled features (2C) -> one logit per category.
     pub cls: Linear,
+    /// Depth head: a 1x1 conv, C -> 1 depth per map cell (metres).
     pub depth: Conv2d,
 }
 
 impl TrainNet {
+    /// A freshly initialised encoder with heads for `categories` object categories.
     pub fn init(arch: &CompactConfig, categories: usize, device: &Device) -> Self {
         let c = arch.output_shape()[0];
         TrainNet {

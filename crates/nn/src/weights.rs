@@ -11,14 +11,18 @@ use crate::NnError;
 /// A tensor read from a weights file, converted to f32.
 #[derive(Debug, Clone, PartialEq)]
 pub struct NamedTensor {
+    /// Tensor shape, outermost dimension first.
     pub shape: Vec<usize>,
+    /// Values in row-major order.
     pub data: Vec<f32>,
 }
 
 /// All tensors of one weights file by key name (torchvision names for ResNet-18).
 #[derive(Debug, Clone)]
 pub struct WeightMap {
+    /// The file read.
     pub path: PathBuf,
+    /// Tensors by key name.
     pub tensors: HashMap<String, NamedTensor>,
     /// Free-form metadata (safetensors header `__metadata__`).
     pub metadata: HashMap<String, String>,
@@ -177,7 +181,9 @@ fn read_pytorch(path: &Path) -> Result<HashMap<String, NamedTensor>, NnError> {
 /// Element type used when writing a safetensors file.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum StoreDtype {
+    /// 32-bit floats.
     F32,
+    /// 16-bit (IEEE half) floats.
     F16,
 }
 
