@@ -10,19 +10,32 @@ pub const BUILTIN_GLOVE_50D: &str = include_str!("../assets/glove/glove.6B.50d.n
 /// Why an embedding could not be had.
 #[derive(Debug, thiserror::Error)]
 pub enum EmbeddingError {
+    /// An embedding file could not be read.
     #[error("cannot read embedding file {path}: {source}")]
     Io {
+        /// The file.
         path: String,
+        /// The I/O error.
         source: std::io::Error,
     },
+    /// A line of a GloVe text is not a word and its finite values, or the text is empty.
     #[error("{path}, line {line}: {reason}")]
     Parse {
+        /// Where the text came from.
         path: String,
+        /// The line, from 1 (0: the text as a whole).
         line: usize,
+        /// What is wrong with it.
         reason: String,
     },
+    /// A target name with no embedding.
     #[error("unknown target {name:?}; known targets: {known}")]
-    UnknownTarget { name: String, known: String },
+    UnknownTarget {
+        /// The name asked for.
+        name: String,
+        /// The known targets, comma-separated.
+        known: String,
+    },
 }
 
 /// Word vectors by word (lower case), all of one dimension.
@@ -75,6 +88,7 @@ impl WordVectors {
         Ok(WordVectors { dim, vectors })
     }
 
+    /// Read and parse a GloVe text file.
     pub fn load_glove_text(path: &Path) -> Result<Self, EmbeddingError> {
         let text = std::fs::read_to_string(path).map_err(|source| EmbeddingError::Io {
             path: path.display().to_string(),
@@ -92,10 +106,12 @@ impl WordVectors {
         .expect("the shipped GloVe table parses")
     }
 
+    /// Values per vector.
     pub fn dim(&self) -> usize {
         self.dim
     }
 
+    /// The vector of `word`, looked up in lower case.
     pub fn get(&self, word: &str) -> Option<&[f32]> {
         self.vectors.get(&word.to_lowercase()).map(Vec::as_slice)
     }
@@ -192,10 +208,12 @@ impl TargetEmbeddings {
             .expect("every built-in category has GloVe words")
     }
 
+    /// Values per embedding (0 for an empty table).
     pub fn dim(&self) -> usize {
         self.dim
     }
 
+    /// The target names of the table, in sorted order.
     pub fn names(&self) -> impl Iterator<Item = &str> {
         self.table.keys().map(String::as_str)
     }

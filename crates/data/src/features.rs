@@ -23,24 +23,40 @@ pub enum FeatureCacheError {
     /// Reading or writing the file failed (`error` says how; not a `source`, so a
     /// printed error chain names it once).
     #[error("feature cache {path}: {error}")]
-    Io { path: String, error: std::io::Error },
+    Io {
+        /// The file.
+        path: String,
+        /// The I/O error.
+        error: std::io::Error,
+    },
+    /// The file is not a readable feature file of this format version.
     #[error("feature cache {path} is corrupt: {reason}")]
-    Corrupt { path: String, reason: String },
+    Corrupt {
+        /// The file.
+        path: String,
+        /// What is wrong with it.
+        reason: String,
+    },
 }
 
 /// What a feature file holds.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FeatureHeader {
+    /// Identity of the encoder that made the features (its `ImageEncoder::id` in
+    /// navmem-nn, weights hash included).
     pub encoder: String,
+    /// The scene's name.
     pub scene: String,
     /// Shape of one state's features, e.g. [64, 7, 7].
     pub shape: Vec<usize>,
+    /// Every state's key in SAVN's format, in the order of the values.
     pub keys: Vec<String>,
 }
 
 /// Features of every state of one scene, f16 in memory too (half the RAM of f32).
 #[derive(Debug, Clone, PartialEq)]
 pub struct SceneFeatures {
+    /// Encoder, scene, shape and state keys.
     pub header: FeatureHeader,
     values: Vec<half::f16>,
 }
@@ -71,12 +87,15 @@ impl SceneFeatures {
         }
     }
 
+    /// Values per state (the product of the shape).
     pub fn per_state(&self) -> usize {
         self.header.shape.iter().product()
     }
+    /// Number of states.
     pub fn len(&self) -> usize {
         self.header.keys.len()
     }
+    /// Whether there are no states.
     pub fn is_empty(&self) -> bool {
         self.header.keys.is_empty()
     }
@@ -88,6 +107,7 @@ impl SceneFeatures {
         out.extend(self.values[i * n..(i + 1) * n].iter().map(|v| v.to_f32()));
     }
 
+    /// All values as stored, state after state in key order.
     pub fn raw(&self) -> &[half::f16] {
         &self.values
     }
@@ -109,6 +129,7 @@ impl SceneFeatures {
                 .all(|(a, b)| *a == b.to_string())
     }
 
+    /// Write the file atomically (a temporary file renamed), creating its folder.
     pub fn write(&self, path: &Path) -> Result<(), FeatureCacheError> {
         let io = |error| FeatureCacheError::Io {
             path: path.display().to_string(),
@@ -144,6 +165,8 @@ impl SceneFeatures {
         })
     }
 
+    /// Read a feature file; an error if it is missing, of another format version or
+    /// truncated.
     pub fn read(path: &Path) -> Result<Self, FeatureCacheError> {
         let p = path.display().to_string();
         let bytes = std::fs::read(path).map_err(|error| FeatureCacheError::Io {

@@ -34,6 +34,7 @@ impl<T> StateArrays<T> {
     pub fn len(&self) -> usize {
         self.data.len().checked_div(self.per_state()).unwrap_or(0)
     }
+    /// Whether there are no values.
     pub fn is_empty(&self) -> bool {
         self.data.is_empty()
     }

@@ -23,6 +23,8 @@
 //! HDF5 support (the `hdf5` feature, on by default) links the system HDF5 library
 //! (Debian: `libhdf5-dev`); without it the JSON part works alone.
 
+#![warn(missing_docs)]
+
 pub mod embeddings;
 pub mod error;
 pub mod features;
@@ -42,9 +44,13 @@ pub use savn_json::{
     parse_state_key, parse_visible_object_map, visible_object_map_json, GridPoint,
 };
 
+/// The state graph of a scene folder (required).
 pub const GRAPH_FILE: &str = "graph.json";
+/// The reachable grid points of a scene folder (optional).
 pub const GRID_FILE: &str = "grid.json";
+/// Which states see which objects (required).
 pub const VISIBLE_OBJECT_MAP_FILE: &str = "visible_object_map.json";
+/// SAVN's rendered images, uint8 H x W x 3 per state (optional).
 pub const IMAGES_FILE: &str = "images.hdf5";
 /// SAVN's ResNet-18 layer4 features, float32 (1, 512, 7, 7) per state.
 pub const RESNET18_FEATURES_FILE: &str = "resnet18_featuremap.hdf5";
@@ -54,7 +60,9 @@ pub const DEFAULT_IMAGE_SIZE: (usize, usize) = (300, 300);
 /// A loaded scene folder.
 #[derive(Debug, Clone)]
 pub struct SceneFolder {
+    /// The folder read.
     pub dir: PathBuf,
+    /// The scene: state graph, objects and visibility.
     pub nav: NavScene,
     /// `grid.json`, when the folder has one.
     pub grid: Option<Vec<GridPoint>>,

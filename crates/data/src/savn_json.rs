@@ -225,8 +225,11 @@ pub fn parse_graph(path: &Path, text: &str) -> Result<StateGraph> {
 /// One point of `grid.json`, metres.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GridPoint {
+    /// Horizontal position x in metres.
     pub x: f64,
+    /// Height in metres (AI2-THOR's y, up).
     pub y: f64,
+    /// Horizontal position z in metres.
     pub z: f64,
 }
 
