@@ -43,23 +43,31 @@ pub struct A2cConfig {
     pub num_envs: usize,
     /// Steps per update T.
     pub unroll: usize,
+    /// Discount factor of the returns.
     pub gamma: f32,
     /// GAE lambda (SAVN's tau).
     pub gae_tau: f32,
+    /// Weight of the entropy bonus.
     pub entropy_coef: f32,
     /// Weight of the value loss (the value loss itself is 0.5 (R - V)^2, as SAVN).
     pub value_coef: f32,
     /// Global gradient-norm clip.
     pub max_grad_norm: f32,
+    /// Adam learning rate.
     pub lr: f64,
+    /// Adam beta 1.
     pub beta1: f32,
+    /// Adam beta 2.
     pub beta2: f32,
+    /// Adam epsilon.
     pub adam_eps: f32,
+    /// Whether Adam uses AMSGrad (SAVN: yes).
     pub amsgrad: bool,
     /// Training step limit per episode.
     pub step_limit: usize,
     /// Stop after this many environment frames.
     pub total_frames: u64,
+    /// Seed of the initial weights and of the trainer's random draws.
     pub seed: u64,
     /// Write a checkpoint every this many frames (0: only at the end).
     pub checkpoint_every_frames: u64,
@@ -68,6 +76,7 @@ pub struct A2cConfig {
     /// Explorer runs only: the extra reward for entering every position of a room once,
     /// split evenly over its positions (0: the paper's Eq. 1; see `ExplorationReward`).
     pub exploration_position_bonus: f32,
+    /// The policy's architecture.
     pub policy: PolicyConfig,
 }
 
@@ -98,14 +107,17 @@ impl Default for A2cConfig {
 }
 
 impl A2cConfig {
+    /// Parse a TOML config; fields left out keep their defaults, unknown fields are errors.
     pub fn from_toml(text: &str) -> Result<Self, TrainError> {
         toml::from_str(text).map_err(|e| TrainError::Config(e.to_string()))
     }
+    /// Read and parse a TOML config file (see [`A2cConfig::from_toml`]).
     pub fn load(path: &std::path::Path) -> Result<Self, TrainError> {
         let text =
             std::fs::read_to_string(path).map_err(|e| TrainError::Io(path.to_path_buf(), e))?;
         Self::from_toml(&text)
     }
+    /// This config as TOML (every field written).
     pub fn to_toml(&self) -> String {
         toml::to_string(self).expect("config serialises")
     }
@@ -187,9 +199,13 @@ pub fn gae_batch(
 /// episodes B): policy = -sum(log pi(a) A), value = sum 0.5 (R - V)^2, entropy = sum H.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct LossParts {
+    /// The policy-gradient term, -sum(log pi(a) A) / B.
     pub policy: f32,
+    /// The value term, sum 0.5 (R - V)^2 / B (before `value_coef`).
     pub value: f32,
+    /// The entropy, sum H / B (before `entropy_coef`).
     pub entropy: f32,
+    /// The loss minimised: policy + value_coef * value - entropy_coef * entropy.
     pub total: f32,
 }
 
@@ -325,18 +341,25 @@ pub fn clip_grad_norm<M: Module>(module: &M, grads: &mut GradientsParams, max_no
 /// Figures of one update.
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct UpdateStats {
+    /// The loss terms of the update.
     pub loss: LossParts,
+    /// Global gradient norm before clipping.
     pub grad_norm: f32,
     /// Episodes finished in this update, their successes and summed returns.
     pub episodes: u64,
+    /// Of those episodes, the successful ones.
     pub successes: u64,
+    /// Summed returns of those episodes.
     pub reward_sum: f64,
     /// Exploration: summed fraction of objects found over the finished runs.
     pub found_sum: f64,
     /// Seconds: rollout (acting + env), training forward, backward, optimiser.
     pub t_rollout: f64,
+    /// Seconds of the training forward pass.
     pub t_forward: f64,
+    /// Seconds of the backward pass.
     pub t_backward: f64,
+    /// Seconds of the optimiser step.
     pub t_optim: f64,
 }
 
@@ -370,9 +393,13 @@ pub struct ReplayProbe {
 /// The batched A2C trainer: policy on the autodiff device, B episodes, hidden states.
 /// Generic over the environment (navigation, exploration, the memory environment).
 pub struct A2cTrainer<E: TrainEnv> {
+    /// The training settings.
     pub cfg: A2cConfig,
+    /// The policy being trained (on the autodiff device).
     pub policy: Policy,
+    /// The B parallel environments.
     pub env: E,
+    /// Training counters (frames, updates, episodes, best validation).
     pub state: TrainState,
     optim: ModuleOptimizer,
     device: Device,

@@ -30,6 +30,7 @@ struct Shared {
 
 /// The asynchronous trainer. `cfg.num_envs` is the number of workers (one episode each).
 pub struct A3cTrainer<E: TrainEnv + Send> {
+    /// The training settings; `num_envs` is the number of workers.
     pub cfg: A2cConfig,
     workers: Vec<A2cTrainer<E>>,
     shared: Mutex<Shared>,
@@ -163,6 +164,7 @@ impl<E: TrainEnv + Send> A3cTrainer<E> {
     pub fn state(&self) -> TrainState {
         self.shared.lock().expect("shared model").state.clone()
     }
+    /// Record `score` as the best validation score so far (saved with the counters).
     pub fn set_best(&mut self, score: f64) {
         self.shared
             .lock()
@@ -171,6 +173,7 @@ impl<E: TrainEnv + Send> A3cTrainer<E> {
             .best_val_success = Some(score);
     }
 
+    /// The shared model's weights and counters (refuses non-finite weights).
     pub fn checkpoint(&self) -> Result<Checkpoint, TrainError> {
         let g = self.shared.lock().expect("shared model");
         let ck = Checkpoint::from_policy(&g.policy, g.state.clone());

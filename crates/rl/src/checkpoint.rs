@@ -18,9 +18,13 @@ pub const FORMAT: &str = "navmem savn-baseline policy v1";
 /// Training progress kept across restarts (no optimiser moments: Adam restarts on resume).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct TrainState {
+    /// Environment frames (agent steps over all slots) trained on so far.
     pub frames: u64,
+    /// Updates of the policy so far.
     pub updates: u64,
+    /// Episodes finished so far.
     pub episodes: u64,
+    /// Of those, episodes that succeeded.
     pub successes: u64,
     /// Best validation success so far (`None` before the first validation).
     pub best_val_success: Option<f64>,
@@ -31,12 +35,16 @@ pub struct TrainState {
 /// Weights + architecture + state, on the host.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Checkpoint {
+    /// The policy's architecture.
     pub config: PolicyConfig,
+    /// Training progress at the time of the checkpoint.
     pub state: TrainState,
+    /// The policy's weights by name, `[in, out]` layout.
     pub tensors: BTreeMap<String, NamedTensor>,
 }
 
 impl Checkpoint {
+    /// A host copy of `policy`'s weights and architecture with these counters.
     pub fn from_policy(policy: &Policy, state: TrainState) -> Self {
         Checkpoint {
             config: policy.config.clone(),
@@ -87,6 +95,7 @@ impl Checkpoint {
         Ok(())
     }
 
+    /// Read a checkpoint (f32 or f16); an error if the file is not a navmem policy checkpoint.
     pub fn load(path: &Path) -> Result<Self, TrainError> {
         let wm = WeightMap::load(path)?;
         let bad = |m: String| TrainError::Data(format!("{}: {m}", path.display()));

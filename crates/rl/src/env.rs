@@ -6,8 +6,11 @@
 /// A finished episode.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EpisodeEnd {
+    /// Whether the episode succeeded (navigation: a Done with the target visible).
     pub success: bool,
+    /// The episode's summed reward.
     pub reward: f32,
+    /// Actions taken in the episode.
     pub length: usize,
     /// Optimal length L (actions including the Done); 0 for exploration runs.
     pub optimal: u32,
@@ -18,10 +21,12 @@ pub struct EpisodeEnd {
 /// What one batched step returns per slot.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StepResult {
+    /// The reward of this step.
     pub reward: f32,
     /// The episode ended with this step (Done or the step limit); the slot has already
     /// started a new episode.
     pub done: bool,
+    /// The finished episode, when `done`.
     pub end: Option<EpisodeEnd>,
 }
 
@@ -29,11 +34,13 @@ pub struct StepResult {
 /// restarting a new episode by itself when one ends. Navigation, exploration and
 /// the memory environment share the trainers through it.
 pub trait TrainEnv {
+    /// Number of slots B.
     fn num_envs(&self) -> usize;
     /// [C, H, W] of one observation's features.
     fn feature_shape(&self) -> [usize; 3];
     /// Target embedding size (0: no target input).
     fn embed_dim(&self) -> usize;
+    /// Steps after which an episode ends (a failure for navigation).
     fn set_step_limit(&mut self, steps: usize);
     /// Append every slot's observation: features `[B * H * W, C]` channels-last, target
     /// embeddings `[B, E]` (nothing when E = 0), previous action probabilities `[B, 6]`.

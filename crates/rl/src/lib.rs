@@ -8,6 +8,8 @@
 //! ([`run`]: metrics, validation, best / last checkpoints, resume) and a trained policy as
 //! an agent or explorer ([`agent`]). burn 0.22 on the CPU `flex` backend.
 
+#![warn(missing_docs)]
+
 pub mod a2c;
 pub mod a3c;
 pub mod agent;
@@ -30,18 +32,26 @@ pub use policy::{HintConfig, Policy, PolicyConfig, PolicyInput};
 /// Errors of training.
 #[derive(Debug, thiserror::Error)]
 pub enum TrainError {
+    /// A file could not be read or written.
     #[error("{0}: {1}")]
     Io(PathBuf, #[source] std::io::Error),
+    /// A training setting is invalid.
     #[error("bad training config: {0}")]
     Config(String),
+    /// The training data (scenes, features, embeddings, checkpoints) does not fit.
     #[error("training data: {0}")]
     Data(String),
+    /// A loss, gradient or weight became NaN or infinite.
     #[error("training stopped: {what} at update {update} ({frames} frames); the last good checkpoint is kept")]
     NonFinite {
+        /// What became non-finite.
         what: String,
+        /// The update at which it happened.
         update: u64,
+        /// Frames trained by then.
         frames: u64,
     },
+    /// An error of the networks crate (weights, devices).
     #[error(transparent)]
     Nn(#[from] navmem_nn::NnError),
 }

@@ -32,6 +32,7 @@ pub struct FusedAdam {
 }
 
 impl FusedAdam {
+    /// Adam with these hyperparameters (AMSGrad when `amsgrad`).
     pub fn new(beta_1: f32, beta_2: f32, epsilon: f32, amsgrad: bool) -> Self {
         let fallback = AdamConfig::new()
             .with_beta_1(beta_1)

@@ -49,9 +49,11 @@ impl PackedF16 {
         PackedF16 { k, n, data }
     }
 
+    /// Rows k of the packed matrix (the input length).
     pub fn rows(&self) -> usize {
         self.k
     }
+    /// Columns n of the packed matrix (the output length).
     pub fn cols(&self) -> usize {
         self.n
     }

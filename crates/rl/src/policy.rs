@@ -57,11 +57,17 @@ pub struct PolicyConfig {
     pub feature_shape: [usize; 3],
     /// Target embedding size (built-in GloVe 50; SAVN 300).
     pub embed_dim: usize,
+    /// Channels of the image branch's 1x1 conv (SAVN: 64).
     pub image_channels: usize,
+    /// Channels of the target-embedding branch (0: no target branch, as the explorer).
     pub target_channels: usize,
+    /// Channels of the previous-action branch (SAVN: 10).
     pub action_channels: usize,
+    /// Output channels of the fusion 1x1 conv (SAVN: 64).
     pub fused_channels: usize,
+    /// Size of the LSTM's hidden and cell state (SAVN: 512).
     pub hidden: usize,
+    /// Dropout probability after the image, hint and fusion convs in training (SAVN: 0.25).
     pub dropout: f32,
     /// Extra hint branch; `None` for the baseline.
     pub hints: Option<HintConfig>,
@@ -108,9 +114,11 @@ impl PolicyConfig {
     pub fn positions(&self) -> usize {
         self.feature_shape[1] * self.feature_shape[2]
     }
+    /// Channels C of one state's features.
     pub fn channels(&self) -> usize {
         self.feature_shape[0]
     }
+    /// Number of hint maps K (0 without the hint branch).
     pub fn num_hints(&self) -> usize {
         self.hints.map_or(0, |h| h.count)
     }
@@ -118,6 +126,7 @@ impl PolicyConfig {
     pub fn fusion_in(&self) -> usize {
         self.image_channels * (1 + self.num_hints()) + self.target_channels + self.action_channels
     }
+    /// Input size of the LSTM: fused channels x H x W.
     pub fn lstm_in(&self) -> usize {
         self.fused_channels * self.positions()
     }
@@ -126,28 +135,41 @@ impl PolicyConfig {
 /// The policy's parameters. Weights are stored `[in, out]` (x @ W); biases 1-D.
 #[derive(Module, Debug)]
 pub struct Policy {
+    /// Image 1x1 conv weights `[C, image_channels]`.
     pub conv1_w: Param<Tensor<2>>,
+    /// Image 1x1 conv bias.
     pub conv1_b: Param<Tensor<1>>,
     /// Hint convs: none, one (shared) or K.
     pub hint_w: Vec<Param<Tensor<2>>>,
+    /// Hint conv biases, one per hint conv.
     pub hint_b: Vec<Param<Tensor<1>>>,
     /// Target branch; `None` when `target_channels == 0` (the explorer has no target).
     pub glove_w: Option<Param<Tensor<2>>>,
+    /// Target branch bias.
     pub glove_b: Option<Param<Tensor<1>>>,
+    /// Previous-action branch weights `[6, action_channels]`.
     pub action_w: Param<Tensor<2>>,
+    /// Previous-action branch bias.
     pub action_b: Param<Tensor<1>>,
     /// Rows: image channels, then each hint's channels, then target, then action.
     pub point_w: Param<Tensor<2>>,
+    /// Fusion 1x1 conv bias.
     pub point_b: Param<Tensor<1>>,
     /// `[64 H W, 4 * hidden]`, gates i, f, g, o.
     pub w_ih: Param<Tensor<2>>,
+    /// `[hidden, 4 * hidden]`, gates i, f, g, o.
     pub w_hh: Param<Tensor<2>>,
     /// b_ih + b_hh (one bias: they only ever appear summed).
     pub lstm_b: Param<Tensor<1>>,
+    /// Actor head weights `[hidden, 6]`: the action logits.
     pub actor_w: Param<Tensor<2>>,
+    /// Actor head bias.
     pub actor_b: Param<Tensor<1>>,
+    /// Critic head weights `[hidden, 1]`: the state value.
     pub critic_w: Param<Tensor<2>>,
+    /// Critic head bias.
     pub critic_b: Param<Tensor<1>>,
+    /// The architecture (not a parameter).
     #[module(skip)]
     pub config: PolicyConfig,
     /// f16 copies of the LSTM weights for batch-1 acting steps; only frozen policies
@@ -159,7 +181,9 @@ pub struct Policy {
 /// The LSTM weights packed in f16 for one-row products (see [`crate::packed`]).
 #[derive(Debug)]
 pub struct ActingLstm {
+    /// Input-to-hidden weights, packed.
     pub w_ih: PackedF16,
+    /// Hidden-to-hidden weights, packed.
     pub w_hh: PackedF16,
 }
 
@@ -193,8 +217,11 @@ pub struct DropoutMasks {
 /// Host-side dropout masks for N frames, to replay in the training pass.
 #[derive(Debug, Clone, Default)]
 pub struct HostMasks {
+    /// Masks after the image conv, `[N * H * W * image_channels]`.
     pub image: Vec<f32>,
+    /// One per hint, like `image`.
     pub hints: Vec<Vec<f32>>,
+    /// Masks after the fusion conv, `[N * H * W * fused_channels]`.
     pub fused: Vec<f32>,
 }
 
@@ -239,6 +266,7 @@ impl HostMasks {
         self.fused.extend_from_slice(&o.fused);
     }
 
+    /// The masks as device tensors for `n` frames.
     pub fn to_device(&self, cfg: &PolicyConfig, n: usize, device: &Device) -> DropoutMasks {
         let rows = n * cfg.positions();
         DropoutMasks {
@@ -261,6 +289,7 @@ pub struct PolicyOutput {
     pub values: Tensor<1>,
     /// Final hidden and cell state, `[B, hidden]`.
     pub h: Tensor<2>,
+    /// Final cell state, `[B, hidden]`.
     pub c: Tensor<2>,
 }
 

@@ -27,23 +27,31 @@ use crate::env::TrainEnv;
 use crate::policy::Policy;
 use crate::TrainError;
 
+/// The run folder's metrics log: one JSON row per line.
 pub const METRICS_FILE: &str = "metrics.jsonl";
+/// The latest checkpoint in the run folder (a run resumes from it).
 pub const LAST: &str = "last.safetensors";
+/// The checkpoint of the best validation score in the run folder.
 pub const BEST: &str = "best.safetensors";
+/// The learning-curve picture in the run folder.
 pub const CURVE: &str = "learning_curve.png";
+/// The run's trainer config, written at the start.
 pub const CONFIG: &str = "config.toml";
 
 /// What a validation pass found: `score` (higher is better) picks the best checkpoint;
 /// `figures` go to the metrics log as they are.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Validation {
+    /// The score that picks the best checkpoint (higher is better).
     pub score: f64,
+    /// Every figure of the pass, written to the metrics log as is.
     pub figures: Value,
 }
 
 /// How a run logs.
 #[derive(Debug, Clone)]
 pub struct RunOptions {
+    /// The run folder (checkpoints, metrics, config, curve).
     pub out: PathBuf,
     /// Name in the progress bar and on the curve ("baseline", "explorer").
     pub label: String,
@@ -53,6 +61,7 @@ pub struct RunOptions {
     pub score_name: String,
     /// Training figure to plot beside the score: "success" or "found".
     pub train_figure: &'static str,
+    /// Whether to show a progress bar.
     pub progress: bool,
     /// Draws `OUT/learning_curve.png` from the metrics rows after each validation (the
     /// trainer draws nothing itself; the command passes a plotter).
@@ -65,11 +74,17 @@ pub type CurveFn = fn(&[Value], &RunOptions) -> Result<(), String>;
 /// The run's outcome.
 #[derive(Debug, Clone, Serialize)]
 pub struct RunSummary {
+    /// Frames trained in total (a resumed run's earlier frames included).
     pub frames: u64,
+    /// Updates in total.
     pub updates: u64,
+    /// Wall-clock seconds of this session.
     pub seconds: f64,
+    /// Frames per second of this session.
     pub frames_per_second: f64,
+    /// The best validation score (None without a validation).
     pub best_score: Option<f64>,
+    /// The last validation of this session, if any.
     pub last_validation: Option<Validation>,
 }
 
@@ -140,10 +155,13 @@ pub fn prepare_resume(out: &Path) -> Result<Checkpoint, TrainError> {
 pub trait PolicyTrainer {
     /// Train some frames (one batched update, or a round of the asynchronous workers).
     fn update(&mut self) -> Result<UpdateStats, TrainError>;
+    /// The training settings.
     fn config(&self) -> &A2cConfig;
     /// Frames, updates, episodes and the best validation score so far.
     fn counters(&self) -> TrainState;
+    /// Record `score` as the best validation score so far (saved with the counters).
     fn set_best(&mut self, score: f64);
+    /// The current weights and counters (refuses non-finite weights).
     fn checkpoint(&self) -> Result<Checkpoint, TrainError>;
     /// Inference-mode copy of the policy.
     fn actor(&self) -> Policy;
