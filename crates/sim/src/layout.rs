@@ -14,13 +14,18 @@ pub const CAMERA_HEIGHT: f32 = 1.5;
 /// An axis-aligned rectangle on the floor, `x0 < x1`, `z0 < z1` in metres.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Rect {
+    /// Smallest x in metres.
     pub x0: f32,
+    /// Smallest z in metres.
     pub z0: f32,
+    /// Largest x in metres.
     pub x1: f32,
+    /// Largest z in metres.
     pub z1: f32,
 }
 
 impl Rect {
+    /// The rectangle between two corners in metres, in either order.
     pub fn new(x0: f32, z0: f32, x1: f32, z1: f32) -> Self {
         Rect {
             x0: x0.min(x1),
@@ -29,6 +34,7 @@ impl Rect {
             z1: z0.max(z1),
         }
     }
+    /// Whether the point (x, z) in metres is inside or on the edge.
     pub fn contains(&self, x: f32, z: f32) -> bool {
         x >= self.x0 && x <= self.x1 && z >= self.z0 && z <= self.z1
     }
@@ -38,12 +44,15 @@ impl Rect {
         let dz = (self.z0 - z).max(0.0).max(z - self.z1);
         (dx * dx + dz * dz).sqrt()
     }
+    /// Whether the two rectangles overlap once grown by `margin` metres (touching is not
+    /// overlapping at margin 0).
     pub fn overlaps(&self, o: &Rect, margin: f32) -> bool {
         self.x0 < o.x1 + margin
             && o.x0 < self.x1 + margin
             && self.z0 < o.z1 + margin
             && o.z0 < self.z1 + margin
     }
+    /// The centre point (x, z) in metres.
     pub fn centre(&self) -> (f32, f32) {
         ((self.x0 + self.x1) * 0.5, (self.z0 + self.z1) * 0.5)
     }
@@ -52,11 +61,14 @@ impl Rect {
 /// An axis-aligned box in metres.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Aabb {
+    /// The corner of smallest (x, y, z).
     pub min: [f32; 3],
+    /// The corner of largest (x, y, z).
     pub max: [f32; 3],
 }
 
 impl Aabb {
+    /// The box's footprint on the floor (its x and z extent).
     pub fn floor_rect(&self) -> Rect {
         Rect::new(self.min[0], self.min[2], self.max[0], self.max[2])
     }
@@ -65,17 +77,25 @@ impl Aabb {
 /// A solid primitive. Cylinders are drawn as octagonal prisms.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub enum Shape {
+    /// An axis-aligned box.
     Box(Aabb),
+    /// An upright cylinder (drawn as an octagonal prism).
     Cylinder {
+        /// Centre x in metres.
         cx: f32,
+        /// Centre z in metres.
         cz: f32,
+        /// Radius in metres.
         radius: f32,
+        /// Height of the bottom in metres.
         y0: f32,
+        /// Height of the top in metres.
         y1: f32,
     },
 }
 
 impl Shape {
+    /// The axis-aligned box that holds the shape.
     pub fn bounds(&self) -> Aabb {
         match *self {
             Shape::Box(b) => b,
@@ -96,23 +116,38 @@ impl Shape {
 /// Surface patterns: a luminance texture the material colour is multiplied by.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub enum Pattern {
+    /// Near-uniform, with faint noise.
     Plain,
+    /// Wood grain rings.
     Wood,
+    /// Four staggered boards per tile, with gaps and grain.
     Planks,
+    /// Square tiles with dark grout.
     Tiles,
+    /// A checkered weave with noise.
     Fabric,
+    /// Noisy diagonal veins.
     Marble,
+    /// Brushed streaks with a brightness gradient.
     Metal,
+    /// One door per tile: a recessed panel with a handle.
     Panels,
+    /// Painted wall: light noise.
     Paint,
+    /// Blotchy foliage.
     Leaves,
+    /// Fine corrugation stripes.
     Cardboard,
+    /// A diagonal brightness gradient (screens).
     Screen,
+    /// A brightness gradient with faint noise (windows).
     Glass,
+    /// Large soft blotches.
     Canvas,
 }
 
 impl Pattern {
+    /// Number of patterns.
     pub const COUNT: usize = 14;
 }
 
@@ -120,13 +155,18 @@ impl Pattern {
 /// repeats per metre) and emission (lamp shades, screens and windows glow a little).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Material {
+    /// Base colour, linear RGB in 0-1.
     pub color: [f32; 3],
+    /// The luminance texture the colour is multiplied by.
     pub pattern: Pattern,
+    /// Texture repeats per metre.
     pub scale: f32,
+    /// Self-lit share of the colour (0: none).
     pub emission: f32,
 }
 
 impl Material {
+    /// A material of this colour and pattern, scale 1, no emission.
     pub fn new(color: [f32; 3], pattern: Pattern) -> Self {
         Material {
             color,
@@ -135,10 +175,12 @@ impl Material {
             emission: 0.0,
         }
     }
+    /// The same material with `scale` texture repeats per metre.
     pub fn scaled(mut self, scale: f32) -> Self {
         self.scale = scale;
         self
     }
+    /// The same material glowing with `emission`.
     pub fn glowing(mut self, emission: f32) -> Self {
         self.emission = emission;
         self
@@ -148,7 +190,9 @@ impl Material {
 /// One primitive of an object with its material.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Part {
+    /// The primitive's geometry.
     pub shape: Shape,
+    /// How it looks.
     pub material: Material,
 }
 
@@ -158,10 +202,13 @@ pub struct Part {
 pub struct ObjectInstance {
     /// 1-based; 0 in the instance buffer means walls, floor and ceiling.
     pub id: u32,
+    /// The object's type ("Fridge").
     pub category: String,
     /// Centre of the object's bounds, metres.
     pub position: [f32; 3],
+    /// The primitives that draw it.
     pub parts: Vec<Part>,
+    /// Whether it blocks the agent (parts starting below 1 m keep the agent's body away).
     pub blocks: bool,
 }
 
@@ -173,6 +220,7 @@ impl ObjectInstance {
             self.category, self.position[0], self.position[1], self.position[2]
         )
     }
+    /// The axis-aligned box around all parts.
     pub fn bounds(&self) -> Aabb {
         let mut min = [f32::INFINITY; 3];
         let mut max = [f32::NEG_INFINITY; 3];
@@ -190,20 +238,27 @@ impl ObjectInstance {
 /// A point light (ceiling lamp, window).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Light {
+    /// Position (x, y, z) in metres, y up.
     pub position: [f32; 3],
+    /// Brightness: the colour is scaled by it.
     pub intensity: f32,
+    /// Colour, linear RGB.
     pub color: [f32; 3],
 }
 
 /// A straight wall piece: from `a` to `b` along one axis, with its inward normal.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Wall {
+    /// Start point (x, z) in metres.
     pub a: [f32; 2],
+    /// End point (x, z) in metres.
     pub b: [f32; 2],
+    /// Unit normal (x, z) pointing into the room.
     pub normal: [f32; 2],
 }
 
 impl Wall {
+    /// Length in metres (the wall runs along one axis).
     pub fn length(&self) -> f32 {
         (self.b[0] - self.a[0]).abs() + (self.b[1] - self.a[1]).abs()
     }
@@ -212,13 +267,16 @@ impl Wall {
 /// The floor of a room: a union of lattice-aligned rectangles (L shapes, notches).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Footprint {
+    /// The rectangles whose union is the floor.
     pub rects: Vec<Rect>,
 }
 
 impl Footprint {
+    /// Whether the point (x, z) in metres is on the floor.
     pub fn contains(&self, x: f32, z: f32) -> bool {
         self.rects.iter().any(|r| r.contains(x, z))
     }
+    /// The bounding rectangle of the floor.
     pub fn bounds(&self) -> Rect {
         let mut b = self.rects[0];
         for r in &self.rects {
@@ -304,17 +362,25 @@ impl Footprint {
 /// A whole room: what the renderer draws and the collision test reads.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Layout {
+    /// The scene this layout is.
     pub scene: SceneId,
+    /// The floor plan.
     pub footprint: Footprint,
+    /// Floor-to-ceiling height in metres.
     pub wall_height: f32,
     /// The wall pieces of the footprint, each with its paint (rooms may have an accent wall).
     pub walls: Vec<(Wall, Material)>,
+    /// The floor's look.
     pub floor_material: Material,
+    /// The ceiling's look.
     pub ceiling_material: Material,
     /// Floor-to-ceiling structure that is not an object (pillars, door panels).
     pub structure: Vec<Part>,
+    /// The object instances; instance id i is `objects[i - 1]`.
     pub objects: Vec<ObjectInstance>,
+    /// The point lights.
     pub lights: Vec<Light>,
+    /// Light every surface gets besides the point lights (the same in each colour channel).
     pub ambient: f32,
 }
 
@@ -373,6 +439,7 @@ impl Layout {
         out
     }
 
+    /// The object of instance id `id` (1-based; None for 0, the structure, or unknown ids).
     pub fn object(&self, id: u32) -> Option<&ObjectInstance> {
         id.checked_sub(1).and_then(|i| self.objects.get(i as usize))
     }

@@ -24,6 +24,8 @@
 //! [`generate`] (the built-in rooms) → [`state`] (state graph, BFS) → [`render`]
 //! (rasteriser) → [`scene`] (visibility, the task-facing [`NavScene`]).
 
+#![warn(missing_docs)]
+
 pub mod generate;
 pub mod layout;
 pub mod render;

@@ -20,17 +20,22 @@ const NO_FACE: u32 = u32::MAX;
 /// Which buffers a render fills.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Outputs {
+    /// Fill the RGB image.
     pub rgb: bool,
+    /// Fill the depth buffer.
     pub depth: bool,
+    /// Fill the instance buffer.
     pub instance: bool,
 }
 
 impl Outputs {
+    /// Every buffer.
     pub const ALL: Outputs = Outputs {
         rgb: true,
         depth: true,
         instance: true,
     };
+    /// The RGB image only.
     pub const RGB: Outputs = Outputs {
         rgb: true,
         depth: false,
@@ -42,19 +47,29 @@ impl Outputs {
 /// pixel (0 = walls, floor, ceiling).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Frame {
+    /// Image width in pixels.
     pub width: usize,
+    /// Image height in pixels.
     pub height: usize,
+    /// RGB bytes, row-major and interleaved, `width * height * 3` (empty when not rendered).
     pub rgb: Vec<u8>,
+    /// Planar depth in metres per pixel, row-major (0 where nothing is hit; empty when not
+    /// rendered).
     pub depth: Vec<f32>,
+    /// Instance id per pixel, row-major (0 = walls, floor, ceiling; empty when not rendered).
     pub instance: Vec<u32>,
 }
 
 /// A camera pose: position, yaw (degrees, 0 = +z, 90 = +x), pitch (degrees down).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Camera {
+    /// Position (x, y, z) in metres, y up.
     pub position: [f32; 3],
+    /// Heading in degrees, 0 = +z, 90 = +x.
     pub yaw: f32,
+    /// Tilt in degrees below level.
     pub pitch: f32,
+    /// Vertical field of view in degrees.
     pub fov: f32,
 }
 
@@ -162,6 +177,7 @@ fn dot(a: [f32; 3], b: [f32; 3]) -> f32 {
 }
 
 impl RenderScene {
+    /// The renderable faces, materials and lights of a layout.
     pub fn new(layout: &Layout) -> Self {
         let mut rs = RenderScene {
             faces: Vec::new(),
@@ -392,6 +408,7 @@ impl RenderScene {
         }
     }
 
+    /// Number of faces (polygons) to rasterise.
     pub fn face_count(&self) -> usize {
         self.faces.len()
     }
@@ -410,6 +427,7 @@ pub struct Renderer {
 }
 
 impl Renderer {
+    /// A renderer for `width` x `height` images (both positive).
     pub fn new(width: usize, height: usize) -> Self {
         assert!(width > 0 && height > 0, "image size must be positive");
         let gamma = (0..1024)
@@ -426,6 +444,7 @@ impl Renderer {
         }
     }
 
+    /// (width, height) of the images it renders, in pixels.
     pub fn size(&self) -> (usize, usize) {
         (self.width, self.height)
     }
@@ -476,6 +495,7 @@ impl Renderer {
         }
     }
 
+    /// Render a view into a new frame (see [`Renderer::render_into`]).
     pub fn render(&mut self, scene: &RenderScene, cam: &Camera, what: Outputs) -> Frame {
         let mut f = Frame::default();
         self.render_into(scene, cam, what, &mut f);

@@ -17,6 +17,7 @@ use crate::types::{RoomType, SceneId, StateKey};
 pub struct SceneObject {
     /// AI2-THOR objectId (`Type|x|y|z`).
     pub object_id: String,
+    /// The object's type ("Fridge"), the first field of its objectId.
     pub category: String,
 }
 
@@ -27,6 +28,7 @@ pub struct VisibilityConfig {
     pub max_distance: f32,
     /// The instance buffer's resolution, fixed so visibility does not depend on image size.
     pub resolution: usize,
+    /// Vertical field of view of the visibility camera in degrees ([`DEFAULT_FOV`], 100).
     pub fov: f32,
     /// Pixels of an instance that must be in view and within the distance.
     pub min_pixels: u32,
@@ -50,6 +52,7 @@ pub struct VisibilityMap {
 }
 
 impl VisibilityMap {
+    /// The map of these per-state object lists (each sorted and deduplicated).
     pub fn from_per_state(per_state: Vec<Vec<u32>>) -> Self {
         let mut per_state = per_state;
         for v in &mut per_state {
@@ -58,12 +61,15 @@ impl VisibilityMap {
         }
         VisibilityMap { per_state }
     }
+    /// Indices (into the scene's objects) of the objects visible in state `s`, sorted.
     pub fn visible(&self, s: StateId) -> &[u32] {
         &self.per_state[s as usize]
     }
+    /// Number of states covered.
     pub fn len(&self) -> usize {
         self.per_state.len()
     }
+    /// Whether the map covers no states.
     pub fn is_empty(&self) -> bool {
         self.per_state.is_empty()
     }
@@ -72,15 +78,20 @@ impl VisibilityMap {
 /// A scene ready for navigation tasks.
 #[derive(Debug, Clone)]
 pub struct NavScene {
+    /// The AI2-THOR scene (room type and FloorPlan number).
     pub id: SceneId,
     /// Name as given (built-in `FloorPlan26`, or a dataset folder such as `FloorPlan1_physics`).
     pub name: String,
+    /// The reachable states and the transitions between them.
     pub graph: StateGraph,
+    /// The object instances; `visibility` indexes into this list.
     pub objects: Vec<SceneObject>,
+    /// Which objects each state sees.
     pub visibility: VisibilityMap,
 }
 
 impl NavScene {
+    /// The scene's room type.
     pub fn room_type(&self) -> RoomType {
         self.id.room_type()
     }
@@ -175,6 +186,7 @@ impl NavScene {
             .collect()
     }
 
+    /// The id of the state with this key, if it is reachable.
     pub fn state_id(&self, key: &StateKey) -> Option<StateId> {
         self.graph.id(key)
     }

@@ -24,6 +24,7 @@ pub struct StateGraph {
 /// The result of one action.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Step {
+    /// The state after the action (unchanged when it failed).
     pub state: StateId,
     /// False when the action failed (blocked move, LookUp at 0, LookDown at 30).
     pub success: bool,
@@ -111,18 +112,23 @@ impl StateGraph {
         }
     }
 
+    /// Number of states.
     pub fn len(&self) -> usize {
         self.keys.len()
     }
+    /// Whether the graph has no states.
     pub fn is_empty(&self) -> bool {
         self.keys.is_empty()
     }
+    /// The key (position, heading, horizon) of state `s`.
     pub fn key(&self, s: StateId) -> StateKey {
         self.keys[s as usize]
     }
+    /// Every state's key, in id order.
     pub fn keys(&self) -> &[StateKey] {
         &self.keys
     }
+    /// The id of the state with this key, if it is in the graph.
     pub fn id(&self, key: &StateKey) -> Option<StateId> {
         self.index.get(key).copied()
     }

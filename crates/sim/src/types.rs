@@ -17,13 +17,18 @@ pub const HORIZONS: [u8; 2] = [0, 30];
 /// The four AI2-THOR room types.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 pub enum RoomType {
+    /// Kitchens: FloorPlan1-30.
     Kitchen,
+    /// Living rooms: FloorPlan201-230.
     LivingRoom,
+    /// Bedrooms: FloorPlan301-330.
     Bedroom,
+    /// Bathrooms: FloorPlan401-430.
     Bathroom,
 }
 
 impl RoomType {
+    /// Every room type, in FloorPlan order.
     pub const ALL: [RoomType; 4] = [
         RoomType::Kitchen,
         RoomType::LivingRoom,
@@ -85,6 +90,7 @@ impl RoomType {
         }
     }
 
+    /// The type's name as AI2-THOR writes it ("LivingRoom").
     pub fn name(self) -> &'static str {
         match self {
             RoomType::Kitchen => "Kitchen",
@@ -124,15 +130,23 @@ impl FromStr for RoomType {
 /// The six actions, in SAVN's order (the policy's output index).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub enum Action {
+    /// One grid step forward along the heading (diagonal headings move one step on both
+    /// axes); fails when the cell is not reachable or a diagonal would cut a corner.
     MoveAhead = 0,
+    /// Turn 45 degrees to the left.
     RotateLeft = 1,
+    /// Turn 45 degrees to the right.
     RotateRight = 2,
+    /// Tilt the camera up 30 degrees, back to level; fails when already level.
     LookUp = 3,
+    /// Tilt the camera down 30 degrees below level; fails when already there.
     LookDown = 4,
+    /// Declare the target found: ends a navigation episode, leaves the state unchanged.
     Done = 5,
 }
 
 impl Action {
+    /// Every action, in SAVN's order (index = policy output).
     pub const ALL: [Action; 6] = [
         Action::MoveAhead,
         Action::RotateLeft,
@@ -149,16 +163,20 @@ impl Action {
         Action::LookUp,
         Action::LookDown,
     ];
+    /// Number of actions.
     pub const COUNT: usize = 6;
 
+    /// The action's index in SAVN's order (MoveAhead 0 ... Done 5).
     pub fn index(self) -> usize {
         self as usize
     }
 
+    /// The action of index `i` in SAVN's order, if there is one.
     pub fn from_index(i: usize) -> Option<Action> {
         Action::ALL.get(i).copied()
     }
 
+    /// The action's AI2-THOR name ("MoveAhead").
     pub fn name(self) -> &'static str {
         match self {
             Action::MoveAhead => "MoveAhead",
@@ -191,17 +209,22 @@ impl FromStr for Action {
 /// A position of the discrete grid, in grid steps (x = `ix * GRID_STEP` metres).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 pub struct GridPos {
+    /// x in grid steps.
     pub ix: i32,
+    /// z in grid steps.
     pub iz: i32,
 }
 
 impl GridPos {
+    /// The position (`ix`, `iz`) in grid steps.
     pub fn new(ix: i32, iz: i32) -> Self {
         GridPos { ix, iz }
     }
+    /// x in metres.
     pub fn x(self) -> f32 {
         self.ix as f32 * GRID_STEP
     }
+    /// z in metres.
     pub fn z(self) -> f32 {
         self.iz as f32 * GRID_STEP
     }
@@ -218,12 +241,16 @@ impl GridPos {
 /// and camera horizon (degrees below level).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct StateKey {
+    /// Position on the grid.
     pub pos: GridPos,
+    /// Heading in degrees, a multiple of 45 in 0..360; 0 = +z, 90 = +x.
     pub rotation: u16,
+    /// Camera horizon in degrees below level: 0 or 30.
     pub horizon: u8,
 }
 
 impl StateKey {
+    /// The state at `pos` with this heading and horizon (degrees; not checked).
     pub fn new(pos: GridPos, rotation: u16, horizon: u8) -> Self {
         StateKey {
             pos,
@@ -283,7 +310,9 @@ impl fmt::Display for StateKey {
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error("bad state key {key:?}: {reason}")]
 pub struct StateKeyError {
+    /// The string that did not parse.
     pub key: String,
+    /// What is wrong with it.
     pub reason: String,
 }
 
@@ -357,12 +386,16 @@ impl<'de> Deserialize<'de> for StateKey {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Split {
+    /// Training scenes.
     Train,
+    /// Validation scenes.
     Val,
+    /// Test scenes.
     Test,
 }
 
 impl Split {
+    /// The split's name in lower case ("train", "val", "test").
     pub fn name(self) -> &'static str {
         match self {
             Split::Train => "train",
@@ -430,19 +463,24 @@ impl FromStr for SplitScheme {
 /// An AI2-THOR scene name `FloorPlanN`, also accepting SAVN's `FloorPlanN_physics`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 pub struct SceneId {
+    /// The FloorPlan number (1-99 kitchens, 201-299 living rooms, 301-399 bedrooms, 401-499
+    /// bathrooms; the built-in scenes are 1-30 of each).
     pub number: u32,
 }
 
 impl SceneId {
+    /// The scene `FloorPlan{number}`, if the number falls in a room type's range.
     pub fn new(number: u32) -> Option<Self> {
         RoomType::of_floorplan(number)?;
         Some(SceneId { number })
     }
+    /// Scene `index_in_type` (1-30) of a room type, e.g. `of(Bedroom, 1)` = FloorPlan301.
     pub fn of(room_type: RoomType, index_in_type: u32) -> Self {
         SceneId {
             number: room_type.floorplan_base() + index_in_type,
         }
     }
+    /// The scene's room type, from its number.
     pub fn room_type(self) -> RoomType {
         RoomType::of_floorplan(self.number).expect("SceneId holds a valid floorplan number")
     }
@@ -450,9 +488,11 @@ impl SceneId {
     pub fn index_in_type(self) -> u32 {
         self.number - self.room_type().floorplan_base()
     }
+    /// The split the scene belongs to under `scheme`.
     pub fn split(self, scheme: SplitScheme) -> Split {
         scheme.split_of(self.index_in_type())
     }
+    /// The AI2-THOR scene name, "FloorPlan{number}".
     pub fn name(self) -> String {
         format!("FloorPlan{}", self.number)
     }

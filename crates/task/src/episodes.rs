@@ -22,10 +22,15 @@ pub const EPISODE_SEED: u64 = 2026;
 /// One navigation episode.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Episode {
+    /// The episode's index in its set (0-based).
     pub id: usize,
+    /// The scene's name ("FloorPlan26").
     pub scene: String,
+    /// The scene's room type.
     pub room_type: RoomType,
+    /// The state the agent starts in.
     pub start: StateKey,
+    /// The target category, one of the room type's targets.
     pub target: String,
     /// Shortest number of actions to see the target, Done included.
     pub optimal_length: u32,
@@ -80,29 +85,41 @@ impl Episode {
 /// A whole episode set with the parameters that made it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EpisodeSet {
+    /// The split whose scenes the episodes are in.
     pub split: Split,
+    /// How scenes were divided into splits.
     pub scheme: SplitScheme,
+    /// Seed the episodes were drawn with.
     pub seed: u64,
+    /// Visibility distance in metres the scenes were built with.
     pub visibility_distance: f32,
+    /// The episodes, in id order.
     pub episodes: Vec<Episode>,
 }
 
 /// Why an episode file could not be used.
 #[derive(Debug, thiserror::Error)]
 pub enum EpisodeError {
+    /// The file could not be read.
     #[error("cannot read episode file {path}: {source}")]
     Io {
+        /// The file.
         path: String,
+        /// The I/O error.
         source: std::io::Error,
     },
+    /// The file is not the JSON of an episode set.
     #[error("episode file {path} is not a valid episode set: {source}")]
     Parse {
+        /// The file.
         path: String,
+        /// The parser's error.
         source: serde_json::Error,
     },
 }
 
 impl EpisodeSet {
+    /// Read an episode set from its JSON file.
     pub fn load(path: &Path) -> Result<Self, EpisodeError> {
         let text = std::fs::read_to_string(path).map_err(|source| EpisodeError::Io {
             path: path.display().to_string(),

@@ -5,6 +5,8 @@
 //! the fixed evaluation episodes ([`episodes`]: generation, the shipped sets, the check
 //! that an episode is playable as written). The world knows nothing of them.
 
+#![warn(missing_docs)]
+
 pub mod episodes;
 pub mod rewards;
 

@@ -26,9 +26,11 @@ impl Default for NavigationReward {
 /// What one navigation action earned.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct NavigationOutcome {
+    /// The reward of the action (`success` for a successful Done, else `step`).
     pub reward: f32,
     /// Any Done ends the episode.
     pub done: bool,
+    /// Whether the episode succeeded: a Done with an instance of the target visible.
     pub success: bool,
 }
 
@@ -82,9 +84,12 @@ pub struct ExplorationReward {
 }
 
 impl ExplorationReward {
+    /// Reward shared out over the room's objects: each first sight earns BONUS / N_obj.
     pub const BONUS: f32 = 10.0;
+    /// Reward of a step that reveals no new object.
     pub const STEP: f32 = -0.01;
 
+    /// The reward of a new run in `scene`: no object seen yet, no position bonus.
     pub fn new(scene: &NavScene) -> Self {
         let n = scene.objects.len().max(1);
         ExplorationReward {
