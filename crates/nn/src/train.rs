@@ -229,7 +229,7 @@ impl TrainNet {
         }
     }
 
-    /// (features [B,C,H,W], visibility logits [B,K], depth [B,1,H,W]).
+    /// (features `[B, C, H, W]`, visibility logits `[B, K]`, depth `[B, 1, H, W]`).
     pub fn forward(&self, x: Tensor<4>) -> (Tensor<4>, Tensor<2>, Tensor<4>) {
         let f = self.cnn.forward(x);
         let [b, c, _, _] = f.dims();

@@ -1,6 +1,6 @@
 //! The geometry of a room: floor footprint, walls, object instances made of parts,
 //! materials and lights. A [`Layout`] is what the renderer draws and what the state
-//! graph's collision test reads; it is produced by [`crate::generate`].
+//! graph's collision test reads; it is produced by [`crate::generate()`].
 
 use serde::{Deserialize, Serialize};
 

@@ -21,7 +21,7 @@
 //!
 //! Layers inside the crate, each used only by the ones after it:
 //! [`types`] (state keys, actions, scene names) → [`layout`] (room geometry) →
-//! [`generate`] (the built-in rooms) → [`state`] (state graph, BFS) → [`render`]
+//! [`generate`](mod@generate) (the built-in rooms) → [`state`] (state graph, BFS) → [`render`]
 //! (rasteriser) → [`scene`] (visibility, the task-facing [`NavScene`]).
 
 #![warn(missing_docs)]
