@@ -3,21 +3,21 @@
 //!
 //! Everything is tiny (8-channel 2 x 2 features, 16 hidden units), seconds per test.
 
+mod common;
+use common::embeddings;
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use burn::module::Param;
 use burn::tensor::{Device, Tensor};
-use navmem_data::embeddings::TargetEmbeddings;
-use navmem_data::features::SceneFeatures;
 use navmem_envs::{EnvScene, FeatureEnv};
 use navmem_nn::weights::NamedTensor;
 use navmem_rl::a2c::ReplayProbe;
 use navmem_rl::policy::{tensor2, HostMasks, PolicyInput, NUM_ACTIONS};
 use navmem_rl::run::{self, RunOptions, Validation};
 use navmem_rl::{A2cConfig, A2cTrainer, Policy, PolicyConfig};
-use navmem_sim::{GridPos, NavScene, SceneId, SceneObject, StateGraph, VisibilityMap};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -27,40 +27,8 @@ const FEAT: usize = 8;
 const SHAPE: [usize; 3] = [FEAT, 2, 2];
 const EMBED: usize = 3;
 
-/// A 1 x 6 corridor; the Fridge is seen only from the +x end looking along it.
 fn corridor() -> EnvScene {
-    let positions: Vec<GridPos> = (0..6).map(|i| GridPos::new(i, 0)).collect();
-    let graph = StateGraph::from_positions(&positions);
-    let per_state: Vec<Vec<u32>> = graph
-        .keys()
-        .iter()
-        .map(|k| {
-            if k.pos.ix == 5 && k.rotation == 90 {
-                vec![0]
-            } else {
-                vec![]
-            }
-        })
-        .collect();
-    let mut rng = ChaCha8Rng::seed_from_u64(7);
-    let per: usize = SHAPE.iter().product();
-    let values: Vec<f32> = (0..graph.len() * per).map(|_| rng.random()).collect();
-    let feats = SceneFeatures::from_f32("random", "corridor", &SHAPE, graph.keys(), &values);
-    let scene = NavScene {
-        id: SceneId::new(1).unwrap(),
-        name: "corridor".into(),
-        graph,
-        objects: vec![SceneObject {
-            object_id: "Fridge|+01.25|+00.00|+00.00".into(),
-            category: "Fridge".into(),
-        }],
-        visibility: VisibilityMap::from_per_state(per_state),
-    };
-    EnvScene::with_targets(scene, feats, &["Fridge"]).unwrap()
-}
-
-fn embeddings() -> TargetEmbeddings {
-    TargetEmbeddings::from_table([("Fridge".to_string(), vec![1.0, -1.0, 0.5])].into())
+    common::corridor(SHAPE)
 }
 
 /// A small policy with dropout on (masks must be replayed, not redrawn).
