@@ -3,15 +3,13 @@
 
 use std::path::Path;
 
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 use serde_json::json;
 
 use navmem_sim::Split;
 
-use navmem::evaluate::{
-    check_episodes, episodes_path, evaluate_agents, load_episodes, LearnedOpts,
-};
-use navmem::world::{self, World};
+use navmem::evaluate::{episodes_and_scenes, evaluate_agents, LearnedOpts};
+use navmem::world;
 use navmem::{AgentKind, Settings};
 
 use crate::print_json;
@@ -29,20 +27,7 @@ pub(crate) fn cmd_eval(
     alone: bool,
     json: bool,
 ) -> Result<()> {
-    let mut set = load_episodes(settings, split, episodes)?;
-    if let Some(n) = sample {
-        if n == 0 {
-            bail!("--sample 0: choose at least one episode");
-        }
-        set.episodes = navmem::evaluate::sample_episodes(&set.episodes, n);
-    }
-    let path = episodes_path(settings, split, episodes);
-    let scenes = match dataset {
-        Some(root) => world::dataset_scenes_for(root, &set.episodes, !json),
-        None => World::builtin().nav_scenes_for(&set.episodes, !json),
-    }
-    .with_context(|| format!("episode file {}", path.display()))?;
-    check_episodes(&path, &set.episodes, &scenes)?;
+    let (eps, scenes) = episodes_and_scenes(settings, split, episodes, sample, dataset, !json)?;
     // The memory agents are judged against the baseline and random on the same episodes
     // and seeds (the paper's Table 1).
     let mut kinds = vec![agent];
@@ -56,7 +41,7 @@ pub(crate) fn cmd_eval(
         settings,
         &kinds,
         &scenes,
-        &set.episodes,
+        &eps,
         seeds.clone(),
         &learned,
         !json,

@@ -178,6 +178,34 @@ impl Evaluation {
     }
 }
 
+/// The episodes to play (`file`, else the shipped set of `split`; an even `sample` of
+/// them where given) with their rooms (built-in, or from the SAVN-format `dataset`
+/// folder), every episode checked to be playable as written (errors name the file).
+pub fn episodes_and_scenes(
+    settings: &Settings,
+    split: Split,
+    file: Option<&Path>,
+    sample: Option<usize>,
+    dataset: Option<&Path>,
+    progress: bool,
+) -> Result<(Vec<Episode>, BTreeMap<String, NavScene>)> {
+    let mut set = load_episodes(settings, split, file)?;
+    if let Some(n) = sample {
+        if n == 0 {
+            bail!("a sample of 0 episodes (--sample 0): choose at least one episode");
+        }
+        set.episodes = sample_episodes(&set.episodes, n);
+    }
+    let path = episodes_path(settings, split, file);
+    let scenes = match dataset {
+        Some(root) => world::dataset_scenes_for(root, &set.episodes, progress),
+        None => world::World::builtin().nav_scenes_for(&set.episodes, progress),
+    }
+    .with_context(|| format!("episode file {}", path.display()))?;
+    check_episodes(&path, &set.episodes, &scenes)?;
+    Ok((set.episodes, scenes))
+}
+
 /// The Table 1 figures of each agent of `kinds` on the built-in rooms (mean and std over
 /// the seeds), every agent on the same episodes.
 pub fn evaluate(
@@ -185,23 +213,19 @@ pub fn evaluate(
     kinds: &[AgentKind],
     e: &Evaluation,
 ) -> Result<Vec<SeedSummary>> {
-    let mut set = load_episodes(settings, e.split, e.episodes.as_deref())?;
-    if let Some(n) = e.sample {
-        if n == 0 {
-            bail!("a sample of 0 episodes: choose at least one");
-        }
-        set.episodes = sample_episodes(&set.episodes, n);
-    }
-    let path = episodes_path(settings, e.split, e.episodes.as_deref());
-    let scenes = world::World::builtin()
-        .nav_scenes_for(&set.episodes, e.progress)
-        .with_context(|| format!("episode file {}", path.display()))?;
-    check_episodes(&path, &set.episodes, &scenes)?;
+    let (episodes, scenes) = episodes_and_scenes(
+        settings,
+        e.split,
+        e.episodes.as_deref(),
+        e.sample,
+        None,
+        e.progress,
+    )?;
     evaluate_agents(
         settings,
         kinds,
         &scenes,
-        &set.episodes,
+        &episodes,
         e.seeds.clone(),
         &e.learned,
         e.progress,
