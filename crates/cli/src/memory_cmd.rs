@@ -3,10 +3,9 @@
 //! shipped explorer, S_f and S_o.
 
 use std::path::Path;
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 
 use anyhow::Result;
-use rayon::prelude::*;
 use serde_json::json;
 
 use navmem_mapnav::memory_nav::{check_episode, MemoryCheck, MemoryDiagnostics};
@@ -35,40 +34,32 @@ pub fn diagnose(
     ids.dedup();
     let bank = navmem_envs::SceneBank::new(Arc::new(env_scenes(settings, &ids, None, progress)?));
     let explorer = load_policy(settings, "explorer", explorer_ck)?;
-    let proto = Mutex::new(navmem_rl::PolicyAgent::new(
-        "explorer",
-        explorer,
-        None,
-        navmem_rl::ActionChoice::Sample,
-    ));
+    let explorer =
+        navmem_rl::PolicyAgent::new("explorer", explorer, None, navmem_rl::ActionChoice::Sample);
     let tools = memory_tools(settings, &bank.scenes)?;
     let emb = builtin_embeddings();
     let bar = navmem::world::progress_bar(eps.len() as u64, "explore + build + check", progress);
-    let checks: Vec<MemoryCheck> = eps
-        .par_iter()
-        .map_init(
-            || proto.lock().expect("explorer").clone(),
-            |ex, ep| {
-                let word = emb.get(&ep.target).map_err(|e| anyhow::anyhow!("{e}"))?;
-                let c = check_episode(
-                    ep,
-                    &bank,
-                    ex,
-                    &tools.sf,
-                    &tools.so,
-                    word,
-                    rule,
-                    steps,
-                    seed,
-                    tools.explore_from,
-                    tools.exploration,
-                )
-                .map_err(anyhow::Error::msg)?;
-                bar.inc(1);
-                Ok(c)
-            },
+    let checks: Vec<MemoryCheck> = navmem_eval::par_map_cloned(&explorer, eps, |ex, ep| {
+        let word = emb.get(&ep.target).map_err(|e| anyhow::anyhow!("{e}"))?;
+        let c = check_episode(
+            ep,
+            &bank,
+            ex,
+            &tools.sf,
+            &tools.so,
+            word,
+            rule,
+            steps,
+            seed,
+            tools.explore_from,
+            tools.exploration,
         )
-        .collect::<Result<_>>()?;
+        .map_err(anyhow::Error::msg)?;
+        bar.inc(1);
+        Ok(c)
+    })
+    .into_iter()
+    .collect::<Result<_>>()?;
     bar.finish_and_clear();
     Ok(MemoryDiagnostics::of(&checks))
 }

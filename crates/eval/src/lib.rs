@@ -11,7 +11,6 @@ use std::collections::BTreeMap;
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-
 use std::sync::Mutex;
 
 use navmem_agent::{
@@ -279,46 +278,62 @@ pub fn evaluate<A>(
 where
     A: Player + Clone + Send,
 {
-    // One copy per worker thread, cloned from the prototype (agents need not be Sync).
-    let proto = Mutex::new(agent.clone());
-    let fresh = || proto.lock().expect("agent prototype").clone();
-    episodes
-        .par_iter()
-        .map_init(fresh, |agent, ep| {
-            let scene = scenes.get(&ep.scene).ok_or_else(|| {
-                format!(
-                    "episode {} names scene {} which is not loaded",
-                    ep.id, ep.scene
-                )
-            })?;
-            let start = scene.state_id(&ep.start).ok_or_else(|| {
-                format!(
-                    "episode {}: start state {} is not a state of {}",
-                    ep.id, ep.start, ep.scene
-                )
-            })?;
-            let mut spec = EpisodeSpec::new(
-                scene,
-                start,
-                &ep.target,
-                ep.room_type.eval_step_limit(),
-                opts.seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ ep.id as u64,
-            );
-            spec.explore_from = opts.explore_from;
-            let rec = run_episode(agent, &spec, sensor)
-                .map_err(|e| format!("episode {} ({}, {}): {e}", ep.id, ep.scene, ep.target))?;
-            done();
-            Ok((
-                EpisodeOutcome {
-                    room_type: ep.room_type,
-                    success: rec.success,
-                    optimal_length: ep.optimal_length,
-                    path_length: rec.path_length() as u32,
-                },
-                rec,
-            ))
-        })
-        .collect()
+    par_map_cloned(agent, episodes, |agent, ep| {
+        let scene = scenes.get(&ep.scene).ok_or_else(|| {
+            format!(
+                "episode {} names scene {} which is not loaded",
+                ep.id, ep.scene
+            )
+        })?;
+        let start = scene.state_id(&ep.start).ok_or_else(|| {
+            format!(
+                "episode {}: start state {} is not a state of {}",
+                ep.id, ep.start, ep.scene
+            )
+        })?;
+        let mut spec = EpisodeSpec::new(
+            scene,
+            start,
+            &ep.target,
+            ep.room_type.eval_step_limit(),
+            opts.seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ ep.id as u64,
+        );
+        spec.explore_from = opts.explore_from;
+        let rec = run_episode(agent, &spec, sensor)
+            .map_err(|e| format!("episode {} ({}, {}): {e}", ep.id, ep.scene, ep.target))?;
+        done();
+        Ok((
+            EpisodeOutcome {
+                room_type: ep.room_type,
+                success: rec.success,
+                optimal_length: ep.optimal_length,
+                path_length: rec.path_length() as u32,
+            },
+            rec,
+        ))
+    })
+    .into_iter()
+    .collect()
+}
+
+/// `f` over `items` in parallel, each worker thread with its own clone of `proto`. Agents
+/// and explorers hold an LSTM state and a random stream, so they are `Send` but need not be
+/// `Sync`; one clone per worker (not per item) keeps the weights' copies few.
+pub fn par_map_cloned<A, T, R, F>(proto: &A, items: &[T], f: F) -> Vec<R>
+where
+    A: Clone + Send,
+    T: Sync,
+    R: Send,
+    F: Fn(&mut A, &T) -> R + Sync + Send,
+{
+    let proto = Mutex::new(proto.clone());
+    let fresh = || {
+        proto
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .clone()
+    };
+    items.par_iter().map_init(fresh, f).collect()
 }
 
 #[cfg(test)]
@@ -465,13 +480,11 @@ where
                 .map(move |(k, st)| (s, st, seed ^ (k as u64) << 8 ^ s.id.number as u64))
         })
         .collect();
-    let proto = Mutex::new(explorer.clone());
-    let fresh = || proto.lock().expect("explorer prototype").clone();
-    runs.par_iter()
-        .map_init(fresh, |e, &(s, st, run_seed)| {
-            let (rec, _) = navmem_agent::run_exploration(e, s, sensor, st, steps, run_seed)
-                .map_err(|err| format!("{}: {err}", s.name))?;
-            Ok((s.room_type(), rec))
-        })
-        .collect()
+    par_map_cloned(explorer, &runs, |e, &(s, st, run_seed)| {
+        let (rec, _) = navmem_agent::run_exploration(e, s, sensor, st, steps, run_seed)
+            .map_err(|err| format!("{}: {err}", s.name))?;
+        Ok((s.room_type(), rec))
+    })
+    .into_iter()
+    .collect()
 }

@@ -16,7 +16,6 @@ use navmem_memory::Routes;
 use navmem_sim::StateId;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rayon::prelude::*;
 
 use navmem_envs::{EnvScene, FeatureEnv};
 use navmem_rl::{PolicyAgent, StepResult, TrainEnv, TrainError};
@@ -51,55 +50,53 @@ impl MemoryPool {
         seed: u64,
         progress: Option<&(dyn Fn() + Sync)>,
     ) -> Result<Self, TrainError> {
-        let explorer = std::sync::Mutex::new(explorer.clone());
-        let maps = scenes
-            .par_iter()
-            .map_init(
-                || explorer.lock().expect("explorer").clone(),
-                |ex, es| -> Result<Vec<PooledMap>, TrainError> {
-                    let starts = navmem_eval::exploration_starts(&es.scene, per_scene, seed);
-                    let out = starts
-                        .iter()
-                        .enumerate()
-                        .map(|(r, &xs)| {
-                            let map = ExplorationMap::explore(
-                                es,
-                                tools.exploration,
-                                ex,
-                                xs,
-                                &tools.sf,
-                                &tools.rule,
-                                tools.steps,
-                                seed ^ ((r as u64) << 32) ^ es.scene.id.number as u64,
-                            )
-                            .map_err(|e| TrainError::Data(e.to_string()))?;
-                            let mut target_nodes = Vec::new();
-                            let mut routes = Vec::new();
-                            for t in 0..es.num_targets() {
-                                let word = embeddings
-                                    .get(es.target_name(t))
-                                    .map_err(|e| TrainError::Data(e.to_string()))?;
-                                let scores = map.target_scores(es, &tools.so, word);
-                                let truth = map.truth(es, map.nodes[0]);
-                                let tn =
-                                    tools.target_node(&scores, es.target_name(t), Some(&truth));
-                                routes.push(map.graph.routes_to(tn));
-                                target_nodes.push(tn);
-                            }
-                            Ok(PooledMap {
-                                map,
-                                target_nodes,
-                                routes,
-                            })
+        let maps = navmem_eval::par_map_cloned(
+            explorer,
+            scenes,
+            |ex, es| -> Result<Vec<PooledMap>, TrainError> {
+                let starts = navmem_eval::exploration_starts(&es.scene, per_scene, seed);
+                let out = starts
+                    .iter()
+                    .enumerate()
+                    .map(|(r, &xs)| {
+                        let map = ExplorationMap::explore(
+                            es,
+                            tools.exploration,
+                            ex,
+                            xs,
+                            &tools.sf,
+                            &tools.rule,
+                            tools.steps,
+                            seed ^ ((r as u64) << 32) ^ es.scene.id.number as u64,
+                        )
+                        .map_err(|e| TrainError::Data(e.to_string()))?;
+                        let mut target_nodes = Vec::new();
+                        let mut routes = Vec::new();
+                        for t in 0..es.num_targets() {
+                            let word = embeddings
+                                .get(es.target_name(t))
+                                .map_err(|e| TrainError::Data(e.to_string()))?;
+                            let scores = map.target_scores(es, &tools.so, word);
+                            let truth = map.truth(es, map.nodes[0]);
+                            let tn = tools.target_node(&scores, es.target_name(t), Some(&truth));
+                            routes.push(map.graph.routes_to(tn));
+                            target_nodes.push(tn);
+                        }
+                        Ok(PooledMap {
+                            map,
+                            target_nodes,
+                            routes,
                         })
-                        .collect::<Result<Vec<_>, TrainError>>()?;
-                    if let Some(p) = progress {
-                        p();
-                    }
-                    Ok(out)
-                },
-            )
-            .collect::<Result<Vec<_>, _>>()?;
+                    })
+                    .collect::<Result<Vec<_>, TrainError>>()?;
+                if let Some(p) = progress {
+                    p();
+                }
+                Ok(out)
+            },
+        )
+        .into_iter()
+        .collect::<Result<Vec<_>, _>>()?;
         Ok(MemoryPool { maps })
     }
 }
