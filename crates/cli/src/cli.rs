@@ -5,7 +5,8 @@ use std::path::PathBuf;
 
 use clap::{Parser, Subcommand, ValueEnum};
 
-use navmem_sim::{RoomType, SceneId, Split, SplitScheme, StateKey};
+use navmem_sim::{RoomType, SceneId, StateKey};
+use navmem_task::{Split, SplitScheme};
 
 use navmem::AgentKind;
 

@@ -5,7 +5,8 @@ use std::path::Path;
 use anyhow::{bail, Context, Result};
 use serde_json::json;
 
-use navmem_sim::{RoomType, SceneId, Split, SplitScheme, StateKey};
+use navmem_sim::{RoomType, SceneId, StateKey};
+use navmem_task::{Split, SplitScheme};
 
 use crate::render_cmd::{route_overlay, RouteOverlay};
 use navmem::world::SceneSummary;
@@ -20,15 +21,13 @@ pub fn scenes(
 ) -> Result<()> {
     let mut rows = Vec::new();
     for (id, folder) in navmem_data::list_scene_dirs(dir)? {
-        if split.is_some_and(|s| id.split(scheme) != s)
+        if split.is_some_and(|s| scheme.split_of(id) != s)
             || room_type.is_some_and(|t| id.room_type() != t)
         {
             continue;
         }
         let nav = navmem_data::load_scene(&folder)?.nav;
-        let targets = id
-            .room_type()
-            .targets()
+        let targets = navmem_task::targets(id.room_type())
             .iter()
             .filter(|t| nav.objects.iter().any(|o| o.category == **t))
             .map(|t| t.to_string())
@@ -36,7 +35,7 @@ pub fn scenes(
         rows.push(SceneSummary {
             name: nav.name.clone(),
             room_type: id.room_type().to_string(),
-            split: id.split(scheme).to_string(),
+            split: scheme.split_of(id).to_string(),
             positions: nav.graph.positions().len(),
             states: nav.graph.len(),
             objects: nav.objects.len(),

@@ -10,7 +10,8 @@ use serde_json::json;
 
 use navmem_mapnav::MemoryAgent;
 use navmem_sim::render::{Camera, Outputs, RenderScene, Renderer};
-use navmem_sim::{Layout, NavScene, SceneId, Split, StateKey};
+use navmem_sim::{Layout, NavScene, SceneId, StateKey};
+use navmem_task::Split;
 use navmem_viz::{birdview, draw_graph, BirdviewOverlay, GraphOverlay};
 
 use navmem::evaluate::load_episodes;

@@ -6,7 +6,7 @@ use std::path::Path;
 use anyhow::{bail, Result};
 use serde_json::json;
 
-use navmem_sim::Split;
+use navmem_task::Split;
 
 use navmem::evaluate::{episodes_and_scenes, evaluate_agents, LearnedOpts};
 use navmem::world;

@@ -12,7 +12,8 @@ use navmem_agent::{
 };
 use navmem_envs::SceneBank;
 use navmem_eval::{evaluate_exploration, ExploreReport};
-use navmem_sim::{SceneId, Split, SplitScheme, StateKey};
+use navmem_sim::{SceneId, StateKey};
+use navmem_task::{Split, SplitScheme};
 use navmem_viz::{birdview, BirdviewOverlay};
 
 use navmem::world::{self, World};
@@ -191,9 +192,7 @@ pub fn eval_explore(
     if agents.is_empty() {
         bail!("no explorer given");
     }
-    let ids: Vec<SceneId> = SceneId::all()
-        .filter(|s| s.split(SplitScheme::Paper) == split)
-        .collect();
+    let ids: Vec<SceneId> = SplitScheme::Paper.scenes(split);
     let world = World::builtin();
     let bar = world::progress_bar(ids.len() as u64, "building scenes", !json_out);
     let scenes: std::collections::BTreeMap<String, navmem_sim::NavScene> = ids

@@ -5,7 +5,8 @@ use std::path::Path;
 use anyhow::{Context, Result};
 use serde_json::json;
 
-use navmem_sim::{SceneId, Split, SplitScheme};
+use navmem_sim::SceneId;
+use navmem_task::{Split, SplitScheme};
 
 use navmem::world::{self, World};
 
@@ -22,7 +23,7 @@ pub(crate) fn cmd_export(
 ) -> Result<()> {
     let size = images.map(parse_size).transpose()?;
     let ids: Vec<SceneId> = match split {
-        Some(sp) => SceneId::all().filter(|s| s.split(scheme) == sp).collect(),
+        Some(sp) => scheme.scenes(sp),
         None => scenes,
     };
     let world = World::builtin();

@@ -10,7 +10,8 @@ use serde_json::json;
 use navmem::features::{load_encoder, scene_features, EncoderKind};
 use navmem::world::{self, World};
 use navmem::Settings;
-use navmem_sim::{SceneId, Split, SplitScheme};
+use navmem_sim::SceneId;
+use navmem_task::{Split, SplitScheme};
 
 pub fn run(
     settings: &Settings,
@@ -25,7 +26,7 @@ pub fn run(
     let root = cache.map_or_else(|| settings.cache_dir.clone(), Path::to_path_buf);
     let ids: Vec<SceneId> = if scenes.is_empty() {
         SceneId::all()
-            .filter(|s| split.is_none_or(|sp| s.split(SplitScheme::Paper) == sp))
+            .filter(|s| split.is_none_or(|sp| SplitScheme::Paper.split_of(*s) == sp))
             .collect()
     } else {
         scenes.to_vec()

@@ -10,7 +10,7 @@ use serde_json::json;
 
 use navmem_mapnav::memory_nav::{check_episode, MemoryCheck, MemoryDiagnostics};
 use navmem_memory::ShortcutRule;
-use navmem_sim::Split;
+use navmem_task::Split;
 
 use navmem::agents::{builtin_embeddings, load_policy, memory_tools};
 use navmem::features::env_scenes;

@@ -7,7 +7,8 @@ use anyhow::{bail, Context, Result};
 use serde_json::json;
 
 use navmem_sim::render::Outputs;
-use navmem_sim::{Camera, RenderScene, Renderer, SceneId, Split, StateKey};
+use navmem_sim::{Camera, RenderScene, Renderer, SceneId, StateKey};
+use navmem_task::Split;
 use navmem_viz::{birdview, BirdviewOverlay};
 
 use navmem::evaluate::load_episodes;

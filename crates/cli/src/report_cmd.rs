@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use serde_json::json;
 
-use navmem_sim::Split;
+use navmem_task::Split;
 
 use navmem::evaluate::{evaluate_agents, sample_episodes, LearnedOpts};
 use navmem::{AgentKind, Settings};

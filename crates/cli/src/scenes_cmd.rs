@@ -3,7 +3,8 @@
 
 use anyhow::Result;
 
-use navmem_sim::{RoomType, SceneId, Split, SplitScheme};
+use navmem_sim::{RoomType, SceneId};
+use navmem_task::{Split, SplitScheme};
 
 use navmem::world;
 
@@ -16,7 +17,7 @@ pub(crate) fn cmd_scenes(
     json: bool,
 ) -> Result<()> {
     let ids: Vec<SceneId> = SceneId::all()
-        .filter(|s| split.is_none_or(|sp| s.split(scheme) == sp))
+        .filter(|s| split.is_none_or(|sp| scheme.split_of(*s) == sp))
         .filter(|s| room_type.is_none_or(|t| s.room_type() == t))
         .collect();
     let rows = world::scene_summaries(&ids, scheme);

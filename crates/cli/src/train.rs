@@ -11,10 +11,9 @@ use navmem_data::embeddings::TargetEmbeddings;
 use navmem_envs::{evaluate_explorer, evaluate_policy, ExploreEnv, FeatureEnv, SceneBank};
 use navmem_rl::run::{self, RunOptions, Validation};
 use navmem_rl::{A2cConfig, A2cTrainer, ActionChoice, Checkpoint, PolicyConfig, TrainError};
-use navmem_sim::Split;
 use navmem_task::Episode;
+use navmem_task::{Split, SplitScheme};
 
-use navmem::features::split_ids;
 use navmem::Settings;
 
 /// Options shared by the policy trainers (baseline, explorer).
@@ -186,7 +185,7 @@ impl SimilarityArgs {
         let load = |sp| -> Result<SceneBank> {
             Ok(SceneBank::new(Arc::new(navmem::features::env_scenes(
                 settings,
-                &split_ids(sp),
+                &SplitScheme::Paper.scenes(sp),
                 self.cache.as_deref(),
                 !self.json,
             )?)))
@@ -293,8 +292,10 @@ fn plot_curve(rows: &[serde_json::Value], o: &RunOptions) -> Result<(), String> 
     )
 }
 
-/// The trainer: fresh, or resumed from `out/last.safetensors`. The environment's RNG is
-/// re-seeded from the frame count so a resumed run does not replay the same episodes.
+/// The trainer: fresh, or resumed from `out/last.safetensors`, exactly when the run folder
+/// holds the trainer state of that checkpoint (`resume.safetensors`); otherwise from the
+/// weights and counters, the environment re-seeded from the frame count so that the
+/// resumed run does not replay the same episodes.
 fn trainer<E: navmem_rl::TrainEnv>(
     cfg: A2cConfig,
     out: &Path,
@@ -311,13 +312,29 @@ fn trainer<E: navmem_rl::TrainEnv>(
         }
         let ck = run::prepare_resume(out)?;
         let env = make_env(cfg.seed ^ ck.state.frames)?;
+        let state = run::resume_state(out, &ck)?;
         eprintln!(
-            "resuming {} at {} frames ({} updates)",
+            "resuming {} at {} frames ({} updates){}",
             out.display(),
             ck.state.frames,
-            ck.state.updates
+            ck.state.updates,
+            if state.is_some() {
+                ""
+            } else {
+                " from the weights and counters (no trainer state of that update: Adam, \
+                 the episodes and the random stream restart)"
+            }
         );
-        return Ok(A2cTrainer::resume(cfg, env, &ck)?);
+        let mut tr = A2cTrainer::resume(cfg, env, &ck)?;
+        if let Some(st) = state {
+            tr.restore(st).with_context(|| {
+                format!(
+                    "{}: delete it to resume from the weights and counters alone",
+                    out.join(run::RESUME).display()
+                )
+            })?;
+        }
+        return Ok(tr);
     }
     if run::can_resume(out) {
         bail!(
@@ -369,14 +386,14 @@ struct NavData {
 fn nav_data(settings: &Settings, a: &PolicyTrainArgs, val_episodes: usize) -> Result<NavData> {
     let train = Arc::new(navmem::features::env_scenes(
         settings,
-        &split_ids(Split::Train),
+        &SplitScheme::Paper.scenes(Split::Train),
         a.cache.as_deref(),
         !a.json,
     )?);
     let val_set = navmem::load_episodes(settings, Split::Val, None)?;
     let val_bank = SceneBank::new(Arc::new(navmem::features::env_scenes(
         settings,
-        &split_ids(Split::Val),
+        &SplitScheme::Paper.scenes(Split::Val),
         a.cache.as_deref(),
         !a.json,
     )?));
@@ -509,13 +526,13 @@ fn train_explorer(
         .unwrap_or_else(|| PathBuf::from("runs/explorer"));
     let train = Arc::new(navmem::features::env_scenes(
         settings,
-        &split_ids(Split::Train),
+        &SplitScheme::Paper.scenes(Split::Train),
         a.cache.as_deref(),
         !a.json,
     )?);
     let val_bank = SceneBank::new(Arc::new(navmem::features::env_scenes(
         settings,
-        &split_ids(Split::Val),
+        &SplitScheme::Paper.scenes(Split::Val),
         a.cache.as_deref(),
         !a.json,
     )?));

@@ -63,7 +63,7 @@ fn built_in_scenes_round_trip_through_savn_files() {
         assert_eq!(grid.len(), nav.graph.positions().len());
 
         // The shipped episodes of the scene have the same optimal lengths.
-        for t in nav.reachable_targets() {
+        for t in navmem_task::reachable_targets(&nav) {
             assert_eq!(
                 nav.distances_to_category(t),
                 loaded.nav.distances_to_category(t),

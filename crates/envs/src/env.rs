@@ -16,6 +16,7 @@ use navmem_task::{ExplorationReward, NavigationReward, TRAIN_STEP_LIMIT};
 use rand::seq::SliceRandom;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
 
 use navmem_rl::env::{EpisodeEnd, StepResult, TrainEnv};
 use navmem_rl::policy::{chw_to_hwc, NUM_ACTIONS};
@@ -43,7 +44,7 @@ impl EnvScene {
     pub fn new(scene: NavScene, features: SceneFeatures) -> Result<Self, TrainError> {
         let row = feature_rows(&scene, &features)?;
         let mut targets = Vec::new();
-        for t in scene.room_type().targets() {
+        for t in navmem_task::targets(scene.room_type()) {
             let dist = scene.distances_to_category(t);
             let starts: Vec<StateId> = (0..scene.graph.len() as StateId)
                 .filter(|&s| scene.graph.key(s).horizon == 0 && dist[s as usize] != u32::MAX)
@@ -168,7 +169,7 @@ fn hwc_row(features: &SceneFeatures, r: u32, out: &mut Vec<f32>) {
 }
 
 /// One running episode.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 struct Slot {
     scene: usize,
     target: usize,
@@ -299,7 +300,72 @@ impl FeatureEnv {
     }
 }
 
+/// The saved form of an environment's episodes in flight and random stream.
+#[derive(Serialize, Deserialize)]
+struct SavedSlots<S> {
+    slots: Vec<S>,
+    rng: ChaCha8Rng,
+}
+
+fn save_slots<S: Serialize>(slots: &[S], rng: &ChaCha8Rng) -> Option<serde_json::Value> {
+    serde_json::to_value(SavedSlots {
+        slots: slots.iter().collect(),
+        rng: rng.clone(),
+    })
+    .ok()
+}
+
+/// Saved slots that fit: as many as the environment's, each one's scene, state (and
+/// target) in range.
+fn load_slots<S: serde::de::DeserializeOwned>(
+    state: &serde_json::Value,
+    num_envs: usize,
+    fits: impl Fn(&S) -> Result<(), String>,
+) -> Result<(Vec<S>, ChaCha8Rng), String> {
+    let saved: SavedSlots<S> = serde_json::from_value(state.clone()).map_err(|e| e.to_string())?;
+    if saved.slots.len() != num_envs {
+        return Err(format!(
+            "{} slots saved, the environment has {num_envs}",
+            saved.slots.len()
+        ));
+    }
+    for (i, s) in saved.slots.iter().enumerate() {
+        fits(s).map_err(|e| format!("slot {i}: {e}"))?;
+    }
+    Ok((saved.slots, saved.rng))
+}
+
+fn check_cycle(cycle: &[usize], pos: usize, types: usize) -> Result<(), String> {
+    if cycle.is_empty() || pos >= cycle.len() || cycle.iter().any(|&t| t >= types) {
+        return Err(format!(
+            "room-type cycle {cycle:?} at {pos} does not fit {types} room types"
+        ));
+    }
+    Ok(())
+}
+
 impl TrainEnv for FeatureEnv {
+    fn save_state(&self) -> Option<serde_json::Value> {
+        save_slots(&self.slots, &self.rng)
+    }
+    fn load_state(&mut self, state: &serde_json::Value) -> Result<(), String> {
+        let (slots, rng) = load_slots(state, self.slots.len(), |s: &Slot| {
+            let sc = self
+                .scenes
+                .get(s.scene)
+                .ok_or_else(|| format!("scene {} of {}", s.scene, self.scenes.len()))?;
+            if s.target >= sc.targets.len() || s.state as usize >= sc.scene.graph.len() {
+                return Err(format!(
+                    "target {} / state {} out of range in {}",
+                    s.target, s.state, sc.scene.name
+                ));
+            }
+            check_cycle(&s.cycle, s.cycle_pos, self.by_type.len())
+        })?;
+        self.slots = slots;
+        self.rng = rng;
+        Ok(())
+    }
     fn num_envs(&self) -> usize {
         self.slots.len()
     }
@@ -398,6 +464,7 @@ fn common_shape(scenes: &[EnvScene]) -> Result<[usize; 3], TrainError> {
 }
 
 /// One running exploration.
+#[derive(Serialize, Deserialize)]
 struct ExploreSlot {
     scene: usize,
     state: StateId,
@@ -501,6 +568,30 @@ impl TrainEnv for ExploreEnv {
     }
     fn set_step_limit(&mut self, steps: usize) {
         self.step_limit = steps;
+    }
+    fn save_state(&self) -> Option<serde_json::Value> {
+        save_slots(&self.slots, &self.rng)
+    }
+    fn load_state(&mut self, state: &serde_json::Value) -> Result<(), String> {
+        let (slots, rng) = load_slots(state, self.slots.len(), |s: &ExploreSlot| {
+            let sc = self
+                .scenes
+                .get(s.scene)
+                .ok_or_else(|| format!("scene {} of {}", s.scene, self.scenes.len()))?;
+            if s.state as usize >= sc.scene.graph.len() {
+                return Err(format!(
+                    "state {} out of range in {}",
+                    s.state, sc.scene.name
+                ));
+            }
+            if !s.reward.fits(&sc.scene) {
+                return Err(format!("exploration reward does not fit {}", sc.scene.name));
+            }
+            check_cycle(&s.cycle, s.cycle_pos, self.by_type.len())
+        })?;
+        self.slots = slots;
+        self.rng = rng;
+        Ok(())
     }
     fn observe(&self, feats: &mut Vec<f32>, _target: &mut Vec<f32>, prev: &mut Vec<f32>) {
         for s in &self.slots {

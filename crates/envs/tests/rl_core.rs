@@ -326,13 +326,17 @@ fn fresh_run(updates: u64, out: &Path) -> Snapshots {
 }
 
 /// `navmem train --resume`: the run folder's `last` checkpoint, the metrics cut back to
-/// it, the environment re-seeded from the frame count (as the cli's `trainer` does).
+/// it, the environment re-seeded from the frame count and then, when the folder holds the
+/// trainer state of that update, restored exactly (as the cli's `trainer` does).
 fn resume_run(updates: u64, out: &Path) -> (navmem_rl::TrainState, Snapshots) {
     assert!(run::can_resume(out));
     let ck = run::prepare_resume(out).unwrap();
     let cfg = run_config(updates);
     let mut tr =
         A2cTrainer::resume(cfg.clone(), env(&cfg, cfg.seed ^ ck.state.frames), &ck).unwrap();
+    if let Some(st) = run::resume_state(out, &ck).unwrap() {
+        tr.restore(st).unwrap();
+    }
     // The resumed trainer starts from the checkpoint's weights exactly.
     assert_bit_equal(
         &tr.policy.named_tensors(),
@@ -392,10 +396,9 @@ fn one_thread<R: Send>(f: impl FnOnce() -> R + Send) -> R {
         .install(f)
 }
 
-/// What resume does guarantee today: the killed run's checkpoint is the uninterrupted
-/// run's weights at that point, the resumed trainer starts from it exactly, reaches the
-/// same counters, and resuming is reproducible (two resumes of one checkpoint end on the
-/// same weights bit for bit).
+/// The killed run's checkpoint is the uninterrupted run's weights at that point, the
+/// resumed trainer starts from it exactly, reaches the same counters, and resuming is
+/// reproducible (two resumes of one checkpoint end on the same weights bit for bit).
 #[test]
 fn a_resumed_run_starts_from_the_checkpoint_and_is_reproducible() {
     one_thread(|| {
@@ -416,7 +419,7 @@ fn a_resumed_run_starts_from_the_checkpoint_and_is_reproducible() {
         // Two copies of the killed run folder, each resumed to n.
         let again = tmp("again");
         std::fs::create_dir_all(&again).unwrap();
-        for f in [run::LAST, run::METRICS_FILE, run::CONFIG] {
+        for f in [run::LAST, run::RESUME, run::METRICS_FILE, run::CONFIG] {
             std::fs::copy(killed.join(f), again.join(f)).unwrap();
         }
         let (st1, _) = resume_run(n, &killed);
@@ -433,15 +436,11 @@ fn a_resumed_run_starts_from_the_checkpoint_and_is_reproducible() {
     });
 }
 
-/// The brief's property: kill after k updates, resume, train to n: the same weights as the
-/// uninterrupted run. It does NOT hold today, by design of the resume path (run.rs,
-/// checkpoint.rs): the checkpoint keeps weights and counters only, so on resume Adam's
-/// moments restart at zero, the LSTM hidden states and running episodes restart, the
-/// sampling/dropout RNG is re-seeded from (seed, updates) instead of continuing its stream,
-/// and the environment is re-seeded from the frame count. Run with `--ignored` to see
-/// which tensors differ; un-ignore once the checkpoint carries that state.
+/// Kill after k updates, resume, train to n: the same weights as the uninterrupted run,
+/// bit for bit (one thread). The checkpoint holds the weights and counters, the trainer
+/// state beside it Adam's moments, the random stream, the LSTM states and the episodes
+/// in flight; dropping any of them makes this fail.
 #[test]
-#[ignore = "resume restarts Adam, hidden states, episodes and RNG streams (see doc comment)"]
 fn a_killed_and_resumed_run_continues_exactly() {
     one_thread(|| {
         let (n, k) = (4u64, 2u64);
@@ -456,4 +455,54 @@ fn a_killed_and_resumed_run_continues_exactly() {
         }
         assert_bit_equal(&b, &a, "resumed run vs uninterrupted run after n updates");
     });
+}
+
+/// Step `env` with seeded random actions; every step's results and observations.
+fn trace<E: navmem_rl::TrainEnv>(env: &mut E, steps: usize, seed: u64) -> Vec<String> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let b = env.num_envs();
+    let probs = vec![1.0 / NUM_ACTIONS as f32; b * NUM_ACTIONS];
+    (0..steps)
+        .map(|_| {
+            let actions: Vec<usize> = (0..b).map(|_| rng.random_range(0..NUM_ACTIONS)).collect();
+            let res = env.step(&actions, &probs);
+            let (mut f, mut t, mut p) = (Vec::new(), Vec::new(), Vec::new());
+            env.observe(&mut f, &mut t, &mut p);
+            format!("{res:?} {f:?} {t:?} {p:?}")
+        })
+        .collect()
+}
+
+/// An environment rebuilt with another seed and given a saved state continues exactly as
+/// the one it was saved from (the episodes in flight and the random stream); a state of
+/// another slot count is refused by name.
+#[test]
+fn environments_continue_exactly_from_a_saved_state() {
+    use navmem_envs::ExploreEnv;
+    use navmem_rl::TrainEnv;
+    let scenes = Arc::new(vec![corridor()]);
+    let mut a = FeatureEnv::new(scenes.clone(), embeddings(), 3, 1).unwrap();
+    a.set_step_limit(5);
+    trace(&mut a, 7, 0);
+    let saved = a
+        .save_state()
+        .expect("the navigation environment saves its state");
+    let mut b = FeatureEnv::new(scenes.clone(), embeddings(), 3, 99).unwrap();
+    b.set_step_limit(5);
+    b.load_state(&saved).unwrap();
+    assert_eq!(trace(&mut a, 20, 1), trace(&mut b, 20, 1));
+    let mut two = FeatureEnv::new(scenes.clone(), embeddings(), 2, 99).unwrap();
+    let err = two.load_state(&saved).unwrap_err();
+    assert!(err.contains("3 slots saved"), "{err}");
+
+    let mut a = ExploreEnv::new(scenes.clone(), 2, 1).unwrap();
+    a.set_step_limit(6);
+    trace(&mut a, 9, 0);
+    let saved = a
+        .save_state()
+        .expect("the exploration environment saves its state");
+    let mut b = ExploreEnv::new(scenes, 2, 42).unwrap();
+    b.set_step_limit(6);
+    b.load_state(&saved).unwrap();
+    assert_eq!(trace(&mut a, 20, 1), trace(&mut b, 20, 1));
 }

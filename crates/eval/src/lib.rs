@@ -295,7 +295,7 @@ where
             scene,
             start,
             &ep.target,
-            ep.room_type.eval_step_limit(),
+            navmem_task::eval_step_limit(ep.room_type),
             opts.seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ ep.id as u64,
         );
         spec.explore_from = opts.explore_from;

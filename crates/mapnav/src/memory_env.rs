@@ -235,7 +235,48 @@ impl MemoryEnv {
     }
 }
 
+/// The memory environment's saved state: the navigation episodes, each slot's pool entry
+/// and the stream that draws them (the relocalisation caches are recomputed).
+#[derive(serde::Serialize, serde::Deserialize)]
+struct SavedMemoryEnv {
+    nav: serde_json::Value,
+    slot_map: Vec<usize>,
+    rng: ChaCha8Rng,
+}
+
 impl TrainEnv for MemoryEnv {
+    fn save_state(&self) -> Option<serde_json::Value> {
+        serde_json::to_value(SavedMemoryEnv {
+            nav: self.nav.save_state()?,
+            slot_map: self.slot_map.clone(),
+            rng: self.rng.clone(),
+        })
+        .ok()
+    }
+    fn load_state(&mut self, state: &serde_json::Value) -> Result<(), String> {
+        let saved: SavedMemoryEnv =
+            serde_json::from_value(state.clone()).map_err(|e| e.to_string())?;
+        if saved.slot_map.len() != self.slot_map.len() {
+            return Err(format!(
+                "{} slots saved, the environment has {}",
+                saved.slot_map.len(),
+                self.slot_map.len()
+            ));
+        }
+        self.nav.load_state(&saved.nav)?;
+        for (i, &m) in saved.slot_map.iter().enumerate() {
+            let scene = self.nav.slot(i).0;
+            if m >= self.pool.maps[scene].len() {
+                return Err(format!(
+                    "slot {i}: pool entry {m} of {} maps",
+                    self.pool.maps[scene].len()
+                ));
+            }
+        }
+        self.slot_map = saved.slot_map;
+        self.rng = saved.rng;
+        Ok(())
+    }
     fn num_envs(&self) -> usize {
         self.nav.num_envs()
     }

@@ -7,7 +7,8 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context, Result};
 
 use navmem_eval::{EpisodeOutcome, Report, SeedSummary};
-use navmem_sim::{NavScene, SceneId, Split};
+use navmem_sim::{NavScene, SceneId};
+use navmem_task::Split;
 use navmem_task::{Episode, EpisodeSet};
 
 use crate::agents::{self, AgentKind};
@@ -252,7 +253,7 @@ pub fn play(
         nav,
         start,
         &ep.target,
-        ep.room_type.eval_step_limit(),
+        navmem_task::eval_step_limit(ep.room_type),
         seed,
     );
     spec.explore_from = settings.memory.explore_from;

@@ -8,9 +8,7 @@ use rayon::prelude::*;
 
 use navmem_data::features::{cache_path, SceneFeatures};
 use navmem_nn::{CompactEncoder, ImageEncoder, ResNetEncoder};
-use navmem_sim::{
-    Camera, Outputs, RenderScene, Renderer, SceneId, Split, SplitScheme, DEFAULT_FOV,
-};
+use navmem_sim::{Camera, Outputs, RenderScene, Renderer, SceneId, DEFAULT_FOV};
 
 use crate::world::{self, World};
 use crate::Settings;
@@ -124,11 +122,4 @@ pub fn env_scenes(
     }
     bar.finish_and_clear();
     Ok(out)
-}
-
-/// The ids of a split's scenes (paper split).
-pub fn split_ids(split: Split) -> Vec<SceneId> {
-    SceneId::all()
-        .filter(|s| s.split(SplitScheme::Paper) == split)
-        .collect()
 }

@@ -61,7 +61,7 @@ pub use navmem_agent::{
     Player, Privileged, PrivilegedAgent, Sensor, View,
 };
 pub use navmem_eval::{table1, Metrics, Report, SeedSummary};
-pub use navmem_sim::{NavScene, SceneId, Split};
-pub use navmem_task::Episode;
+pub use navmem_sim::{NavScene, SceneId};
+pub use navmem_task::{Episode, Split};
 pub use settings::{MemoryOptions, Settings};
 pub use world::World;

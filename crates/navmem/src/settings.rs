@@ -83,7 +83,7 @@ impl Settings {
     }
 
     /// The shipped episode file of `split`.
-    pub fn episodes(&self, split: navmem_sim::Split) -> PathBuf {
+    pub fn episodes(&self, split: navmem_task::Split) -> PathBuf {
         self.episodes_dir.join(format!("{split}.json"))
     }
 

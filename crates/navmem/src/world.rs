@@ -11,10 +11,8 @@ use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 
 use navmem_sim::layout::{largest_connected_region, Layout};
-use navmem_sim::{
-    generate, GridPos, NavScene, SceneId, Split, SplitScheme, StateKey, VisibilityConfig,
-};
-use navmem_task::{generate_episodes, Episode, EpisodeSet};
+use navmem_sim::{generate, GridPos, NavScene, SceneId, StateKey, VisibilityConfig};
+use navmem_task::{generate_episodes, Episode, EpisodeSet, Split, SplitScheme};
 
 /// The built-in rooms: generated layouts and their navigation scenes.
 pub struct World {
@@ -132,12 +130,16 @@ impl Progress {
     }
 }
 
-/// A progress bar over `len` items of `what` (hidden unless `visible`).
+/// A progress bar over `len` items of `what` (hidden unless `visible`). When stderr is
+/// not a terminal (a log file) the bar cannot draw, so one line says what starts.
 pub fn progress_bar(len: u64, what: &str, visible: bool) -> ProgressBar {
     if !visible {
         return ProgressBar::hidden();
     }
     let bar = ProgressBar::new(len);
+    if bar.is_hidden() && len > 0 {
+        eprintln!("{what}: {len} ...");
+    }
     bar.set_style(
         ProgressStyle::with_template(&format!(
             "{what} {{bar:30}} {{pos}}/{{len}} {{msg}} [{{elapsed}} / ~{{eta}}]"
@@ -193,9 +195,7 @@ pub fn scene_summaries(ids: &[SceneId], scheme: SplitScheme) -> Vec<SceneSummary
         .map(|&id| {
             let layout = generate(id);
             let positions = reachable_positions(&layout).len();
-            let targets = id
-                .room_type()
-                .targets()
+            let targets = navmem_task::targets(id.room_type())
                 .iter()
                 .filter(|t| layout.objects.iter().any(|o| o.category == **t))
                 .map(|t| t.to_string())
@@ -203,7 +203,7 @@ pub fn scene_summaries(ids: &[SceneId], scheme: SplitScheme) -> Vec<SceneSummary
             SceneSummary {
                 name: id.name(),
                 room_type: id.room_type().to_string(),
-                split: id.split(scheme).to_string(),
+                split: scheme.split_of(id).to_string(),
                 positions,
                 states: positions * 16,
                 objects: layout.objects.len(),
@@ -216,9 +216,7 @@ pub fn scene_summaries(ids: &[SceneId], scheme: SplitScheme) -> Vec<SceneSummary
 /// Generate the shipped episode set of a split (paper split scheme).
 pub fn generate_episode_set(split: Split, progress: bool) -> Result<EpisodeSet> {
     let scheme = SplitScheme::Paper;
-    let ids: Vec<SceneId> = SceneId::all()
-        .filter(|s| s.split(scheme) == split)
-        .collect();
+    let ids: Vec<SceneId> = scheme.scenes(split);
     let world = World::builtin();
     let bar = progress_bar(ids.len() as u64, "building scenes", progress);
     let scenes: Vec<NavScene> = ids

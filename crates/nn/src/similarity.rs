@@ -661,7 +661,7 @@ pub fn train_object(
     let mut tasks: Vec<(usize, String, Vec<StateId>, Vec<StateId>)> = Vec::new();
     for i in 0..train.num_scenes() {
         let sc = train.scene(i);
-        for t in sc.room_type().targets() {
+        for t in navmem_task::targets(sc.room_type()) {
             let see = seeing(sc, t);
             let (pos, neg): (Vec<StateId>, Vec<StateId>) =
                 (0..sc.graph.len() as StateId).partition(|&s| see[s as usize]);
@@ -719,7 +719,7 @@ pub fn train_object(
         let n = sc.graph.len();
         let mut f = Vec::with_capacity(n * d);
         gather(val, (0..n as StateId).map(|s| (i, s)), &mut f);
-        for t in sc.room_type().targets() {
+        for t in navmem_task::targets(sc.room_type()) {
             let see = seeing(sc, t);
             if !see.iter().any(|&x| x) {
                 continue;
@@ -872,8 +872,7 @@ mod tests {
     #[test]
     fn object_net_learns_visibility() {
         let (train, val) = (Toy::new(3), Toy::new(4));
-        let words: BTreeMap<String, Vec<f32>> = navmem_sim::RoomType::Kitchen
-            .targets()
+        let words: BTreeMap<String, Vec<f32>> = navmem_task::targets(navmem_sim::RoomType::Kitchen)
             .iter()
             .map(|t| (t.to_string(), vec![1.0, 0.5, -0.5]))
             .collect();

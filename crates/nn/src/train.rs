@@ -28,9 +28,10 @@ use burn::tensor::activation::{log_softmax, relu};
 use burn::tensor::{Device, Tensor, TensorData};
 use indicatif::{ProgressBar, ProgressStyle};
 use navmem_sim::{
-    generate, Camera, Frame, Layout, NavScene, Outputs, RenderScene, Renderer, SceneId, Split,
-    SplitScheme, StateGraph, StateId, VisibilityConfig,
+    generate, Camera, Frame, Layout, NavScene, Outputs, RenderScene, Renderer, SceneId, StateGraph,
+    StateId, VisibilityConfig,
 };
+use navmem_task::{Split, SplitScheme};
 use rand::seq::{IndexedRandom, SliceRandom};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -369,9 +370,7 @@ fn render_states(ctx: &Context, layout: &Layout, scene: &NavScene, states: &[Sta
 }
 
 fn scenes_of(split: Split, limit: Option<usize>) -> Vec<SceneId> {
-    let v: Vec<SceneId> = SceneId::all()
-        .filter(|s| s.split(SplitScheme::Paper) == split)
-        .collect();
+    let v: Vec<SceneId> = SplitScheme::Paper.scenes(split);
     match limit {
         Some(n) => {
             // Spread over room types: take every (len / n)-th scene.

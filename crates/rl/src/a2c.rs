@@ -29,6 +29,7 @@ use serde::{Deserialize, Serialize};
 use crate::checkpoint::{Checkpoint, TrainState};
 use crate::env::TrainEnv;
 use crate::policy::{tensor2, HostMasks, Policy, PolicyConfig, PolicyInput, NUM_ACTIONS};
+use crate::resume::ResumeState;
 use crate::TrainError;
 
 // ---------------------------------------------------------------------------------------
@@ -730,6 +731,85 @@ impl<E: TrainEnv> A2cTrainer<E> {
             return Err(self.non_finite(format!("weight tensor {k} has NaN/inf")));
         }
         Ok(ck)
+    }
+
+    /// What an exact resume needs beyond [`A2cTrainer::checkpoint`]: Adam's moments, the
+    /// random stream, the slots' LSTM states and the environment's episodes (`None` when
+    /// the environment cannot save its episodes).
+    pub fn resume_state(&self) -> Result<Option<ResumeState>, TrainError> {
+        let Some(env) = self.env.save_state() else {
+            return Ok(None);
+        };
+        let optimizer = self
+            .optim
+            .into_bytes()
+            .map_err(|e| TrainError::Data(format!("optimiser state: {e}")))?
+            .to_vec();
+        let mut policy = self.policy.clone();
+        let param_ids = policy
+            .param_ids_mut()
+            .into_iter()
+            .map(|(k, id)| (k, id.val()))
+            .collect();
+        Ok(Some(ResumeState {
+            updates: self.state.updates,
+            optimizer,
+            param_ids,
+            rng: self.rng.clone(),
+            h: self.h.clone(),
+            c: self.c.clone(),
+            starts: self.starts.clone(),
+            env,
+        }))
+    }
+
+    /// Continue exactly where [`A2cTrainer::resume_state`] was taken: on a trainer resumed
+    /// from the checkpoint of the same update, the next updates are those the uninterrupted
+    /// run would have made (at one thread, bit for bit).
+    pub fn restore(&mut self, st: ResumeState) -> Result<(), TrainError> {
+        let bad = |m: String| TrainError::Data(format!("trainer state: {m}"));
+        if st.updates != self.state.updates {
+            return Err(bad(format!(
+                "taken at update {}, the checkpoint is at update {}",
+                st.updates, self.state.updates
+            )));
+        }
+        let (b, hd) = (self.cfg.num_envs, self.cfg.policy.hidden);
+        if st.h.len() != b * hd || st.c.len() != b * hd || st.starts.len() != b {
+            return Err(bad(format!(
+                "{} slots x {} hidden units saved, the run has {b} x {hd}",
+                st.starts.len(),
+                st.h.len() / st.starts.len().max(1)
+            )));
+        }
+        let mut ids = self.policy.param_ids_mut();
+        if ids.len() != st.param_ids.len() {
+            return Err(bad(format!(
+                "{} parameters saved, the policy has {}",
+                st.param_ids.len(),
+                ids.len()
+            )));
+        }
+        for (name, id) in ids.iter_mut() {
+            let saved = st
+                .param_ids
+                .get(name.as_str())
+                .ok_or_else(|| bad(format!("no optimiser state for parameter {name}")))?;
+            **id = ParamId::from(*saved);
+        }
+        self.env
+            .load_state(&st.env)
+            .map_err(|e| bad(format!("environment: {e}")))?;
+        self.optim = self
+            .cfg
+            .optimizer()
+            .from_bytes(burn::tensor::Bytes::from_bytes_vec(st.optimizer))
+            .map_err(|e| bad(format!("optimiser: {e}")))?;
+        self.rng = st.rng;
+        self.h = st.h;
+        self.c = st.c;
+        self.starts = st.starts;
+        Ok(())
     }
 
     /// Inference-mode copy of the policy (batch-1 acting, evaluation).

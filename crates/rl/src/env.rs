@@ -55,4 +55,15 @@ pub trait TrainEnv {
     /// all slots, `[B * H * W, C]` channels-last like the features. `&mut` so an
     /// environment can cache relocalisations.
     fn observe_hints(&mut self, _out: &mut [Vec<f32>]) {}
+    /// The episodes in flight and the environment's random stream, for an exact resume;
+    /// `None` when this environment cannot save them (a resumed run then starts fresh
+    /// episodes from a re-seeded stream).
+    fn save_state(&self) -> Option<serde_json::Value> {
+        None
+    }
+    /// Put back what [`TrainEnv::save_state`] gave, on an environment built over the same
+    /// scenes with the same number of slots; an error names what does not fit.
+    fn load_state(&mut self, _state: &serde_json::Value) -> Result<(), String> {
+        Err("this environment cannot restore a saved state".into())
+    }
 }

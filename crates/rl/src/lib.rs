@@ -18,6 +18,7 @@ pub mod env;
 pub mod optim;
 pub mod packed;
 pub mod policy;
+pub mod resume;
 pub mod run;
 
 use std::path::PathBuf;
@@ -28,6 +29,7 @@ pub use agent::{ActionChoice, PolicyAgent};
 pub use checkpoint::{Checkpoint, TrainState};
 pub use env::{EpisodeEnd, StepResult, TrainEnv};
 pub use policy::{HintConfig, Policy, PolicyConfig, PolicyInput};
+pub use resume::ResumeState;
 
 /// Errors of training.
 #[derive(Debug, thiserror::Error)]

@@ -26,7 +26,7 @@
 
 use std::collections::BTreeMap;
 
-use burn::module::{Module, Param};
+use burn::module::{Module, Param, ParamId};
 use burn::tensor::activation::{relu, sigmoid, tanh};
 use burn::tensor::{Device, Tensor, TensorData};
 use navmem_nn::compact::to_named;
@@ -650,6 +650,40 @@ impl Policy {
             put1(&format!("hint.{i}.bias"), b);
         }
         m
+    }
+
+    /// Each parameter's id by its tensor name (the names of [`Policy::named_tensors`]).
+    /// The optimiser keys its state by these ids, so a resumed trainer gives its policy the
+    /// ids saved with the optimiser's state.
+    pub fn param_ids_mut(&mut self) -> Vec<(String, &mut ParamId)> {
+        let mut v: Vec<(String, &mut ParamId)> = vec![
+            ("conv1.weight".into(), &mut self.conv1_w.id),
+            ("conv1.bias".into(), &mut self.conv1_b.id),
+            ("action.weight".into(), &mut self.action_w.id),
+            ("action.bias".into(), &mut self.action_b.id),
+            ("pointwise.weight".into(), &mut self.point_w.id),
+            ("pointwise.bias".into(), &mut self.point_b.id),
+            ("lstm.weight_ih".into(), &mut self.w_ih.id),
+            ("lstm.weight_hh".into(), &mut self.w_hh.id),
+            ("lstm.bias".into(), &mut self.lstm_b.id),
+            ("actor.weight".into(), &mut self.actor_w.id),
+            ("actor.bias".into(), &mut self.actor_b.id),
+            ("critic.weight".into(), &mut self.critic_w.id),
+            ("critic.bias".into(), &mut self.critic_b.id),
+        ];
+        if let Some(w) = &mut self.glove_w {
+            v.push(("glove.weight".into(), &mut w.id));
+        }
+        if let Some(b) = &mut self.glove_b {
+            v.push(("glove.bias".into(), &mut b.id));
+        }
+        for (i, w) in self.hint_w.iter_mut().enumerate() {
+            v.push((format!("hint.{i}.weight"), &mut w.id));
+        }
+        for (i, b) in self.hint_b.iter_mut().enumerate() {
+            v.push((format!("hint.{i}.bias"), &mut b.id));
+        }
+        v
     }
 
     /// The policy from named tensors (as [`Policy::named_tensors`] writes them).

@@ -4,15 +4,20 @@
 //! OUT/config.toml         the A2C configuration of the run
 //! OUT/metrics.jsonl       one row per log interval ("train") and per validation ("val")
 //! OUT/last.safetensors    the latest checkpoint (every `checkpoint_every_frames`)
+//! OUT/resume.safetensors  the trainer's state at that checkpoint (Adam, RNG, LSTM, episodes)
 //! OUT/best.safetensors    the checkpoint with the best validation score so far
 //! OUT/learning_curve.png  training and validation curves, redrawn at each validation
 //! ```
 //!
 //! At every checkpoint interval the run validates, keeps `best` when the score improved,
-//! then writes `last` (all atomically). `resume` starts from `last`, drops the metrics
-//! rows written after it (they belong to frames that will be replayed) and goes on; a
-//! kill loses at most one checkpoint interval. Adam's moments are not saved: they restart
-//! on resume (a short warm-up; the weights and counters are exact).
+//! then writes the trainer state and `last` (all atomically). A resume starts from `last`,
+//! drops the metrics rows written after it (they belong to frames that will be replayed)
+//! and, with the trainer state of the same update ([`resume_state`],
+//! [`crate::A2cTrainer::restore`]), continues exactly: at one thread the resumed run ends
+//! on the uninterrupted run's weights bit for bit. Without it (an environment that cannot
+//! save its episodes, the asynchronous trainer, a kill between the two writes) the weights
+//! and counters are exact and Adam, the episodes and the random stream restart. A kill
+//! loses at most one checkpoint interval.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -25,6 +30,7 @@ use crate::a2c::{A2cConfig, A2cTrainer, UpdateStats};
 use crate::checkpoint::{Checkpoint, TrainState};
 use crate::env::TrainEnv;
 use crate::policy::Policy;
+use crate::resume::ResumeState;
 use crate::TrainError;
 
 /// The run folder's metrics log: one JSON row per line.
@@ -37,6 +43,8 @@ pub const BEST: &str = "best.safetensors";
 pub const CURVE: &str = "learning_curve.png";
 /// The run's trainer config, written at the start.
 pub const CONFIG: &str = "config.toml";
+/// The trainer's state at the latest checkpoint (what an exact resume needs).
+pub const RESUME: &str = "resume.safetensors";
 
 /// What a validation pass found: `score` (higher is better) picks the best checkpoint;
 /// `figures` go to the metrics log as they are.
@@ -150,6 +158,17 @@ pub fn prepare_resume(out: &Path) -> Result<Checkpoint, TrainError> {
     Ok(ck)
 }
 
+/// The trainer state saved with `out`'s latest checkpoint `ck`, if there is one of the
+/// same update (`None`: the resume is from the weights and counters alone).
+pub fn resume_state(out: &Path, ck: &Checkpoint) -> Result<Option<ResumeState>, TrainError> {
+    let path = out.join(RESUME);
+    if !path.exists() {
+        return Ok(None);
+    }
+    let st = ResumeState::load(&path)?;
+    Ok((st.updates == ck.state.updates).then_some(st))
+}
+
 /// What [`run`] needs of a trainer: the batched [`A2cTrainer`] and the asynchronous
 /// [`crate::A3cTrainer`] both drive the same on-disk run.
 pub trait PolicyTrainer {
@@ -165,6 +184,10 @@ pub trait PolicyTrainer {
     fn checkpoint(&self) -> Result<Checkpoint, TrainError>;
     /// Inference-mode copy of the policy.
     fn actor(&self) -> Policy;
+    /// What an exact resume needs beyond the checkpoint (`None`: not saved).
+    fn resume_state(&self) -> Result<Option<ResumeState>, TrainError> {
+        Ok(None)
+    }
 }
 
 impl<E: TrainEnv> PolicyTrainer for A2cTrainer<E> {
@@ -186,6 +209,9 @@ impl<E: TrainEnv> PolicyTrainer for A2cTrainer<E> {
     fn actor(&self) -> Policy {
         A2cTrainer::actor(self)
     }
+    fn resume_state(&self) -> Result<Option<ResumeState>, TrainError> {
+        A2cTrainer::resume_state(self)
+    }
 }
 
 impl<E: TrainEnv + Send> PolicyTrainer for crate::A3cTrainer<E> {
@@ -206,6 +232,15 @@ impl<E: TrainEnv + Send> PolicyTrainer for crate::A3cTrainer<E> {
     }
     fn actor(&self) -> Policy {
         crate::A3cTrainer::actor(self)
+    }
+}
+
+fn remove_stale(path: &Path) -> Result<(), TrainError> {
+    match std::fs::remove_file(path) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+            Err(TrainError::Io(path.to_path_buf(), e))
+        }
+        _ => Ok(()),
     }
 }
 
@@ -298,18 +333,31 @@ pub fn run(
                 &json!({"kind": "val", "frames": trainer.counters().frames, "score": v.score,
                         "best": better, "figures": v.figures}),
             )?;
+            // The trainer state first: `last` names the update a resume starts from, and
+            // a state of another update is ignored.
+            match trainer.resume_state()? {
+                Some(st) => navmem_nn::weights::write_atomic(&out.join(RESUME), &st.to_bytes()?)?,
+                None => remove_stale(&out.join(RESUME))?,
+            }
             trainer.checkpoint()?.save(&out.join(LAST))?;
             if let Some(draw) = opts.curve {
                 draw(&read_metrics(out)?, opts).map_err(TrainError::Data)?;
             }
-            bar.println(format!(
+            let line = format!(
                 "{} frames {}: {} {:.2}{}",
                 opts.label,
                 trainer.counters().frames,
                 opts.score_name,
                 v.score,
                 if better { " (best)" } else { "" }
-            ));
+            );
+            // A bar drawn on a terminal prints above itself; a log (stderr not a
+            // terminal) gets the plain line.
+            if !bar.is_hidden() {
+                bar.println(line);
+            } else if opts.progress {
+                eprintln!("{line}");
+            }
             last_val = Some(v);
         }
     }

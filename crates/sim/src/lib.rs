@@ -4,7 +4,7 @@
 //! map-memory navigation paper: 120 built-in rooms (kitchens FloorPlan1-30, living rooms
 //! 201-230, bedrooms 301-330, bathrooms 401-430), a 0.25 m grid with 8 headings and two
 //! camera horizons, first-person RGB / depth / instance rendering, object visibility and
-//! shortest paths. No task rules (rewards and episodes are `navmem-task`'s), no
+//! shortest paths. No task rules (targets, splits, rewards and episodes are `navmem-task`'s), no
 //! deep-learning dependency.
 //!
 //! ```
@@ -12,11 +12,11 @@
 //!
 //! let layout = generate(SceneId::new(26).unwrap());          // a test kitchen
 //! let scene = NavScene::from_layout(&layout, &VisibilityConfig::default());
-//! let target = scene.reachable_targets()[0];                  // e.g. "Microwave"
-//! let dist = scene.distances_to_category(target);             // BFS, actions to see it
+//! let object = &scene.objects[0].category;                   // e.g. "Microwave"
+//! let dist = scene.distances_to_category(object);             // BFS, actions to see it
 //! let step = scene.graph.step(0, Action::RotateRight);
 //! assert!(step.success);
-//! assert!(dist.iter().any(|&d| d == 0));
+//! assert_eq!(dist.len(), scene.graph.len());
 //! ```
 //!
 //! Layers inside the crate, each used only by the ones after it:
@@ -38,4 +38,4 @@ pub use layout::Layout;
 pub use render::{Camera, Frame, Outputs, RenderScene, Renderer, DEFAULT_FOV};
 pub use scene::{NavScene, SceneObject, VisibilityConfig, VisibilityMap};
 pub use state::{StateGraph, StateId, Step};
-pub use types::{Action, GridPos, RoomType, SceneId, Split, SplitScheme, StateKey};
+pub use types::{Action, GridPos, RoomType, SceneId, StateKey};

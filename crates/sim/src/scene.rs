@@ -165,27 +165,6 @@ impl NavScene {
         m
     }
 
-    /// Target categories of the room type that are visible from at least one state.
-    pub fn reachable_targets(&self) -> Vec<&'static str> {
-        let mut seen = vec![false; self.objects.len()];
-        for s in 0..self.graph.len() as StateId {
-            for &o in self.visibility.visible(s) {
-                seen[o as usize] = true;
-            }
-        }
-        self.room_type()
-            .targets()
-            .iter()
-            .copied()
-            .filter(|t| {
-                self.objects
-                    .iter()
-                    .zip(&seen)
-                    .any(|(o, &v)| v && o.category == *t)
-            })
-            .collect()
-    }
-
     /// The id of the state with this key, if it is reachable.
     pub fn state_id(&self, key: &StateKey) -> Option<StateId> {
         self.graph.id(key)

@@ -57,39 +57,6 @@ impl RoomType {
         }
     }
 
-    /// Target categories of the SAVN protocol for this room type.
-    pub fn targets(self) -> &'static [&'static str] {
-        match self {
-            RoomType::Kitchen => &[
-                "Toaster",
-                "Microwave",
-                "Fridge",
-                "CoffeeMaker",
-                "GarbageCan",
-                "Box",
-                "Bowl",
-            ],
-            RoomType::LivingRoom => &[
-                "Pillow",
-                "Laptop",
-                "Television",
-                "GarbageCan",
-                "Box",
-                "Bowl",
-            ],
-            RoomType::Bedroom => &["HousePlant", "Lamp", "Book", "AlarmClock"],
-            RoomType::Bathroom => &["Sink", "ToiletPaper", "SoapBottle", "LightSwitch"],
-        }
-    }
-
-    /// Step limit of an evaluation episode (SAVN: 100, 200 in living rooms).
-    pub fn eval_step_limit(self) -> usize {
-        match self {
-            RoomType::LivingRoom => 200,
-            _ => 100,
-        }
-    }
-
     /// The type's name as AI2-THOR writes it ("LivingRoom").
     pub fn name(self) -> &'static str {
         match self {
@@ -382,84 +349,6 @@ impl<'de> Deserialize<'de> for StateKey {
     }
 }
 
-/// Which split a scene belongs to.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Split {
-    /// Training scenes.
-    Train,
-    /// Validation scenes.
-    Val,
-    /// Test scenes.
-    Test,
-}
-
-impl Split {
-    /// The split's name in lower case ("train", "val", "test").
-    pub fn name(self) -> &'static str {
-        match self {
-            Split::Train => "train",
-            Split::Val => "val",
-            Split::Test => "test",
-        }
-    }
-}
-
-impl fmt::Display for Split {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl FromStr for Split {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s.to_ascii_lowercase().as_str() {
-            "train" => Ok(Split::Train),
-            "val" | "valid" | "validation" => Ok(Split::Val),
-            "test" => Ok(Split::Test),
-            _ => Err(format!("unknown split {s:?} (expected train, val or test)")),
-        }
-    }
-}
-
-/// How scene numbers 1-30 of each type are divided into splits.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum SplitScheme {
-    /// The paper's: 1-20 train, 21-25 val, 26-30 test.
-    #[default]
-    Paper,
-    /// SAVN's: 1-20 train, odd 21-29 val, even 22-30 test.
-    Savn,
-}
-
-impl SplitScheme {
-    /// The split of the scene with index 1-30 within its room type.
-    pub fn split_of(self, index_in_type: u32) -> Split {
-        match (self, index_in_type) {
-            (_, 0..=20) => Split::Train,
-            (SplitScheme::Paper, 21..=25) => Split::Val,
-            (SplitScheme::Paper, _) => Split::Test,
-            (SplitScheme::Savn, i) if i % 2 == 1 => Split::Val,
-            (SplitScheme::Savn, _) => Split::Test,
-        }
-    }
-}
-
-impl FromStr for SplitScheme {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s.to_ascii_lowercase().as_str() {
-            "paper" => Ok(SplitScheme::Paper),
-            "savn" => Ok(SplitScheme::Savn),
-            _ => Err(format!(
-                "unknown split scheme {s:?} (expected paper or savn)"
-            )),
-        }
-    }
-}
-
 /// An AI2-THOR scene name `FloorPlanN`, also accepting SAVN's `FloorPlanN_physics`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 pub struct SceneId {
@@ -487,10 +376,6 @@ impl SceneId {
     /// 1-30 within the room type.
     pub fn index_in_type(self) -> u32 {
         self.number - self.room_type().floorplan_base()
-    }
-    /// The split the scene belongs to under `scheme`.
-    pub fn split(self, scheme: SplitScheme) -> Split {
-        scheme.split_of(self.index_in_type())
     }
     /// The AI2-THOR scene name, "FloorPlan{number}".
     pub fn name(self) -> String {
@@ -575,13 +460,7 @@ mod tests {
     }
 
     #[test]
-    fn splits_follow_the_paper_and_savn() {
-        let s = |n: u32, sch| SceneId::new(n).unwrap().split(sch);
-        assert_eq!(s(20, SplitScheme::Paper), Split::Train);
-        assert_eq!(s(221, SplitScheme::Paper), Split::Val);
-        assert_eq!(s(326, SplitScheme::Paper), Split::Test);
-        assert_eq!(s(421, SplitScheme::Savn), Split::Val);
-        assert_eq!(s(422, SplitScheme::Savn), Split::Test);
+    fn scene_names_parse() {
         assert_eq!("FloorPlan1_physics".parse::<SceneId>().unwrap().number, 1);
         assert!("FloorPlan150".parse::<SceneId>().is_err());
     }

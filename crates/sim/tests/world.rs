@@ -42,18 +42,14 @@ fn scene_generation_is_deterministic_byte_for_byte() {
 }
 
 #[test]
-fn rooms_have_ai2thor_like_sizes_and_their_targets() {
+fn rooms_have_ai2thor_like_sizes() {
     for rt in RoomType::ALL {
         let mut sizes = Vec::new();
-        let mut with_target = vec![0; rt.targets().len()];
         for i in 1..=30 {
             let layout = generate(SceneId::of(rt, i));
             let n = largest_connected_region(&layout.free_positions()).len();
             assert!(n >= 15, "{} has only {n} reachable positions", layout.scene);
             sizes.push(n);
-            for (k, t) in rt.targets().iter().enumerate() {
-                with_target[k] += layout.objects.iter().any(|o| o.category == *t) as usize;
-            }
         }
         sizes.sort();
         let median = sizes[15];
@@ -66,13 +62,6 @@ fn rooms_have_ai2thor_like_sizes_and_their_targets() {
             expected.contains(&median),
             "{rt}: median {median} positions, sizes {sizes:?}"
         );
-        for (k, t) in rt.targets().iter().enumerate() {
-            assert!(
-                with_target[k] >= 18,
-                "{rt}: target {t} in only {} of 30 rooms",
-                with_target[k]
-            );
-        }
     }
     // Bathrooms are small, living rooms large.
     let median = |rt: RoomType| {
@@ -156,13 +145,28 @@ fn moves_succeed_exactly_where_the_body_fits() {
     }
 }
 
+/// Categories of the objects visible from some state of `scene`.
+fn visible_categories(scene: &NavScene) -> Vec<&str> {
+    let mut seen = BTreeSet::new();
+    for st in 0..scene.graph.len() as u32 {
+        seen.extend(scene.visibility.visible(st).iter().copied());
+    }
+    let mut cats: Vec<&str> = seen
+        .into_iter()
+        .map(|o| scene.objects[o as usize].category.as_str())
+        .collect();
+    cats.sort_unstable();
+    cats.dedup();
+    cats
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 200, .. ProptestConfig::default() })]
 
     #[test]
     fn bfs_distance_agrees_with_executing_the_path(scene_i in 0usize..8, start_seed in 0u32..100_000, target_i in 0usize..7) {
         let s = &scenes()[scene_i];
-        let targets = s.reachable_targets();
+        let targets = visible_categories(s);
         prop_assume!(!targets.is_empty());
         let target = targets[target_i % targets.len()];
         let start = start_seed % s.graph.len() as u32;

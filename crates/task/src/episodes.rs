@@ -11,8 +11,9 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
+use crate::{Split, SplitScheme};
 use navmem_sim::NavScene;
-use navmem_sim::{RoomType, Split, SplitScheme, StateKey};
+use navmem_sim::{RoomType, StateKey};
 
 /// Episodes per room type in a shipped split (1,000 per split in all).
 pub const EPISODES_PER_ROOM_TYPE: usize = 250;
@@ -55,12 +56,12 @@ impl Episode {
                 self.start, self.scene
             ));
         };
-        if !rt.targets().contains(&self.target.as_str()) {
+        if !crate::targets(rt).contains(&self.target.as_str()) {
             return Err(format!(
                 "target {:?} is not a target of {:?} rooms (targets: {})",
                 self.target,
                 rt,
-                rt.targets().join(", ")
+                crate::targets(rt).join(", ")
             ));
         }
         let d = scene.distances_to_category(&self.target)[start as usize];
@@ -170,7 +171,7 @@ pub fn generate_episodes(scenes: &[&NavScene], per_room_type: usize, seed: u64) 
             // Spread the remainder over the first scenes.
             let n = per_room_type / of_type.len() + usize::from(k < per_room_type % of_type.len());
             let mut rng = ChaCha8Rng::seed_from_u64(seed ^ ((scene.id.number as u64) << 20));
-            let targets = scene.reachable_targets();
+            let targets = crate::reachable_targets(scene);
             if targets.is_empty() {
                 continue;
             }

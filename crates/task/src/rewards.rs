@@ -4,6 +4,7 @@
 use navmem_sim::Action;
 use navmem_sim::NavScene;
 use navmem_sim::StateId;
+use serde::{Deserialize, Serialize};
 
 /// Reward of the navigation task.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -72,7 +73,7 @@ pub const TRAIN_STEP_LIMIT: usize = 30;
 /// position entered for the first time: the paper's stated aim of exploration is to "visit
 /// as many new parts of the environment as quickly as possible", and a memory graph only
 /// helps a navigation start it covers. Without it (B = 0) the reward is exactly Eq. 1.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct ExplorationReward {
     seen: Vec<bool>,
     per_object: f32,
@@ -111,6 +112,12 @@ impl ExplorationReward {
             self.per_position = total / n as f32;
         }
         self
+    }
+
+    /// Whether this reward's bookkeeping is sized for `scene` (a saved state read back).
+    pub fn fits(&self, scene: &NavScene) -> bool {
+        self.seen.len() == scene.objects.len()
+            && (self.visited.is_empty() || self.visited.len() == scene.graph.positions().len())
     }
 
     /// Reward for arriving in state `s`; several new objects in one step each count.

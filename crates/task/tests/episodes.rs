@@ -3,9 +3,10 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use navmem_sim::{generate, NavScene, RoomType, SceneId, Split, SplitScheme, VisibilityConfig};
+use navmem_sim::{generate, NavScene, RoomType, SceneId, VisibilityConfig};
 use navmem_task::episodes::{EPISODES_PER_ROOM_TYPE, EPISODE_SEED};
 use navmem_task::{generate_episodes, EpisodeSet};
+use navmem_task::{Split, SplitScheme};
 
 fn shipped(split: &str) -> EpisodeSet {
     let p = Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -16,9 +17,7 @@ fn shipped(split: &str) -> EpisodeSet {
 
 fn check_split(split: Split) {
     let set = shipped(split.name());
-    let ids: Vec<SceneId> = SceneId::all()
-        .filter(|s| s.split(SplitScheme::Paper) == split)
-        .collect();
+    let ids: Vec<SceneId> = SplitScheme::Paper.scenes(split);
     let scenes: BTreeMap<String, NavScene> = ids
         .iter()
         .map(|&id| {
@@ -41,7 +40,7 @@ fn check_split(split: Split) {
             .state_id(&e.start)
             .unwrap_or_else(|| panic!("episode {}: start {} not a state", e.id, e.start));
         assert_eq!(e.start.horizon, 0);
-        assert!(e.room_type.targets().contains(&e.target.as_str()));
+        assert!(navmem_task::targets(e.room_type).contains(&e.target.as_str()));
         let d = s.distances_to_category(&e.target)[start as usize];
         assert!(d != u32::MAX, "episode {}: target unreachable", e.id);
         assert_eq!(e.optimal_length, d + 1, "episode {}", e.id);

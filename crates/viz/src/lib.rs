@@ -329,7 +329,7 @@ pub fn birdview(layout: &Layout, overlay: &BirdviewOverlay) -> (RgbImage, MapTra
     }
     // Labels: furniture and the room type's targets; a label that would cover an earlier
     // one moves down a line.
-    let targets = layout.scene.room_type().targets();
+    let targets = navmem_task::targets(layout.scene.room_type());
     let mut taken: Vec<(i32, i32, i32)> = Vec::new();
     for o in &layout.objects {
         let is_target = targets.contains(&o.category.as_str());
