@@ -155,6 +155,17 @@ pub enum DataError {
         expected: String,
     },
 
+    /// A feature dataset holds NaN or an infinite value.
+    #[error("{}: dataset {key:?} holds {value} (features must be finite)", path.display())]
+    NonFinite {
+        /// The HDF5 file.
+        path: PathBuf,
+        /// The dataset's name (the state key).
+        key: String,
+        /// The first value that is not finite.
+        value: f32,
+    },
+
     /// An HDF5 dataset has the wrong element type.
     #[error("{}: dataset {key:?} has type {found}, expected {expected}", path.display())]
     BadType {

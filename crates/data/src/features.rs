@@ -2,10 +2,13 @@
 //! once and stored compactly (f16) with the encoder's identity, so training and
 //! evaluation read features instead of rendering and encoding images.
 //!
-//! One file per (encoder, scene): `NVFC` magic, a format version, a JSON header (encoder
-//! id, scene, per-state shape, state keys) and the f16 values of all states in the
-//! header's key order. Files are written atomically; a file whose encoder id or state
-//! keys do not match what is asked for is stale and gets rebuilt.
+//! One file per (encoder, scene): `NVFC` magic, a format version, the header's length, a
+//! CRC-32C of everything after it, a JSON header (encoder id, scene, per-state shape,
+//! state keys) and the f16 values of all states in the header's key order. Files are
+//! written atomically. Every read verifies the checksum and that every value is finite,
+//! so a file changed on disk (bit rot, an overwrite of the same size) is refused with its
+//! path, never used; a file whose encoder id or state keys do not match what is asked for
+//! is stale. The cache rebuilds both.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -15,7 +18,9 @@ use serde::{Deserialize, Serialize};
 use navmem_sim::StateKey;
 
 const MAGIC: &[u8; 4] = b"NVFC";
-const VERSION: u32 = 1;
+const VERSION: u32 = 2;
+/// Magic, version, header length, checksum.
+const PREFIX: usize = 20;
 
 /// Why a feature file could not be used.
 #[derive(Debug, thiserror::Error)]
@@ -37,6 +42,30 @@ pub enum FeatureCacheError {
         /// What is wrong with it.
         reason: String,
     },
+    /// The file was written in another format version (an older navmem).
+    #[error("feature cache {path} has format version {found}, this navmem reads {VERSION}")]
+    Version {
+        /// The file.
+        path: String,
+        /// Its format version.
+        found: u32,
+    },
+    /// An encoder gave a value that is NaN or infinite, or too large for f16.
+    #[error("features of {scene} state {key}: {value} is not a finite f16 value")]
+    NonFinite {
+        /// The scene.
+        scene: String,
+        /// The state's key.
+        key: String,
+        /// The offending value.
+        value: f32,
+    },
+}
+
+/// The first state (its index) holding a value that is not finite, with that value.
+fn first_non_finite(values: &[half::f16], per_state: usize) -> Option<(usize, f32)> {
+    let i = values.iter().position(|v| !v.is_finite())?;
+    Some((i / per_state.max(1), values[i].to_f32()))
 }
 
 /// What a feature file holds.
@@ -62,29 +91,43 @@ pub struct SceneFeatures {
 }
 
 impl SceneFeatures {
-    /// From f32 values of all states, `keys.len() * prod(shape)` of them, in key order.
+    /// From f32 values of all states, `keys.len() * prod(shape)` of them, in key order; an
+    /// error naming the scene and state if a value is NaN, infinite or beyond f16's range.
     pub fn from_f32(
         encoder: &str,
         scene: &str,
         shape: &[usize],
         keys: &[StateKey],
         values: &[f32],
-    ) -> Self {
+    ) -> Result<Self, FeatureCacheError> {
         let per: usize = shape.iter().product();
         assert_eq!(
             values.len(),
             per * keys.len(),
             "feature count does not match states x shape"
         );
-        SceneFeatures {
+        let halves: Vec<half::f16> = values.iter().map(|&v| half::f16::from_f32(v)).collect();
+        if let Some((i, _)) = first_non_finite(&halves, per) {
+            let value = values[i * per..(i + 1) * per]
+                .iter()
+                .copied()
+                .find(|&v| !half::f16::from_f32(v).is_finite())
+                .unwrap_or(f32::NAN);
+            return Err(FeatureCacheError::NonFinite {
+                scene: scene.to_string(),
+                key: keys[i].to_string(),
+                value,
+            });
+        }
+        Ok(SceneFeatures {
             header: FeatureHeader {
                 encoder: encoder.to_string(),
                 scene: scene.to_string(),
                 shape: shape.to_vec(),
                 keys: keys.iter().map(|k| k.to_string()).collect(),
             },
-            values: values.iter().map(|&v| half::f16::from_f32(v)).collect(),
-        }
+            values: halves,
+        })
     }
 
     /// Values per state (the product of the shape).
@@ -144,15 +187,17 @@ impl SceneFeatures {
         let tmp = crate::temp_path(path);
         {
             let mut f = std::io::BufWriter::new(std::fs::File::create(&tmp).map_err(io)?);
-            f.write_all(MAGIC).map_err(io)?;
-            f.write_all(&VERSION.to_le_bytes()).map_err(io)?;
-            f.write_all(&(header.len() as u64).to_le_bytes())
-                .map_err(io)?;
-            f.write_all(&header).map_err(io)?;
             let mut bytes = Vec::with_capacity(self.values.len() * 2);
             for v in &self.values {
                 bytes.extend_from_slice(&v.to_le_bytes());
             }
+            let crc = crc32c::crc32c_append(crc32c::crc32c(&header), &bytes);
+            f.write_all(MAGIC).map_err(io)?;
+            f.write_all(&VERSION.to_le_bytes()).map_err(io)?;
+            f.write_all(&(header.len() as u64).to_le_bytes())
+                .map_err(io)?;
+            f.write_all(&crc.to_le_bytes()).map_err(io)?;
+            f.write_all(&header).map_err(io)?;
             f.write_all(&bytes).map_err(io)?;
             f.into_inner()
                 .map_err(|e| io(e.into_error()))?
@@ -165,8 +210,8 @@ impl SceneFeatures {
         })
     }
 
-    /// Read a feature file; an error if it is missing, of another format version or
-    /// truncated.
+    /// Read a feature file; an error if it is missing, of another format version,
+    /// truncated, fails its checksum or holds a value that is not finite.
     pub fn read(path: &Path) -> Result<Self, FeatureCacheError> {
         let p = path.display().to_string();
         let bytes = std::fs::read(path).map_err(|error| FeatureCacheError::Io {
@@ -177,22 +222,26 @@ impl SceneFeatures {
             path: p.clone(),
             reason: reason.to_string(),
         };
-        if bytes.len() < 16 || &bytes[..4] != MAGIC {
+        if bytes.len() < 8 || &bytes[..4] != MAGIC {
             return Err(corrupt("not a navmem feature file (bad magic)"));
         }
         let version = u32::from_le_bytes(bytes[4..8].try_into().expect("4 bytes"));
         if version != VERSION {
-            return Err(corrupt(&format!(
-                "format version {version}, expected {VERSION}"
-            )));
+            return Err(FeatureCacheError::Version {
+                path: p.clone(),
+                found: version,
+            });
+        }
+        if bytes.len() < PREFIX {
+            return Err(corrupt("truncated header"));
         }
         let hlen = u64::from_le_bytes(bytes[8..16].try_into().expect("8 bytes")) as usize;
         let body = bytes
-            .get(16..16usize.saturating_add(hlen))
+            .get(PREFIX..PREFIX.saturating_add(hlen))
             .ok_or_else(|| corrupt("truncated header"))?;
         let header: FeatureHeader =
             serde_json::from_slice(body).map_err(|e| corrupt(&format!("bad header: {e}")))?;
-        let data = &bytes[16 + hlen..];
+        let data = &bytes[PREFIX + hlen..];
         let per: usize = header.shape.iter().product();
         let expected = per * header.keys.len() * 2;
         if data.len() != expected {
@@ -203,10 +252,23 @@ impl SceneFeatures {
                 header.shape
             )));
         }
-        let values = data
+        let stored = u32::from_le_bytes(bytes[16..20].try_into().expect("4 bytes"));
+        let computed = crc32c::crc32c(&bytes[PREFIX..]);
+        if stored != computed {
+            return Err(corrupt(&format!(
+                "checksum mismatch (stored crc32c {stored:08x}, contents {computed:08x})"
+            )));
+        }
+        let values: Vec<half::f16> = data
             .chunks_exact(2)
             .map(|c| half::f16::from_le_bytes([c[0], c[1]]))
             .collect();
+        if let Some((i, v)) = first_non_finite(&values, per) {
+            return Err(corrupt(&format!(
+                "state {} holds {v}",
+                header.keys.get(i).map_or("?", String::as_str)
+            )));
+        }
         Ok(SceneFeatures { header, values })
     }
 }
@@ -243,7 +305,7 @@ mod tests {
         // temporary name: one renamed the other's file away and failed.
         let k = keys(50);
         let vals: Vec<f32> = (0..50 * 64).map(|i| i as f32 * 0.01).collect();
-        let f = SceneFeatures::from_f32("enc-1", "FloorPlan2", &[4, 4, 4], &k, &vals);
+        let f = SceneFeatures::from_f32("enc-1", "FloorPlan2", &[4, 4, 4], &k, &vals).unwrap();
         let dir = std::env::temp_dir().join(format!("nvfc-race-{}", std::process::id()));
         let p = cache_path(&dir, "enc-1", "FloorPlan2");
         std::thread::scope(|s| {
@@ -264,7 +326,7 @@ mod tests {
     fn round_trip_keeps_values_to_f16_precision() {
         let k = keys(3);
         let vals: Vec<f32> = (0..3 * 8).map(|i| i as f32 * 0.37 - 2.0).collect();
-        let f = SceneFeatures::from_f32("enc-1", "FloorPlan1", &[2, 2, 2], &k, &vals);
+        let f = SceneFeatures::from_f32("enc-1", "FloorPlan1", &[2, 2, 2], &k, &vals).unwrap();
         let dir = std::env::temp_dir().join(format!("nvfc-{}", std::process::id()));
         let p = cache_path(&dir, "enc-1", "FloorPlan1");
         f.write(&p).unwrap();
@@ -292,7 +354,7 @@ mod tests {
         std::fs::write(&p, b"hello world, not features").unwrap();
         let e = SceneFeatures::read(&p).unwrap_err().to_string();
         assert!(e.contains("x.nvfc") && e.contains("magic"), "{e}");
-        let f = SceneFeatures::from_f32("e", "s", &[4], &keys(2), &[0.0; 8]);
+        let f = SceneFeatures::from_f32("e", "s", &[4], &keys(2), &[0.0; 8]).unwrap();
         f.write(&p).unwrap();
         let mut b = std::fs::read(&p).unwrap();
         b.truncate(b.len() - 3);
@@ -300,5 +362,54 @@ mod tests {
         let e = SceneFeatures::read(&p).unwrap_err().to_string();
         assert!(e.contains("bytes of features"), "{e}");
         let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    /// The payload overwritten with f16 NaN, same size and header: refused by the checksum
+    /// with the path; the same file with its checksum recomputed (NaN written by the
+    /// encoder itself) is refused by the finite check, naming the state.
+    #[test]
+    fn a_payload_overwritten_with_nan_is_refused() {
+        let dir = std::env::temp_dir().join(format!("nvfc-nan-{}", std::process::id()));
+        let p = cache_path(&dir, "enc", "FloorPlan26");
+        let vals: Vec<f32> = (0..3 * 8).map(|i| i as f32 * 0.1).collect();
+        let f = SceneFeatures::from_f32("enc", "FloorPlan26", &[8], &keys(3), &vals).unwrap();
+        f.write(&p).unwrap();
+        let mut b = std::fs::read(&p).unwrap();
+        let payload = b.len() - vals.len() * 2;
+        for c in b[payload..].chunks_exact_mut(2) {
+            c.copy_from_slice(&half::f16::NAN.to_le_bytes());
+        }
+        std::fs::write(&p, &b).unwrap();
+        let e = SceneFeatures::read(&p).unwrap_err().to_string();
+        assert!(
+            e.contains("FloorPlan26.nvfc") && e.contains("checksum"),
+            "{e}"
+        );
+        let crc = crc32c::crc32c(&b[PREFIX..]);
+        b[16..20].copy_from_slice(&crc.to_le_bytes());
+        std::fs::write(&p, &b).unwrap();
+        let e = SceneFeatures::read(&p).unwrap_err().to_string();
+        assert!(
+            e.contains("state 0.00|0.00|45|0") && e.contains("NaN"),
+            "{e}"
+        );
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    /// An encoder output that is NaN, infinite or beyond f16 (which would store as inf)
+    /// is refused with the scene and the state.
+    #[test]
+    fn non_finite_encoder_output_is_refused_naming_the_state() {
+        for bad in [f32::NAN, f32::INFINITY, 1.0e6] {
+            let mut vals = vec![0.5f32; 3 * 4];
+            vals[9] = bad;
+            let e = SceneFeatures::from_f32("enc", "FloorPlan1", &[4], &keys(3), &vals)
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains("FloorPlan1") && e.contains("state 0.50|-0.50|45|0"),
+                "{e}"
+            );
+        }
     }
 }

@@ -148,7 +148,7 @@ pub fn read_features(
     graph: &StateGraph,
     expected_shape: Option<&[usize]>,
 ) -> Result<Features> {
-    read_per_state::<f32>(
+    let features = read_per_state::<f32>(
         path,
         graph,
         |d| matches!(d, TypeDescriptor::Float(_)),
@@ -159,7 +159,18 @@ pub fn read_features(
             (None, Some(f)) => format!("{f:?} like the first state's"),
             (None, None) => "any".into(),
         },
-    )
+    )?;
+    let per: usize = features.shape.iter().product();
+    if let Some(i) = features.data.iter().position(|v| !v.is_finite()) {
+        return Err(DataError::NonFinite {
+            path: path.to_path_buf(),
+            key: graph
+                .key((i / per.max(1)) as navmem_sim::StateId)
+                .to_string(),
+            value: features.data[i],
+        });
+    }
+    Ok(features)
 }
 
 /// Read `images.hdf5`: a uint8 `[height, width, 3]` image for every state of the graph.

@@ -298,6 +298,37 @@ mod hdf5_files {
     }
 
     #[test]
+    fn nan_features_are_refused_naming_the_state() {
+        let (dir, f) = scene("h5nan");
+        let p = dir.join("resnet18_featuremap.hdf5");
+        let keys: Vec<String> = f.nav.graph.keys().iter().map(|k| k.to_string()).collect();
+        let h = hdf5::File::create(&p).unwrap();
+        for (i, k) in keys.iter().enumerate() {
+            let mut v = [0.5f32; 8];
+            if i == keys.len() - 1 {
+                v[3] = f32::NAN;
+            }
+            h.new_dataset::<f32>()
+                .shape(vec![8])
+                .create(k.as_str())
+                .unwrap()
+                .write_raw(&v[..])
+                .unwrap();
+        }
+        drop(h);
+        let e = read_features(&p, &f.nav.graph, None).unwrap_err();
+        let msg = e.to_string();
+        assert!(matches!(e, DataError::NonFinite { .. }), "{msg}");
+        assert!(
+            msg.contains("resnet18_featuremap.hdf5")
+                && msg.contains(keys.last().unwrap().as_str())
+                && msg.contains("NaN"),
+            "{msg}"
+        );
+        cleanup(&dir);
+    }
+
+    #[test]
     fn state_without_features() {
         let (dir, f) = scene("h5missing");
         let p = dir.join("resnet18_featuremap.hdf5");

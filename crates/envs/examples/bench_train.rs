@@ -57,7 +57,8 @@ fn main() {
     let values: Vec<f32> = (0..graph.len() * per)
         .map(|_| rng.random::<f32>())
         .collect();
-    let feats = SceneFeatures::from_f32("random", "bench", &[512, 7, 7], graph.keys(), &values);
+    let feats = SceneFeatures::from_f32("random", "bench", &[512, 7, 7], graph.keys(), &values)
+        .expect("finite features");
     drop(values);
     let scene = NavScene {
         id: SceneId::new(1).unwrap(),

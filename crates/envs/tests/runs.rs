@@ -59,7 +59,8 @@ fn env_scene(n_objects: usize) -> EnvScene {
         &[FEAT, 1, 1],
         scene.graph.keys(),
         &values,
-    );
+    )
+    .unwrap();
     EnvScene::with_targets(scene, f, &["Fridge"]).unwrap()
 }
 

@@ -65,6 +65,7 @@ fn random_features(scene: &NavScene, encoder: &str, channels: usize, seed: u64) 
         scene.graph.keys(),
         &values,
     )
+    .unwrap()
 }
 
 /// The state at (0, 0) facing +x (rotation 90), level: the walks below start there.

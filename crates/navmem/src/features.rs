@@ -64,6 +64,9 @@ pub fn scene_features(
                 "{}: stale (other encoder or states), rebuilding",
                 path.display()
             ),
+            Err(e @ navmem_data::features::FeatureCacheError::Version { .. }) => {
+                tracing::info!("{e}; rebuilding")
+            }
             Err(e) => tracing::warn!("{e}; rebuilding"),
         }
     }
@@ -82,7 +85,7 @@ pub fn scene_features(
             },
         );
     let values = enc.encode(&rgb, keys.len());
-    let feats = SceneFeatures::from_f32(&enc.id(), &id.name(), &enc.output_shape(), keys, &values);
+    let feats = SceneFeatures::from_f32(&enc.id(), &id.name(), &enc.output_shape(), keys, &values)?;
     feats.write(&path)?;
     Ok((feats, false))
 }

@@ -58,6 +58,30 @@ pub enum NnError {
         /// The shape in the file.
         found: Vec<usize>,
     },
+    /// A tensor of a weights file holds NaN or infinite values.
+    #[error("{file}: tensor {key:?} holds {count} NaN/inf values; refusing these weights")]
+    NonFinite {
+        /// The weights file.
+        file: PathBuf,
+        /// The tensor's key.
+        key: String,
+        /// How many of its values are not finite.
+        count: usize,
+    },
+    /// A shipped file does not match the folder's checksum manifest.
+    #[error(
+        "{file}: sha256 {found} does not match {expected} in {manifest}; the file was changed"
+    )]
+    Checksum {
+        /// The weights file.
+        file: PathBuf,
+        /// The manifest that lists it.
+        manifest: PathBuf,
+        /// The digest the manifest gives.
+        expected: String,
+        /// The file's digest.
+        found: String,
+    },
     /// Any other failure, in words.
     #[error("{0}")]
     Other(String),

@@ -30,10 +30,96 @@ pub struct WeightMap {
     pub hash: u64,
 }
 
+/// The checksum manifest of a weights folder (`sha256sum` format: `<hex digest>  <name>`
+/// per line); the shipped `weights/` has one, and a file it lists is verified on load.
+pub const MANIFEST: &str = "SHA256SUMS";
+
+/// The hex sha256 of `bytes`.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    use sha2::Digest;
+    sha2::Sha256::digest(bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
+/// The digests a manifest lists, by file name; an error names a malformed line.
+pub fn read_manifest(path: &Path) -> Result<BTreeMap<String, String>, NnError> {
+    let text = std::fs::read_to_string(path).map_err(|e| NnError::Io(path.to_path_buf(), e))?;
+    let mut out = BTreeMap::new();
+    for (i, line) in text.lines().enumerate() {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let (digest, name) = line
+            .split_once("  ")
+            .filter(|(d, n)| {
+                d.len() == 64 && d.bytes().all(|b| b.is_ascii_hexdigit()) && !n.is_empty()
+            })
+            .ok_or_else(|| {
+                NnError::Format(
+                    path.to_path_buf(),
+                    format!("line {}: expected `<sha256 hex>  <file name>`", i + 1),
+                )
+            })?;
+        out.insert(name.trim().to_string(), digest.to_ascii_lowercase());
+    }
+    Ok(out)
+}
+
+/// Verify `bytes` of `path` against the manifest beside it, if the manifest lists the file.
+fn check_manifest(path: &Path, bytes: &[u8]) -> Result<(), NnError> {
+    let Some(dir) = path.parent() else {
+        return Ok(());
+    };
+    let manifest = dir.join(MANIFEST);
+    if !manifest.exists() {
+        return Ok(());
+    }
+    let name = path
+        .file_name()
+        .and_then(|n| n.to_str())
+        .unwrap_or_default();
+    let Some(expected) = read_manifest(&manifest)?.remove(name) else {
+        return Ok(());
+    };
+    let found = sha256_hex(bytes);
+    if found != expected {
+        return Err(NnError::Checksum {
+            file: path.to_path_buf(),
+            manifest,
+            expected,
+            found,
+        });
+    }
+    Ok(())
+}
+
 impl WeightMap {
-    /// Read `.safetensors`, or `.pth` / `.pt` / `.bin` (PyTorch zip or legacy format).
+    /// Read `.safetensors`, or `.pth` / `.pt` / `.bin` (PyTorch zip or legacy format). A
+    /// tensor with NaN or infinite values is refused with its name; a file listed in the
+    /// folder's [`MANIFEST`] must match its digest.
     pub fn load(path: &Path) -> Result<Self, NnError> {
+        let wm = Self::load_unchecked(path)?;
+        let mut names: Vec<&String> = wm.tensors.keys().collect();
+        names.sort();
+        for k in names {
+            let count = wm.tensors[k].data.iter().filter(|v| !v.is_finite()).count();
+            if count > 0 {
+                return Err(NnError::NonFinite {
+                    file: path.to_path_buf(),
+                    key: k.clone(),
+                    count,
+                });
+            }
+        }
+        Ok(wm)
+    }
+
+    /// [`WeightMap::load`] without the finite-value check (to inspect a broken file).
+    pub fn load_unchecked(path: &Path) -> Result<Self, NnError> {
         let bytes = std::fs::read(path).map_err(|e| NnError::Io(path.to_path_buf(), e))?;
+        check_manifest(path, &bytes)?;
         let hash = fnv1a64(&bytes);
         let is_st = path
             .extension()

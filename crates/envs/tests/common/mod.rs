@@ -28,7 +28,8 @@ pub fn corridor(shape: [usize; 3]) -> EnvScene {
     let values: Vec<f32> = (0..graph.len() * per)
         .map(|_| rng.random::<f32>())
         .collect();
-    let feats = SceneFeatures::from_f32("random", "corridor", &shape, graph.keys(), &values);
+    let feats =
+        SceneFeatures::from_f32("random", "corridor", &shape, graph.keys(), &values).unwrap();
     let scene = NavScene {
         id: SceneId::new(1).unwrap(),
         name: "corridor".into(),
