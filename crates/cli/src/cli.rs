@@ -165,7 +165,7 @@ pub(crate) enum Command {
         #[arg(long, default_value_t = 0)]
         seed: u64,
         /// Evaluate with this many seeds (seed, seed+1, ...) and report mean and std.
-        #[arg(long, default_value_t = 1)]
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=1000))]
         seeds: u64,
         /// Learned agents: policy checkpoint (default: the shipped one under weights/).
         #[arg(long)]
@@ -186,7 +186,7 @@ pub(crate) enum Command {
     Report {
         #[arg(long, default_value = "report")]
         out: PathBuf,
-        #[arg(long, default_value_t = 3)]
+        #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u64).range(1..=1000))]
         seeds: u64,
         /// An even sample of this many test episodes (default: all 1000).
         #[arg(long)]
@@ -279,7 +279,7 @@ pub(crate) enum Command {
         /// --agent explorer: policy checkpoint (default: weights/explorer.safetensors).
         #[arg(long)]
         checkpoint: Option<PathBuf>,
-        #[arg(long, default_value_t = navmem_agent::EXPLORATION_STEPS)]
+        #[arg(long, default_value_t = navmem_agent::EXPLORATION_STEPS, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=100_000))]
         steps: usize,
         /// Start state (default: a seeded random state at horizon 0).
         #[arg(long, allow_hyphen_values = true)]
@@ -307,9 +307,9 @@ pub(crate) enum Command {
         #[arg(long)]
         checkpoint: Option<PathBuf>,
         /// Seeded starts per room.
-        #[arg(long, default_value_t = 10)]
+        #[arg(long, default_value_t = 10, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=10_000))]
         runs: usize,
-        #[arg(long, default_value_t = navmem_agent::EXPLORATION_STEPS)]
+        #[arg(long, default_value_t = navmem_agent::EXPLORATION_STEPS, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=100_000))]
         steps: usize,
         #[arg(long, default_value_t = 0)]
         seed: u64,
@@ -324,7 +324,7 @@ pub(crate) enum Command {
         #[arg(long, default_value = "test")]
         split: Split,
         /// Episodes (an even sample of the split's shipped episodes).
-        #[arg(long, default_value_t = 200)]
+        #[arg(long, default_value_t = 200, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
         episodes: usize,
         /// S_f score for a shortcut.
         #[arg(long, default_value_t = navmem_memory::ShortcutRule::default().threshold)]
@@ -332,7 +332,7 @@ pub(crate) enum Command {
         /// Minimum steps apart along the exploration for a shortcut.
         #[arg(long, default_value_t = navmem_memory::ShortcutRule::default().min_gap)]
         min_gap: usize,
-        #[arg(long, default_value_t = navmem_agent::EXPLORATION_STEPS)]
+        #[arg(long, default_value_t = navmem_agent::EXPLORATION_STEPS, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=100_000))]
         steps: usize,
         #[arg(long, default_value_t = 0)]
         seed: u64,

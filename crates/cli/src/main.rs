@@ -129,7 +129,12 @@ fn run(cli: Cli) -> Result<()> {
             split,
             episodes.as_deref(),
             sample,
-            seed..seed + seeds.max(1),
+            seed..seed.checked_add(seeds).with_context(|| {
+                format!(
+                    "--seed {seed} --seeds {seeds}: the seeds run past {}",
+                    u64::MAX
+                )
+            })?,
             LearnedOpts { checkpoint, greedy },
             dataset.as_deref(),
             alone,
@@ -163,7 +168,7 @@ fn run(cli: Cli) -> Result<()> {
                 s,
                 &report_cmd::ReportOptions {
                     out: out.clone(),
-                    seeds: 0..seeds.max(1),
+                    seeds: 0..seeds,
                     episodes,
                     runs,
                     demo_episode,

@@ -725,3 +725,110 @@ fn a_closed_output_pipe_ends_the_command_without_a_panic() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!err.contains("panicked"), "{err}");
 }
+
+/// Bad command-line values, zero, negative and huge numbers among them: each is a one-line
+/// error (clap's, exit 2, or the command's, exit 1), never a panic or an abort.
+#[test]
+fn bad_values_are_named_errors_never_panics() {
+    let out = std::env::temp_dir().join(format!("navmem-bad-values-{}.png", std::process::id()));
+    let o = out.to_str().unwrap();
+    let cases: &[&[&str]] = &[
+        &["render", "FloorPlan26", "--size", "0x0", "--out", o],
+        &[
+            "render",
+            "FloorPlan26",
+            "--size",
+            "99999999x99999999",
+            "--out",
+            o,
+        ],
+        &["render", "FloorPlan26", "--size", "-5x3", "--out", o],
+        &["render", "FloorPlan26", "--size", "5x3x", "--out", o],
+        &["render", "FloorPlan26", "--size", "", "--out", o],
+        &[
+            "render",
+            "FloorPlan26",
+            "--state",
+            "1.00|2.00|7|0",
+            "--out",
+            o,
+        ],
+        &[
+            "render",
+            "FloorPlan26",
+            "--state",
+            "99.00|99.00|0|0",
+            "--out",
+            o,
+        ],
+        &[
+            "render",
+            "FloorPlan26",
+            "--state",
+            "nan|nan|0|0",
+            "--out",
+            o,
+        ],
+        &["render", "FloorPlan26", "--fov", "0", "--out", o],
+        &["render", "FloorPlan26", "--fov", "nan", "--out", o],
+        &["render", "FloorPlan26", "--fov", "-1e300", "--out", o],
+        &["render", "FloorPlan9999", "--out", o],
+        &["explore", "FloorPlan26", "--steps", "0", "--out", o],
+        &[
+            "explore",
+            "FloorPlan26",
+            "--steps",
+            "99999999999",
+            "--out",
+            o,
+        ],
+        &["explore", "FloorPlan26", "--steps", "-3", "--out", o],
+        &["eval", "--agent", "random", "--sample", "0"],
+        &["eval", "--agent", "random", "--sample", "-1"],
+        &[
+            "eval",
+            "--agent",
+            "random",
+            "--sample",
+            "99999999999999999999999",
+        ],
+        &["eval", "--agent", "random", "--seeds", "0"],
+        &["eval", "--agent", "random", "--seeds", "-1"],
+        &["eval", "--agent", "random", "--seeds", "1000000"],
+        &[
+            "eval",
+            "--agent",
+            "random",
+            "--seed",
+            "18446744073709551615",
+            "--seeds",
+            "2",
+        ],
+        &["eval", "--agent", "random", "--seed", "-5"],
+        &["eval", "--agent", "nobody"],
+        &["eval", "--agent", "random", "--split", "nope"],
+        &["eval-explore", "--runs", "0"],
+        &["eval-memory", "--episodes", "0"],
+        &["report", "--seeds", "0"],
+        &["scenes", "--split", "holdout"],
+    ];
+    for args in cases {
+        let r = Command::new(env!("CARGO_BIN_EXE_navmem"))
+            .args(*args)
+            .env(
+                "NAVMEM_CACHE",
+                std::env::temp_dir().join("navmem-bad-values-cache"),
+            )
+            .output()
+            .expect("navmem runs");
+        let err = String::from_utf8_lossy(&r.stderr);
+        let code = r.status.code();
+        assert!(
+            matches!(code, Some(1) | Some(2)),
+            "{args:?}: exit {code:?}, stderr:\n{err}"
+        );
+        assert!(err.starts_with("error:"), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
+    println!("{} bad command lines, each a named error", cases.len());
+}

@@ -307,3 +307,75 @@ fn exploration_runs_last_exactly_the_budget_and_score_found_objects() {
     assert_eq!(rec.actions.len(), 13);
     assert_eq!(rec.states.len(), 14);
 }
+
+fn constant(
+    score: f64,
+) -> impl FnMut(&navmem_rl::Policy) -> Result<Validation, navmem_rl::TrainError> {
+    move |_| {
+        Ok(Validation {
+            score,
+            figures: serde_json::json!({}),
+        })
+    }
+}
+
+/// Two trainings cannot write one run folder at once: the second is refused with the
+/// folder named. A killed run leaves the lock file but not the lock (an OS advisory lock
+/// goes with its process), so the folder is usable again.
+#[test]
+fn a_run_folder_takes_one_training_at_a_time() {
+    let out = tmp("lock");
+    let held = run::RunLock::acquire(&out).unwrap();
+    let err = run::run(&mut nav_trainer(100, 1), &opts(&out), &mut constant(1.0))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("another training") && err.contains(out.to_str().unwrap()),
+        "{err}"
+    );
+    let err = run::prepare_resume(&out).unwrap_err().to_string();
+    assert!(err.contains("another training"), "{err}");
+    drop(held);
+    // What a killed run leaves: the lock file, unlocked.
+    assert!(out.join(run::LOCK).exists());
+    run::run(&mut nav_trainer(100, 1), &opts(&out), &mut constant(1.0)).unwrap();
+    std::fs::remove_dir_all(&out).ok();
+}
+
+/// A checkpoint that cannot be written (here its temporary file's name is taken by a
+/// folder; a full disk or a read-only folder fail the same way) stops the run with an
+/// error naming the file, and the last good checkpoint stays loadable; the trainer state
+/// written just before it belongs to another update, so a resume does not use it.
+#[test]
+fn a_failed_checkpoint_write_names_the_file_and_keeps_the_last_good_one() {
+    let out = tmp("full");
+    run::run(&mut nav_trainer(100, 1), &opts(&out), &mut constant(1.0)).unwrap();
+    let good = navmem_rl::Checkpoint::load(&out.join(run::LAST)).unwrap();
+    assert_eq!(good.state.frames, 100);
+    let blocked = out.join(format!("{}.tmp{}", run::LAST, std::process::id()));
+    std::fs::create_dir_all(&blocked).unwrap();
+    let ck = run::prepare_resume(&out).unwrap();
+    let cfg = A2cConfig {
+        total_frames: 200,
+        ..nav_trainer(100, 1).cfg
+    };
+    let env = FeatureEnv::new(Arc::new(vec![env_scene(2)]), embeddings(), 4, 1).unwrap();
+    let mut tr = A2cTrainer::resume(cfg, env, &ck).unwrap();
+    tr.restore(
+        run::resume_state(&out, &ck)
+            .unwrap()
+            .expect("the state of update 5"),
+    )
+    .unwrap();
+    let err = run::run(&mut tr, &opts(&out), &mut constant(1.0))
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("last.safetensors"), "{err}");
+    let kept = navmem_rl::Checkpoint::load(&out.join(run::LAST)).unwrap();
+    assert_eq!(kept, good, "the last good checkpoint is untouched");
+    assert!(
+        run::resume_state(&out, &kept).unwrap().is_none(),
+        "the trainer state of update 10 is not used with the checkpoint of update 5"
+    );
+    std::fs::remove_dir_all(&out).ok();
+}

@@ -331,8 +331,21 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), NnError> {
     let mut tmp = path.as_os_str().to_owned();
     tmp.push(format!(".tmp{}", std::process::id()));
     let tmp = PathBuf::from(tmp);
-    std::fs::write(&tmp, bytes).map_err(|e| NnError::Io(tmp.clone(), e))?;
-    std::fs::rename(&tmp, path).map_err(|e| NnError::Io(path.to_path_buf(), e))
+    // On failure (a full disk, a read-only folder) the partial temporary file goes and
+    // the file at `path`, the last good one, stays as it was.
+    let written = std::fs::File::create(&tmp).and_then(|mut f| {
+        use std::io::Write;
+        f.write_all(bytes)?;
+        f.sync_all()
+    });
+    if let Err(e) = written {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(NnError::Io(path.to_path_buf(), e));
+    }
+    std::fs::rename(&tmp, path).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        NnError::Io(path.to_path_buf(), e)
+    })
 }
 
 /// FNV-1a, 64 bit: a cheap, stable content hash.

@@ -108,9 +108,59 @@ impl Default for A2cConfig {
 }
 
 impl A2cConfig {
-    /// Parse a TOML config; fields left out keep their defaults, unknown fields are errors.
+    /// Parse a TOML config; fields left out keep their defaults, unknown fields and values
+    /// that cannot train ([`A2cConfig::validate`]) are errors.
     pub fn from_toml(text: &str) -> Result<Self, TrainError> {
-        toml::from_str(text).map_err(|e| TrainError::Config(e.to_string()))
+        let cfg: Self = toml::from_str(text).map_err(|e| TrainError::Config(e.to_string()))?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// An error naming the first value that cannot train: zero slots, unroll or step
+    /// limit; a discount, GAE lambda or Adam beta outside its range; a learning rate,
+    /// epsilon, clip or coefficient that is not a finite positive (or non-negative) number;
+    /// an impossible policy.
+    pub fn validate(&self) -> Result<(), TrainError> {
+        let bad = |m: String| Err(TrainError::Config(m));
+        for (name, v) in [
+            ("num_envs", self.num_envs),
+            ("unroll", self.unroll),
+            ("step_limit", self.step_limit),
+        ] {
+            if v == 0 || v > 1 << 20 {
+                return bad(format!("{name} = {v} (must be 1..=1048576)"));
+            }
+        }
+        for (name, v, lo, hi) in [
+            ("gamma", self.gamma, 0.0, 1.0),
+            ("gae_tau", self.gae_tau, 0.0, 1.0),
+            ("beta1", self.beta1, 0.0, 0.999_999),
+            ("beta2", self.beta2, 0.0, 0.999_999_9),
+        ] {
+            if !(lo..=hi).contains(&v) {
+                return bad(format!("{name} = {v} (must be in [{lo}, {hi}])"));
+            }
+        }
+        if !(self.lr.is_finite() && self.lr > 0.0) {
+            return bad(format!("lr = {} (must be a finite number > 0)", self.lr));
+        }
+        for (name, v, strictly) in [
+            ("adam_eps", self.adam_eps, true),
+            ("max_grad_norm", self.max_grad_norm, true),
+            ("entropy_coef", self.entropy_coef, false),
+            ("value_coef", self.value_coef, false),
+            (
+                "exploration_position_bonus",
+                self.exploration_position_bonus,
+                false,
+            ),
+        ] {
+            if !v.is_finite() || v < 0.0 || (strictly && v == 0.0) {
+                let need = if strictly { "> 0" } else { ">= 0" };
+                return bad(format!("{name} = {v} (must be a finite number {need})"));
+            }
+        }
+        self.policy.validate().map_err(TrainError::Config)
     }
     /// Read and parse a TOML config file (see [`A2cConfig::from_toml`]).
     pub fn load(path: &std::path::Path) -> Result<Self, TrainError> {
@@ -469,6 +519,7 @@ impl<E: TrainEnv> A2cTrainer<E> {
         device: Device,
     ) -> Result<Self, TrainError> {
         cfg.policy = policy.config.clone();
+        cfg.validate()?;
         if env.feature_shape() != cfg.policy.feature_shape
             || env.embed_dim() != cfg.policy.embed_dim
         {

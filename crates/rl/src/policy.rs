@@ -106,6 +106,43 @@ impl PolicyConfig {
             ..Default::default()
         }
     }
+    /// An error naming the first field that cannot make a network (a zero size, a
+    /// dropout outside [0, 1), a target branch without embeddings, more than 16 hints).
+    pub fn validate(&self) -> Result<(), String> {
+        let sizes = [
+            ("feature_shape[0]", self.feature_shape[0]),
+            ("feature_shape[1]", self.feature_shape[1]),
+            ("feature_shape[2]", self.feature_shape[2]),
+            ("image_channels", self.image_channels),
+            ("action_channels", self.action_channels),
+            ("fused_channels", self.fused_channels),
+            ("hidden", self.hidden),
+        ];
+        for (name, v) in sizes {
+            if v == 0 || v > 1 << 16 {
+                return Err(format!("policy.{name} = {v} (must be 1..=65536)"));
+            }
+        }
+        if !(0.0..1.0).contains(&self.dropout) {
+            return Err(format!(
+                "policy.dropout = {} (must be in [0, 1))",
+                self.dropout
+            ));
+        }
+        if self.has_target() != (self.embed_dim > 0) || self.embed_dim > 1 << 16 {
+            return Err(format!(
+                "policy.embed_dim = {} with target_channels = {} (both zero, or both set)",
+                self.embed_dim, self.target_channels
+            ));
+        }
+        if let Some(h) = self.hints {
+            if h.count == 0 || h.count > 16 {
+                return Err(format!("policy.hints.count = {} (must be 1..=16)", h.count));
+            }
+        }
+        Ok(())
+    }
+
     /// Whether the network has the target-embedding branch.
     pub fn has_target(&self) -> bool {
         self.target_channels > 0

@@ -7,6 +7,7 @@
 //! OUT/resume.safetensors  the trainer's state at that checkpoint (Adam, RNG, LSTM, episodes)
 //! OUT/best.safetensors    the checkpoint with the best validation score so far
 //! OUT/learning_curve.png  training and validation curves, redrawn at each validation
+//! OUT/run.lock            held while a run writes here (one training per folder)
 //! ```
 //!
 //! At every checkpoint interval the run validates, keeps `best` when the score improved,
@@ -45,6 +46,42 @@ pub const CURVE: &str = "learning_curve.png";
 pub const CONFIG: &str = "config.toml";
 /// The trainer's state at the latest checkpoint (what an exact resume needs).
 pub const RESUME: &str = "resume.safetensors";
+/// The run folder's lock file: locked while a run writes there.
+pub const LOCK: &str = "run.lock";
+
+/// Exclusive hold on a run folder while it lives: two trainings pointed at one folder
+/// would interleave their metrics and overwrite each other's checkpoints. It is the
+/// operating system's advisory lock on [`LOCK`], so a killed run leaves the file but not
+/// the lock.
+#[derive(Debug)]
+pub struct RunLock {
+    _file: std::fs::File,
+}
+
+impl RunLock {
+    /// Lock `out` (created if missing); an error naming the folder if another process
+    /// holds it.
+    pub fn acquire(out: &Path) -> Result<Self, TrainError> {
+        std::fs::create_dir_all(out).map_err(|e| TrainError::Io(out.to_path_buf(), e))?;
+        let path = out.join(LOCK);
+        let file = std::fs::OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .write(true)
+            .open(&path)
+            .map_err(|e| TrainError::Io(path.clone(), e))?;
+        match file.try_lock() {
+            Ok(()) => Ok(RunLock { _file: file }),
+            Err(std::fs::TryLockError::WouldBlock) => Err(TrainError::Config(format!(
+                "{}: another training is writing to this run folder (it holds {}); \
+                 wait for it to finish or choose another --out",
+                out.display(),
+                path.display()
+            ))),
+            Err(std::fs::TryLockError::Error(e)) => Err(TrainError::Io(path, e)),
+        }
+    }
+}
 
 /// What a validation pass found: `score` (higher is better) picks the best checkpoint;
 /// `figures` go to the metrics log as they are.
@@ -153,6 +190,7 @@ pub fn can_resume(out: &Path) -> bool {
 
 /// The checkpoint to resume from, with the metrics log cut back to it.
 pub fn prepare_resume(out: &Path) -> Result<Checkpoint, TrainError> {
+    let _lock = RunLock::acquire(out)?;
     let ck = Checkpoint::load(&out.join(LAST))?;
     truncate_metrics(out, ck.state.frames)?;
     Ok(ck)
@@ -251,7 +289,7 @@ pub fn run(
     validate: &mut dyn FnMut(&Policy) -> Result<Validation, TrainError>,
 ) -> Result<RunSummary, TrainError> {
     let out = &opts.out;
-    std::fs::create_dir_all(out).map_err(|e| TrainError::Io(out.clone(), e))?;
+    let _lock = RunLock::acquire(out)?;
     navmem_nn::weights::write_atomic(&out.join(CONFIG), trainer.config().to_toml().as_bytes())?;
     let total = trainer.config().total_frames;
     let every = trainer.config().checkpoint_every_frames.max(1);
