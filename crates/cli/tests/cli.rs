@@ -421,7 +421,74 @@ fn shipped_baseline_evaluates_over_seeds_deterministically() {
             .arg(&eps),
         "bad.safetensors",
     );
+    // The cache file of the scene with its payload overwritten by f16 NaN (same size,
+    // same header): a warning names it, it is rebuilt, and the figures do not move.
+    let files: Vec<_> = walk(&cache)
+        .into_iter()
+        .filter(|p| p.ends_with("FloorPlan26.nvfc"))
+        .collect();
+    assert_eq!(files.len(), 1, "{files:?}");
+    let mut bytes = std::fs::read(&files[0]).unwrap();
+    // The payload (f16 values, ~3 KB per state) ends the file; its last megabyte, from an
+    // even offset from the end, is whole values.
+    let n = bytes.len();
+    let tail = 1_000_000.min(n / 2) & !1;
+    for c in bytes[n - tail..].chunks_exact_mut(2) {
+        c.copy_from_slice(&[0x00, 0x7e]); // f16 NaN, little-endian
+    }
+    std::fs::write(&files[0], &bytes).unwrap();
+    let out = navmem_in(&cache)
+        .args([
+            "eval", "--agent", "baseline", "--split", "test", "--seeds", "2", "--json",
+        ])
+        .arg("--episodes")
+        .arg(&eps)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(
+        err.contains("FloorPlan26.nvfc") && err.contains("rebuilding"),
+        "{err}"
+    );
+    let again: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(again, a, "the rebuilt cache gives the same figures");
+    // The shipped baseline with 100,000 f16 values set to NaN: refused, tensor named.
+    let shipped =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../weights/baseline.safetensors");
+    let mut w = std::fs::read(&shipped).unwrap();
+    let header = u64::from_le_bytes(w[..8].try_into().unwrap()) as usize;
+    let meta: serde_json::Value = serde_json::from_slice(&w[8..8 + header]).unwrap();
+    let start = meta["lstm.weight_ih"]["data_offsets"][0].as_u64().unwrap() as usize;
+    let base = 8 + header + start;
+    for i in 0..100_000 {
+        w[base + 2 * i..base + 2 * i + 2].copy_from_slice(&[0x00, 0x7e]);
+    }
+    let nan = dir.join("baseline_nan.safetensors");
+    std::fs::write(&nan, &w).unwrap();
+    fails_saying(
+        navmem_in(&cache)
+            .args(["eval", "--agent", "baseline", "--checkpoint"])
+            .arg(&nan)
+            .arg("--episodes")
+            .arg(&eps),
+        "baseline_nan.safetensors: tensor \"lstm.weight_ih\" holds 100000 NaN/inf values",
+    );
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Every file under `dir`.
+fn walk(dir: &std::path::Path) -> Vec<std::path::PathBuf> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            out.extend(walk(&p));
+        } else {
+            out.push(p);
+        }
+    }
+    out
 }
 
 #[test]
