@@ -131,14 +131,15 @@ impl Progress {
 }
 
 /// A progress bar over `len` items of `what` (hidden unless `visible`). When stderr is
-/// not a terminal (a log file) the bar cannot draw, so one line says what starts.
+/// not a terminal (a log file) the bar cannot draw; the phase's start is then logged at
+/// info level (`NAVMEM_LOG=info`), so that errors stay one line by default.
 pub fn progress_bar(len: u64, what: &str, visible: bool) -> ProgressBar {
     if !visible {
         return ProgressBar::hidden();
     }
     let bar = ProgressBar::new(len);
     if bar.is_hidden() && len > 0 {
-        eprintln!("{what}: {len} ...");
+        tracing::info!("{what}: {len} ...");
     }
     bar.set_style(
         ProgressStyle::with_template(&format!(
