@@ -112,12 +112,13 @@ impl<P: Player + ?Sized> ExplorationPlayer for AgentExploring<'_, P> {
 /// Where the exploration stage of an episode starts.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub enum ExplorationStart {
-    /// A seeded random state of the room: the navigation start is usually off the
-    /// explored route.
-    #[default]
+    /// A seeded random state of the room (an ablation): the navigation start is usually
+    /// off the explored route.
     Random,
-    /// The episode's own start (the agent explores from where it stands, then navigates
-    /// from there again), which puts the start on the graph.
+    /// The episode's own start, the protocol: the agent, placed in an unseen room,
+    /// explores from where it stands, then is given the target and navigates from there
+    /// again; this puts the start on the graph.
+    #[default]
     EpisodeStart,
 }
 

@@ -352,8 +352,8 @@ pub struct EpisodeSpec<'a> {
 }
 
 impl<'a> EpisodeSpec<'a> {
-    /// An episode whose exploration (for agents that explore) starts at a seeded random
-    /// state ([`ExplorationStart::default`]).
+    /// An episode whose exploration (for agents that explore) starts at the episode's
+    /// start, the protocol ([`ExplorationStart::default`]).
     pub fn new(
         scene: &'a NavScene,
         start: StateId,

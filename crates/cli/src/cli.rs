@@ -36,12 +36,13 @@ pub(crate) struct Cli {
     /// (the explored node truly nearest to a view of the target: a diagnostic, privileged).
     #[arg(long, global = true, help_heading = MEMORY_FLAGS, value_enum, default_value_t = TargetNode::So)]
     pub(crate) target_node: TargetNode,
-    /// Where the memory agents' exploration starts (eval, demo, eval-memory): `random` (a
-    /// seeded random state, the protocol) or `start` (the episode's start: a variant that
-    /// puts the start on the graph; `train memory` then starts each training episode where
-    /// its pooled graph's exploration began, and the memory agents default to
-    /// weights/memory_start.safetensors, the policy trained so).
-    #[arg(long, global = true, help_heading = MEMORY_FLAGS, value_enum, default_value_t = ExploreFrom::Random)]
+    /// Where the memory agents' exploration starts (eval, demo, report, eval-memory, `train
+    /// memory`): `start` (the episode's start, the protocol: the agent explores from where it
+    /// was placed, then navigates from there; `train memory` starts each training episode
+    /// where its pooled graph's exploration began, and the memory agents use
+    /// weights/memory_start.safetensors, the policy trained so) or `random` (a seeded random
+    /// state, an ablation; the memory agents use weights/memory.safetensors).
+    #[arg(long, global = true, help_heading = MEMORY_FLAGS, value_enum, default_value_t = ExploreFrom::Start)]
     pub(crate) explore_from: ExploreFrom,
     /// Who explores for the memory agents (eval, demo, eval-memory, `train memory`'s graph
     /// pool): `learned` (the trained explorer, the paper's) or `frontier` (a planner with the

@@ -311,9 +311,10 @@ fn settings_of(cli: &Cli) -> Result<Settings> {
     if cli.target_node == TargetNode::Oracle {
         s.memory.target_node = TargetChoice::Oracle;
     }
-    if cli.explore_from == ExploreFrom::Start {
-        s.memory.explore_from = ExplorationStart::EpisodeStart;
-    }
+    s.memory.explore_from = match cli.explore_from {
+        ExploreFrom::Start => ExplorationStart::EpisodeStart,
+        ExploreFrom::Random => ExplorationStart::Random,
+    };
     if cli.exploration == Exploration::Frontier {
         let trains_something_else = match &cli.command {
             Command::Train { what } => !matches!(what, train::TrainWhat::Memory { .. }),

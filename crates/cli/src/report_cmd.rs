@@ -10,6 +10,7 @@ use navmem_task::Split;
 
 use navmem::evaluate::{evaluate_agents, sample_episodes, LearnedOpts};
 use navmem::{AgentKind, Settings};
+use navmem_agent::ExplorationStart;
 
 /// What `navmem report` evaluates and where it writes.
 pub struct ReportOptions {
@@ -96,12 +97,13 @@ pub fn report(settings: &Settings, o: &ReportOptions) -> Result<serde_json::Valu
     md.push_str("# navmem report: target-driven navigation with an environment map memory\n\n");
     md.push_str(&format!(
         "Test episodes: {} of the shipped {} (rooms never seen in training); seeds {:?}; actions sampled from the policies as SAVN evaluates. \
-         Memory agents first explore each room for {} steps with the trained explorer from a seeded random start (not counted in the path), \
+         Memory agents first explore each room for {} steps with the trained explorer from {} (not counted in the path), \
          build the graph with S_f, choose the target node with S_o, then navigate. Weights: {}.\n\n",
         eps.len(),
         set.episodes.len(),
         summaries[0].seeds,
         navmem_agent::EXPLORATION_STEPS,
+        settings.memory.explore_from.describe(),
         settings.weights_dir.display()
     ));
     md.push_str("## Table 1 (Success and SPL in %, mean ± std over seeds)\n\n");
@@ -263,10 +265,17 @@ pub fn reproduce(settings: &Settings, preset: Preset, out: &Path, json_out: bool
         cache: None,
         json: json_out,
     };
-    // A trained policy run ships its best checkpoint (f16) under the weights name.
+    // A trained policy run ships its best checkpoint (f16) under the weights name; the
+    // memory policy under the name the memory agents load for the exploration protocol.
     let ship = |name: &str| -> Result<()> {
+        let shipped_as = match name {
+            "memory" if settings.memory.explore_from == ExplorationStart::EpisodeStart => {
+                "memory_start"
+            }
+            other => other,
+        };
         let src = runs.join(name).join("best_f16.safetensors");
-        let dst = weights.join(format!("{name}.safetensors"));
+        let dst = weights.join(format!("{shipped_as}.safetensors"));
         std::fs::copy(&src, &dst)
             .with_context(|| format!("cannot copy {} to {}", src.display(), dst.display()))?;
         Ok(())

@@ -636,10 +636,10 @@ fn memory_eval_compares_with_baseline_and_random_on_the_same_episodes() {
         ]),
         "no hint inputs",
     );
-    // The explore-from-start variant runs with its own shipped policy (memory_start).
+    // The random-start ablation runs with its own shipped policy (memory).
     let v = json_of(&mut eval(&[
         "--explore-from",
-        "start",
+        "random",
         "eval",
         "--agent",
         "memory",

@@ -6,7 +6,8 @@
 //! episode itself (200 explorer steps and ~20,000 S_f pairs for a 30-step episode), so the
 //! graphs come from a [`MemoryPool`] built once before training: `per_scene` explorations
 //! of every training room by the trained explorer, from seeded random starts. Each episode
-//! draws one of its room's graphs. Relocalisations (top-k nodes of a state against a graph)
+//! draws one of its room's graphs; exploring from the episode's start (the protocol), the
+//! episode then starts where that graph's exploration began. Relocalisations (top-k nodes of a state against a graph)
 //! are cached per (graph, state), so after the first visits a step costs a table look-up
 //! plus copying k feature maps.
 

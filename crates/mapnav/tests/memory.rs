@@ -543,10 +543,14 @@ fn episodes_start_where_their_graph_was_explored_when_asked() {
         }
     }
     assert_eq!(restarts, 240);
-    // The default protocol keeps the navigation env's own random starts.
+    // The random-start ablation keeps the navigation env's own random starts.
     let nav = FeatureEnv::new(scenes.clone(), embeddings(), 4, 11).unwrap();
     let before: Vec<u32> = (0..4).map(|i| nav.slot(i).2).collect();
-    let env = MemoryEnv::new(nav, pool.clone(), Arc::new(self::tools(20)), 3, 11).unwrap();
+    let random = MemoryTools {
+        explore_from: ExplorationStart::Random,
+        ..self::tools(20)
+    };
+    let env = MemoryEnv::new(nav, pool.clone(), Arc::new(random), 3, 11).unwrap();
     let after: Vec<u32> = (0..4).map(|i| env.slot(i).0 .2).collect();
     assert_eq!(before, after);
 }
