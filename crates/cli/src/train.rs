@@ -270,14 +270,8 @@ fn build_config(a: &PolicyTrainArgs, mut base: A2cConfig) -> Result<A2cConfig> {
     if let Some(c) = a.checkpoint_every {
         base.checkpoint_every_frames = c;
     }
-    if base.num_envs == 0 || base.unroll == 0 || base.lr.is_nan() || base.lr <= 0.0 {
-        bail!(
-            "bad config: num_envs {} unroll {} lr {} (all must be positive)",
-            base.num_envs,
-            base.unroll,
-            base.lr
-        );
-    }
+    // Before any features load: a bad value fails at once, named.
+    base.validate()?;
     Ok(base)
 }
 

@@ -878,6 +878,10 @@ fn bad_values_are_named_errors_never_panics() {
         &["eval-memory", "--episodes", "0"],
         &["report", "--seeds", "0"],
         &["scenes", "--split", "holdout"],
+        &["train", "baseline", "--num-envs", "0", "--out", o],
+        &["train", "baseline", "--lr", "nan", "--out", o],
+        &["train", "baseline", "--lr", "0", "--out", o],
+        &["train", "explorer", "--frames", "-5", "--out", o],
     ];
     for args in cases {
         let r = Command::new(env!("CARGO_BIN_EXE_navmem"))
