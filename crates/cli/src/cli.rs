@@ -355,12 +355,21 @@ pub(crate) enum Command {
         #[command(subcommand)]
         what: train::TrainWhat,
     },
-    /// Regenerate a shipped episode set (maintainers: the files under episodes/).
+    /// Draw the evaluation episodes of a split by the shipped sets' rules (random reachable
+    /// start at horizon 0, a target of the room type seen from some state and not from the
+    /// start, 250 per room type, seeded): from the built-in rooms (the files under
+    /// episodes/) or from the scenes of a SAVN-format dataset.
     GenEpisodes {
         #[arg(long)]
         split: Split,
         #[arg(short, long)]
         out: PathBuf,
+        /// Draw from this SAVN-format dataset's scenes of the split (those it has).
+        #[arg(long)]
+        dataset: Option<PathBuf>,
+        /// How scene numbers map to splits (with --dataset).
+        #[arg(long, default_value = "paper")]
+        scheme: SplitScheme,
     },
 }
 

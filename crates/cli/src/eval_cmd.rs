@@ -94,8 +94,28 @@ pub(crate) fn cmd_eval(
     Ok(())
 }
 
-pub(crate) fn cmd_gen_episodes(split: Split, out: &Path) -> Result<()> {
-    let set = world::generate_episode_set(split, true)?;
+pub(crate) fn cmd_gen_episodes(
+    split: Split,
+    out: &Path,
+    dataset: Option<&Path>,
+    scheme: navmem_task::SplitScheme,
+) -> Result<()> {
+    let set = match dataset {
+        None => world::generate_episode_set(split, true)?,
+        Some(root) => {
+            let (set, missing) = world::dataset_episode_set(root, split, scheme, true)?;
+            if !missing.is_empty() {
+                let names: Vec<String> = missing.iter().map(|id| id.name()).collect();
+                eprintln!(
+                    "{} lacks {} of the {split} split's scenes (the episodes use the others): {}",
+                    root.display(),
+                    missing.len(),
+                    names.join(", ")
+                );
+            }
+            set
+        }
+    };
     navmem_data::write_atomic(out, set.to_json().as_bytes())?;
     println!(
         "{} episodes of the {split} split -> {}",

@@ -283,7 +283,12 @@ fn run(cli: Cli) -> Result<()> {
                 json,
             )
         }
-        Command::GenEpisodes { split, out } => eval_cmd::cmd_gen_episodes(split, &out),
+        Command::GenEpisodes {
+            split,
+            out,
+            dataset,
+            scheme,
+        } => eval_cmd::cmd_gen_episodes(split, &out, dataset.as_deref(), scheme),
         Command::Train { what } => train::run(s, what),
     }
 }

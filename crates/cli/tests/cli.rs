@@ -228,6 +228,58 @@ fn exported_savn_folders_evaluate_like_the_builtin_world() {
         serde_json::from_str::<serde_json::Value>(&out).unwrap()["overall"].clone()
     };
     assert_eq!(run(&[]), run(&["--dataset", dir.to_str().unwrap()]));
+    // Episodes drawn from the dataset's scenes are the shipped set, byte for byte.
+    let drawn = dir.join("val_episodes.json");
+    let (ok, _, err) = navmem(&[
+        "gen-episodes",
+        "--dataset",
+        dir.to_str().unwrap(),
+        "--split",
+        "val",
+        "-o",
+        drawn.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let shipped = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../episodes/val.json");
+    assert_eq!(
+        std::fs::read_to_string(&drawn).unwrap(),
+        std::fs::read_to_string(shipped).unwrap()
+    );
+    // A dataset with only some scenes of the split: the episodes use those, the command
+    // names the missing ones, and they evaluate on the dataset.
+    for n in [21, 22] {
+        std::fs::remove_dir_all(dir.join(format!("FloorPlan{n}_physics"))).unwrap();
+    }
+    let (ok, _, err) = navmem(&[
+        "gen-episodes",
+        "--dataset",
+        dir.to_str().unwrap(),
+        "--split",
+        "val",
+        "-o",
+        drawn.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    assert!(
+        err.contains("lacks 2") && err.contains("FloorPlan21, FloorPlan22"),
+        "{err}"
+    );
+    let set: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&drawn).unwrap()).unwrap();
+    let eps = set["episodes"].as_array().unwrap();
+    assert_eq!(eps.len(), 1000);
+    assert!(eps
+        .iter()
+        .all(|e| e["scene"] != "FloorPlan21" && e["scene"] != "FloorPlan22"));
+    let v = run(&[
+        "--dataset",
+        dir.to_str().unwrap(),
+        "--episodes",
+        drawn.to_str().unwrap(),
+        "--sample",
+        "50",
+    ]);
+    assert_eq!(v["episodes"], 50);
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -230,17 +230,69 @@ pub fn generate_episode_set(split: Split, progress: bool) -> Result<EpisodeSet> 
         })
         .collect();
     bar.finish_and_clear();
+    Ok(episode_set_of(
+        split,
+        scheme,
+        &scenes,
+        world.vis.max_distance,
+    ))
+}
+
+/// The episodes of `split` drawn from `scenes` by the shipped sets' rules and seed.
+fn episode_set_of(
+    split: Split,
+    scheme: SplitScheme,
+    scenes: &[NavScene],
+    visibility_distance: f32,
+) -> EpisodeSet {
     let refs: Vec<&NavScene> = scenes.iter().collect();
-    let episodes = generate_episodes(
-        &refs,
-        navmem_task::episodes::EPISODES_PER_ROOM_TYPE,
-        navmem_task::episodes::EPISODE_SEED,
-    );
-    Ok(EpisodeSet {
+    EpisodeSet {
         split,
         scheme,
         seed: navmem_task::episodes::EPISODE_SEED,
-        visibility_distance: world.vis.max_distance,
-        episodes,
-    })
+        visibility_distance,
+        episodes: generate_episodes(
+            &refs,
+            navmem_task::episodes::EPISODES_PER_ROOM_TYPE,
+            navmem_task::episodes::EPISODE_SEED,
+        ),
+    }
+}
+
+/// Episodes of `split` (under `scheme`) drawn from the scenes of a SAVN-format dataset
+/// by the shipped sets' rules and seed, with the split's scenes the dataset lacks. An
+/// error if it holds none of them.
+pub fn dataset_episode_set(
+    root: &Path,
+    split: Split,
+    scheme: SplitScheme,
+    progress: bool,
+) -> Result<(EpisodeSet, Vec<SceneId>)> {
+    let ids = scheme.scenes(split);
+    let bar = progress_bar(ids.len() as u64, "loading scenes", progress);
+    let (mut scenes, mut missing) = (Vec::new(), Vec::new());
+    for id in ids {
+        bar.set_message(id.name());
+        match navmem_data::find_scene_dir(root, id) {
+            Ok(dir) => {
+                // Episodes name scenes as AI2-THOR does ("FloorPlan21"), whatever the
+                // folder's suffix ("_physics").
+                let mut nav = navmem_data::load_scene(&dir)?.nav;
+                nav.name = id.name();
+                scenes.push(nav);
+            }
+            Err(navmem_data::DataError::Missing { .. }) => missing.push(id),
+            Err(e) => return Err(e.into()),
+        }
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    if scenes.is_empty() {
+        anyhow::bail!(
+            "dataset {} holds none of the {split} split's scenes ({scheme:?} scheme)",
+            root.display()
+        );
+    }
+    let vis = VisibilityConfig::default().max_distance;
+    Ok((episode_set_of(split, scheme, &scenes, vis), missing))
 }
