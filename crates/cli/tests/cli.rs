@@ -230,16 +230,20 @@ fn exported_savn_folders_evaluate_like_the_builtin_world() {
     assert_eq!(run(&[]), run(&["--dataset", dir.to_str().unwrap()]));
     // Episodes drawn from the dataset's scenes are the shipped set, byte for byte.
     let drawn = dir.join("val_episodes.json");
-    let (ok, _, err) = navmem(&[
-        "gen-episodes",
-        "--dataset",
-        dir.to_str().unwrap(),
-        "--split",
-        "val",
-        "-o",
-        drawn.to_str().unwrap(),
-    ]);
-    assert!(ok, "{err}");
+    let gen = || {
+        let (ok, _, err) = navmem(&[
+            "gen-episodes",
+            "--dataset",
+            dir.to_str().unwrap(),
+            "--split",
+            "val",
+            "-o",
+            drawn.to_str().unwrap(),
+        ]);
+        assert!(ok, "{err}");
+        err
+    };
+    gen();
     let shipped = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../episodes/val.json");
     assert_eq!(
         std::fs::read_to_string(&drawn).unwrap(),
@@ -250,16 +254,7 @@ fn exported_savn_folders_evaluate_like_the_builtin_world() {
     for n in [21, 22] {
         std::fs::remove_dir_all(dir.join(format!("FloorPlan{n}_physics"))).unwrap();
     }
-    let (ok, _, err) = navmem(&[
-        "gen-episodes",
-        "--dataset",
-        dir.to_str().unwrap(),
-        "--split",
-        "val",
-        "-o",
-        drawn.to_str().unwrap(),
-    ]);
-    assert!(ok, "{err}");
+    let err = gen();
     assert!(
         err.contains("lacks 2") && err.contains("FloorPlan21, FloorPlan22"),
         "{err}"

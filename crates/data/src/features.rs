@@ -62,10 +62,9 @@ pub enum FeatureCacheError {
     },
 }
 
-/// The first state (its index) holding a value that is not finite, with that value.
-fn first_non_finite(values: &[half::f16], per_state: usize) -> Option<(usize, f32)> {
-    let i = values.iter().position(|v| !v.is_finite())?;
-    Some((i / per_state.max(1), values[i].to_f32()))
+/// The index of the first value that is not finite.
+fn first_non_finite(values: &[half::f16]) -> Option<usize> {
+    values.iter().position(|v| !v.is_finite())
 }
 
 /// What a feature file holds.
@@ -107,16 +106,11 @@ impl SceneFeatures {
             "feature count does not match states x shape"
         );
         let halves: Vec<half::f16> = values.iter().map(|&v| half::f16::from_f32(v)).collect();
-        if let Some((i, _)) = first_non_finite(&halves, per) {
-            let value = values[i * per..(i + 1) * per]
-                .iter()
-                .copied()
-                .find(|&v| !half::f16::from_f32(v).is_finite())
-                .unwrap_or(f32::NAN);
+        if let Some(i) = first_non_finite(&halves) {
             return Err(FeatureCacheError::NonFinite {
                 scene: scene.to_string(),
-                key: keys[i].to_string(),
-                value,
+                key: keys[i / per.max(1)].to_string(),
+                value: values[i],
             });
         }
         Ok(SceneFeatures {
@@ -263,10 +257,11 @@ impl SceneFeatures {
             .chunks_exact(2)
             .map(|c| half::f16::from_le_bytes([c[0], c[1]]))
             .collect();
-        if let Some((i, v)) = first_non_finite(&values, per) {
+        if let Some(i) = first_non_finite(&values) {
             return Err(corrupt(&format!(
-                "state {} holds {v}",
-                header.keys.get(i).map_or("?", String::as_str)
+                "state {} holds {}",
+                header.keys.get(i / per.max(1)).map_or("?", String::as_str),
+                values[i]
             )));
         }
         Ok(SceneFeatures { header, values })

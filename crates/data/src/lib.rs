@@ -225,7 +225,8 @@ pub(crate) fn temp_path(path: &Path) -> PathBuf {
 }
 
 /// Write a file atomically: a temporary file beside it, then rename. The parent folder is
-/// created if needed.
+/// created if needed. On failure (a full disk, a read-only folder) the partial temporary
+/// file goes and the file at `path` stays as it was.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let tmp = temp_path(path);
     let werr = |p: &Path, source| DataError::Write {
@@ -235,7 +236,10 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| werr(dir, e))?;
     }
-    std::fs::write(&tmp, bytes).map_err(|e| werr(&tmp, e))?;
+    std::fs::write(&tmp, bytes).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        werr(path, e)
+    })?;
     std::fs::rename(&tmp, path).map_err(|e| {
         let _ = std::fs::remove_file(&tmp);
         werr(path, e)
