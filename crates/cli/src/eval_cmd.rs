@@ -48,23 +48,7 @@ pub(crate) fn cmd_eval(
     )?;
     let mode = if learned.greedy { ", greedy" } else { "" };
     if json {
-        let per_agent = |summary: &navmem_eval::SeedSummary| -> Result<serde_json::Value> {
-            let mut v = serde_json::to_value(&summary.mean)?;
-            v["split"] = json!(split.name());
-            v["seed"] = json!(seeds.start);
-            v["seeds"] = json!(summary.seeds);
-            v["std"] = serde_json::to_value(&summary.std)?;
-            v["per_seed"] = serde_json::to_value(&summary.per_seed)?;
-            Ok(v)
-        };
-        let mut v = per_agent(&summaries[0])?;
-        if summaries.len() > 1 {
-            let mut others = serde_json::Map::new();
-            for s in &summaries[1..] {
-                others.insert(s.agent.clone(), per_agent(s)?);
-            }
-            v["compared"] = serde_json::Value::Object(others);
-        }
+        let v = navmem::evaluate::summary_json(&summaries, split, seeds.start)?;
         print_json(&v);
         return Ok(());
     }

@@ -124,6 +124,13 @@ impl EnvScene {
         hwc_row(&self.features, self.row[s as usize], out);
     }
 
+    /// Append state `s`'s features as stored, C x H x W (f32).
+    pub fn features_chw(&self, s: StateId, out: &mut Vec<f32>) {
+        let n = self.features.per_state();
+        let row = self.row[s as usize] as usize;
+        out.extend(self.features.raw()[row * n..(row + 1) * n].iter().map(|v| v.to_f32()));
+    }
+
     /// Append the features S_f sees at state `s` (the place features where given, else
     /// the same as [`Self::features_hwc`]).
     pub fn place_features_hwc(&self, s: StateId, out: &mut Vec<f32>) {

@@ -296,7 +296,7 @@ where
             start,
             &ep.target,
             navmem_task::eval_step_limit(ep.room_type),
-            opts.seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ ep.id as u64,
+            episode_seed(opts.seed, ep.id),
         );
         spec.explore_from = opts.explore_from;
         let rec = run_episode(agent, &spec, sensor)
@@ -314,6 +314,12 @@ where
     })
     .into_iter()
     .collect()
+}
+
+/// The agent's seed in episode `id` of an evaluation with seed `seed` (every front end
+/// that plays an evaluation's episodes one by one seeds them so, and gets its figures).
+pub fn episode_seed(seed: u64, id: usize) -> u64 {
+    seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ id as u64
 }
 
 /// `f` over `items` in parallel, each worker thread with its own clone of `proto`. Agents

@@ -100,6 +100,17 @@ impl AnyAgent {
             AnyAgent::PlannerDiagnostic(a) => a.as_mut(),
         }
     }
+    /// The agent as an [`navmem_agent::Agent`] that acts on observations alone, step by
+    /// step from outside the runner: the random and policy agents (those that neither
+    /// explore first nor read the truth).
+    pub fn observation_agent(&mut self) -> Option<&mut dyn navmem_agent::Agent> {
+        match self {
+            AnyAgent::Random(a) => Some(a.as_mut()),
+            AnyAgent::Policy(a) => Some(a.as_mut()),
+            _ => None,
+        }
+    }
+
     /// The memory agent, played plainly or as privileged.
     pub fn memory_agent(&self) -> Option<&MemoryAgent> {
         match self {
@@ -214,6 +225,42 @@ pub fn make_agent(
             }
         }
     })
+}
+
+/// An agent of `kind` that acts step by step on observations alone (random, baseline):
+/// [`AnyAgent::observation_agent`] gives it. The others explore first or read the truth,
+/// so they are played whole ([`crate::play`], [`crate::evaluate()`]).
+pub fn make_observation_agent(
+    settings: &Settings,
+    kind: AgentKind,
+    checkpoint: Option<&Path>,
+    greedy: bool,
+) -> Result<AnyAgent> {
+    let choice = if greedy {
+        ActionChoice::Greedy
+    } else {
+        ActionChoice::Sample
+    };
+    match kind {
+        AgentKind::Random => Ok(AnyAgent::Random(Box::default())),
+        AgentKind::Baseline => {
+            let p = load_policy(settings, "baseline", checkpoint)?;
+            if p.config.num_hints() > 0 {
+                bail!("the baseline agent: this checkpoint has hint inputs (a memory policy)");
+            }
+            Ok(AnyAgent::Policy(Box::new(PolicyAgent::new(
+                "baseline",
+                p,
+                Some(builtin_embeddings()),
+                choice,
+            ))))
+        }
+        other => bail!(
+            "the {} agent {}: play it whole (evaluate, play), not step by step",
+            other.name(),
+            if other == AgentKind::Oracle { "reads the simulator's truth" } else { "explores the room first" }
+        ),
+    }
 }
 
 /// The scenes' features for learned agents (from the cache, built if missing).

@@ -114,16 +114,9 @@ pub fn evaluate_agents(
                 &format!("{} seed {seed}", kind.name()),
                 progress,
             );
-            let opts = navmem_eval::EvalOptions {
-                seed,
-                explore_from: settings.memory.explore_from,
-            };
-            let outcomes: Vec<EpisodeOutcome> =
-                navmem_eval::evaluate(scenes, episodes, &agent, sensor, &opts, &|| bar.inc())
-                    .map_err(anyhow::Error::msg)?
-                    .into_iter()
-                    .map(|(o, _)| o)
-                    .collect();
+            let outcomes = play_seed(settings, &agent, sensor, scenes, episodes, seed, &|| {
+                bar.inc()
+            })?;
             bar.finish();
             if progress {
                 eprintln!(
@@ -138,6 +131,98 @@ pub fn evaluate_agents(
         summaries.push(SeedSummary::new(seeds.clone().collect(), reports));
     }
     Ok(summaries)
+}
+
+/// Every episode played once by `agent` with evaluation seed `seed`, in episode order.
+fn play_seed(
+    settings: &Settings,
+    agent: &agents::AnyAgent,
+    sensor: &dyn navmem_agent::Sensor,
+    scenes: &BTreeMap<String, NavScene>,
+    episodes: &[Episode],
+    seed: u64,
+    done: &(dyn Fn() + Sync),
+) -> Result<Vec<EpisodeOutcome>> {
+    let opts = navmem_eval::EvalOptions {
+        seed,
+        explore_from: settings.memory.explore_from,
+    };
+    Ok(
+        navmem_eval::evaluate(scenes, episodes, agent, sensor, &opts, done)
+            .map_err(anyhow::Error::msg)?
+            .into_iter()
+            .map(|(o, _)| o)
+            .collect(),
+    )
+}
+
+/// The outcomes of `kind` on some episodes of `split` (ids into the shipped set, or into
+/// `e.episodes`) with evaluation seed `seed`, in the order of `ids`: one piece of an
+/// evaluation spread over workers ([`summary_json`] of the pieces, concatenated in
+/// episode order, gives the figures of [`evaluate`]).
+pub fn evaluate_piece(
+    settings: &Settings,
+    kind: AgentKind,
+    e: &Evaluation,
+    ids: &[usize],
+    seed: u64,
+) -> Result<Vec<EpisodeOutcome>> {
+    let (all, _) = episodes_and_scenes(settings, e.split, e.episodes.as_deref(), e.sample, None, false)?;
+    let picked: Vec<Episode> = ids
+        .iter()
+        .map(|&i| {
+            all.iter().find(|ep| ep.id == i).cloned().with_context(|| {
+                format!("episode {i} is not in the {} episodes", e.split)
+            })
+        })
+        .collect::<Result<_>>()?;
+    let scenes = world::World::builtin().nav_scenes_for(&picked, false)?;
+    let bank = if kind.learned() {
+        Some(agents::feature_bank(settings, &episode_scene_ids(&picked)?, false)?)
+    } else {
+        None
+    };
+    let agent = agents::make_agent(
+        settings,
+        kind,
+        bank.as_ref(),
+        e.learned.checkpoint.as_deref(),
+        e.learned.greedy,
+    )?;
+    let sensor: &dyn navmem_agent::Sensor = match &bank {
+        Some(b) => b,
+        None => &navmem_agent::Blind,
+    };
+    play_seed(settings, &agent, sensor, &scenes, &picked, seed, &|| {})
+}
+
+/// The figures of `summaries` (the first agent, the others under `"compared"`) as
+/// `navmem eval --json` prints them: Table 1's columns overall and per room type, the
+/// std over seeds and each seed's report.
+pub fn summary_json(
+    summaries: &[SeedSummary],
+    split: Split,
+    first_seed: u64,
+) -> Result<serde_json::Value> {
+    let per_agent = |summary: &SeedSummary| -> Result<serde_json::Value> {
+        let mut v = serde_json::to_value(&summary.mean)?;
+        v["split"] = serde_json::json!(split.name());
+        v["seed"] = serde_json::json!(first_seed);
+        v["seeds"] = serde_json::json!(summary.seeds);
+        v["std"] = serde_json::to_value(&summary.std)?;
+        v["per_seed"] = serde_json::to_value(&summary.per_seed)?;
+        Ok(v)
+    };
+    let first = summaries.first().context("no agent was evaluated")?;
+    let mut v = per_agent(first)?;
+    if summaries.len() > 1 {
+        let mut others = serde_json::Map::new();
+        for s in &summaries[1..] {
+            others.insert(s.agent.clone(), per_agent(s)?);
+        }
+        v["compared"] = serde_json::Value::Object(others);
+    }
+    Ok(v)
 }
 
 /// An even sample of `n` episodes (all when n >= len).

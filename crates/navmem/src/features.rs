@@ -28,7 +28,7 @@ pub fn load_encoder(
     settings: &Settings,
     kind: EncoderKind,
     weights: Option<&Path>,
-) -> Result<Box<dyn ImageEncoder>> {
+) -> Result<Box<dyn ImageEncoder + Send>> {
     let device = navmem_nn::device_from_env()?;
     Ok(match kind {
         EncoderKind::Default => {

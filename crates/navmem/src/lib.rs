@@ -47,6 +47,7 @@
 #![warn(missing_docs)]
 
 pub mod agents;
+pub mod env;
 pub mod evaluate;
 pub mod features;
 pub mod settings;

@@ -52,19 +52,32 @@ impl Settings {
     /// in `$NAVMEM_CACHE`, else `$XDG_CACHE_HOME/navmem/features`, else
     /// `~/.cache/navmem/features`.
     pub fn new() -> Result<Self> {
-        let home = home()?;
-        let encoder_weights = match std::env::var_os("NAVMEM_ENCODER_WEIGHTS") {
-            Some(p) => PathBuf::from(p),
-            None => home.join("weights").join("encoder_default.safetensors"),
-        };
-        Ok(Settings {
+        Self::from_home(home()?)
+    }
+
+    /// As [`Settings::new`], with the shipped weights and episodes of `home` (a folder
+    /// holding `weights/` and `episodes/`, e.g. the repository's root).
+    pub fn from_home(home: impl Into<PathBuf>) -> Result<Self> {
+        let home = home.into();
+        if !is_home(&home) {
+            bail!("{} holds no weights/ and episodes/ folders", home.display());
+        }
+        let mut s = Settings::new_in(&home);
+        if let Some(p) = std::env::var_os("NAVMEM_ENCODER_WEIGHTS") {
+            s.encoder_weights = PathBuf::from(p);
+        }
+        Ok(s)
+    }
+
+    fn new_in(home: &Path) -> Self {
+        Settings {
             weights_dir: home.join("weights"),
-            encoder_weights,
+            encoder_weights: home.join("weights").join("encoder_default.safetensors"),
             episodes_dir: home.join("episodes"),
             cache_dir: default_cache_dir(),
             place_encoder: None,
             memory: MemoryOptions::default(),
-        })
+        }
     }
 
     /// Use `dir` for the default checkpoints (it must be a folder).

@@ -109,6 +109,11 @@ impl PolicyAgent {
         Ok(())
     }
 
+    /// [C, H, W] of the feature map the policy reads.
+    pub fn feature_shape(&self) -> [usize; 3] {
+        self.policy.config.feature_shape
+    }
+
     /// Hint maps the policy takes per step (0 for the baseline and the explorer).
     pub fn num_hints(&self) -> usize {
         self.policy.config.num_hints()

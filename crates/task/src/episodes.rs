@@ -171,36 +171,17 @@ pub fn generate_episodes(scenes: &[&NavScene], per_room_type: usize, seed: u64) 
             // Spread the remainder over the first scenes.
             let n = per_room_type / of_type.len() + usize::from(k < per_room_type % of_type.len());
             let mut rng = ChaCha8Rng::seed_from_u64(seed ^ ((scene.id.number as u64) << 20));
-            let targets = crate::reachable_targets(scene);
-            if targets.is_empty() {
+            let Some(draw) = EpisodeDraw::new(scene) else {
                 continue;
-            }
-            let dists: Vec<(&str, Vec<u32>)> = targets
-                .iter()
-                .map(|t| (*t, scene.distances_to_category(t)))
-                .collect();
-            let starts: Vec<u32> = (0..scene.graph.len() as u32)
-                .filter(|&s| scene.graph.key(s).horizon == 0)
-                .collect();
+            };
             let mut made = 0;
             let mut attempts = 0;
             while made < n && attempts < 100_000 {
                 attempts += 1;
-                let (target, dist) = &dists[rng.random_range(0..dists.len())];
-                let s = *starts.choose(&mut rng).expect("scene has states");
-                let d = dist[s as usize];
-                if d == 0 || d == u32::MAX {
-                    continue;
+                if let Some(e) = draw.attempt(&mut rng) {
+                    out.push(e);
+                    made += 1;
                 }
-                out.push(Episode {
-                    id: 0,
-                    scene: scene.name.clone(),
-                    room_type: rt,
-                    start: scene.graph.key(s),
-                    target: target.to_string(),
-                    optimal_length: d + 1,
-                });
-                made += 1;
             }
         }
     }
@@ -208,4 +189,60 @@ pub fn generate_episodes(scenes: &[&NavScene], per_room_type: usize, seed: u64) 
         e.id = i;
     }
     out
+}
+
+/// The episodes one scene can give, by the rules of the shipped sets: a target of the
+/// room type visible from some state, a start at horizon 0 from which it can be reached
+/// but is not yet visible (L >= 2).
+pub struct EpisodeDraw<'a> {
+    scene: &'a NavScene,
+    dists: Vec<(&'static str, Vec<u32>)>,
+    starts: Vec<u32>,
+}
+
+impl<'a> EpisodeDraw<'a> {
+    /// The draw of `scene`; `None` when none of its room type's targets can be seen.
+    pub fn new(scene: &'a NavScene) -> Option<Self> {
+        let targets = crate::reachable_targets(scene);
+        if targets.is_empty() {
+            return None;
+        }
+        let dists = targets
+            .iter()
+            .map(|t| (*t, scene.distances_to_category(t)))
+            .collect();
+        let starts: Vec<u32> = (0..scene.graph.len() as u32)
+            .filter(|&s| scene.graph.key(s).horizon == 0)
+            .collect();
+        (!starts.is_empty()).then_some(EpisodeDraw {
+            scene,
+            dists,
+            starts,
+        })
+    }
+
+    /// One try: a random target and start, `None` when the target is already visible or
+    /// cannot be reached from it. The episode's id is 0.
+    pub fn attempt(&self, rng: &mut impl Rng) -> Option<Episode> {
+        let (target, dist) = &self.dists[rng.random_range(0..self.dists.len())];
+        let s = *self.starts.choose(rng).expect("starts are not empty");
+        let d = dist[s as usize];
+        if d == 0 || d == u32::MAX {
+            return None;
+        }
+        Some(Episode {
+            id: 0,
+            scene: self.scene.name.clone(),
+            room_type: self.scene.room_type(),
+            start: self.scene.graph.key(s),
+            target: target.to_string(),
+            optimal_length: d + 1,
+        })
+    }
+
+    /// The first successful try of up to 10,000 (`None` only in a room where almost no
+    /// start can reach a target).
+    pub fn draw(&self, rng: &mut impl Rng) -> Option<Episode> {
+        (0..10_000).find_map(|_| self.attempt(rng))
+    }
 }

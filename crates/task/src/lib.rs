@@ -14,7 +14,7 @@ pub mod rewards;
 pub mod splits;
 pub mod targets;
 
-pub use episodes::{generate_episodes, Episode, EpisodeError, EpisodeSet};
+pub use episodes::{generate_episodes, Episode, EpisodeDraw, EpisodeError, EpisodeSet};
 pub use rewards::{ExplorationReward, NavigationOutcome, NavigationReward, TRAIN_STEP_LIMIT};
 pub use splits::{Split, SplitScheme};
 pub use targets::{eval_step_limit, reachable_targets, targets};

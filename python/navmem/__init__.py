@@ -1,0 +1,86 @@
+"""navmem: target-driven visual navigation with an environment map memory.
+
+Gymnasium environments on navmem's discrete AI2-THOR simulator (registered on import):
+
+    >>> import gymnasium, navmem
+    >>> env = gymnasium.make("navmem/ObjectNav-v0", split="val", observation="rgb")
+    >>> obs, info = env.reset(seed=0)
+    >>> sorted(obs)
+    ['rgb', 'target', 'target_embedding']
+
+``navmem/ObjectNav-v0`` is the navigation task of ``navmem eval`` (SAVN's rules and
+reward); ``navmem/Explore-v0`` the exploration stage (the paper's Eq. 1 reward, 200
+steps). ``gymnasium.make_vec("navmem/ObjectNav-v0", num_envs=N,
+vectorization_mode="vector_entry_point")`` steps N episodes in Rust threads per call.
+:func:`evaluate` gives Table 1's figures of the shipped agents, :class:`Agent` acts with
+them from Python, and :mod:`navmem.distributed` spreads an evaluation over Ray workers.
+"""
+
+from __future__ import annotations
+
+import json
+from typing import Any, Optional
+
+import gymnasium
+
+from . import _native
+from ._native import episode_ids, episode_seed
+from .envs import ACTIONS, ExploreEnv, ObjectNavEnv
+
+__all__ = [
+    "ACTIONS",
+    "Agent",
+    "ExploreEnv",
+    "ObjectNavEnv",
+    "episode_ids",
+    "episode_seed",
+    "evaluate",
+]
+
+
+class Agent:
+    """A shipped agent acting on observations: ``"random"`` or ``"baseline"`` (the shipped
+    checkpoint, or ``checkpoint``). The memory agent explores the room before it navigates,
+    so it is played whole by :func:`evaluate`.
+
+    ``agent.reset(target, seed)`` starts an episode, ``agent.act(obs, step,
+    last_action_success)`` returns the next action; with ``seed =
+    navmem.episode_seed(eval_seed, episode_id)`` the actions are those of ``navmem eval``.
+    """
+
+    def __init__(self, kind: str, checkpoint: Optional[str] = None, greedy: bool = False,
+                 home: Optional[str] = None) -> None:
+        self.kind = kind
+        self._core = _native.AgentCore(kind, checkpoint, greedy, home)
+
+    def reset(self, target: str, seed: int) -> None:
+        """Start an episode towards the category ``target``."""
+        self._core.reset(target, int(seed))
+
+    def act(self, obs: dict, step: int, last_action_success: bool = True) -> int:
+        """The next action (0-5) for observation ``obs`` (its ``"features"`` are read;
+        the random agent reads nothing)."""
+        return self._core.act(obs.get("features"), int(step), bool(last_action_success))
+
+
+def evaluate(agent: str = "baseline", split: str = "test", seeds: int = 1, seed: int = 0,
+             sample: Optional[int] = None, episodes: Optional[str] = None,
+             checkpoint: Optional[str] = None, greedy: bool = False, alone: bool = False,
+             explore_from: str = "start", home: Optional[str] = None,
+             cache_dir: Optional[str] = None) -> dict[str, Any]:
+    """Table 1's figures (Success, SPL; all episodes and L >= 5; per room type; mean, std
+    and each seed) of ``agent`` on the split's shipped episodes: the same dict as
+    ``navmem eval --agent AGENT --json`` prints. The memory and planner agents are compared
+    with the baseline and random on the same episodes (under ``"compared"``) unless
+    ``alone``."""
+    text = _native.evaluate_json(agent, split, seeds, seed, sample, episodes, checkpoint,
+                                 greedy, alone, explore_from, home, cache_dir)
+    return json.loads(text)
+
+
+gymnasium.register(
+    id="navmem/ObjectNav-v0",
+    entry_point="navmem.envs:ObjectNavEnv",
+    vector_entry_point="navmem.vector:ObjectNavVectorEnv",
+)
+gymnasium.register(id="navmem/Explore-v0", entry_point="navmem.envs:ExploreEnv")

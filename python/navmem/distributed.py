@@ -1,0 +1,36 @@
+"""Evaluation spread over Ray workers: tasks over (seed, chunk of episodes), joined in
+episode order into the figures of :func:`navmem.evaluate` (bit for bit)."""
+
+from __future__ import annotations
+
+import json
+from typing import Any, Optional
+
+from . import _native
+
+
+def evaluate(agent: str = "baseline", split: str = "test", seeds: int = 1, seed: int = 0,
+             sample: Optional[int] = None, chunks: int = 8, checkpoint: Optional[str] = None,
+             greedy: bool = False, explore_from: str = "start", home: Optional[str] = None,
+             cache_dir: Optional[str] = None, num_cpus_per_task: float = 1.0) -> dict[str, Any]:
+    """Table 1's figures of one agent (as ``navmem.evaluate(..., alone=True)``) computed by
+    ``seeds x chunks`` Ray tasks. Ray must be initialised (``ray.init()`` locally, or
+    ``ray.init(address="auto")`` on a cluster whose nodes have navmem installed with the
+    same weights)."""
+    import ray
+
+    if seeds < 1 or chunks < 1:
+        raise ValueError(f"seeds {seeds}, chunks {chunks}: both must be at least 1")
+    ids = _native.episode_ids(split, sample, home)
+    size = -(-len(ids) // chunks)
+    pieces = [ids[i:i + size] for i in range(0, len(ids), size)]
+
+    @ray.remote(num_cpus=num_cpus_per_task)
+    def piece(ids_: list, seed_: int) -> list:
+        return _native.evaluate_piece(agent, ids_, seed_, split, None, checkpoint, greedy,
+                                      explore_from, home, cache_dir)
+
+    all_seeds = list(range(seed, seed + seeds))
+    refs = [[piece.remote(p, s) for p in pieces] for s in all_seeds]
+    outcomes = [[o for part in ray.get(row) for o in part] for row in refs]
+    return json.loads(_native.summary_json(agent, split, all_seeds, outcomes))

@@ -1,0 +1,704 @@
+//! `navmem._native`: the Python bindings of the navmem library. The Gymnasium classes
+//! in `python/navmem/` are thin Python over these: every step, render, batch and
+//! evaluation runs here, with the GIL released, and observations reach NumPy without a
+//! copy (each array owns the buffer Rust wrote it into).
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use numpy::ndarray::{Array1, ArrayD, IxDyn};
+use numpy::{IntoPyArray, PyReadonlyArray1, PyReadonlyArrayDyn};
+use pyo3::exceptions::{PyIndexError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use navmem::agents::{make_observation_agent, AnyAgent};
+use navmem::env::{self, NavEnv, Observe, SplitRooms};
+use navmem::{AgentKind, Evaluation, Settings, Split};
+use navmem_agent::{Action, EpisodeContext, Observation, View};
+use navmem_sim::SceneId;
+
+/// A library error as a Python `ValueError` with the whole one-line chain.
+fn err(e: anyhow::Error) -> PyErr {
+    PyValueError::new_err(format!("{e:#}"))
+}
+
+fn settings(home: Option<PathBuf>, cache_dir: Option<PathBuf>) -> PyResult<Settings> {
+    let mut s = match home {
+        Some(h) => Settings::from_home(h),
+        None => Settings::new(),
+    }
+    .map_err(err)?;
+    if let Some(c) = cache_dir {
+        s.cache_dir = c;
+    }
+    Ok(s)
+}
+
+fn parse_split(split: &str) -> PyResult<Split> {
+    split
+        .parse::<Split>()
+        .map_err(|e| PyValueError::new_err(format!("split {split:?}: {e}")))
+}
+
+fn action(a: i64) -> PyResult<Action> {
+    usize::try_from(a)
+        .ok()
+        .and_then(Action::from_index)
+        .ok_or_else(|| PyValueError::new_err(format!("action {a}: expected 0 to 5 (MoveAhead, RotateLeft, RotateRight, LookUp, LookDown, Done)")))
+}
+
+/// The rooms of a split and how they are observed, shared by environments.
+#[pyclass(module = "navmem._native", frozen)]
+struct Rooms {
+    inner: Arc<SplitRooms>,
+}
+
+#[pymethods]
+impl Rooms {
+    /// The built-in rooms of `split` ("train", "val" or "test"), observed as `observation`
+    /// ("features", "rgb" or "rgbd") with images of `image_size` (height, width); `scenes`
+    /// restricts them to some rooms of the split; `home` is the folder with `weights/`
+    /// and `episodes/` (default: `$NAVMEM_HOME` or the source checkout), `cache_dir` the
+    /// feature cache.
+    #[new]
+    #[pyo3(signature = (split="train", observation="features", image_size=(128, 128), scenes=None, home=None, cache_dir=None))]
+    fn new(
+        py: Python<'_>,
+        split: &str,
+        observation: &str,
+        image_size: (usize, usize),
+        scenes: Option<Vec<String>>,
+        home: Option<PathBuf>,
+        cache_dir: Option<PathBuf>,
+    ) -> PyResult<Self> {
+        let split = parse_split(split)?;
+        let observe: Observe = observation.parse().map_err(PyValueError::new_err)?;
+        let settings = settings(home, cache_dir)?;
+        let (h, w) = image_size;
+        let ids = match scenes {
+            Some(names) => Some(
+                names
+                    .iter()
+                    .map(|n| n.parse::<SceneId>().map_err(|e| PyValueError::new_err(format!("scene {n:?}: {e}"))))
+                    .collect::<PyResult<Vec<_>>>()?,
+            ),
+            None => None,
+        };
+        let inner = py
+            .detach(|| match ids {
+                Some(ids) => SplitRooms::of_scenes(settings, split, ids, observe, (w, h)),
+                None => SplitRooms::new(settings, split, observe, (w, h)),
+            })
+            .map_err(err)?;
+        Ok(Rooms {
+            inner: Arc::new(inner),
+        })
+    }
+
+    /// The split's name.
+    #[getter]
+    fn split(&self) -> &'static str {
+        self.inner.split().name()
+    }
+    /// Whether the views include the feature map, RGB and depth.
+    #[getter]
+    fn observes(&self) -> (bool, bool, bool) {
+        let o = self.inner.observe();
+        (o.features, o.rgb, o.depth)
+    }
+    /// (height, width) of the images.
+    #[getter]
+    fn image_size(&self) -> (usize, usize) {
+        let (w, h) = self.inner.image_size();
+        (h, w)
+    }
+    /// (C, H, W) of the feature map.
+    #[getter]
+    fn feature_shape(&self) -> (usize, usize, usize) {
+        let [c, h, w] = self.inner.feature_shape();
+        (c, h, w)
+    }
+    /// The split's target categories (the index of the "target" observation).
+    #[getter]
+    fn categories(&self) -> Vec<&'static str> {
+        self.inner.categories().to_vec()
+    }
+    /// The split's room names.
+    #[getter]
+    fn scenes(&self) -> Vec<String> {
+        self.inner.scene_names()
+    }
+    /// Number of shipped episodes in these rooms (0 for the training split).
+    #[getter]
+    fn num_episodes(&self) -> usize {
+        self.inner.episodes().len()
+    }
+    /// Length of a target embedding (GloVe 50-d).
+    #[getter]
+    fn embedding_dim(&self) -> usize {
+        self.inner.embedding_dim()
+    }
+    /// The embedding of a target category (float32).
+    fn embedding<'py>(&self, py: Python<'py>, category: &str) -> PyResult<Bound<'py, PyAny>> {
+        let v = self.inner.embedding(category).map_err(err)?.to_vec();
+        Ok(Array1::from(v).into_pyarray(py).into_any())
+    }
+    /// Shipped episode `i` as a dict (id, scene, room_type, target, optimal_length).
+    fn episode<'py>(&self, py: Python<'py>, i: usize) -> PyResult<Bound<'py, PyDict>> {
+        let ep = self.inner.episodes().get(i).ok_or_else(|| {
+            PyIndexError::new_err(format!("episode {i}: {} shipped episodes", self.inner.episodes().len()))
+        })?;
+        episode_dict(py, ep)
+    }
+}
+
+fn episode_dict<'py>(py: Python<'py>, ep: &navmem_task::Episode) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("id", ep.id)?;
+    d.set_item("scene", &ep.scene)?;
+    d.set_item("room_type", ep.room_type.name())?;
+    d.set_item("target", &ep.target)?;
+    d.set_item("optimal_length", ep.optimal_length)?;
+    Ok(d)
+}
+
+/// The buffers of one view (or a batch of `n`), handed to NumPy without a copy.
+struct ViewBuffers {
+    features: Option<Vec<f32>>,
+    rgb: Option<Vec<u8>>,
+    depth: Option<Vec<f32>>,
+}
+
+impl ViewBuffers {
+    fn new(rooms: &SplitRooms, n: usize) -> Self {
+        let o = rooms.observe();
+        let [c, fh, fw] = rooms.feature_shape();
+        let (w, h) = rooms.image_size();
+        ViewBuffers {
+            features: o.features.then(|| vec![0.0; n * c * fh * fw]),
+            rgb: o.rgb.then(|| vec![0; n * h * w * 3]),
+            depth: o.depth.then(|| vec![0.0; n * h * w]),
+        }
+    }
+
+    /// The arrays (shapes prefixed by `batch` where given) into `d`.
+    fn into_dict(self, rooms: &SplitRooms, batch: Option<usize>, d: &Bound<'_, PyDict>) -> PyResult<()> {
+        let py = d.py();
+        let [c, fh, fw] = rooms.feature_shape();
+        let (w, h) = rooms.image_size();
+        let shape = |s: &[usize]| -> Vec<usize> { batch.into_iter().chain(s.iter().copied()).collect() };
+        let bad = |e: numpy::ndarray::ShapeError| PyValueError::new_err(e.to_string());
+        if let Some(v) = self.features {
+            let a = ArrayD::from_shape_vec(IxDyn(&shape(&[c, fh, fw])), v).map_err(bad)?;
+            d.set_item("features", a.into_pyarray(py))?;
+        }
+        if let Some(v) = self.rgb {
+            let a = ArrayD::from_shape_vec(IxDyn(&shape(&[h, w, 3])), v).map_err(bad)?;
+            d.set_item("rgb", a.into_pyarray(py))?;
+        }
+        if let Some(v) = self.depth {
+            let a = ArrayD::from_shape_vec(IxDyn(&shape(&[h, w])), v).map_err(bad)?;
+            d.set_item("depth", a.into_pyarray(py))?;
+        }
+        Ok(())
+    }
+}
+
+/// One navigation environment (the task of `navmem eval`), stepped from Python.
+#[pyclass(module = "navmem._native")]
+struct NavCore {
+    env: NavEnv,
+}
+
+#[pymethods]
+impl NavCore {
+    /// An environment on `rooms`; `max_steps` replaces the room type's step limit.
+    #[new]
+    #[pyo3(signature = (rooms, max_steps=None))]
+    fn new(rooms: &Rooms, max_steps: Option<usize>) -> Self {
+        let mut env = NavEnv::new(rooms.inner.clone());
+        env.max_steps = max_steps;
+        NavCore { env }
+    }
+
+    /// Start shipped episode `i` of the split.
+    fn reset_episode(&mut self, py: Python<'_>, i: usize) -> PyResult<()> {
+        py.detach(|| self.env.reset_episode(i)).map_err(err)
+    }
+
+    /// Start a drawn episode: a fresh stream seeded by `seed`, or the stream's next draw.
+    #[pyo3(signature = (seed=None))]
+    fn reset_seeded(&mut self, py: Python<'_>, seed: Option<u64>) -> PyResult<()> {
+        py.detach(|| self.env.reset_seeded(seed)).map_err(err)
+    }
+
+    /// The current view: a dict of arrays ("features", "rgb", "depth" as observed).
+    fn observe<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let rooms = self.env.rooms().clone();
+        let mut b = ViewBuffers::new(&rooms, 1);
+        py.detach(|| {
+            self.env
+                .observe(b.features.as_deref_mut(), b.rgb.as_deref_mut(), b.depth.as_deref_mut())
+        })
+        .map_err(err)?;
+        let d = PyDict::new(py);
+        b.into_dict(&rooms, None, &d)?;
+        Ok(d)
+    }
+
+    /// Take action `a` (0-5): (reward, terminated, truncated, last_action_success, success).
+    fn step(&mut self, py: Python<'_>, a: i64) -> PyResult<(f32, bool, bool, bool, bool)> {
+        let a = action(a)?;
+        let s = py.detach(|| self.env.step(a)).map_err(err)?;
+        Ok((s.reward, s.terminated, s.truncated, s.last_action_success, s.success))
+    }
+
+    /// The running episode: a dict (id, scene, room_type, target, optimal_length) with
+    /// the target's index among the split's categories.
+    fn episode<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = episode_dict(py, self.env.episode().map_err(err)?)?;
+        d.set_item("target_index", self.env.target_index().map_err(err)?)?;
+        Ok(d)
+    }
+
+    /// Actions taken in the episode.
+    #[getter]
+    fn steps(&self) -> usize {
+        self.env.steps()
+    }
+    /// The episode's SPL term (0 unless it succeeded).
+    #[getter]
+    fn spl(&self) -> f64 {
+        self.env.spl()
+    }
+}
+
+/// One exploration environment (the paper's Eq. 1 reward, 200 steps).
+#[pyclass(module = "navmem._native")]
+struct ExploreCore {
+    env: env::ExploreEnv,
+    rooms: Arc<SplitRooms>,
+}
+
+#[pymethods]
+impl ExploreCore {
+    /// An exploration environment on `rooms`.
+    #[new]
+    fn new(rooms: &Rooms) -> Self {
+        ExploreCore {
+            env: env::ExploreEnv::new(rooms.inner.clone()),
+            rooms: rooms.inner.clone(),
+        }
+    }
+    /// A run from the start of shipped episode `i` (the protocol).
+    fn reset_episode(&mut self, py: Python<'_>, i: usize) -> PyResult<()> {
+        py.detach(|| self.env.reset_episode(i)).map_err(err)
+    }
+    /// A run from a drawn room and start.
+    #[pyo3(signature = (seed=None))]
+    fn reset_seeded(&mut self, py: Python<'_>, seed: Option<u64>) -> PyResult<()> {
+        py.detach(|| self.env.reset_seeded(seed)).map_err(err)
+    }
+    /// The current view (see `NavCore.observe`).
+    fn observe<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let mut b = ViewBuffers::new(&self.rooms, 1);
+        py.detach(|| {
+            self.env
+                .observe(b.features.as_deref_mut(), b.rgb.as_deref_mut(), b.depth.as_deref_mut())
+        })
+        .map_err(err)?;
+        let d = PyDict::new(py);
+        b.into_dict(&self.rooms, None, &d)?;
+        Ok(d)
+    }
+    /// Take action `a`: (reward, terminated, truncated, last_action_success).
+    fn step(&mut self, py: Python<'_>, a: i64) -> PyResult<(f32, bool, bool, bool)> {
+        let a = action(a)?;
+        let s = py.detach(|| self.env.step(a)).map_err(err)?;
+        Ok((s.reward, s.terminated, s.truncated, s.last_action_success))
+    }
+    /// The room explored.
+    #[getter]
+    fn scene(&self) -> Option<String> {
+        self.env.scene()
+    }
+    /// Fraction of the room's objects seen in this run.
+    #[getter]
+    fn objects_found(&self) -> f32 {
+        self.env.objects_found()
+    }
+}
+
+/// N navigation environments stepped together in Rust threads (one call per step).
+#[pyclass(module = "navmem._native")]
+struct VecNavCore {
+    envs: Vec<NavEnv>,
+    rooms: Arc<SplitRooms>,
+    ended: Vec<bool>,
+}
+
+#[pymethods]
+impl VecNavCore {
+    /// `num_envs` environments on `rooms`.
+    #[new]
+    #[pyo3(signature = (rooms, num_envs, max_steps=None))]
+    fn new(rooms: &Rooms, num_envs: usize, max_steps: Option<usize>) -> PyResult<Self> {
+        if num_envs == 0 || num_envs > 65_536 {
+            return Err(PyValueError::new_err(format!("num_envs {num_envs}: must be 1 to 65536")));
+        }
+        let envs = (0..num_envs)
+            .map(|_| {
+                let mut e = NavEnv::new(rooms.inner.clone());
+                e.max_steps = max_steps;
+                e
+            })
+            .collect();
+        Ok(VecNavCore {
+            envs,
+            rooms: rooms.inner.clone(),
+            ended: vec![false; num_envs],
+        })
+    }
+
+    /// Reset every environment, environment i with the stream seeded by `seed + i` (or
+    /// each stream's next draw): the batched views, a dict of arrays.
+    #[pyo3(signature = (seed=None))]
+    fn reset<'py>(&mut self, py: Python<'py>, seed: Option<u64>) -> PyResult<Bound<'py, PyDict>> {
+        let n = self.envs.len();
+        let mut b = ViewBuffers::new(&self.rooms, n);
+        py.detach(|| {
+            env::reset_batch(&mut self.envs, seed, b.features.as_deref_mut(), b.rgb.as_deref_mut(), b.depth.as_deref_mut())
+        })
+        .map_err(err)?;
+        self.ended.fill(false);
+        let d = PyDict::new(py);
+        b.into_dict(&self.rooms, Some(n), &d)?;
+        d.set_item("target", self.targets(py))?;
+        Ok(d)
+    }
+
+    /// Step every environment with its action (an int array of N); an environment whose
+    /// episode ended at the previous step is reset instead (next-step autoreset). Returns
+    /// (views, rewards, terminated, truncated, info): info holds per-environment arrays
+    /// "target_index", "last_action_success", "success", "spl", "optimal_length",
+    /// "steps", and "reset" (which environments were reset at this step).
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        actions: PyReadonlyArray1<'py, i64>,
+    ) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
+        let n = self.envs.len();
+        let acts = actions.as_array();
+        if acts.len() != n {
+            return Err(PyValueError::new_err(format!("{} actions for {n} environments", acts.len())));
+        }
+        let acts: Vec<Action> = acts.iter().map(|&a| action(a)).collect::<PyResult<_>>()?;
+        let mut b = ViewBuffers::new(&self.rooms, n);
+        let mut out = vec![None; n];
+        let ended = self.ended.clone();
+        py.detach(|| {
+            env::step_batch(&mut self.envs, &acts, &ended, &mut out, b.features.as_deref_mut(), b.rgb.as_deref_mut(), b.depth.as_deref_mut())
+        })
+        .map_err(err)?;
+        let mut reward = vec![0f32; n];
+        let mut term = vec![false; n];
+        let mut trunc = vec![false; n];
+        let mut ok = vec![true; n];
+        let mut success = vec![false; n];
+        let mut spl = vec![0f64; n];
+        let mut optimal = vec![0u32; n];
+        let mut steps = vec![0u32; n];
+        let mut target = vec![0i64; n];
+        for i in 0..n {
+            if let Some(s) = out[i] {
+                reward[i] = s.reward;
+                term[i] = s.terminated;
+                trunc[i] = s.truncated;
+                ok[i] = s.last_action_success;
+                success[i] = s.success;
+                self.ended[i] = s.terminated || s.truncated;
+            } else {
+                self.ended[i] = false;
+            }
+            let e = &self.envs[i];
+            spl[i] = e.spl();
+            steps[i] = e.steps() as u32;
+            optimal[i] = e.episode().map_or(0, |ep| ep.optimal_length);
+            target[i] = e.target_index().map_or(-1, |t| t as i64);
+        }
+        let obs = PyDict::new(py);
+        b.into_dict(&self.rooms, Some(n), &obs)?;
+        obs.set_item("target", Array1::from(target.clone()).into_pyarray(py))?;
+        let info = PyDict::new(py);
+        info.set_item("target_index", Array1::from(target).into_pyarray(py))?;
+        info.set_item("last_action_success", Array1::from(ok).into_pyarray(py))?;
+        info.set_item("success", Array1::from(success).into_pyarray(py))?;
+        info.set_item("spl", Array1::from(spl).into_pyarray(py))?;
+        info.set_item("optimal_length", Array1::from(optimal).into_pyarray(py))?;
+        info.set_item("steps", Array1::from(steps).into_pyarray(py))?;
+        info.set_item("reset", Array1::from(out.iter().map(Option::is_none).collect::<Vec<_>>()).into_pyarray(py))?;
+        pyo3::types::PyTuple::new(
+            py,
+            [
+                obs.into_any(),
+                Array1::from(reward).into_pyarray(py).into_any(),
+                Array1::from(term).into_pyarray(py).into_any(),
+                Array1::from(trunc).into_pyarray(py).into_any(),
+                info.into_any(),
+            ],
+        )
+    }
+
+    /// The target index of each environment's episode.
+    fn targets<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
+        let t: Vec<i64> = self.envs.iter().map(|e| e.target_index().map_or(-1, |t| t as i64)).collect();
+        Array1::from(t).into_pyarray(py).into_any()
+    }
+
+    /// Number of environments.
+    #[getter]
+    fn num_envs(&self) -> usize {
+        self.envs.len()
+    }
+}
+
+/// A trained (or random) agent acting on observations from Python: "random" or
+/// "baseline" (the shipped checkpoint, or `checkpoint`).
+#[pyclass(module = "navmem._native")]
+struct AgentCore {
+    agent: AnyAgent,
+    view: View,
+    shape: [usize; 3],
+}
+
+#[pymethods]
+impl AgentCore {
+    #[new]
+    #[pyo3(signature = (kind, checkpoint=None, greedy=false, home=None))]
+    fn new(py: Python<'_>, kind: &str, checkpoint: Option<PathBuf>, greedy: bool, home: Option<PathBuf>) -> PyResult<Self> {
+        let kind = parse_agent(kind)?;
+        let s = settings(home, None)?;
+        let agent = py
+            .detach(|| make_observation_agent(&s, kind, checkpoint.as_deref(), greedy))
+            .map_err(err)?;
+        let shape = match &agent {
+            AnyAgent::Policy(p) => p.feature_shape(),
+            _ => [0, 0, 0],
+        };
+        Ok(AgentCore { agent, view: View::default(), shape })
+    }
+
+    /// Start an episode towards `target` with the agent's randomness seeded by `seed`
+    /// (`navmem.episode_seed(seed, episode_id)` reproduces `navmem eval`).
+    fn reset(&mut self, target: &str, seed: u64) -> PyResult<()> {
+        let a = self.agent.observation_agent().expect("built as an observation agent");
+        a.begin(&EpisodeContext { target, seed, experience: None })
+            .map_err(|e| PyValueError::new_err(e.to_string()))
+    }
+
+    /// The next action (0-5) from the view's feature map (C x H x W float32; ignored by
+    /// the random agent), the step count and whether the last action succeeded.
+    #[pyo3(signature = (features, step, last_action_success=true))]
+    fn act(&mut self, py: Python<'_>, features: Option<PyReadonlyArrayDyn<'_, f32>>, step: usize, last_action_success: bool) -> PyResult<usize> {
+        self.view.features.clear();
+        if let Some(f) = features {
+            let [c, h, w] = self.shape;
+            let a = f.as_array();
+            if c > 0 && a.shape() != [c, h, w] {
+                return Err(PyValueError::new_err(format!("features of shape {:?}, the policy wants ({c}, {h}, {w})", a.shape())));
+            }
+            if c > 0 {
+                let src: Vec<f32> = a.iter().copied().collect();
+                navmem_rl::policy::chw_to_hwc_f32(&src, c, h * w, &mut self.view.features);
+            }
+        } else if self.shape[0] > 0 {
+            return Err(PyValueError::new_err("the baseline agent needs the view's features"));
+        }
+        let view = &self.view;
+        let agent = &mut self.agent;
+        let a = py.detach(|| {
+            agent.observation_agent().expect("built as an observation agent").act(&Observation {
+                view,
+                step,
+                last_action_success,
+            })
+        });
+        Ok(a.index())
+    }
+}
+
+fn parse_agent(kind: &str) -> PyResult<AgentKind> {
+    Ok(match kind {
+        "random" => AgentKind::Random,
+        "oracle" => AgentKind::Oracle,
+        "baseline" => AgentKind::Baseline,
+        "memory" => AgentKind::Memory,
+        "planner" => AgentKind::Planner,
+        _ => {
+            return Err(PyValueError::new_err(format!(
+                "agent {kind:?}: expected random, oracle, baseline, memory or planner"
+            )))
+        }
+    })
+}
+
+#[allow(clippy::too_many_arguments)]
+fn evaluation(split: &str, seed: u64, seeds: u64, sample: Option<usize>, episodes: Option<PathBuf>, checkpoint: Option<PathBuf>, greedy: bool) -> PyResult<Evaluation> {
+    if seeds == 0 || seeds > 1000 {
+        return Err(PyValueError::new_err(format!("seeds {seeds}: must be 1 to 1000")));
+    }
+    let mut e = Evaluation::new(parse_split(split)?, seeds);
+    e.seeds = seed..seed + seeds;
+    e.sample = sample;
+    e.episodes = episodes;
+    e.learned.checkpoint = checkpoint;
+    e.learned.greedy = greedy;
+    Ok(e)
+}
+
+fn explore_from(settings: &mut Settings, from: &str) -> PyResult<()> {
+    settings.memory.explore_from = match from {
+        "start" => navmem_agent::ExplorationStart::EpisodeStart,
+        "random" => navmem_agent::ExplorationStart::Random,
+        _ => return Err(PyValueError::new_err(format!("explore_from {from:?}: expected \"start\" or \"random\""))),
+    };
+    Ok(())
+}
+
+/// Table 1's figures of `agent` on the split's shipped episodes, as the JSON of `navmem
+/// eval --json` (a string; `navmem.evaluate` parses it).
+#[pyfunction]
+#[pyo3(signature = (agent, split="test", seeds=1, seed=0, sample=None, episodes=None, checkpoint=None, greedy=false, alone=false, explore_from="start", home=None, cache_dir=None))]
+#[allow(clippy::too_many_arguments)]
+fn evaluate_json(
+    py: Python<'_>,
+    agent: &str,
+    split: &str,
+    seeds: u64,
+    seed: u64,
+    sample: Option<usize>,
+    episodes: Option<PathBuf>,
+    checkpoint: Option<PathBuf>,
+    greedy: bool,
+    alone: bool,
+    explore_from: &str,
+    home: Option<PathBuf>,
+    cache_dir: Option<PathBuf>,
+) -> PyResult<String> {
+    let kind = parse_agent(agent)?;
+    let mut s = settings(home, cache_dir)?;
+    self::explore_from(&mut s, explore_from)?;
+    let e = evaluation(split, seed, seeds, sample, episodes, checkpoint, greedy)?;
+    let mut kinds = vec![kind];
+    if matches!(kind, AgentKind::Memory | AgentKind::Planner) && !alone {
+        kinds.extend([AgentKind::Baseline, AgentKind::Random]);
+    }
+    py.detach(|| -> anyhow::Result<String> {
+        let rows = navmem::evaluate(&s, &kinds, &e)?;
+        Ok(navmem::evaluate::summary_json(&rows, e.split, e.seeds.start)?.to_string())
+    })
+    .map_err(err)
+}
+
+/// The outcomes of `agent` on the shipped episodes `ids` with evaluation seed `seed`:
+/// a list of (room_type, success, optimal_length, path_length), in the order of `ids`
+/// (one piece of an evaluation spread over workers; `summary_json` joins them).
+#[pyfunction]
+#[pyo3(signature = (agent, ids, seed, split="test", episodes=None, checkpoint=None, greedy=false, explore_from="start", home=None, cache_dir=None))]
+#[allow(clippy::too_many_arguments)]
+fn evaluate_piece(
+    py: Python<'_>,
+    agent: &str,
+    ids: Vec<usize>,
+    seed: u64,
+    split: &str,
+    episodes: Option<PathBuf>,
+    checkpoint: Option<PathBuf>,
+    greedy: bool,
+    explore_from: &str,
+    home: Option<PathBuf>,
+    cache_dir: Option<PathBuf>,
+) -> PyResult<Vec<(String, bool, u32, u32)>> {
+    let kind = parse_agent(agent)?;
+    let mut s = settings(home, cache_dir)?;
+    self::explore_from(&mut s, explore_from)?;
+    let e = evaluation(split, seed, 1, None, episodes, checkpoint, greedy)?;
+    let out = py
+        .detach(|| navmem::evaluate::evaluate_piece(&s, kind, &e, &ids, seed))
+        .map_err(err)?;
+    Ok(out
+        .into_iter()
+        .map(|o| (o.room_type.name().to_string(), o.success, o.optimal_length, o.path_length))
+        .collect())
+}
+
+/// The JSON of `navmem eval --json` for one agent from its outcomes per seed (each a
+/// list of (room_type, success, optimal_length, path_length) in episode order).
+#[pyfunction]
+fn summary_json(
+    agent: &str,
+    split: &str,
+    seeds: Vec<u64>,
+    outcomes: Vec<Vec<(String, bool, u32, u32)>>,
+) -> PyResult<String> {
+    let split = parse_split(split)?;
+    if seeds.is_empty() || seeds.len() != outcomes.len() {
+        return Err(PyValueError::new_err(format!("{} seeds, {} outcome lists", seeds.len(), outcomes.len())));
+    }
+    let mut reports = Vec::new();
+    for per_seed in &outcomes {
+        let os = per_seed
+            .iter()
+            .map(|(rt, success, l, p)| {
+                let room_type = navmem_sim::RoomType::ALL
+                    .into_iter()
+                    .find(|r| r.name() == rt)
+                    .ok_or_else(|| PyValueError::new_err(format!("room type {rt:?}")))?;
+                Ok(navmem_eval::EpisodeOutcome { room_type, success: *success, optimal_length: *l, path_length: *p })
+            })
+            .collect::<PyResult<Vec<_>>>()?;
+        reports.push(navmem_eval::Report::new(agent, &os));
+    }
+    let first = seeds[0];
+    let summary = navmem_eval::SeedSummary::new(seeds, reports);
+    navmem::evaluate::summary_json(&[summary], split, first)
+        .map(|v| v.to_string())
+        .map_err(err)
+}
+
+/// The agent's seed in episode `id` of an evaluation with seed `seed` (as `navmem eval`).
+#[pyfunction]
+fn episode_seed(seed: u64, id: usize) -> u64 {
+    navmem_eval::episode_seed(seed, id)
+}
+
+/// Number of shipped episodes of a split and their ids, without loading rooms.
+#[pyfunction]
+#[pyo3(signature = (split="test", sample=None, home=None))]
+fn episode_ids(split: &str, sample: Option<usize>, home: Option<PathBuf>) -> PyResult<Vec<usize>> {
+    let s = settings(home, None)?;
+    let set = navmem::load_episodes(&s, parse_split(split)?, None).map_err(err)?;
+    let eps = match sample {
+        Some(0) => return Err(PyValueError::new_err("a sample of 0 episodes")),
+        Some(n) => navmem::evaluate::sample_episodes(&set.episodes, n),
+        None => set.episodes,
+    };
+    Ok(eps.iter().map(|e| e.id).collect())
+}
+
+#[pymodule]
+fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<Rooms>()?;
+    m.add_class::<NavCore>()?;
+    m.add_class::<ExploreCore>()?;
+    m.add_class::<VecNavCore>()?;
+    m.add_class::<AgentCore>()?;
+    m.add_function(wrap_pyfunction!(evaluate_json, m)?)?;
+    m.add_function(wrap_pyfunction!(evaluate_piece, m)?)?;
+    m.add_function(wrap_pyfunction!(summary_json, m)?)?;
+    m.add_function(wrap_pyfunction!(episode_seed, m)?)?;
+    m.add_function(wrap_pyfunction!(episode_ids, m)?)?;
+    m.add("ACTIONS", ["MoveAhead", "RotateLeft", "RotateRight", "LookUp", "LookDown", "Done"])?;
+    Ok(())
+}
