@@ -4,7 +4,7 @@
 //! copy (each array owns the buffer Rust wrote it into).
 
 use std::path::PathBuf;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 use numpy::ndarray::{Array1, ArrayD, IxDyn};
 use numpy::{IntoPyArray, PyReadonlyArray1, PyReadonlyArrayDyn};
@@ -17,6 +17,35 @@ use navmem::env::{self, NavEnv, Observe, SplitRooms};
 use navmem::{AgentKind, Evaluation, Settings, Split};
 use navmem_agent::{Action, EpisodeContext, Observation, View};
 use navmem_sim::SceneId;
+
+/// The thread pool of this process. Rayon's global pool does not survive a fork (its
+/// threads stay in the parent, and a forked child that uses it waits forever), and
+/// Gymnasium's `AsyncVectorEnv` and Ray fork workers: so every call runs in a pool made
+/// by the process that uses it, built again when the process id changes.
+fn pool() -> Arc<rayon::ThreadPool> {
+    static POOL: Mutex<Option<(u32, Arc<rayon::ThreadPool>)>> = Mutex::new(None);
+    let pid = std::process::id();
+    let mut slot = POOL.lock().unwrap_or_else(|p| p.into_inner());
+    match slot.as_ref() {
+        Some((p, pool)) if *p == pid => pool.clone(),
+        _ => {
+            let pool = Arc::new(
+                rayon::ThreadPoolBuilder::new()
+                    .thread_name(|i| format!("navmem-{i}"))
+                    .build()
+                    .expect("a thread pool"),
+            );
+            *slot = Some((pid, pool.clone()));
+            pool
+        }
+    }
+}
+
+/// `f` in this process's pool with the GIL released.
+fn run<T: Send>(py: Python<'_>, f: impl FnOnce() -> T + Send) -> T {
+    let pool = pool();
+    py.detach(|| pool.install(f))
+}
 
 /// A library error as a Python `ValueError` with the whole one-line chain.
 fn err(e: anyhow::Error) -> PyErr {
@@ -80,17 +109,19 @@ impl Rooms {
             Some(names) => Some(
                 names
                     .iter()
-                    .map(|n| n.parse::<SceneId>().map_err(|e| PyValueError::new_err(format!("scene {n:?}: {e}"))))
+                    .map(|n| {
+                        n.parse::<SceneId>()
+                            .map_err(|e| PyValueError::new_err(format!("scene {n:?}: {e}")))
+                    })
                     .collect::<PyResult<Vec<_>>>()?,
             ),
             None => None,
         };
-        let inner = py
-            .detach(|| match ids {
-                Some(ids) => SplitRooms::of_scenes(settings, split, ids, observe, (w, h)),
-                None => SplitRooms::new(settings, split, observe, (w, h)),
-            })
-            .map_err(err)?;
+        let inner = run(py, || match ids {
+            Some(ids) => SplitRooms::of_scenes(settings, split, ids, observe, (w, h)),
+            None => SplitRooms::new(settings, split, observe, (w, h)),
+        })
+        .map_err(err)?;
         Ok(Rooms {
             inner: Arc::new(inner),
         })
@@ -147,7 +178,10 @@ impl Rooms {
     /// Shipped episode `i` as a dict (id, scene, room_type, target, optimal_length).
     fn episode<'py>(&self, py: Python<'py>, i: usize) -> PyResult<Bound<'py, PyDict>> {
         let ep = self.inner.episodes().get(i).ok_or_else(|| {
-            PyIndexError::new_err(format!("episode {i}: {} shipped episodes", self.inner.episodes().len()))
+            PyIndexError::new_err(format!(
+                "episode {i}: {} shipped episodes",
+                self.inner.episodes().len()
+            ))
         })?;
         episode_dict(py, ep)
     }
@@ -183,11 +217,17 @@ impl ViewBuffers {
     }
 
     /// The arrays (shapes prefixed by `batch` where given) into `d`.
-    fn into_dict(self, rooms: &SplitRooms, batch: Option<usize>, d: &Bound<'_, PyDict>) -> PyResult<()> {
+    fn into_dict(
+        self,
+        rooms: &SplitRooms,
+        batch: Option<usize>,
+        d: &Bound<'_, PyDict>,
+    ) -> PyResult<()> {
         let py = d.py();
         let [c, fh, fw] = rooms.feature_shape();
         let (w, h) = rooms.image_size();
-        let shape = |s: &[usize]| -> Vec<usize> { batch.into_iter().chain(s.iter().copied()).collect() };
+        let shape =
+            |s: &[usize]| -> Vec<usize> { batch.into_iter().chain(s.iter().copied()).collect() };
         let bad = |e: numpy::ndarray::ShapeError| PyValueError::new_err(e.to_string());
         if let Some(v) = self.features {
             let a = ArrayD::from_shape_vec(IxDyn(&shape(&[c, fh, fw])), v).map_err(bad)?;
@@ -224,22 +264,25 @@ impl NavCore {
 
     /// Start shipped episode `i` of the split.
     fn reset_episode(&mut self, py: Python<'_>, i: usize) -> PyResult<()> {
-        py.detach(|| self.env.reset_episode(i)).map_err(err)
+        run(py, || self.env.reset_episode(i)).map_err(err)
     }
 
     /// Start a drawn episode: a fresh stream seeded by `seed`, or the stream's next draw.
     #[pyo3(signature = (seed=None))]
     fn reset_seeded(&mut self, py: Python<'_>, seed: Option<u64>) -> PyResult<()> {
-        py.detach(|| self.env.reset_seeded(seed)).map_err(err)
+        run(py, || self.env.reset_seeded(seed)).map_err(err)
     }
 
     /// The current view: a dict of arrays ("features", "rgb", "depth" as observed).
     fn observe<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let rooms = self.env.rooms().clone();
         let mut b = ViewBuffers::new(&rooms, 1);
-        py.detach(|| {
-            self.env
-                .observe(b.features.as_deref_mut(), b.rgb.as_deref_mut(), b.depth.as_deref_mut())
+        run(py, || {
+            self.env.observe(
+                b.features.as_deref_mut(),
+                b.rgb.as_deref_mut(),
+                b.depth.as_deref_mut(),
+            )
         })
         .map_err(err)?;
         let d = PyDict::new(py);
@@ -250,8 +293,14 @@ impl NavCore {
     /// Take action `a` (0-5): (reward, terminated, truncated, last_action_success, success).
     fn step(&mut self, py: Python<'_>, a: i64) -> PyResult<(f32, bool, bool, bool, bool)> {
         let a = action(a)?;
-        let s = py.detach(|| self.env.step(a)).map_err(err)?;
-        Ok((s.reward, s.terminated, s.truncated, s.last_action_success, s.success))
+        let s = run(py, || self.env.step(a)).map_err(err)?;
+        Ok((
+            s.reward,
+            s.terminated,
+            s.truncated,
+            s.last_action_success,
+            s.success,
+        ))
     }
 
     /// The running episode: a dict (id, scene, room_type, target, optimal_length) with
@@ -293,19 +342,22 @@ impl ExploreCore {
     }
     /// A run from the start of shipped episode `i` (the protocol).
     fn reset_episode(&mut self, py: Python<'_>, i: usize) -> PyResult<()> {
-        py.detach(|| self.env.reset_episode(i)).map_err(err)
+        run(py, || self.env.reset_episode(i)).map_err(err)
     }
     /// A run from a drawn room and start.
     #[pyo3(signature = (seed=None))]
     fn reset_seeded(&mut self, py: Python<'_>, seed: Option<u64>) -> PyResult<()> {
-        py.detach(|| self.env.reset_seeded(seed)).map_err(err)
+        run(py, || self.env.reset_seeded(seed)).map_err(err)
     }
     /// The current view (see `NavCore.observe`).
     fn observe<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let mut b = ViewBuffers::new(&self.rooms, 1);
-        py.detach(|| {
-            self.env
-                .observe(b.features.as_deref_mut(), b.rgb.as_deref_mut(), b.depth.as_deref_mut())
+        run(py, || {
+            self.env.observe(
+                b.features.as_deref_mut(),
+                b.rgb.as_deref_mut(),
+                b.depth.as_deref_mut(),
+            )
         })
         .map_err(err)?;
         let d = PyDict::new(py);
@@ -315,7 +367,7 @@ impl ExploreCore {
     /// Take action `a`: (reward, terminated, truncated, last_action_success).
     fn step(&mut self, py: Python<'_>, a: i64) -> PyResult<(f32, bool, bool, bool)> {
         let a = action(a)?;
-        let s = py.detach(|| self.env.step(a)).map_err(err)?;
+        let s = run(py, || self.env.step(a)).map_err(err)?;
         Ok((s.reward, s.terminated, s.truncated, s.last_action_success))
     }
     /// The room explored.
@@ -345,7 +397,9 @@ impl VecNavCore {
     #[pyo3(signature = (rooms, num_envs, max_steps=None))]
     fn new(rooms: &Rooms, num_envs: usize, max_steps: Option<usize>) -> PyResult<Self> {
         if num_envs == 0 || num_envs > 65_536 {
-            return Err(PyValueError::new_err(format!("num_envs {num_envs}: must be 1 to 65536")));
+            return Err(PyValueError::new_err(format!(
+                "num_envs {num_envs}: must be 1 to 65536"
+            )));
         }
         let envs = (0..num_envs)
             .map(|_| {
@@ -367,8 +421,14 @@ impl VecNavCore {
     fn reset<'py>(&mut self, py: Python<'py>, seed: Option<u64>) -> PyResult<Bound<'py, PyDict>> {
         let n = self.envs.len();
         let mut b = ViewBuffers::new(&self.rooms, n);
-        py.detach(|| {
-            env::reset_batch(&mut self.envs, seed, b.features.as_deref_mut(), b.rgb.as_deref_mut(), b.depth.as_deref_mut())
+        run(py, || {
+            env::reset_batch(
+                &mut self.envs,
+                seed,
+                b.features.as_deref_mut(),
+                b.rgb.as_deref_mut(),
+                b.depth.as_deref_mut(),
+            )
         })
         .map_err(err)?;
         self.ended.fill(false);
@@ -391,14 +451,25 @@ impl VecNavCore {
         let n = self.envs.len();
         let acts = actions.as_array();
         if acts.len() != n {
-            return Err(PyValueError::new_err(format!("{} actions for {n} environments", acts.len())));
+            return Err(PyValueError::new_err(format!(
+                "{} actions for {n} environments",
+                acts.len()
+            )));
         }
         let acts: Vec<Action> = acts.iter().map(|&a| action(a)).collect::<PyResult<_>>()?;
         let mut b = ViewBuffers::new(&self.rooms, n);
         let mut out = vec![None; n];
         let ended = self.ended.clone();
-        py.detach(|| {
-            env::step_batch(&mut self.envs, &acts, &ended, &mut out, b.features.as_deref_mut(), b.rgb.as_deref_mut(), b.depth.as_deref_mut())
+        run(py, || {
+            env::step_batch(
+                &mut self.envs,
+                &acts,
+                &ended,
+                &mut out,
+                b.features.as_deref_mut(),
+                b.rgb.as_deref_mut(),
+                b.depth.as_deref_mut(),
+            )
         })
         .map_err(err)?;
         let mut reward = vec![0f32; n];
@@ -437,7 +508,10 @@ impl VecNavCore {
         info.set_item("spl", Array1::from(spl).into_pyarray(py))?;
         info.set_item("optimal_length", Array1::from(optimal).into_pyarray(py))?;
         info.set_item("steps", Array1::from(steps).into_pyarray(py))?;
-        info.set_item("reset", Array1::from(out.iter().map(Option::is_none).collect::<Vec<_>>()).into_pyarray(py))?;
+        info.set_item(
+            "reset",
+            Array1::from(out.iter().map(Option::is_none).collect::<Vec<_>>()).into_pyarray(py),
+        )?;
         pyo3::types::PyTuple::new(
             py,
             [
@@ -452,7 +526,11 @@ impl VecNavCore {
 
     /// The target index of each environment's episode.
     fn targets<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
-        let t: Vec<i64> = self.envs.iter().map(|e| e.target_index().map_or(-1, |t| t as i64)).collect();
+        let t: Vec<i64> = self
+            .envs
+            .iter()
+            .map(|e| e.target_index().map_or(-1, |t| t as i64))
+            .collect();
         Array1::from(t).into_pyarray(py).into_any()
     }
 
@@ -476,53 +554,85 @@ struct AgentCore {
 impl AgentCore {
     #[new]
     #[pyo3(signature = (kind, checkpoint=None, greedy=false, home=None))]
-    fn new(py: Python<'_>, kind: &str, checkpoint: Option<PathBuf>, greedy: bool, home: Option<PathBuf>) -> PyResult<Self> {
+    fn new(
+        py: Python<'_>,
+        kind: &str,
+        checkpoint: Option<PathBuf>,
+        greedy: bool,
+        home: Option<PathBuf>,
+    ) -> PyResult<Self> {
         let kind = parse_agent(kind)?;
         let s = settings(home, None)?;
-        let agent = py
-            .detach(|| make_observation_agent(&s, kind, checkpoint.as_deref(), greedy))
-            .map_err(err)?;
+        let agent = run(py, || {
+            make_observation_agent(&s, kind, checkpoint.as_deref(), greedy)
+        })
+        .map_err(err)?;
         let shape = match &agent {
             AnyAgent::Policy(p) => p.feature_shape(),
             _ => [0, 0, 0],
         };
-        Ok(AgentCore { agent, view: View::default(), shape })
+        Ok(AgentCore {
+            agent,
+            view: View::default(),
+            shape,
+        })
     }
 
     /// Start an episode towards `target` with the agent's randomness seeded by `seed`
     /// (`navmem.episode_seed(seed, episode_id)` reproduces `navmem eval`).
     fn reset(&mut self, target: &str, seed: u64) -> PyResult<()> {
-        let a = self.agent.observation_agent().expect("built as an observation agent");
-        a.begin(&EpisodeContext { target, seed, experience: None })
-            .map_err(|e| PyValueError::new_err(e.to_string()))
+        let a = self
+            .agent
+            .observation_agent()
+            .expect("built as an observation agent");
+        a.begin(&EpisodeContext {
+            target,
+            seed,
+            experience: None,
+        })
+        .map_err(|e| PyValueError::new_err(e.to_string()))
     }
 
     /// The next action (0-5) from the view's feature map (C x H x W float32; ignored by
     /// the random agent), the step count and whether the last action succeeded.
     #[pyo3(signature = (features, step, last_action_success=true))]
-    fn act(&mut self, py: Python<'_>, features: Option<PyReadonlyArrayDyn<'_, f32>>, step: usize, last_action_success: bool) -> PyResult<usize> {
+    fn act(
+        &mut self,
+        py: Python<'_>,
+        features: Option<PyReadonlyArrayDyn<'_, f32>>,
+        step: usize,
+        last_action_success: bool,
+    ) -> PyResult<usize> {
         self.view.features.clear();
         if let Some(f) = features {
             let [c, h, w] = self.shape;
             let a = f.as_array();
             if c > 0 && a.shape() != [c, h, w] {
-                return Err(PyValueError::new_err(format!("features of shape {:?}, the policy wants ({c}, {h}, {w})", a.shape())));
+                return Err(PyValueError::new_err(format!(
+                    "features of shape {:?}, the policy wants ({c}, {h}, {w})",
+                    a.shape()
+                )));
             }
             if c > 0 {
                 let src: Vec<f32> = a.iter().copied().collect();
                 navmem_rl::policy::chw_to_hwc_f32(&src, c, h * w, &mut self.view.features);
             }
         } else if self.shape[0] > 0 {
-            return Err(PyValueError::new_err("the baseline agent needs the view's features"));
+            return Err(PyValueError::new_err(
+                "the baseline agent needs the view's features",
+            ));
         }
         let view = &self.view;
         let agent = &mut self.agent;
-        let a = py.detach(|| {
-            agent.observation_agent().expect("built as an observation agent").act(&Observation {
-                view,
-                step,
-                last_action_success,
-            })
+        let a = run(py, || {
+            agent
+                .observation_agent()
+                .expect("built as an observation agent")
+                .act(&Observation {
+                    view,
+                    step,
+                    last_action_success,
+                })
         });
         Ok(a.index())
     }
@@ -544,9 +654,19 @@ fn parse_agent(kind: &str) -> PyResult<AgentKind> {
 }
 
 #[allow(clippy::too_many_arguments)]
-fn evaluation(split: &str, seed: u64, seeds: u64, sample: Option<usize>, episodes: Option<PathBuf>, checkpoint: Option<PathBuf>, greedy: bool) -> PyResult<Evaluation> {
+fn evaluation(
+    split: &str,
+    seed: u64,
+    seeds: u64,
+    sample: Option<usize>,
+    episodes: Option<PathBuf>,
+    checkpoint: Option<PathBuf>,
+    greedy: bool,
+) -> PyResult<Evaluation> {
     if seeds == 0 || seeds > 1000 {
-        return Err(PyValueError::new_err(format!("seeds {seeds}: must be 1 to 1000")));
+        return Err(PyValueError::new_err(format!(
+            "seeds {seeds}: must be 1 to 1000"
+        )));
     }
     let mut e = Evaluation::new(parse_split(split)?, seeds);
     e.seeds = seed..seed + seeds;
@@ -561,7 +681,11 @@ fn explore_from(settings: &mut Settings, from: &str) -> PyResult<()> {
     settings.memory.explore_from = match from {
         "start" => navmem_agent::ExplorationStart::EpisodeStart,
         "random" => navmem_agent::ExplorationStart::Random,
-        _ => return Err(PyValueError::new_err(format!("explore_from {from:?}: expected \"start\" or \"random\""))),
+        _ => {
+            return Err(PyValueError::new_err(format!(
+                "explore_from {from:?}: expected \"start\" or \"random\""
+            )))
+        }
     };
     Ok(())
 }
@@ -594,7 +718,7 @@ fn evaluate_json(
     if matches!(kind, AgentKind::Memory | AgentKind::Planner) && !alone {
         kinds.extend([AgentKind::Baseline, AgentKind::Random]);
     }
-    py.detach(|| -> anyhow::Result<String> {
+    run(py, || -> anyhow::Result<String> {
         let rows = navmem::evaluate(&s, &kinds, &e)?;
         Ok(navmem::evaluate::summary_json(&rows, e.split, e.seeds.start)?.to_string())
     })
@@ -624,12 +748,20 @@ fn evaluate_piece(
     let mut s = settings(home, cache_dir)?;
     self::explore_from(&mut s, explore_from)?;
     let e = evaluation(split, seed, 1, None, episodes, checkpoint, greedy)?;
-    let out = py
-        .detach(|| navmem::evaluate::evaluate_piece(&s, kind, &e, &ids, seed))
-        .map_err(err)?;
+    let out = run(py, || {
+        navmem::evaluate::evaluate_piece(&s, kind, &e, &ids, seed)
+    })
+    .map_err(err)?;
     Ok(out
         .into_iter()
-        .map(|o| (o.room_type.name().to_string(), o.success, o.optimal_length, o.path_length))
+        .map(|o| {
+            (
+                o.room_type.name().to_string(),
+                o.success,
+                o.optimal_length,
+                o.path_length,
+            )
+        })
         .collect())
 }
 
@@ -644,7 +776,11 @@ fn summary_json(
 ) -> PyResult<String> {
     let split = parse_split(split)?;
     if seeds.is_empty() || seeds.len() != outcomes.len() {
-        return Err(PyValueError::new_err(format!("{} seeds, {} outcome lists", seeds.len(), outcomes.len())));
+        return Err(PyValueError::new_err(format!(
+            "{} seeds, {} outcome lists",
+            seeds.len(),
+            outcomes.len()
+        )));
     }
     let mut reports = Vec::new();
     for per_seed in &outcomes {
@@ -655,7 +791,12 @@ fn summary_json(
                     .into_iter()
                     .find(|r| r.name() == rt)
                     .ok_or_else(|| PyValueError::new_err(format!("room type {rt:?}")))?;
-                Ok(navmem_eval::EpisodeOutcome { room_type, success: *success, optimal_length: *l, path_length: *p })
+                Ok(navmem_eval::EpisodeOutcome {
+                    room_type,
+                    success: *success,
+                    optimal_length: *l,
+                    path_length: *p,
+                })
             })
             .collect::<PyResult<Vec<_>>>()?;
         reports.push(navmem_eval::Report::new(agent, &os));
@@ -699,6 +840,16 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(summary_json, m)?)?;
     m.add_function(wrap_pyfunction!(episode_seed, m)?)?;
     m.add_function(wrap_pyfunction!(episode_ids, m)?)?;
-    m.add("ACTIONS", ["MoveAhead", "RotateLeft", "RotateRight", "LookUp", "LookDown", "Done"])?;
+    m.add(
+        "ACTIONS",
+        [
+            "MoveAhead",
+            "RotateLeft",
+            "RotateRight",
+            "LookUp",
+            "LookDown",
+            "Done",
+        ],
+    )?;
     Ok(())
 }

@@ -128,7 +128,11 @@ impl EnvScene {
     pub fn features_chw(&self, s: StateId, out: &mut Vec<f32>) {
         let n = self.features.per_state();
         let row = self.row[s as usize] as usize;
-        out.extend(self.features.raw()[row * n..(row + 1) * n].iter().map(|v| v.to_f32()));
+        out.extend(
+            self.features.raw()[row * n..(row + 1) * n]
+                .iter()
+                .map(|v| v.to_f32()),
+        );
     }
 
     /// Append the features S_f sees at state `s` (the place features where given, else

@@ -258,7 +258,11 @@ pub fn make_observation_agent(
         other => bail!(
             "the {} agent {}: play it whole (evaluate, play), not step by step",
             other.name(),
-            if other == AgentKind::Oracle { "reads the simulator's truth" } else { "explores the room first" }
+            if other == AgentKind::Oracle {
+                "reads the simulator's truth"
+            } else {
+                "explores the room first"
+            }
         ),
     }
 }

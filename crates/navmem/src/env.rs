@@ -38,9 +38,7 @@ use navmem_sim::{
     Action, Camera, Frame, NavScene, Outputs, RenderScene, Renderer, RoomType, SceneId, StateId,
     DEFAULT_FOV,
 };
-use navmem_task::{
-    Episode, EpisodeDraw, ExplorationReward, NavigationReward, Split, SplitScheme,
-};
+use navmem_task::{Episode, EpisodeDraw, ExplorationReward, NavigationReward, Split, SplitScheme};
 
 use crate::features::{load_encoder, scene_features, EncoderKind};
 use crate::world::World;
@@ -157,8 +155,11 @@ impl SplitRooms {
         if let Some(id) = ids.iter().find(|id| scheme.split_of(**id) != split) {
             bail!("{} is not a room of the {split} split", id.name());
         }
-        let index: HashMap<String, usize> =
-            ids.iter().enumerate().map(|(i, id)| (id.name(), i)).collect();
+        let index: HashMap<String, usize> = ids
+            .iter()
+            .enumerate()
+            .map(|(i, id)| (id.name(), i))
+            .collect();
         let episodes = match split {
             Split::Train => Vec::new(),
             _ => crate::evaluate::load_episodes(&settings, split, None)?
@@ -169,7 +170,11 @@ impl SplitRooms {
         };
         let by_type: Vec<Vec<usize>> = RoomType::ALL
             .iter()
-            .map(|&rt| (0..ids.len()).filter(|&i| ids[i].room_type() == rt).collect::<Vec<_>>())
+            .map(|&rt| {
+                (0..ids.len())
+                    .filter(|&i| ids[i].room_type() == rt)
+                    .collect::<Vec<_>>()
+            })
             .filter(|v| !v.is_empty())
             .collect();
         let mut categories: Vec<&'static str> = Vec::new();
@@ -270,7 +275,8 @@ impl SplitRooms {
                     r.id,
                 )
                 .map_err(|e| format!("{e:#}"))?;
-                EnvScene::new(self.nav(room).clone(), f).map_err(|e| format!("{}: {e}", r.id.name()))
+                EnvScene::new(self.nav(room).clone(), f)
+                    .map_err(|e| format!("{}: {e}", r.id.name()))
             })
             .as_ref()
             .map_err(|e| anyhow!("{e}"))
@@ -349,7 +355,11 @@ impl Viewer {
             self.row.clear();
             sc.features_chw(state, &mut self.row);
             if out.len() != self.row.len() {
-                bail!("feature buffer of {} values, the view has {}", out.len(), self.row.len());
+                bail!(
+                    "feature buffer of {} values, the view has {}",
+                    out.len(),
+                    self.row.len()
+                );
             }
             out.copy_from_slice(&self.row);
         }
@@ -372,13 +382,21 @@ impl Viewer {
         );
         if let Some(out) = rgb {
             if out.len() != self.frame.rgb.len() {
-                bail!("RGB buffer of {} bytes, the image has {}", out.len(), self.frame.rgb.len());
+                bail!(
+                    "RGB buffer of {} bytes, the image has {}",
+                    out.len(),
+                    self.frame.rgb.len()
+                );
             }
             out.copy_from_slice(&self.frame.rgb);
         }
         if let Some(out) = depth {
             if out.len() != self.frame.depth.len() {
-                bail!("depth buffer of {} values, the image has {}", out.len(), self.frame.depth.len());
+                bail!(
+                    "depth buffer of {} values, the image has {}",
+                    out.len(),
+                    self.frame.depth.len()
+                );
             }
             out.copy_from_slice(&self.frame.depth);
         }
@@ -439,11 +457,12 @@ impl NavEnv {
             )
         })?;
         let room = self.rooms.index[&ep.scene];
-        let start = self
-            .rooms
-            .nav(room)
-            .state_id(&ep.start)
-            .with_context(|| format!("episode {i}: start {} is not a state of {}", ep.start, ep.scene))?;
+        let start = self.rooms.nav(room).state_id(&ep.start).with_context(|| {
+            format!(
+                "episode {i}: start {} is not a state of {}",
+                ep.start, ep.scene
+            )
+        })?;
         self.start(room, ep, start)
     }
 
@@ -460,7 +479,9 @@ impl NavEnv {
             let Some(ep) = EpisodeDraw::new(nav).and_then(|d| d.draw(&mut self.rng)) else {
                 continue;
             };
-            let start = nav.state_id(&ep.start).expect("drawn from the scene's states");
+            let start = nav
+                .state_id(&ep.start)
+                .expect("drawn from the scene's states");
             return self.start(room, ep, start);
         }
         bail!("no room of the {} split gives an episode", self.rooms.split)
@@ -598,13 +619,19 @@ impl ExploreEnv {
     /// A run from the start of the split's shipped episode `i` (the protocol: the agent
     /// explores from where it is placed).
     pub fn reset_episode(&mut self, i: usize) -> Result<()> {
-        let ep = self
-            .rooms
-            .episodes
-            .get(i)
-            .with_context(|| format!("episode {i}: the {} split has {} shipped episodes", self.rooms.split, self.rooms.episodes.len()))?;
+        let ep = self.rooms.episodes.get(i).with_context(|| {
+            format!(
+                "episode {i}: the {} split has {} shipped episodes",
+                self.rooms.split,
+                self.rooms.episodes.len()
+            )
+        })?;
         let room = self.rooms.index[&ep.scene];
-        let start = self.rooms.nav(room).state_id(&ep.start).context("episode start")?;
+        let start = self
+            .rooms
+            .nav(room)
+            .state_id(&ep.start)
+            .context("episode start")?;
         self.start(room, start)
     }
 
@@ -634,7 +661,9 @@ impl ExploreEnv {
 
     /// The room being explored.
     pub fn scene(&self) -> Option<String> {
-        self.running.as_ref().map(|r| self.rooms.rooms[r.0].id.name())
+        self.running
+            .as_ref()
+            .map(|r| self.rooms.rooms[r.0].id.name())
     }
 
     /// Fraction of the room's objects seen so far in this run.
@@ -716,7 +745,11 @@ pub fn step_batch(
         .zip(actions.par_iter())
         .zip(ended.par_iter())
         .zip(out.par_iter_mut())
-        .zip(fs.par_iter_mut().zip(rs.par_iter_mut()).zip(ds.par_iter_mut()))
+        .zip(
+            fs.par_iter_mut()
+                .zip(rs.par_iter_mut())
+                .zip(ds.par_iter_mut()),
+        )
         .try_for_each(|((((env, &a), &end), o), ((f, r), d))| -> Result<()> {
             *o = if end { None } else { Some(env.step(a)?) };
             env.observe(f.as_deref_mut(), r.as_deref_mut(), d.as_deref_mut())
@@ -751,7 +784,11 @@ pub fn observe_batch(
     let rs = split_opt(rgb, n);
     let ds = split_opt(depth, n);
     envs.par_iter_mut()
-        .zip(fs.into_par_iter().zip(rs.into_par_iter()).zip(ds.into_par_iter()))
+        .zip(
+            fs.into_par_iter()
+                .zip(rs.into_par_iter())
+                .zip(ds.into_par_iter()),
+        )
         .try_for_each(|(e, ((f, r), d))| e.observe(f, r, d))
 }
 

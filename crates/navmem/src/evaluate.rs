@@ -167,18 +167,30 @@ pub fn evaluate_piece(
     ids: &[usize],
     seed: u64,
 ) -> Result<Vec<EpisodeOutcome>> {
-    let (all, _) = episodes_and_scenes(settings, e.split, e.episodes.as_deref(), e.sample, None, false)?;
+    let (all, _) = episodes_and_scenes(
+        settings,
+        e.split,
+        e.episodes.as_deref(),
+        e.sample,
+        None,
+        false,
+    )?;
     let picked: Vec<Episode> = ids
         .iter()
         .map(|&i| {
-            all.iter().find(|ep| ep.id == i).cloned().with_context(|| {
-                format!("episode {i} is not in the {} episodes", e.split)
-            })
+            all.iter()
+                .find(|ep| ep.id == i)
+                .cloned()
+                .with_context(|| format!("episode {i} is not in the {} episodes", e.split))
         })
         .collect::<Result<_>>()?;
     let scenes = world::World::builtin().nav_scenes_for(&picked, false)?;
     let bank = if kind.learned() {
-        Some(agents::feature_bank(settings, &episode_scene_ids(&picked)?, false)?)
+        Some(agents::feature_bank(
+            settings,
+            &episode_scene_ids(&picked)?,
+            false,
+        )?)
     } else {
         None
     };

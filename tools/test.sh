@@ -1,0 +1,13 @@
+#!/usr/bin/env bash
+# Every test: the Rust workspace (cargo test), then the Python package built from this
+# checkout (maturin, through pip) and its pytest suite.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+cargo test --workspace --locked
+
+python3 -m pip install --quiet --disable-pip-version-check -r python/requirements-test.txt
+# The dev profile (optimised, see Cargo.toml) reuses most of what cargo test built.
+MATURIN_PEP517_ARGS="--profile dev" \
+  python3 -m pip install --quiet --disable-pip-version-check --no-build-isolation --force-reinstall --no-deps ./python
+python3 -m pytest -q python/tests
