@@ -10,4 +10,4 @@ python3 -m pip install --quiet --disable-pip-version-check -r python/requirement
 # The dev profile (optimised, see Cargo.toml) reuses most of what cargo test built.
 MATURIN_PEP517_ARGS="--profile dev" \
   python3 -m pip install --quiet --disable-pip-version-check --no-build-isolation --force-reinstall --no-deps ./python
-python3 -m pytest -q python/tests
+NAVMEM_BIN="${CARGO_TARGET_DIR:-target}/debug/navmem" python3 -m pytest -q python/tests

@@ -21,3 +21,12 @@ def test_ray_evaluation_equals_navmem_eval(local_ray, cache_dir):
                                   cache_dir=cache_dir)
     whole = navmem.evaluate("random", split="test", seeds=2, sample=50, cache_dir=cache_dir)
     assert spread == whole
+
+
+def test_ray_evaluation_of_the_memory_agent_equals_navmem_eval(local_ray, cache_dir):
+    from navmem import distributed
+
+    spread = distributed.evaluate("memory", split="test", sample=12, chunks=2,
+                                  cache_dir=cache_dir)
+    whole = navmem.evaluate("memory", split="test", sample=12, alone=True, cache_dir=cache_dir)
+    assert spread == whole

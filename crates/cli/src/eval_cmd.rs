@@ -4,7 +4,6 @@
 use std::path::Path;
 
 use anyhow::{bail, Result};
-use serde_json::json;
 
 use navmem_task::Split;
 

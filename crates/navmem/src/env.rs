@@ -83,8 +83,10 @@ impl FromStr for Observe {
             "features" => Ok(Observe::FEATURES),
             "rgb" => Ok(Observe::RGB),
             "rgbd" => Ok(Observe::RGBD),
+            "features+rgb" => Ok(Observe { features: true, ..Observe::RGB }),
+            "features+rgbd" => Ok(Observe { features: true, ..Observe::RGBD }),
             _ => Err(format!(
-                "observation {s:?}: expected \"features\", \"rgb\" or \"rgbd\""
+                "observation {s:?}: expected \"features\", \"rgb\", \"rgbd\", \"features+rgb\" or \"features+rgbd\""
             )),
         }
     }
