@@ -15,14 +15,21 @@ from navmem.vector import ObjectNavVectorEnv
 ROOMS = ["FloorPlan26", "FloorPlan226", "FloorPlan326", "FloorPlan426"]
 
 
-def rate(step, n, total_steps, rng):
-    """Environment steps per second of `step` (called with N random actions)."""
+def rate(step, n, total_steps, rng, repeats=3):
+    """Environment steps per second of `step` (called with N random actions): the median
+    of `repeats` runs of `total_steps`, after one run that warms every environment up
+    (rooms built, renderers made, the first resets done)."""
     calls = max(1, total_steps // n)
-    actions = [rng.integers(0, 5, size=n) for _ in range(calls)]  # no Done: long episodes
-    t = time.perf_counter()
-    for a in actions:
-        step(a)
-    return calls * n / (time.perf_counter() - t)
+    rates = []
+    for k in range(repeats + 1):
+        # Random actions, Done included (episodes end and reset as in training).
+        actions = [rng.integers(0, 6, size=n) for _ in range(calls)]
+        t = time.perf_counter()
+        for a in actions:
+            step(a)
+        if k > 0:
+            rates.append(calls * n / (time.perf_counter() - t))
+    return float(np.median(rates))
 
 
 def main():
@@ -37,13 +44,15 @@ def main():
         for n in [1, 16, 64]:
             vec = ObjectNavVectorEnv(num_envs=n, **kw)
             vec.reset(seed=0)
-            vec.step(np.zeros(n, dtype=np.int64))  # warm: rooms built, renderers made
             native = rate(vec.step, n, args.steps, rng)
             core = rate(lambda a: vec._core.step(a), n, args.steps, rng)
             sync = gymnasium.vector.SyncVectorEnv(
                 [lambda: navmem.ObjectNavEnv(**kw) for _ in range(n)])
+            # Each single env builds its own rooms: let every one see every room first.
+            for e in sync.envs:
+                for s in range(16):
+                    e.reset(seed=s)
             sync.reset(seed=0)
-            sync.step(np.zeros(n, dtype=np.int64))
             synced = rate(sync.step, n, max(args.steps // 4, n), rng)
             rows.append({"observation": observation, "num_envs": n,
                          "vector_steps_per_s": native, "rust_call_steps_per_s": core,

@@ -96,6 +96,7 @@ impl FromStr for Observe {
 struct Room {
     id: SceneId,
     nav: OnceLock<NavScene>,
+    draw: OnceLock<Option<EpisodeDraw>>,
     features: OnceLock<Result<EnvScene, String>>,
     render: OnceLock<RenderScene>,
 }
@@ -200,6 +201,7 @@ impl SplitRooms {
             .map(|id| Room {
                 id,
                 nav: OnceLock::new(),
+                draw: OnceLock::new(),
                 features: OnceLock::new(),
                 render: OnceLock::new(),
             })
@@ -478,7 +480,8 @@ impl NavEnv {
         for _ in 0..1000 {
             let room = self.rooms.draw_room(&mut self.rng);
             let nav = self.rooms.nav(room);
-            let Some(ep) = EpisodeDraw::new(nav).and_then(|d| d.draw(&mut self.rng)) else {
+            let draw = self.rooms.rooms[room].draw.get_or_init(|| EpisodeDraw::new(nav));
+            let Some(ep) = draw.as_ref().and_then(|d| d.draw(nav, &mut self.rng)) else {
                 continue;
             };
             let start = nav

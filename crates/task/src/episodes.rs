@@ -178,7 +178,7 @@ pub fn generate_episodes(scenes: &[&NavScene], per_room_type: usize, seed: u64) 
             let mut attempts = 0;
             while made < n && attempts < 100_000 {
                 attempts += 1;
-                if let Some(e) = draw.attempt(&mut rng) {
+                if let Some(e) = draw.attempt(scene, &mut rng) {
                     out.push(e);
                     made += 1;
                 }
@@ -193,16 +193,16 @@ pub fn generate_episodes(scenes: &[&NavScene], per_room_type: usize, seed: u64) 
 
 /// The episodes one scene can give, by the rules of the shipped sets: a target of the
 /// room type visible from some state, a start at horizon 0 from which it can be reached
-/// but is not yet visible (L >= 2).
-pub struct EpisodeDraw<'a> {
-    scene: &'a NavScene,
+/// but is not yet visible (L >= 2). It holds each target's distances (one search per
+/// target), so keep it to draw many episodes of the same scene.
+pub struct EpisodeDraw {
     dists: Vec<(&'static str, Vec<u32>)>,
     starts: Vec<u32>,
 }
 
-impl<'a> EpisodeDraw<'a> {
+impl EpisodeDraw {
     /// The draw of `scene`; `None` when none of its room type's targets can be seen.
-    pub fn new(scene: &'a NavScene) -> Option<Self> {
+    pub fn new(scene: &NavScene) -> Option<Self> {
         let targets = crate::reachable_targets(scene);
         if targets.is_empty() {
             return None;
@@ -214,16 +214,13 @@ impl<'a> EpisodeDraw<'a> {
         let starts: Vec<u32> = (0..scene.graph.len() as u32)
             .filter(|&s| scene.graph.key(s).horizon == 0)
             .collect();
-        (!starts.is_empty()).then_some(EpisodeDraw {
-            scene,
-            dists,
-            starts,
-        })
+        (!starts.is_empty()).then_some(EpisodeDraw { dists, starts })
     }
 
-    /// One try: a random target and start, `None` when the target is already visible or
-    /// cannot be reached from it. The episode's id is 0.
-    pub fn attempt(&self, rng: &mut impl Rng) -> Option<Episode> {
+    /// One try in `scene` (the one the draw was made of): a random target and start,
+    /// `None` when the target is already visible or cannot be reached from it. The
+    /// episode's id is 0.
+    pub fn attempt(&self, scene: &NavScene, rng: &mut impl Rng) -> Option<Episode> {
         let (target, dist) = &self.dists[rng.random_range(0..self.dists.len())];
         let s = *self.starts.choose(rng).expect("starts are not empty");
         let d = dist[s as usize];
@@ -232,9 +229,9 @@ impl<'a> EpisodeDraw<'a> {
         }
         Some(Episode {
             id: 0,
-            scene: self.scene.name.clone(),
-            room_type: self.scene.room_type(),
-            start: self.scene.graph.key(s),
+            scene: scene.name.clone(),
+            room_type: scene.room_type(),
+            start: scene.graph.key(s),
             target: target.to_string(),
             optimal_length: d + 1,
         })
@@ -242,7 +239,7 @@ impl<'a> EpisodeDraw<'a> {
 
     /// The first successful try of up to 10,000 (`None` only in a room where almost no
     /// start can reach a target).
-    pub fn draw(&self, rng: &mut impl Rng) -> Option<Episode> {
-        (0..10_000).find_map(|_| self.attempt(rng))
+    pub fn draw(&self, scene: &NavScene, rng: &mut impl Rng) -> Option<Episode> {
+        (0..10_000).find_map(|_| self.attempt(scene, rng))
     }
 }
