@@ -480,7 +480,9 @@ impl NavEnv {
         for _ in 0..1000 {
             let room = self.rooms.draw_room(&mut self.rng);
             let nav = self.rooms.nav(room);
-            let draw = self.rooms.rooms[room].draw.get_or_init(|| EpisodeDraw::new(nav));
+            let draw = self.rooms.rooms[room]
+                .draw
+                .get_or_init(|| EpisodeDraw::new(nav));
             let Some(ep) = draw.as_ref().and_then(|d| d.draw(nav, &mut self.rng)) else {
                 continue;
             };
