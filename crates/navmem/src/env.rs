@@ -151,7 +151,8 @@ impl SplitRooms {
             bail!("no rooms to play in the {split} split");
         }
         let (w, h) = image_size;
-        if (observe.rgb || observe.depth) && !(1..=2048).contains(&w) || !(1..=2048).contains(&h) {
+        let side = 1..=2048;
+        if (observe.rgb || observe.depth) && !(side.contains(&w) && side.contains(&h)) {
             bail!("image size {w} x {h}: each side must be 1 to 2048 pixels");
         }
         let scheme = SplitScheme::default();
