@@ -31,6 +31,7 @@ __all__ = [
     "ACTIONS",
     "Agent",
     "ExploreEnv",
+    "Explorer",
     "ObjectNavEnv",
     "episode_ids",
     "episode_seed",
@@ -61,6 +62,24 @@ class Agent:
         """The next action (0-5) for observation ``obs`` (its ``"features"`` are read;
         the random agent reads nothing)."""
         return self._core.act(obs.get("features"), int(step), bool(last_action_success))
+
+
+class Explorer:
+    """The shipped exploration policy (or ``checkpoint``) acting on observations of
+    ``navmem/Explore-v0`` (features): ``explorer.reset(seed)`` starts a room,
+    ``explorer.act(obs, step, last_action_success)`` returns the next action."""
+
+    def __init__(self, checkpoint: Optional[str] = None, greedy: bool = False,
+                 home: Optional[str] = None) -> None:
+        self._core = _native.ExplorerCore(checkpoint, greedy, home)
+
+    def reset(self, seed: int) -> None:
+        """Start exploring a new room."""
+        self._core.reset(int(seed))
+
+    def act(self, obs: dict, step: int, last_action_success: bool = True) -> int:
+        """The next action (0-5) for observation ``obs`` (its ``"features"``)."""
+        return self._core.act(obs["features"], int(step), bool(last_action_success))
 
 
 def evaluate(agent: str = "baseline", split: str = "test", seeds: int = 1, seed: int = 0,

@@ -76,6 +76,14 @@ class AgentCore:
     def act(self, features: Optional[npt.NDArray[np.float32]], step: int,
             last_action_success: bool = True) -> int: ...
 
+class ExplorerCore:
+    """The exploration policy acting on observations."""
+    def __init__(self, checkpoint: Optional[_Path] = None, greedy: bool = False,
+                 home: Optional[_Path] = None) -> None: ...
+    def reset(self, seed: int) -> None: ...
+    def act(self, features: npt.NDArray[np.float32], step: int,
+            last_action_success: bool = True) -> int: ...
+
 def evaluate_json(agent: str, split: str = "test", seeds: int = 1, seed: int = 0,
                   sample: Optional[int] = None, episodes: Optional[_Path] = None,
                   checkpoint: Optional[_Path] = None, greedy: bool = False, alone: bool = False,

@@ -248,7 +248,9 @@ impl ViewBuffers {
 /// One navigation environment (the task of `navmem eval`), stepped from Python.
 #[pyclass(module = "navmem._native")]
 struct NavCore {
-    env: NavEnv,
+    // Boxed, like every native object's state: Python's allocator aligns objects to 16
+    // bytes only.
+    env: Box<NavEnv>,
 }
 
 #[pymethods]
@@ -259,7 +261,7 @@ impl NavCore {
     fn new(rooms: &Rooms, max_steps: Option<usize>) -> Self {
         let mut env = NavEnv::new(rooms.inner.clone());
         env.max_steps = max_steps;
-        NavCore { env }
+        NavCore { env: Box::new(env) }
     }
 
     /// Start shipped episode `i` of the split.
@@ -326,7 +328,7 @@ impl NavCore {
 /// One exploration environment (the paper's Eq. 1 reward, 200 steps).
 #[pyclass(module = "navmem._native")]
 struct ExploreCore {
-    env: env::ExploreEnv,
+    env: Box<env::ExploreEnv>,
     rooms: Arc<SplitRooms>,
 }
 
@@ -336,7 +338,7 @@ impl ExploreCore {
     #[new]
     fn new(rooms: &Rooms) -> Self {
         ExploreCore {
-            env: env::ExploreEnv::new(rooms.inner.clone()),
+            env: Box::new(env::ExploreEnv::new(rooms.inner.clone())),
             rooms: rooms.inner.clone(),
         }
     }
@@ -638,6 +640,85 @@ impl AgentCore {
     }
 }
 
+/// The shipped (or a given) exploration policy acting on observations from Python.
+#[pyclass(module = "navmem._native")]
+struct ExplorerCore {
+    // Boxed: the policy's buffers are 64-byte aligned, more than Python's allocator gives
+    // a pyclass, so it must not live inline in the Python object.
+    policy: Box<navmem_rl::PolicyAgent>,
+    view: View,
+}
+
+#[pymethods]
+impl ExplorerCore {
+    #[new]
+    #[pyo3(signature = (checkpoint=None, greedy=false, home=None))]
+    fn new(
+        py: Python<'_>,
+        checkpoint: Option<PathBuf>,
+        greedy: bool,
+        home: Option<PathBuf>,
+    ) -> PyResult<Self> {
+        let s = settings(home, None)?;
+        let choice = if greedy {
+            navmem_rl::ActionChoice::Greedy
+        } else {
+            navmem_rl::ActionChoice::Sample
+        };
+        let policy = run(py, || {
+            navmem::agents::load_policy(&s, "explorer", checkpoint.as_deref())
+        })
+        .map_err(err)?;
+        Ok(ExplorerCore {
+            policy: Box::new(navmem_rl::PolicyAgent::new(
+                "explorer", policy, None, choice,
+            )),
+            view: View::default(),
+        })
+    }
+
+    /// Start exploring a new room, the randomness seeded by `seed`.
+    fn reset(&mut self, seed: u64) -> PyResult<()> {
+        navmem_agent::Explorer::begin(self.policy.as_mut(), seed)
+            .map_err(|e| PyValueError::new_err(e.to_string()))
+    }
+
+    /// The next action (0-5) from the view's feature map (C x H x W float32).
+    #[pyo3(signature = (features, step, last_action_success=true))]
+    fn act(
+        &mut self,
+        py: Python<'_>,
+        features: PyReadonlyArrayDyn<'_, f32>,
+        step: usize,
+        last_action_success: bool,
+    ) -> PyResult<usize> {
+        let [c, h, w] = self.policy.feature_shape();
+        let a = features.as_array();
+        if a.shape() != [c, h, w] {
+            return Err(PyValueError::new_err(format!(
+                "features of shape {:?}, the explorer wants ({c}, {h}, {w})",
+                a.shape()
+            )));
+        }
+        let src: Vec<f32> = a.iter().copied().collect();
+        self.view.features.clear();
+        navmem_rl::policy::chw_to_hwc_f32(&src, c, h * w, &mut self.view.features);
+        let view = &self.view;
+        let policy = &mut self.policy;
+        let a = run(py, || {
+            navmem_agent::Explorer::act(
+                policy.as_mut(),
+                &Observation {
+                    view,
+                    step,
+                    last_action_success,
+                },
+            )
+        });
+        Ok(a.index())
+    }
+}
+
 fn parse_agent(kind: &str) -> PyResult<AgentKind> {
     Ok(match kind {
         "random" => AgentKind::Random,
@@ -835,6 +916,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<ExploreCore>()?;
     m.add_class::<VecNavCore>()?;
     m.add_class::<AgentCore>()?;
+    m.add_class::<ExplorerCore>()?;
     m.add_function(wrap_pyfunction!(evaluate_json, m)?)?;
     m.add_function(wrap_pyfunction!(evaluate_piece, m)?)?;
     m.add_function(wrap_pyfunction!(summary_json, m)?)?;

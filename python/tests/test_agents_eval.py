@@ -71,3 +71,25 @@ def test_agent_errors_are_named():
         navmem.evaluate("random", seeds=0)
     with pytest.raises(ValueError, match="sample of 0"):
         navmem.evaluate("random", sample=0)
+
+
+def test_shipped_explorer_finds_more_objects_than_random_actions(cache_dir):
+    """200 steps from the starts of shipped test episodes: the trained explorer (Eq. 1's
+    policy) sees a larger share of the room's objects than uniformly random actions."""
+    env = navmem.ExploreEnv(split="test", cache_dir=cache_dir)
+    explorer = navmem.Explorer()
+    rng = np.random.default_rng(0)
+    found = {"explorer": [], "random": []}
+    for i in navmem.episode_ids("test", sample=8):
+        for who in found:
+            obs, info = env.reset(options={"episode": i})
+            explorer.reset(i)
+            step, ok = 0, True
+            while True:
+                a = explorer.act(obs, step, ok) if who == "explorer" else int(rng.integers(6))
+                obs, _, _, trunc, info = env.step(a)
+                step, ok = step + 1, info["last_action_success"]
+                if trunc:
+                    break
+            found[who].append(info["objects_found"])
+    assert np.mean(found["explorer"]) > np.mean(found["random"]) + 0.05, found
