@@ -171,16 +171,13 @@ pub fn make_agent(
     let need_bank = || -> Result<&SceneBank> {
         bank.ok_or_else(|| anyhow::anyhow!("the {} agent needs cached features", kind.name()))
     };
-    let check_shape = |p: &navmem_rl::Policy, bank: &SceneBank, name: &str| -> Result<()> {
+    let check_shape = |want: [usize; 3], bank: &SceneBank, name: &str| -> Result<()> {
         let Some(first) = bank.scenes.first() else {
             bail!("the {name} agent has no scenes to play (no episodes?)");
         };
         let shape = &first.features.header.shape;
-        if shape[..] != p.config.feature_shape[..] {
-            bail!(
-                "the {name} policy wants {:?} features, the cache has {shape:?}",
-                p.config.feature_shape
-            );
+        if shape[..] != want[..] {
+            bail!("the {name} policy wants {want:?} features, the cache has {shape:?}");
         }
         Ok(())
     };
@@ -188,23 +185,16 @@ pub fn make_agent(
         AgentKind::Random => AnyAgent::Random(Box::default()),
         AgentKind::Oracle => AnyAgent::Oracle(Privileged(OracleAgent::default())),
         AgentKind::Baseline => {
-            let bank = need_bank()?;
-            let p = load_policy(settings, "baseline", checkpoint)?;
-            check_shape(&p, bank, "baseline")?;
-            if p.config.num_hints() > 0 {
-                bail!("--agent baseline: this checkpoint has hint inputs (a memory policy: use --agent memory)");
+            let agent = baseline_agent(settings, checkpoint, choice)?;
+            if let AnyAgent::Policy(p) = &agent {
+                check_shape(p.feature_shape(), need_bank()?, "baseline")?;
             }
-            AnyAgent::Policy(Box::new(PolicyAgent::new(
-                "baseline",
-                p,
-                Some(builtin_embeddings()),
-                choice,
-            )))
+            agent
         }
         AgentKind::Memory => {
             let bank = need_bank()?;
             let p = load_policy(settings, settings.memory_policy_name(), checkpoint)?;
-            check_shape(&p, bank, "memory")?;
+            check_shape(p.config.feature_shape, bank, "memory")?;
             if p.config.num_hints() == 0 {
                 bail!("--agent memory: this checkpoint has no hint inputs (a baseline policy?)");
             }
@@ -227,6 +217,24 @@ pub fn make_agent(
     })
 }
 
+/// The baseline (a policy without hint inputs) from `checkpoint` or the shipped weights.
+fn baseline_agent(
+    settings: &Settings,
+    checkpoint: Option<&Path>,
+    choice: ActionChoice,
+) -> Result<AnyAgent> {
+    let p = load_policy(settings, "baseline", checkpoint)?;
+    if p.config.num_hints() > 0 {
+        bail!("--agent baseline: this checkpoint has hint inputs (a memory policy: use --agent memory)");
+    }
+    Ok(AnyAgent::Policy(Box::new(PolicyAgent::new(
+        "baseline",
+        p,
+        Some(builtin_embeddings()),
+        choice,
+    ))))
+}
+
 /// An agent of `kind` that acts step by step on observations alone (random, baseline):
 /// [`AnyAgent::observation_agent`] gives it. The others explore first or read the truth,
 /// so they are played whole ([`crate::play`], [`crate::evaluate()`]).
@@ -243,18 +251,7 @@ pub fn make_observation_agent(
     };
     match kind {
         AgentKind::Random => Ok(AnyAgent::Random(Box::default())),
-        AgentKind::Baseline => {
-            let p = load_policy(settings, "baseline", checkpoint)?;
-            if p.config.num_hints() > 0 {
-                bail!("the baseline agent: this checkpoint has hint inputs (a memory policy)");
-            }
-            Ok(AnyAgent::Policy(Box::new(PolicyAgent::new(
-                "baseline",
-                p,
-                Some(builtin_embeddings()),
-                choice,
-            ))))
-        }
+        AgentKind::Baseline => baseline_agent(settings, checkpoint, choice),
         other => bail!(
             "the {} agent {}: play it whole (evaluate, play), not step by step",
             other.name(),

@@ -359,14 +359,7 @@ impl Viewer {
             let sc = rooms.features(room)?;
             self.row.clear();
             sc.features_chw(state, &mut self.row);
-            if out.len() != self.row.len() {
-                bail!(
-                    "feature buffer of {} values, the view has {}",
-                    out.len(),
-                    self.row.len()
-                );
-            }
-            out.copy_from_slice(&self.row);
+            copy_view(out, &self.row, "feature")?;
         }
         if rgb.is_none() && depth.is_none() {
             return Ok(());
@@ -386,27 +379,26 @@ impl Viewer {
             &mut self.frame,
         );
         if let Some(out) = rgb {
-            if out.len() != self.frame.rgb.len() {
-                bail!(
-                    "RGB buffer of {} bytes, the image has {}",
-                    out.len(),
-                    self.frame.rgb.len()
-                );
-            }
-            out.copy_from_slice(&self.frame.rgb);
+            copy_view(out, &self.frame.rgb, "RGB")?;
         }
         if let Some(out) = depth {
-            if out.len() != self.frame.depth.len() {
-                bail!(
-                    "depth buffer of {} values, the image has {}",
-                    out.len(),
-                    self.frame.depth.len()
-                );
-            }
-            out.copy_from_slice(&self.frame.depth);
+            copy_view(out, &self.frame.depth, "depth")?;
         }
         Ok(())
     }
+}
+
+/// `src` into the caller's buffer `out`, which must be its size.
+fn copy_view<T: Copy>(out: &mut [T], src: &[T], what: &str) -> Result<()> {
+    if out.len() != src.len() {
+        bail!(
+            "{what} buffer of {} values, the view has {}",
+            out.len(),
+            src.len()
+        );
+    }
+    out.copy_from_slice(src);
+    Ok(())
 }
 
 /// The episode being played.
