@@ -32,6 +32,18 @@ def _view_spaces(rooms: "_native.Rooms") -> dict:
     return out
 
 
+def objectnav_space(rooms: "_native.Rooms") -> tuple:
+    """The navigation task's observation space of `rooms`, with the split's categories
+    and their embeddings (float32, one row per category)."""
+    categories = list(rooms.categories)
+    emb = np.stack([rooms.embedding(c) for c in categories]).astype(np.float32)
+    views = _view_spaces(rooms)
+    views["target"] = spaces.Discrete(len(categories))
+    views["target_embedding"] = spaces.Box(float(emb.min()), float(emb.max()),
+                                           (emb.shape[1],), np.float32)
+    return spaces.Dict(views), categories, emb
+
+
 def make_rooms(split: str, observation: str, image_size: Sequence[int],
                scenes: Optional[Sequence[str]], home: Optional[str],
                cache_dir: Optional[str]) -> "_native.Rooms":
@@ -77,14 +89,7 @@ class ObjectNavEnv(gymnasium.Env):
         self.rooms = make_rooms(split, observation, image_size, scenes, home, cache_dir)
         self._core = _native.NavCore(self.rooms, None if max_steps is None else int(max_steps))
         self.render_mode = render_mode
-        self.categories: list = list(self.rooms.categories)
-        emb = np.stack([self.rooms.embedding(c) for c in self.categories])
-        self._embeddings = emb.astype(np.float32)
-        views = _view_spaces(self.rooms)
-        views["target"] = spaces.Discrete(len(self.categories))
-        views["target_embedding"] = spaces.Box(float(emb.min()), float(emb.max()),
-                                               (emb.shape[1],), np.float32)
-        self.observation_space = spaces.Dict(views)
+        self.observation_space, self.categories, self._embeddings = objectnav_space(self.rooms)
         self.action_space = spaces.Discrete(len(ACTIONS))
         self._seed = seed
         self._seeded = False

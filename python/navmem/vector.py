@@ -10,7 +10,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import _native
-from .envs import ACTIONS, _view_spaces, make_rooms
+from .envs import ACTIONS, make_rooms, objectnav_space
 
 
 class ObjectNavVectorEnv(VectorEnv):
@@ -36,14 +36,8 @@ class ObjectNavVectorEnv(VectorEnv):
         self._core = _native.VecNavCore(self.rooms, int(num_envs),
                                         None if max_steps is None else int(max_steps))
         self.num_envs = int(num_envs)
-        self.categories = list(self.rooms.categories)
-        emb = np.stack([self.rooms.embedding(c) for c in self.categories]).astype(np.float32)
-        self._embeddings = emb
-        views = _view_spaces(self.rooms)
-        views["target"] = spaces.Discrete(len(self.categories))
-        views["target_embedding"] = spaces.Box(float(emb.min()), float(emb.max()),
-                                               (emb.shape[1],), np.float32)
-        self.single_observation_space = spaces.Dict(views)
+        self.single_observation_space, self.categories, self._embeddings = objectnav_space(
+            self.rooms)
         self.single_action_space = spaces.Discrete(len(ACTIONS))
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
