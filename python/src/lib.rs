@@ -660,11 +660,7 @@ impl ExplorerCore {
         home: Option<PathBuf>,
     ) -> PyResult<Self> {
         let s = settings(home, None)?;
-        let choice = if greedy {
-            navmem_rl::ActionChoice::Greedy
-        } else {
-            navmem_rl::ActionChoice::Sample
-        };
+        let choice = navmem::agents::action_choice(greedy);
         let policy = run(py, || {
             navmem::agents::load_policy(&s, "explorer", checkpoint.as_deref())
         })

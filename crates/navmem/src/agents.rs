@@ -163,11 +163,7 @@ pub fn make_agent(
     checkpoint: Option<&Path>,
     greedy: bool,
 ) -> Result<AnyAgent> {
-    let choice = if greedy {
-        ActionChoice::Greedy
-    } else {
-        ActionChoice::Sample
-    };
+    let choice = action_choice(greedy);
     let need_bank = || -> Result<&SceneBank> {
         bank.ok_or_else(|| anyhow::anyhow!("the {} agent needs cached features", kind.name()))
     };
@@ -217,6 +213,15 @@ pub fn make_agent(
     })
 }
 
+/// Argmax actions when `greedy`, else sampled (as SAVN evaluates).
+pub fn action_choice(greedy: bool) -> ActionChoice {
+    if greedy {
+        ActionChoice::Greedy
+    } else {
+        ActionChoice::Sample
+    }
+}
+
 /// The baseline (a policy without hint inputs) from `checkpoint` or the shipped weights.
 fn baseline_agent(
     settings: &Settings,
@@ -244,11 +249,7 @@ pub fn make_observation_agent(
     checkpoint: Option<&Path>,
     greedy: bool,
 ) -> Result<AnyAgent> {
-    let choice = if greedy {
-        ActionChoice::Greedy
-    } else {
-        ActionChoice::Sample
-    };
+    let choice = action_choice(greedy);
     match kind {
         AgentKind::Random => Ok(AnyAgent::Random(Box::default())),
         AgentKind::Baseline => baseline_agent(settings, checkpoint, choice),
@@ -321,11 +322,7 @@ pub fn policy_agent(
         );
     }
     let emb = policy.config.has_target().then(builtin_embeddings);
-    let choice = if greedy {
-        ActionChoice::Greedy
-    } else {
-        ActionChoice::Sample
-    };
+    let choice = action_choice(greedy);
     Ok((PolicyAgent::new(name, policy, emb, choice), bank))
 }
 
