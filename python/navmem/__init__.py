@@ -13,7 +13,9 @@ reward); ``navmem/Explore-v0`` the exploration stage (the paper's Eq. 1 reward, 
 steps). ``gymnasium.make_vec("navmem/ObjectNav-v0", num_envs=N,
 vectorization_mode="vector_entry_point")`` steps N episodes in Rust threads per call.
 :func:`evaluate` gives Table 1's figures of the shipped agents, :class:`Agent` acts with
-them from Python, and :mod:`navmem.distributed` spreads an evaluation over Ray workers.
+them from Python (the memory agent on ``navmem/ObjectNav-v0`` with ``memory=True``),
+:class:`MemoryGraph` builds and queries the map memory of an exploration, and
+:mod:`navmem.distributed` spreads an evaluation over Ray workers.
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ from typing import Any, Optional
 import gymnasium
 
 from . import _native
-from ._native import episode_ids, episode_seed
+from ._native import MemoryGraph, episode_ids, episode_seed
 from .envs import ACTIONS, ExploreEnv, ObjectNavEnv
 
 __all__ = [
@@ -32,6 +34,7 @@ __all__ = [
     "Agent",
     "ExploreEnv",
     "Explorer",
+    "MemoryGraph",
     "ObjectNavEnv",
     "episode_ids",
     "episode_seed",
@@ -40,13 +43,17 @@ __all__ = [
 
 
 class Agent:
-    """A shipped agent acting on observations: ``"random"`` or ``"baseline"`` (the shipped
-    checkpoint, or ``checkpoint``). The memory agent explores the room before it navigates,
-    so it is played whole by :func:`evaluate`.
+    """A shipped agent acting on observations: ``"random"``, ``"baseline"`` or
+    ``"memory"`` (the shipped checkpoint, or ``checkpoint``). The memory agent's policy
+    reads the view and the map memory's hints: play it on ``navmem/ObjectNav-v0`` with
+    ``memory=True``, whose reset runs the exploration stage and whose observations carry
+    ``"hints"``.
 
     ``agent.reset(target, seed)`` starts an episode, ``agent.act(obs, step,
     last_action_success)`` returns the next action; with ``seed =
-    navmem.episode_seed(eval_seed, episode_id)`` the actions are those of ``navmem eval``.
+    navmem.episode_seed(eval_seed, episode_id)`` (and, for the memory agent, the env
+    reset with ``seed=eval_seed, options={"episode": episode_id}``) the actions are those
+    of ``navmem eval``.
     """
 
     def __init__(self, kind: str, checkpoint: Optional[str] = None, greedy: bool = False,
@@ -58,10 +65,16 @@ class Agent:
         """Start an episode towards the category ``target``."""
         self._core.reset(target, int(seed))
 
+    @property
+    def num_hints(self) -> int:
+        """Hints the agent reads per view (3 for the shipped memory agent, else 0)."""
+        return self._core.num_hints
+
     def act(self, obs: dict, step: int, last_action_success: bool = True) -> int:
-        """The next action (0-5) for observation ``obs`` (its ``"features"`` are read;
-        the random agent reads nothing)."""
-        return self._core.act(obs.get("features"), int(step), bool(last_action_success))
+        """The next action (0-5) for observation ``obs`` (its ``"features"`` and, for the
+        memory agent, its ``"hints"`` are read; the random agent reads nothing)."""
+        return self._core.act(obs.get("features"), int(step), bool(last_action_success),
+                              obs.get("hints"))
 
 
 class Explorer:

@@ -34,3 +34,29 @@ def evaluate(agent: str = "baseline", split: str = "test", seeds: int = 1, seed:
     refs = [[piece.remote(p, s) for p in pieces] for s in all_seeds]
     outcomes = [[o for part in ray.get(row) for o in part] for row in refs]
     return json.loads(_native.summary_json(agent, split, all_seeds, outcomes))
+
+
+def make_env(config: dict) -> Any:
+    """An environment from a plain config dict, for engines that build environments in
+    their workers (RLlib's ``tune.register_env("navmem", navmem.distributed.make_env)``):
+    with ``"num_envs"`` the batched :class:`navmem.vector.ObjectNavVectorEnv` (what RLlib
+    asks for under ``gym_env_vectorize_mode="vector_entry_point"``), else
+    :class:`navmem.ObjectNavEnv`; ``"env": "explore"`` gives :class:`navmem.ExploreEnv`.
+    The other keys are the environment's keyword arguments. A plain function, so it
+    pickles by reference."""
+    from .envs import ExploreEnv, ObjectNavEnv
+    from .vector import ObjectNavVectorEnv
+
+    kw = dict(config)
+    kind = kw.pop("env", "objectnav")
+    num_envs = kw.pop("num_envs", None)
+    if kind == "explore":
+        if num_envs is not None:
+            raise ValueError("num_envs: the exploration env has no batched version; "
+                             "use gym_env_vectorize_mode='sync'")
+        return ExploreEnv(**kw)
+    if kind != "objectnav":
+        raise ValueError(f"env {kind!r}: expected 'objectnav' or 'explore'")
+    if num_envs is not None:
+        return ObjectNavVectorEnv(num_envs=int(num_envs), **kw)
+    return ObjectNavEnv(**kw)

@@ -66,6 +66,16 @@ class ObjectNavEnv(gymnasium.Env):
     among the split's) and ``"target_embedding"`` (its GloVe 50-d vector). Actions: SAVN's
     six (:data:`ACTIONS`).
 
+    With ``memory=True`` every reset first runs the paper's exploration stage from the
+    episode's start (the shipped explorer, 200 steps, not counted in the path) and builds
+    the map memory from what it saw (S_f shortcuts, S_o's target node); each observation
+    then also holds ``"hints"`` (float32 ``hints`` x C x 7 x 7: the features of the next
+    node on the route to the target from each of S_f's top relocalisation candidates, the
+    memory policy's extra input), and :attr:`memory` is the episode's
+    :class:`navmem.MemoryGraph`. The hints are those ``navmem eval --agent memory`` gives
+    its policy: shipped episode i reset with ``seed=s`` explores as ``navmem eval --seed
+    s`` does.
+
     ``reset(options={"episode": i})`` plays the split's shipped episode i as ``navmem eval``
     does; ``reset(seed=s)`` draws an episode deterministically (a room type, a room, a
     target in it, a start that does not see it). ``info`` has ``scene``, ``target``,
@@ -79,30 +89,47 @@ class ObjectNavEnv(gymnasium.Env):
                  image_size: Sequence[int] = (128, 128), seed: Optional[int] = None,
                  max_steps: Optional[int] = None, scenes: Optional[Sequence[str]] = None,
                  render_mode: Optional[str] = None, home: Optional[str] = None,
-                 cache_dir: Optional[str] = None) -> None:
+                 cache_dir: Optional[str] = None, memory: bool = False,
+                 hints: int = 3) -> None:
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode {render_mode!r}: expected None or 'rgb_array'")
         if render_mode == "rgb_array" and observation == "features":
             raise ValueError("render_mode='rgb_array' needs observation='rgb' or 'rgbd'")
         if max_steps is not None and int(max_steps) < 1:
             raise ValueError(f"max_steps {max_steps}: must be at least 1")
+        if memory and int(hints) < 1:
+            raise ValueError(f"hints {hints}: the memory gives at least one hint per view")
         self.rooms = make_rooms(split, observation, image_size, scenes, home, cache_dir)
-        self._core = _native.NavCore(self.rooms, None if max_steps is None else int(max_steps))
+        self._core = _native.NavCore(self.rooms, None if max_steps is None else int(max_steps),
+                                     int(hints) if memory else None)
         self.render_mode = render_mode
         self.observation_space, self.categories, self._embeddings = objectnav_space(self.rooms)
+        if memory:
+            c, h, w = self.rooms.feature_shape
+            self.observation_space["hints"] = spaces.Box(-_F16_MAX, _F16_MAX,
+                                                         (int(hints), c, h, w), np.float32)
+        self._memory = bool(memory)
         self.action_space = spaces.Discrete(len(ACTIONS))
         self._seed = seed
         self._seeded = False
         self._episode: Optional[int] = None
         self._last_obs: Optional[dict] = None
+        self._hint_nodes: Optional[np.ndarray] = None
 
     @property
     def num_episodes(self) -> int:
         """Shipped episodes of the split in these rooms (0 for the training split)."""
         return self.rooms.num_episodes
 
+    @property
+    def memory(self) -> Optional["_native.MemoryGraph"]:
+        """The episode's map memory (``memory=True``, after a reset), else None."""
+        return self._core.memory() if self._memory else None
+
     def _obs(self) -> dict:
         obs = self._core.observe()
+        if self._memory:
+            self._hint_nodes = obs.pop("hint_nodes")
         t = self._core.episode()["target_index"]
         obs["target"] = np.int64(t)
         obs["target_embedding"] = self._embeddings[t].copy()
@@ -115,6 +142,8 @@ class ObjectNavEnv(gymnasium.Env):
                 "optimal_length": ep["optimal_length"], "steps": self._core.steps}
         if self._episode is not None:
             info["episode"] = self._episode
+        if self._memory and self._hint_nodes is not None:
+            info["hint_nodes"] = self._hint_nodes
         return info
 
     def reset(self, *, seed: Optional[int] = None,
@@ -122,25 +151,27 @@ class ObjectNavEnv(gymnasium.Env):
         super().reset(seed=seed)
         if options and "episode" in options:
             self._episode = int(options["episode"])
-            self._core.reset_episode(self._episode)
+            self._core.reset_episode(self._episode, 0 if seed is None else int(seed))
         else:
             self._episode = None
             if seed is None and not self._seeded:
                 seed = self._seed if self._seed is not None else int(self.np_random.integers(2**63))
             self._core.reset_seeded(None if seed is None else int(seed))
             self._seeded = True
+        obs = self._obs()
         info = self._info()
         info["last_action_success"] = True
-        return self._obs(), info
+        return obs, info
 
     def step(self, action: Any) -> tuple[dict, float, bool, bool, dict]:
         reward, terminated, truncated, ok, success = self._core.step(int(action))
+        obs = self._obs()
         info = self._info()
         info["last_action_success"] = ok
         if terminated or truncated:
             info["success"] = success
             info["spl"] = self._core.spl
-        return self._obs(), float(reward), terminated, truncated, info
+        return obs, float(reward), terminated, truncated, info
 
     def render(self) -> Optional[np.ndarray]:
         if self.render_mode == "rgb_array" and self._last_obs is not None:

@@ -27,9 +27,13 @@ class ObjectNavVectorEnv(VectorEnv):
     def __init__(self, num_envs: int = 1, split: str = "train", observation: str = "features",
                  image_size: Sequence[int] = (128, 128), max_steps: Optional[int] = None,
                  scenes: Optional[Sequence[str]] = None, home: Optional[str] = None,
-                 cache_dir: Optional[str] = None, **kwargs: Any) -> None:
+                 cache_dir: Optional[str] = None, memory: bool = False,
+                 **kwargs: Any) -> None:
         if kwargs:
             raise TypeError(f"unknown arguments {sorted(kwargs)}")
+        if memory:
+            raise ValueError("memory=True: the map memory runs in the single env only; use "
+                             "vectorization_mode='sync' or 'async' for several")
         if max_steps is not None and int(max_steps) < 1:
             raise ValueError(f"max_steps {max_steps}: must be at least 1")
         self.rooms = make_rooms(split, observation, image_size, scenes, home, cache_dir)

@@ -13,7 +13,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use navmem::agents::{make_observation_agent, AnyAgent};
-use navmem::env::{self, NavEnv, Observe, SplitRooms};
+use navmem::env::{self, MemoryNavEnv, NavEnv, Observe, SplitRooms};
 use navmem::{AgentKind, Evaluation, Settings, Split};
 use navmem_agent::{Action, EpisodeContext, Observation, View};
 use navmem_sim::SceneId;
@@ -245,57 +245,129 @@ impl ViewBuffers {
     }
 }
 
-/// One navigation environment (the task of `navmem eval`), stepped from Python.
+/// The navigation task, with or without the map memory.
+// NavCore holds it boxed, so the variants' sizes cost nothing.
+#[allow(clippy::large_enum_variant)]
+enum Task {
+    Plain(NavEnv),
+    Memory(MemoryNavEnv),
+}
+
+impl Task {
+    fn nav(&self) -> &NavEnv {
+        match self {
+            Task::Plain(e) => e,
+            Task::Memory(e) => e.nav(),
+        }
+    }
+}
+
+/// One navigation environment (the task of `navmem eval`), stepped from Python; with
+/// `hints`, each episode starts with the exploration stage and the map memory.
 #[pyclass(module = "navmem._native")]
 struct NavCore {
     // Boxed, like every native object's state: Python's allocator aligns objects to 16
     // bytes only.
-    env: Box<NavEnv>,
+    env: Box<Task>,
 }
 
 #[pymethods]
 impl NavCore {
-    /// An environment on `rooms`; `max_steps` replaces the room type's step limit.
+    /// An environment on `rooms`; `max_steps` replaces the room type's step limit;
+    /// `hints` (a count, e.g. 3) turns on the map memory of the shipped explorer, S_f and
+    /// S_o.
     #[new]
-    #[pyo3(signature = (rooms, max_steps=None))]
-    fn new(rooms: &Rooms, max_steps: Option<usize>) -> Self {
-        let mut env = NavEnv::new(rooms.inner.clone());
-        env.max_steps = max_steps;
-        NavCore { env: Box::new(env) }
+    #[pyo3(signature = (rooms, max_steps=None, hints=None))]
+    fn new(
+        py: Python<'_>,
+        rooms: &Rooms,
+        max_steps: Option<usize>,
+        hints: Option<usize>,
+    ) -> PyResult<Self> {
+        let task = match hints {
+            None => Task::Plain(NavEnv::new(rooms.inner.clone())),
+            Some(k) => Task::Memory(
+                run(py, || MemoryNavEnv::shipped(rooms.inner.clone(), k)).map_err(err)?,
+            ),
+        };
+        let mut env = Box::new(task);
+        match env.as_mut() {
+            Task::Plain(e) => e.max_steps = max_steps,
+            Task::Memory(e) => e.nav_mut().max_steps = max_steps,
+        }
+        Ok(NavCore { env })
     }
 
-    /// Start shipped episode `i` of the split.
-    fn reset_episode(&mut self, py: Python<'_>, i: usize) -> PyResult<()> {
-        run(py, || self.env.reset_episode(i)).map_err(err)
+    /// Start shipped episode `i` of the split (with the memory: its exploration seeded
+    /// as `navmem eval --seed seed` seeds it).
+    #[pyo3(signature = (i, seed=0))]
+    fn reset_episode(&mut self, py: Python<'_>, i: usize, seed: u64) -> PyResult<()> {
+        run(py, || match self.env.as_mut() {
+            Task::Plain(e) => e.reset_episode(i),
+            Task::Memory(e) => e.reset_episode(i, seed),
+        })
+        .map_err(err)
     }
 
     /// Start a drawn episode: a fresh stream seeded by `seed`, or the stream's next draw.
     #[pyo3(signature = (seed=None))]
     fn reset_seeded(&mut self, py: Python<'_>, seed: Option<u64>) -> PyResult<()> {
-        run(py, || self.env.reset_seeded(seed)).map_err(err)
+        run(py, || match self.env.as_mut() {
+            Task::Plain(e) => e.reset_seeded(seed),
+            Task::Memory(e) => e.reset_seeded(seed),
+        })
+        .map_err(err)
     }
 
-    /// The current view: a dict of arrays ("features", "rgb", "depth" as observed).
+    /// The current view: a dict of arrays ("features", "rgb", "depth" as observed; with
+    /// the memory "hints", hints x C x H x W, and "hint_nodes").
     fn observe<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let rooms = self.env.rooms().clone();
+        let rooms = self.env.nav().rooms().clone();
         let mut b = ViewBuffers::new(&rooms, 1);
-        run(py, || {
-            self.env.observe(
-                b.features.as_deref_mut(),
-                b.rgb.as_deref_mut(),
-                b.depth.as_deref_mut(),
-            )
+        let [c, h, w] = rooms.feature_shape();
+        let mut hints = match self.env.as_ref() {
+            Task::Memory(e) => Some(vec![0.0f32; e.num_hints() * c * h * w]),
+            Task::Plain(_) => None,
+        };
+        let nodes = run(py, || match self.env.as_mut() {
+            Task::Plain(e) => e
+                .observe(
+                    b.features.as_deref_mut(),
+                    b.rgb.as_deref_mut(),
+                    b.depth.as_deref_mut(),
+                )
+                .map(|()| None),
+            Task::Memory(e) => e
+                .observe(
+                    b.features.as_deref_mut(),
+                    b.rgb.as_deref_mut(),
+                    b.depth.as_deref_mut(),
+                    hints.as_deref_mut(),
+                )
+                .map(Some),
         })
         .map_err(err)?;
         let d = PyDict::new(py);
         b.into_dict(&rooms, None, &d)?;
+        if let (Some(v), Some(nodes)) = (hints, nodes) {
+            let k = nodes.len();
+            let a = ArrayD::from_shape_vec(IxDyn(&[k, c, h, w]), v)
+                .map_err(|e| PyValueError::new_err(e.to_string()))?;
+            d.set_item("hints", a.into_pyarray(py))?;
+            let n: Vec<i64> = nodes.into_iter().map(|n| n as i64).collect();
+            d.set_item("hint_nodes", Array1::from(n).into_pyarray(py))?;
+        }
         Ok(d)
     }
 
     /// Take action `a` (0-5): (reward, terminated, truncated, last_action_success, success).
     fn step(&mut self, py: Python<'_>, a: i64) -> PyResult<(f32, bool, bool, bool, bool)> {
         let a = action(a)?;
-        let s = run(py, || self.env.step(a)).map_err(err)?;
+        let s = run(py, || match self.env.as_mut() {
+            Task::Plain(e) => e.step(a),
+            Task::Memory(e) => e.step(a),
+        })
+        .map_err(err)?;
         Ok((
             s.reward,
             s.terminated,
@@ -308,20 +380,39 @@ impl NavCore {
     /// The running episode: a dict (id, scene, room_type, target, optimal_length) with
     /// the target's index among the split's categories.
     fn episode<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let d = episode_dict(py, self.env.episode().map_err(err)?)?;
-        d.set_item("target_index", self.env.target_index().map_err(err)?)?;
+        let nav = self.env.nav();
+        let d = episode_dict(py, nav.episode().map_err(err)?)?;
+        d.set_item("target_index", nav.target_index().map_err(err)?)?;
         Ok(d)
+    }
+
+    /// This episode's map memory (with the memory, after a reset), as a MemoryGraph.
+    fn memory(&self) -> PyResult<Option<MemoryGraph>> {
+        let Task::Memory(e) = self.env.as_ref() else {
+            return Ok(None);
+        };
+        let Some(m) = e.memory() else {
+            return Ok(None);
+        };
+        let rooms = e.nav().rooms();
+        Ok(Some(MemoryGraph {
+            tools: e.stage().shared_tools(),
+            memory: Box::new(m.clone()),
+            shape: rooms.feature_shape(),
+            target: e.nav().episode().map_err(err)?.target.clone(),
+            view: View::default(),
+        }))
     }
 
     /// Actions taken in the episode.
     #[getter]
     fn steps(&self) -> usize {
-        self.env.steps()
+        self.env.nav().steps()
     }
     /// The episode's SPL term (0 unless it succeeded).
     #[getter]
     fn spl(&self) -> f64 {
-        self.env.spl()
+        self.env.nav().spl()
     }
 }
 
@@ -543,13 +634,56 @@ impl VecNavCore {
     }
 }
 
-/// A trained (or random) agent acting on observations from Python: "random" or
-/// "baseline" (the shipped checkpoint, or `checkpoint`).
+/// How an [`AgentCore`] acts: on the view alone, or on the view and the memory's hints.
+enum Acting {
+    Observer(AnyAgent),
+    Memory(Box<navmem_rl::PolicyAgent>),
+}
+
+/// A trained (or random) agent acting on observations from Python: "random",
+/// "baseline" or "memory" (the memory policy, acting on the view and the hints of
+/// `navmem/ObjectNav-v0` with `memory=True`); the shipped checkpoint, or `checkpoint`.
 #[pyclass(module = "navmem._native")]
 struct AgentCore {
-    agent: AnyAgent,
+    agent: Acting,
     view: View,
+    hints: Vec<Vec<f32>>,
     shape: [usize; 3],
+}
+
+/// An array's shape as Python writes it: "(3, 7, 7)", "(5,)".
+fn py_shape(shape: &[usize]) -> String {
+    match shape {
+        [n] => format!("({n},)"),
+        _ => format!(
+            "({})",
+            shape
+                .iter()
+                .map(usize::to_string)
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    }
+}
+
+/// A (C, H, W) float32 array as channels-last values, checked against `shape`.
+fn hwc_view(
+    a: numpy::ndarray::ArrayViewD<'_, f32>,
+    shape: [usize; 3],
+    what: &str,
+    out: &mut Vec<f32>,
+) -> PyResult<()> {
+    let [c, h, w] = shape;
+    if a.shape() != [c, h, w] {
+        return Err(PyValueError::new_err(format!(
+            "{what} of shape {}, the policy wants ({c}, {h}, {w})",
+            py_shape(a.shape())
+        )));
+    }
+    let src: Vec<f32> = a.iter().copied().collect();
+    out.clear();
+    navmem_rl::policy::chw_to_hwc_f32(&src, c, h * w, out);
+    Ok(())
 }
 
 #[pymethods]
@@ -565,78 +699,345 @@ impl AgentCore {
     ) -> PyResult<Self> {
         let kind = parse_agent(kind)?;
         let s = settings(home, None)?;
-        let agent = run(py, || {
-            make_observation_agent(&s, kind, checkpoint.as_deref(), greedy)
+        let agent = run(py, || -> anyhow::Result<Acting> {
+            Ok(if kind == AgentKind::Memory {
+                Acting::Memory(Box::new(navmem::agents::memory_policy_agent(
+                    &s,
+                    checkpoint.as_deref(),
+                    greedy,
+                )?))
+            } else {
+                Acting::Observer(make_observation_agent(
+                    &s,
+                    kind,
+                    checkpoint.as_deref(),
+                    greedy,
+                )?)
+            })
         })
         .map_err(err)?;
         let shape = match &agent {
-            AnyAgent::Policy(p) => p.feature_shape(),
-            _ => [0, 0, 0],
+            Acting::Observer(AnyAgent::Policy(p)) => p.feature_shape(),
+            Acting::Memory(p) => p.feature_shape(),
+            Acting::Observer(_) => [0, 0, 0],
         };
         Ok(AgentCore {
             agent,
             view: View::default(),
+            hints: Vec::new(),
             shape,
         })
+    }
+
+    /// Hints the agent reads per view (0 but for the memory agent).
+    #[getter]
+    fn num_hints(&self) -> usize {
+        match &self.agent {
+            Acting::Memory(p) => p.num_hints(),
+            Acting::Observer(_) => 0,
+        }
     }
 
     /// Start an episode towards `target` with the agent's randomness seeded by `seed`
     /// (`navmem.episode_seed(seed, episode_id)` reproduces `navmem eval`).
     fn reset(&mut self, target: &str, seed: u64) -> PyResult<()> {
-        let a = self
-            .agent
-            .observation_agent()
-            .expect("built as an observation agent");
-        a.begin(&EpisodeContext {
-            target,
-            seed,
-            experience: None,
-        })
+        match &mut self.agent {
+            Acting::Observer(a) => a
+                .observation_agent()
+                .expect("built as an observation agent")
+                .begin(&EpisodeContext {
+                    target,
+                    seed,
+                    experience: None,
+                }),
+            Acting::Memory(p) => p.begin_navigation(target, seed),
+        }
         .map_err(|e| PyValueError::new_err(e.to_string()))
     }
 
     /// The next action (0-5) from the view's feature map (C x H x W float32; ignored by
-    /// the random agent), the step count and whether the last action succeeded.
-    #[pyo3(signature = (features, step, last_action_success=true))]
+    /// the random agent), the step count, whether the last action succeeded and, for the
+    /// memory agent, the hints (k x C x H x W).
+    #[pyo3(signature = (features, step, last_action_success=true, hints=None))]
     fn act(
         &mut self,
         py: Python<'_>,
         features: Option<PyReadonlyArrayDyn<'_, f32>>,
         step: usize,
         last_action_success: bool,
+        hints: Option<PyReadonlyArrayDyn<'_, f32>>,
     ) -> PyResult<usize> {
         self.view.features.clear();
-        if let Some(f) = features {
-            let [c, h, w] = self.shape;
-            let a = f.as_array();
-            if c > 0 && a.shape() != [c, h, w] {
+        let needs_view = self.shape[0] > 0;
+        match features {
+            Some(f) if needs_view => hwc_view(
+                f.as_array(),
+                self.shape,
+                "features",
+                &mut self.view.features,
+            )?,
+            None if needs_view => {
+                return Err(PyValueError::new_err(
+                    "this agent needs the view's features",
+                ))
+            }
+            _ => {}
+        }
+        if let Acting::Memory(p) = &self.agent {
+            let k = p.num_hints();
+            let h = hints.ok_or_else(|| {
+                PyValueError::new_err(
+                    "the memory agent needs the hints (navmem/ObjectNav-v0 with memory=True)",
+                )
+            })?;
+            let h = h.as_array();
+            if h.ndim() != 4 || h.shape()[0] != k {
                 return Err(PyValueError::new_err(format!(
-                    "features of shape {:?}, the policy wants ({c}, {h}, {w})",
-                    a.shape()
+                    "hints of shape {}, the policy wants ({k}, C, H, W)",
+                    py_shape(h.shape())
                 )));
             }
-            if c > 0 {
-                let src: Vec<f32> = a.iter().copied().collect();
-                navmem_rl::policy::chw_to_hwc_f32(&src, c, h * w, &mut self.view.features);
+            self.hints.resize(k, Vec::new());
+            for (i, out) in self.hints.iter_mut().enumerate() {
+                hwc_view(
+                    h.index_axis(numpy::ndarray::Axis(0), i),
+                    self.shape,
+                    "a hint",
+                    out,
+                )?;
             }
-        } else if self.shape[0] > 0 {
-            return Err(PyValueError::new_err(
-                "the baseline agent needs the view's features",
-            ));
         }
         let view = &self.view;
+        let maps: Vec<&[f32]> = self.hints.iter().map(Vec::as_slice).collect();
         let agent = &mut self.agent;
-        let a = run(py, || {
-            agent
+        let a = run(py, || match agent {
+            Acting::Observer(a) => a
                 .observation_agent()
                 .expect("built as an observation agent")
                 .act(&Observation {
                     view,
                     step,
                     last_action_success,
-                })
+                }),
+            Acting::Memory(p) => {
+                let probs = p.probabilities_with_hints(&view.features, &maps);
+                p.choose(&probs)
+            }
         });
         Ok(a.index())
+    }
+}
+
+/// The map memory of one exploration: the graph over its views (node i = the view
+/// after i actions; temporal edges between consecutive nodes, shortcuts where S_f says
+/// "same place"), S_o's target node for the target category and every node's route to
+/// it. Built from an exploration's views, or taken from `navmem/ObjectNav-v0` with
+/// `memory=True` (`env.unwrapped.memory`).
+#[pyclass(module = "navmem._native")]
+struct MemoryGraph {
+    tools: Arc<navmem_mapnav::MemoryTools>,
+    memory: Box<navmem_mapnav::EpisodeMemory>,
+    shape: [usize; 3],
+    target: String,
+    view: View,
+}
+
+#[pymethods]
+impl MemoryGraph {
+    /// The memory of an exploration: `features` (N x C x H x W float32, the view at each
+    /// step, the start first), `actions` (N - 1, `actions[i]` taken after view i),
+    /// `success` (N - 1, whether each action moved or turned the agent), for the target
+    /// category `target`; S_f and S_o are the shipped ones (under `home`).
+    #[new]
+    #[pyo3(signature = (features, actions, success, target, home=None))]
+    fn new(
+        py: Python<'_>,
+        features: PyReadonlyArrayDyn<'_, f32>,
+        actions: Vec<i64>,
+        success: Vec<bool>,
+        target: String,
+        home: Option<PathBuf>,
+    ) -> PyResult<Self> {
+        let f = features.as_array();
+        if f.ndim() != 4 || f.shape()[0] == 0 {
+            return Err(PyValueError::new_err(format!(
+                "features of shape {}: expected (N, C, H, W) with N >= 1",
+                py_shape(f.shape())
+            )));
+        }
+        let shape = [f.shape()[1], f.shape()[2], f.shape()[3]];
+        let mut views = Vec::with_capacity(f.shape()[0]);
+        for i in 0..f.shape()[0] {
+            let mut v = View::default();
+            hwc_view(
+                f.index_axis(numpy::ndarray::Axis(0), i),
+                shape,
+                "a view",
+                &mut v.features,
+            )?;
+            views.push(v);
+        }
+        let actions = actions
+            .into_iter()
+            .map(action)
+            .collect::<PyResult<Vec<_>>>()?;
+        let exp = navmem_agent::Experience {
+            views,
+            actions,
+            success,
+        };
+        let s = settings(home, None)?;
+        let (tools, memory) = run(py, || -> anyhow::Result<_> {
+            let tools = Arc::new(navmem::agents::memory_tools(&s, &[])?);
+            let words = navmem::agents::builtin_embeddings();
+            let m = navmem_mapnav::EpisodeMemory::build(&tools, &words, &target, &exp, None)
+                .map_err(|e| anyhow::anyhow!("{e}"))?;
+            Ok((tools, m))
+        })
+        .map_err(err)?;
+        Ok(MemoryGraph {
+            tools,
+            memory: Box::new(memory),
+            shape,
+            target,
+            view: View::default(),
+        })
+    }
+
+    /// Number of nodes (one per view of the exploration).
+    #[getter]
+    fn num_nodes(&self) -> usize {
+        self.memory.len()
+    }
+    /// The target category.
+    #[getter]
+    fn target(&self) -> &str {
+        &self.target
+    }
+    /// The target node: the node whose view S_o scores highest for the target.
+    #[getter]
+    fn target_node(&self) -> usize {
+        self.memory.target
+    }
+    /// S_o's probability that each node's view sees the target (float32, one per node).
+    #[getter]
+    fn target_scores<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
+        Array1::from(self.memory.target_scores.clone())
+            .into_pyarray(py)
+            .into_any()
+    }
+    /// The exploration's actions (`actions[i]` led from node i to node i + 1).
+    #[getter]
+    fn actions(&self) -> Vec<usize> {
+        self.memory.actions.iter().map(|a| a.index()).collect()
+    }
+    /// The edges: (a, b, "temporal" | "shortcut") with a < b.
+    fn edges(&self) -> Vec<(usize, usize, &'static str)> {
+        self.memory
+            .graph
+            .edges()
+            .into_iter()
+            .map(|(a, b, k)| {
+                let kind = match k {
+                    navmem_memory::EdgeKind::Temporal => "temporal",
+                    navmem_memory::EdgeKind::Shortcut => "shortcut",
+                };
+                (a.min(b), a.max(b), kind)
+            })
+            .collect()
+    }
+    /// Number of shortcut edges.
+    #[getter]
+    fn shortcut_count(&self) -> usize {
+        self.memory.graph.shortcut_count()
+    }
+    /// The view of node `i` (C x H x W float32).
+    fn node_features<'py>(&self, py: Python<'py>, i: usize) -> PyResult<Bound<'py, PyAny>> {
+        if i >= self.memory.len() {
+            return Err(PyIndexError::new_err(format!(
+                "node {i}: the memory has {} nodes",
+                self.memory.len()
+            )));
+        }
+        let [c, h, w] = self.shape;
+        let mut chw = Vec::with_capacity(c * h * w);
+        navmem_rl::policy::hwc_to_chw(self.memory.node_features(i), c, h * w, &mut chw);
+        let a = ArrayD::from_shape_vec(IxDyn(&[c, h, w]), chw)
+            .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        Ok(a.into_pyarray(py).into_any())
+    }
+    /// The shortest route from node `i` to the target node (the nodes, `i` first, the
+    /// target last; `[i]` when no route joins them).
+    fn route(&self, i: usize) -> PyResult<Vec<usize>> {
+        if i >= self.memory.len() {
+            return Err(PyIndexError::new_err(format!(
+                "node {i}: the memory has {} nodes",
+                self.memory.len()
+            )));
+        }
+        let mut out = vec![i];
+        let mut n = i;
+        while n != self.memory.target && out.len() <= self.memory.len() {
+            let next = self.memory.routes.next_hop(n);
+            if next == n {
+                break;
+            }
+            out.push(next);
+            n = next;
+        }
+        Ok(out)
+    }
+    /// The top-k nodes S_f matches to the view `features` (C x H x W), best first:
+    /// [(node, score)].
+    #[pyo3(signature = (features, k=3))]
+    fn relocalize(
+        &mut self,
+        py: Python<'_>,
+        features: PyReadonlyArrayDyn<'_, f32>,
+        k: usize,
+    ) -> PyResult<Vec<(usize, f32)>> {
+        self.set_view(&features)?;
+        let (m, t, v) = (&self.memory, &self.tools, &self.view);
+        run(py, || m.relocalize(t, v, k)).map_err(|e| PyValueError::new_err(e.to_string()))
+    }
+    /// The memory policy's hints for the view `features`: for each of the top-k
+    /// relocalisation candidates, (candidate, score, next node on its route to the
+    /// target, route length).
+    #[pyo3(signature = (features, k=3))]
+    fn hints(
+        &mut self,
+        py: Python<'_>,
+        features: PyReadonlyArrayDyn<'_, f32>,
+        k: usize,
+    ) -> PyResult<Vec<(usize, f32, usize, f32)>> {
+        self.set_view(&features)?;
+        let (m, t, v) = (&self.memory, &self.tools, &self.view);
+        let hs = run(py, || m.hints(t, v, k)).map_err(|e| PyValueError::new_err(e.to_string()))?;
+        Ok(hs
+            .into_iter()
+            .map(|h| (h.candidate, h.score, h.next, h.route_length))
+            .collect())
+    }
+    fn __repr__(&self) -> String {
+        format!(
+            "MemoryGraph({} nodes, {} shortcuts, target {} at node {})",
+            self.memory.len(),
+            self.memory.graph.shortcut_count(),
+            self.target,
+            self.memory.target
+        )
+    }
+}
+
+impl MemoryGraph {
+    /// The query view of `relocalize` and `hints`, checked against the memory's views.
+    fn set_view(&mut self, features: &PyReadonlyArrayDyn<'_, f32>) -> PyResult<()> {
+        hwc_view(
+            features.as_array(),
+            self.shape,
+            "features",
+            &mut self.view.features,
+        )
     }
 }
 
@@ -688,17 +1089,13 @@ impl ExplorerCore {
         step: usize,
         last_action_success: bool,
     ) -> PyResult<usize> {
-        let [c, h, w] = self.policy.feature_shape();
-        let a = features.as_array();
-        if a.shape() != [c, h, w] {
-            return Err(PyValueError::new_err(format!(
-                "features of shape {:?}, the explorer wants ({c}, {h}, {w})",
-                a.shape()
-            )));
-        }
-        let src: Vec<f32> = a.iter().copied().collect();
-        self.view.features.clear();
-        navmem_rl::policy::chw_to_hwc_f32(&src, c, h * w, &mut self.view.features);
+        let shape = self.policy.feature_shape();
+        hwc_view(
+            features.as_array(),
+            shape,
+            "features",
+            &mut self.view.features,
+        )?;
         let view = &self.view;
         let policy = &mut self.policy;
         let a = run(py, || {
@@ -913,6 +1310,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<VecNavCore>()?;
     m.add_class::<AgentCore>()?;
     m.add_class::<ExplorerCore>()?;
+    m.add_class::<MemoryGraph>()?;
     m.add_function(wrap_pyfunction!(evaluate_json, m)?)?;
     m.add_function(wrap_pyfunction!(evaluate_piece, m)?)?;
     m.add_function(wrap_pyfunction!(summary_json, m)?)?;

@@ -8,10 +8,11 @@ import navmem
 
 
 def play_through_env(env, agent, ids, eval_seed=0):
-    """Success and SPL (percent) of `agent` acting in `env` on shipped episodes `ids`."""
+    """Success and SPL (percent) of `agent` acting in `env` on shipped episodes `ids` as
+    `navmem eval --seed eval_seed` plays them (a memory env explores with that seed)."""
     success, spl = [], []
     for i in ids:
-        obs, info = env.reset(options={"episode": i})
+        obs, info = env.reset(seed=eval_seed, options={"episode": i})
         agent.reset(info["target"], navmem.episode_seed(eval_seed, i))
         step, ok = 0, True
         while True:
@@ -57,8 +58,6 @@ def test_evaluate_has_the_cli_json_layout(cache_dir):
 def test_agent_errors_are_named():
     with pytest.raises(ValueError, match='agent "walker"'):
         navmem.Agent("walker")
-    with pytest.raises(ValueError, match="explores the room first"):
-        navmem.Agent("memory")
     with pytest.raises(ValueError, match="truth"):
         navmem.Agent("oracle")
     agent = navmem.Agent("baseline")

@@ -10,8 +10,8 @@ use std::sync::Arc;
 use burn::tensor::activation::sigmoid;
 use burn::tensor::{Device, Tensor, TensorData};
 use navmem_agent::{
-    run_exploration, Agent, AgentError, EpisodeContext, Explorer, FrontierExplorer, GroundTruth,
-    Observation, Privileged, PrivilegedAgent, PrivilegedExplorer, View,
+    run_exploration, Agent, AgentError, EpisodeContext, Experience, Explorer, FrontierExplorer,
+    GroundTruth, Observation, Privileged, PrivilegedAgent, PrivilegedExplorer, View,
 };
 use navmem_data::embeddings::TargetEmbeddings;
 use navmem_memory::{hints, route_hints, Hint, MemoryGraph, Routes, ShortcutRule, Similarity};
@@ -434,6 +434,8 @@ pub struct EpisodeMemory {
     /// Each node's view, channels-last, `dim` values each (the hint maps).
     features: Vec<f32>,
     dim: usize,
+    /// S_o's probability that each node's view sees the target.
+    pub target_scores: Vec<f32>,
     /// The target node (S_o's choice, or the truth's with [`TargetChoice::Oracle`]).
     pub target: usize,
     /// Every node's route to the target node.
@@ -452,6 +454,127 @@ impl EpisodeMemory {
     /// The view seen at node `i`.
     pub fn node_features(&self, i: usize) -> &[f32] {
         &self.features[i * self.dim..(i + 1) * self.dim]
+    }
+
+    /// The memory of an exploration (`experience`: its views, actions and their
+    /// successes) for the target category `target`: the graph over the views' S_f
+    /// embeddings, S_o's target node and every node's route to it. The diagnostics among
+    /// `tools`' settings read `truth`.
+    pub fn build(
+        tools: &MemoryTools,
+        words: &TargetEmbeddings,
+        target: &str,
+        experience: &Experience,
+        truth: Option<&MemoryTruth>,
+    ) -> Result<Self, AgentError> {
+        let exp = experience;
+        if exp.views.len() != exp.actions.len() + 1 || exp.success.len() != exp.actions.len() {
+            return Err(AgentError::new(format!(
+                "an exploration of {} actions has {} views and {} successes (expected {} and {})",
+                exp.actions.len(),
+                exp.views.len(),
+                exp.success.len(),
+                exp.actions.len() + 1,
+                exp.actions.len()
+            )));
+        }
+        let dim = exp.views[0].features.len();
+        let place_dim = exp.views[0].place_features().len();
+        if let Some((i, v)) = exp
+            .views
+            .iter()
+            .enumerate()
+            .find(|(_, v)| v.features.len() != dim || v.place_features().len() != place_dim)
+        {
+            return Err(AgentError::new(format!(
+                "view {i} of the exploration has {} feature values, view 0 has {dim}",
+                v.features.len()
+            )));
+        }
+        let (sf_in, so_c) = (tools.sf.net.input_dim(), tools.so.input_dims().0);
+        if place_dim != sf_in || dim == 0 || !dim.is_multiple_of(so_c) {
+            return Err(AgentError::new(format!(
+                "views of {dim} feature values ({place_dim} for S_f): S_f takes {sf_in}, \
+                 S_o {so_c} channels"
+            )));
+        }
+        let word = words
+            .get(target)
+            .map_err(|e| AgentError::new(format!("memory: {e}")))?;
+        let mut features = Vec::with_capacity(dim * exp.views.len());
+        let mut place = Vec::new();
+        for v in &exp.views {
+            features.extend_from_slice(&v.features);
+            place.extend_from_slice(v.place_features());
+        }
+        let graph = MemoryGraph::build(tools.sf.embed(&place), &tools.sf, &tools.rule);
+        let target_scores = target_scores(&tools.so, &features, dim, word);
+        let target_node = tools.target_node(&target_scores, target, truth);
+        let routes = graph.routes_to(target_node);
+        Ok(EpisodeMemory {
+            graph,
+            actions: exp.actions.clone(),
+            moved: exp.success.clone(),
+            features,
+            dim,
+            target_scores,
+            target: target_node,
+            routes,
+        })
+    }
+
+    /// Values per view (C x H x W).
+    pub fn view_dim(&self) -> usize {
+        self.dim
+    }
+
+    /// The top-k relocalisation candidates of `view` among the nodes, best first, with
+    /// their S_f scores (the paper's; `tools` without diagnostics).
+    pub fn relocalize(
+        &self,
+        tools: &MemoryTools,
+        view: &View,
+        k: usize,
+    ) -> Result<Vec<(usize, f32)>, AgentError> {
+        let q = self.query(tools, view)?;
+        Ok(tools.relocalize(&self.graph, &q, k, None))
+    }
+
+    /// The hints for `view`: for each of the top-k relocalisation candidates, the next
+    /// node of its route to the target node (`tools` without diagnostics).
+    pub fn hints(
+        &self,
+        tools: &MemoryTools,
+        view: &View,
+        k: usize,
+    ) -> Result<Vec<Hint>, AgentError> {
+        let q = self.query(tools, view)?;
+        Ok(tools.hints(&self.graph, &self.routes, &q, k, None))
+    }
+
+    /// The S_f embedding of `view`, checked against the memory's views.
+    fn query(&self, tools: &MemoryTools, view: &View) -> Result<Vec<f32>, AgentError> {
+        let need = tools.privileged_settings();
+        if !need.is_empty() {
+            return Err(AgentError::new(format!(
+                "{} read the simulator's truth: not for queries on observations",
+                need.join(", ")
+            )));
+        }
+        let (want, got) = (tools.sf.net.input_dim(), view.place_features().len());
+        if want != got || view.features.len() != self.dim {
+            return Err(AgentError::new(format!(
+                "a view of {} feature values ({got} for S_f): the memory's views have {} \
+                 ({want} for S_f)",
+                view.features.len(),
+                self.dim
+            )));
+        }
+        Ok(tools
+            .sf
+            .embed(view.place_features())
+            .pop()
+            .expect("one embedding"))
     }
 }
 
@@ -562,36 +685,14 @@ impl MemoryStage {
             // The state the last exploration action led to.
             self.node_states.push(t.scene.graph.step(s, a).state);
         }
-        let dim = exp.views[0].features.len();
-        let mut features = Vec::with_capacity(dim * exp.views.len());
-        let mut place = Vec::new();
-        for v in &exp.views {
-            features.extend_from_slice(&v.features);
-            place.extend_from_slice(v.place_features());
-        }
-        let tools = &self.tools;
-        let graph = MemoryGraph::build(tools.sf.embed(&place), &tools.sf, &tools.rule);
-        let word = self
-            .embeddings
-            .get(ctx.target)
-            .map_err(|e| AgentError::new(format!("memory agent: {e}")))?;
-        let scores = target_scores(&tools.so, &features, dim, word);
         let mt = truth.map(|t| MemoryTruth {
             scene: t.scene,
             nodes: &self.node_states,
             state: t.state,
         });
-        let target = tools.target_node(&scores, ctx.target, mt.as_ref());
-        let routes = graph.routes_to(target);
-        self.episode = Some(EpisodeMemory {
-            graph,
-            actions: exp.actions.clone(),
-            moved: exp.success.clone(),
-            features,
-            dim,
-            target,
-            routes,
-        });
+        let memory =
+            EpisodeMemory::build(&self.tools, &self.embeddings, ctx.target, exp, mt.as_ref())?;
+        self.episode = Some(memory);
         Ok(())
     }
 
@@ -620,6 +721,51 @@ impl MemoryStage {
     /// This episode's memory (after `begin`).
     pub fn memory(&self) -> Option<&EpisodeMemory> {
         self.episode.as_ref()
+    }
+
+    /// The networks and rules it uses.
+    pub fn tools(&self) -> &MemoryTools {
+        &self.tools
+    }
+
+    /// The networks and rules, shared.
+    pub fn shared_tools(&self) -> Arc<MemoryTools> {
+        self.tools.clone()
+    }
+
+    /// Build this episode's memory for `target` from an exploration played on
+    /// observations alone (the stage as the [`Explorer`] of
+    /// [`navmem_agent::run_exploration`]): what the memory agents do when `run_episode`
+    /// plays them. `seed` is the episode's seed.
+    pub fn build(
+        &mut self,
+        target: &str,
+        seed: u64,
+        experience: &Experience,
+    ) -> Result<&EpisodeMemory, AgentError> {
+        self.node_states.clear();
+        self.last = None;
+        let ctx = EpisodeContext {
+            target,
+            seed,
+            experience: Some(experience),
+        };
+        self.begin(&ctx, None)?;
+        Ok(self.current())
+    }
+}
+
+/// Played on observations alone, the stage is an explorer: its trained exploration
+/// policy (the frontier diagnostic reads the truth and is refused).
+impl Explorer for MemoryStage {
+    fn name(&self) -> &str {
+        "explorer"
+    }
+    fn begin(&mut self, seed: u64) -> Result<(), AgentError> {
+        self.begin_exploration(seed, None)
+    }
+    fn act(&mut self, obs: &Observation) -> Action {
+        self.explore(obs, None)
     }
 }
 

@@ -189,14 +189,12 @@ pub fn make_agent(
         }
         AgentKind::Memory => {
             let bank = need_bank()?;
-            let p = load_policy(settings, settings.memory_policy_name(), checkpoint)?;
-            check_shape(p.config.feature_shape, bank, "memory")?;
-            if p.config.num_hints() == 0 {
-                bail!("--agent memory: this checkpoint has no hint inputs (a baseline policy?)");
-            }
+            let nav = memory_policy_agent(settings, checkpoint, greedy)?;
+            check_shape(nav.feature_shape(), bank, "memory")?;
             let ex = load_policy(settings, "explorer", None)?;
             let tools = Arc::new(memory_tools(settings, &bank.scenes)?);
-            memory_player(memory_agent(p, ex, tools.clone(), choice), &tools)
+            let agent = MemoryAgent::new(nav, memory_stage(ex, tools.clone()));
+            memory_player(agent, &tools)
         }
         AgentKind::Planner => {
             let bank = need_bank()?;
@@ -263,6 +261,27 @@ pub fn make_observation_agent(
             }
         ),
     }
+}
+
+/// The memory policy (the settings' shipped one for their exploration start, or
+/// `checkpoint`) acting on a view and the memory's hints: the navigation half of the
+/// memory agent, for drivers that run the memory themselves
+/// ([`crate::env::MemoryNavEnv`]).
+pub fn memory_policy_agent(
+    settings: &Settings,
+    checkpoint: Option<&Path>,
+    greedy: bool,
+) -> Result<PolicyAgent> {
+    let p = load_policy(settings, settings.memory_policy_name(), checkpoint)?;
+    if p.config.num_hints() == 0 {
+        bail!("--agent memory: this checkpoint has no hint inputs (a baseline policy?)");
+    }
+    Ok(PolicyAgent::new(
+        "memory",
+        p,
+        Some(builtin_embeddings()),
+        action_choice(greedy),
+    ))
 }
 
 /// The scenes' features for learned agents (from the cache, built if missing).

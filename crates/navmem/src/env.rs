@@ -44,6 +44,9 @@ use crate::features::{load_encoder, scene_features, EncoderKind};
 use crate::world::World;
 use crate::Settings;
 
+mod memory;
+pub use memory::MemoryNavEnv;
+
 /// Which views an environment renders.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Observe {
@@ -540,6 +543,13 @@ impl NavEnv {
             }
             _ => 0.0,
         }
+    }
+
+    /// The room index and the agent's state (for the memory environment's exploration,
+    /// which runs in the same room from the episode's start).
+    fn position(&self) -> Result<(usize, StateId)> {
+        let r = self.running()?;
+        Ok((r.room, r.state))
     }
 
     /// Whether the last action succeeded (true at the start).

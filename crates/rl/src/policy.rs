@@ -810,6 +810,13 @@ pub fn chw_to_hwc_f32(src: &[f32], c: usize, p: usize, out: &mut Vec<f32>) {
     }
 }
 
+/// The inverse: channels-last `src` (`p` positions of `c` values) appended channels-first
+/// (the layout of views given to and taken from Python and SAVN's files).
+pub fn hwc_to_chw(src: &[f32], c: usize, p: usize, out: &mut Vec<f32>) {
+    debug_assert_eq!(src.len(), c * p);
+    out.extend((0..c).flat_map(|ch| (0..p).map(move |i| src[i * c + ch])));
+}
+
 /// `x @ w`; for one row of `x` outside autodiff (a batch-1 acting step) the inner
 /// dimension is cut in two halves, each a contiguous half of `w`, multiplied on two rayon
 /// threads and summed. Why: such a step streams all of `w` (the LSTM's 3136 x 2048 input
@@ -847,6 +854,18 @@ fn product(x: Tensor<2>, w: &Param<Tensor<2>>, packed: Option<&PackedF16>) -> Te
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn hwc_to_chw_inverts_chw_to_hwc() {
+        // 3 channels x 2 positions, channels-first.
+        let chw = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0];
+        let mut hwc = Vec::new();
+        chw_to_hwc_f32(&chw, 3, 2, &mut hwc);
+        assert_eq!(hwc, [1.0, 3.0, 5.0, 2.0, 4.0, 6.0]);
+        let mut back = Vec::new();
+        hwc_to_chw(&hwc, 3, 2, &mut back);
+        assert_eq!(back, chw);
+    }
 
     #[test]
     fn the_split_one_row_product_equals_the_plain_one() {
