@@ -2,7 +2,11 @@
 vector env: each EnvRunner steps its episodes in Rust threads in one call.
 
     pip install "ray[rllib]==2.60.0" torch
+    navmem features --split train          # the feature cache, once (a few minutes)
     python3 python/examples/rllib_ppo.py --iterations 10
+
+(Without the cache, the first EnvRunner encodes the 80 training rooms and overruns
+RLlib's sample timeout.)
 
 The env is registered with ``tune.register_env`` (Gymnasium's registry does not reach
 Ray's workers); ``navmem.distributed.make_env`` returns the vector env when RLlib asks
