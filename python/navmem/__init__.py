@@ -99,14 +99,18 @@ def evaluate(agent: str = "baseline", split: str = "test", seeds: int = 1, seed:
              sample: Optional[int] = None, episodes: Optional[str] = None,
              checkpoint: Optional[str] = None, greedy: bool = False, alone: bool = False,
              explore_from: str = "start", home: Optional[str] = None,
-             cache_dir: Optional[str] = None) -> dict[str, Any]:
+             cache_dir: Optional[str] = None, dataset: Optional[str] = None,
+             features: str = "resnet18_featuremap.hdf5") -> dict[str, Any]:
     """Table 1's figures (Success, SPL; all episodes and L >= 5; per room type; mean, std
     and each seed) of ``agent`` on the split's shipped episodes: the same dict as
     ``navmem eval --agent AGENT --json`` prints. The memory and planner agents are compared
     with the baseline and random on the same episodes (under ``"compared"``) unless
-    ``alone``."""
+    ``alone``. With ``dataset`` (a SAVN-format folder) the scenes come from it and the
+    learned agents read each state's features from its scene folders' ``features`` file,
+    as ``navmem eval --dataset DIR --features FILE``."""
     text = _native.evaluate_json(agent, split, seeds, seed, sample, episodes, checkpoint,
-                                 greedy, alone, explore_from, home, cache_dir)
+                                 greedy, alone, explore_from, home, cache_dir, dataset,
+                                 features)
     return json.loads(text)
 
 

@@ -121,7 +121,8 @@ def evaluate_json(agent: str, split: str = "test", seeds: int = 1, seed: int = 0
                   sample: Optional[int] = None, episodes: Optional[_Path] = None,
                   checkpoint: Optional[_Path] = None, greedy: bool = False, alone: bool = False,
                   explore_from: str = "start", home: Optional[_Path] = None,
-                  cache_dir: Optional[_Path] = None) -> str: ...
+                  cache_dir: Optional[_Path] = None, dataset: Optional[_Path] = None,
+                  features: str = "resnet18_featuremap.hdf5") -> str: ...
 def evaluate_piece(agent: str, ids: Sequence[int], seed: int, split: str = "test",
                    episodes: Optional[_Path] = None, checkpoint: Optional[_Path] = None,
                    greedy: bool = False, explore_from: str = "start",

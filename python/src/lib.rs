@@ -1167,7 +1167,7 @@ fn explore_from(settings: &mut Settings, from: &str) -> PyResult<()> {
 /// Table 1's figures of `agent` on the split's shipped episodes, as the JSON of `navmem
 /// eval --json` (a string; `navmem.evaluate` parses it).
 #[pyfunction]
-#[pyo3(signature = (agent, split="test", seeds=1, seed=0, sample=None, episodes=None, checkpoint=None, greedy=false, alone=false, explore_from="start", home=None, cache_dir=None))]
+#[pyo3(signature = (agent, split="test", seeds=1, seed=0, sample=None, episodes=None, checkpoint=None, greedy=false, alone=false, explore_from="start", home=None, cache_dir=None, dataset=None, features=navmem_data::RESNET18_FEATURES_FILE))]
 #[allow(clippy::too_many_arguments)]
 fn evaluate_json(
     py: Python<'_>,
@@ -1183,9 +1183,14 @@ fn evaluate_json(
     explore_from: &str,
     home: Option<PathBuf>,
     cache_dir: Option<PathBuf>,
+    dataset: Option<PathBuf>,
+    features: &str,
 ) -> PyResult<String> {
     let kind = parse_agent(agent)?;
     let mut s = settings(home, cache_dir)?;
+    if let Some(d) = dataset {
+        s = s.with_dataset_features(d, features).map_err(err)?;
+    }
     self::explore_from(&mut s, explore_from)?;
     let e = evaluation(split, seed, seeds, sample, episodes, checkpoint, greedy)?;
     let mut kinds = vec![kind];

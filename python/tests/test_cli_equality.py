@@ -36,3 +36,29 @@ def test_memory_agent_figures_equal_the_cli(cache_dir):
 def test_baseline_figures_equal_the_cli(cache_dir):
     cli = cli_eval(cache_dir, "--agent", "baseline", "--split", "val", "--sample", "30")
     assert navmem.evaluate("baseline", split="val", sample=30, cache_dir=cache_dir) == cli
+
+
+def test_evaluate_on_a_dataset_equals_the_cli_and_the_builtin_path(cache_dir, tmp_path):
+    """A built-in room exported in SAVN's layout with its features (`navmem export
+    --features`): navmem.evaluate(dataset=...) gives `navmem eval --dataset`'s figures,
+    and those of the built-in rooms."""
+    root = os.path.join(os.path.dirname(__file__), "..", "..")
+    with open(os.path.join(root, "episodes", "test.json")) as f:
+        shipped = json.load(f)
+    eps = [e for e in shipped["episodes"] if e["scene"] == "FloorPlan26"][:6]
+    episodes = tmp_path / "episodes.json"
+    episodes.write_text(json.dumps({**shipped, "episodes": eps}))
+    data = tmp_path / "data"
+    out = subprocess.run([navmem_bin(), "export", "--scenes", "FloorPlan26", "--features",
+                          "feats.hdf5", "--out", str(data)], capture_output=True, text=True,
+                         env={**os.environ, "NAVMEM_CACHE": cache_dir}, timeout=900)
+    assert out.returncode == 0, out.stderr
+    kw = dict(split="test", episodes=str(episodes), seeds=2, alone=True, cache_dir=cache_dir)
+    py = navmem.evaluate("baseline", dataset=str(data), features="feats.hdf5", **kw)
+    assert py["overall"]["episodes"] == 6
+    assert py == cli_eval(cache_dir, "--agent", "baseline", "--split", "test", "--episodes",
+                          str(episodes), "--seeds", "2", "--alone", "--dataset", str(data),
+                          "--features", "feats.hdf5")
+    assert py == navmem.evaluate("baseline", **kw)
+    with pytest.raises(ValueError, match="nope.hdf5"):
+        navmem.evaluate("baseline", dataset=str(data), features="nope.hdf5", **kw)

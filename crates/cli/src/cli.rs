@@ -174,9 +174,12 @@ pub(crate) enum Command {
         /// Learned agents: take the most probable action instead of sampling (SAVN samples).
         #[arg(long)]
         greedy: bool,
-        /// Load the scenes from a SAVN-format dataset folder (as `navmem export` writes) instead of the built-in rooms.
+        /// Load the scenes from a SAVN-format dataset folder (as `navmem export` writes) instead of the built-in rooms; learned agents read the states' features from its feature files (--features).
         #[arg(long)]
         dataset: Option<PathBuf>,
+        /// With --dataset: the feature file in each scene folder (any C x H x W per state; the networks must take that shape).
+        #[arg(long, requires = "dataset", default_value = navmem_data::RESNET18_FEATURES_FILE)]
+        features: String,
         /// --agent memory / planner: skip the baseline and random rows of Table 1.
         #[arg(long)]
         alone: bool,
@@ -232,6 +235,9 @@ pub(crate) enum Command {
         /// Image size WxH for --images.
         #[arg(long, default_value = "300x300")]
         size: String,
+        /// Also write the default encoder's features of every state (from the feature cache, built if missing) into this file of each scene folder, in SAVN's layout (float32 (1, C, H, W) per state key), e.g. resnet18_featuremap.hdf5.
+        #[arg(long)]
+        features: Option<String>,
         #[arg(long)]
         json: bool,
     },

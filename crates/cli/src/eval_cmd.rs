@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use anyhow::{bail, Result};
+use anyhow::Result;
 
 use navmem_task::Split;
 
@@ -32,9 +32,6 @@ pub(crate) fn cmd_eval(
     let mut kinds = vec![agent];
     if matches!(agent, AgentKind::Memory | AgentKind::Planner) && !alone {
         kinds.extend([AgentKind::Baseline, AgentKind::Random]);
-    }
-    if dataset.is_some() && kinds.iter().any(|k| k.learned()) {
-        bail!("--agent {}: learned agents read the built-in feature cache; --dataset is not supported for them yet", agent.name());
     }
     let summaries = evaluate_agents(
         settings,

@@ -13,12 +13,15 @@ use navmem::world::{self, World};
 use crate::print_json;
 use crate::render_cmd::parse_size;
 
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn cmd_export(
+    settings: &navmem::Settings,
     out: &Path,
     scenes: Vec<SceneId>,
     split: Option<Split>,
     scheme: SplitScheme,
     images: Option<&str>,
+    features: Option<&str>,
     json: bool,
 ) -> Result<()> {
     let size = images.map(parse_size).transpose()?;
@@ -36,7 +39,11 @@ pub(crate) fn cmd_export(
         let dir = out.join(navmem_data::scene_folder_name(id));
         navmem_data::export_scene(&nav, Some(&layout), &dir, size)
             .with_context(|| format!("exporting {id}"))?;
-        rows.push(json!({"scene": id.name(), "dir": dir.display().to_string(), "states": nav.graph.len(), "objects": nav.objects.len(), "images": size.is_some()}));
+        if let Some(file) = features {
+            navmem::features::export_features(settings, id, &dir, file)
+                .with_context(|| format!("exporting the features of {id}"))?;
+        }
+        rows.push(json!({"scene": id.name(), "dir": dir.display().to_string(), "states": nav.graph.len(), "objects": nav.objects.len(), "images": size.is_some(), "features": features}));
         bar.inc(1);
     }
     bar.finish_and_clear();

@@ -121,10 +121,14 @@ fn run(cli: Cli) -> Result<()> {
             checkpoint,
             greedy,
             dataset,
+            features,
             alone,
             json,
         } => eval_cmd::cmd_eval(
-            s,
+            &match &dataset {
+                Some(d) => s.clone().with_dataset_features(d, &features)?,
+                None => s.clone(),
+            },
             agent,
             split,
             episodes.as_deref(),
@@ -147,13 +151,16 @@ fn run(cli: Cli) -> Result<()> {
             scheme,
             images,
             size,
+            features,
             json,
         } => export_cmd::cmd_export(
+            s,
             &out,
             scenes,
             split,
             scheme,
             images.then_some(size.as_str()),
+            features.as_deref(),
             json,
         ),
         Command::Report {

@@ -12,13 +12,18 @@ fn navmem_in(cache: impl AsRef<Path>) -> Command {
 
 /// Run `c`, check it succeeded (else fail with its stderr) and parse its stdout as JSON.
 fn json_of(c: &mut Command) -> serde_json::Value {
+    serde_json::from_slice(&succeeds(c).stdout).expect("JSON on stdout")
+}
+
+/// Run `c` and check it succeeded (else fail with its stderr).
+fn succeeds(c: &mut Command) -> std::process::Output {
     let out = c.output().expect("navmem runs");
     assert!(
         out.status.success(),
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    serde_json::from_slice(&out.stdout).expect("JSON on stdout")
+    out
 }
 
 /// Run `c`, check it failed and that its stderr says `what`.
@@ -409,6 +414,100 @@ fn dataset_feature_files_are_used_as_they_are() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+#[test]
+fn learned_agents_on_exported_features_evaluate_like_the_builtin_path() {
+    let dir = std::env::temp_dir().join(format!("navmem-dsagents-{}", std::process::id()));
+    let cache = dir.join("cache");
+    let data = dir.join("data");
+    let eps = few_test_episodes(&dir, 5);
+    let set: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&eps).unwrap()).unwrap();
+    let mut scenes: Vec<&str> = set["episodes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e["scene"].as_str().unwrap())
+        .collect();
+    scenes.dedup();
+    succeeds(
+        navmem_in(&cache)
+            .args(["export", "--features", "feats.hdf5", "--out"])
+            .arg(&data)
+            .arg("--scenes")
+            .arg(scenes.join(",")),
+    );
+    let eval = |agent: &str, dataset: bool| {
+        let mut c = navmem_in(&cache);
+        c.args([
+            "eval", "--agent", agent, "--alone", "--seeds", "2", "--json",
+        ])
+        .arg("--episodes")
+        .arg(&eps);
+        if dataset {
+            c.arg("--dataset")
+                .arg(&data)
+                .args(["--features", "feats.hdf5"]);
+        }
+        c.env("HDF5_USE_FILE_LOCKING", "FALSE");
+        json_of(&mut c)
+    };
+    for agent in ["baseline", "memory"] {
+        let builtin = eval(agent, false);
+        assert_eq!(builtin["overall"]["episodes"], 5);
+        assert_eq!(
+            builtin,
+            eval(agent, true),
+            "{agent}: dataset path = built-in path"
+        );
+    }
+    // Features of another shape than the policy's: refused with both shapes.
+    let folder = data.join(format!("{}_physics", scenes[0]));
+    let keys = navmem_data::load_scene(&folder)
+        .unwrap()
+        .nav
+        .graph
+        .keys()
+        .to_vec();
+    let odd: Vec<f32> = vec![0.5; keys.len() * 8 * 2 * 2];
+    navmem_data::h5::write_features(&folder.join("odd.hdf5"), &keys, &[1, 8, 2, 2], &odd).unwrap();
+    let mut c = navmem_in(&cache);
+    c.args([
+        "eval",
+        "--agent",
+        "baseline",
+        "--features",
+        "odd.hdf5",
+        "--dataset",
+    ])
+    .arg(&data)
+    .arg("--episodes")
+    .arg(&eps)
+    .env("HDF5_USE_FILE_LOCKING", "FALSE");
+    let out = c.output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("[8, 2, 2]") && err.contains("[32, 7, 7]"),
+        "{err}"
+    );
+    // A feature file the folders lack is named.
+    fails_saying(
+        navmem_in(&cache)
+            .args([
+                "eval",
+                "--agent",
+                "baseline",
+                "--features",
+                "nope.hdf5",
+                "--dataset",
+            ])
+            .arg(&data)
+            .arg("--episodes")
+            .arg(&eps),
+        "nope.hdf5",
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// The first `n` shipped test episodes as an episode file.
 fn few_test_episodes(dir: &std::path::Path, n: usize) -> std::path::PathBuf {
     let shipped = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../episodes/test.json");
@@ -724,23 +823,18 @@ fn memory_demo_prints_its_contract_and_writes_the_graph_and_gif() {
 #[test]
 fn report_writes_table1_with_every_agent() {
     let dir = std::env::temp_dir().join(format!("navmem-report-{}", std::process::id()));
-    let out = navmem_in(dir.join("cache"))
-        .args([
-            "report",
-            "--episodes",
-            "4",
-            "--seeds",
-            "1",
-            "--json",
-            "--out",
-        ])
-        .arg(dir.join("r"))
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    succeeds(
+        navmem_in(dir.join("cache"))
+            .args([
+                "report",
+                "--episodes",
+                "4",
+                "--seeds",
+                "1",
+                "--json",
+                "--out",
+            ])
+            .arg(dir.join("r")),
     );
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("r/report.json")).unwrap()).unwrap();

@@ -167,30 +167,20 @@ pub fn make_agent(
     let need_bank = || -> Result<&SceneBank> {
         bank.ok_or_else(|| anyhow::anyhow!("the {} agent needs cached features", kind.name()))
     };
-    let check_shape = |want: [usize; 3], bank: &SceneBank, name: &str| -> Result<()> {
-        let Some(first) = bank.scenes.first() else {
-            bail!("the {name} agent has no scenes to play (no episodes?)");
-        };
-        let shape = &first.features.header.shape;
-        if shape[..] != want[..] {
-            bail!("the {name} policy wants {want:?} features, the cache has {shape:?}");
-        }
-        Ok(())
-    };
     Ok(match kind {
         AgentKind::Random => AnyAgent::Random(Box::default()),
         AgentKind::Oracle => AnyAgent::Oracle(Privileged(OracleAgent::default())),
         AgentKind::Baseline => {
             let agent = baseline_agent(settings, checkpoint, choice)?;
             if let AnyAgent::Policy(p) = &agent {
-                check_shape(p.feature_shape(), need_bank()?, "baseline")?;
+                check_feature_shape(p.feature_shape(), need_bank()?, "baseline")?;
             }
             agent
         }
         AgentKind::Memory => {
             let bank = need_bank()?;
             let nav = memory_policy_agent(settings, checkpoint, greedy)?;
-            check_shape(nav.feature_shape(), bank, "memory")?;
+            check_feature_shape(nav.feature_shape(), bank, "memory")?;
             let ex = load_policy(settings, "explorer", None)?;
             let tools = Arc::new(memory_tools(settings, &bank.scenes)?);
             let agent = MemoryAgent::new(nav, memory_stage(ex, tools.clone()));
@@ -284,6 +274,22 @@ pub fn memory_policy_agent(
     ))
 }
 
+/// Refuse a policy `name` that wants `want` features on scenes whose features have
+/// another shape, naming both (the source too: the cache's encoder or a dataset's file).
+fn check_feature_shape(want: [usize; 3], bank: &SceneBank, name: &str) -> Result<()> {
+    let Some(first) = bank.scenes.first() else {
+        bail!("the {name} agent has no scenes to play (no episodes?)");
+    };
+    let shape = &first.features.header.shape;
+    if shape[..] != want[..] {
+        bail!(
+            "the {name} policy wants {want:?} features; the scenes' features ({}) are {shape:?}",
+            first.features.header.encoder
+        );
+    }
+    Ok(())
+}
+
 /// The scenes' features for learned agents (from the cache, built if missing).
 pub fn feature_bank(settings: &Settings, ids: &[SceneId], progress: bool) -> Result<SceneBank> {
     Ok(SceneBank::new(Arc::new(crate::features::env_scenes(
@@ -330,16 +336,7 @@ pub fn policy_agent(
 ) -> Result<(PolicyAgent, SceneBank)> {
     let policy = load_policy(settings, name, checkpoint)?;
     let bank = feature_bank(settings, ids, progress)?;
-    let Some(first) = bank.scenes.first() else {
-        bail!("the {name} policy has no scenes to play");
-    };
-    let shape = first.features.header.shape.clone();
-    if shape[..] != policy.config.feature_shape[..] {
-        bail!(
-            "the {name} policy wants {:?} features, the cache has {shape:?}",
-            policy.config.feature_shape
-        );
-    }
+    check_feature_shape(policy.config.feature_shape, &bank, name)?;
     let emb = policy.config.has_target().then(builtin_embeddings);
     let choice = action_choice(greedy);
     Ok((PolicyAgent::new(name, policy, emb, choice), bank))

@@ -304,19 +304,24 @@ pub fn episodes_and_scenes(
     Ok((set.episodes, scenes))
 }
 
-/// The Table 1 figures of each agent of `kinds` on the built-in rooms (mean and std over
-/// the seeds), every agent on the same episodes.
+/// The Table 1 figures of each agent of `kinds` (mean and std over the seeds), every
+/// agent on the same episodes, in the built-in rooms or, with
+/// [`crate::FeatureSource::Dataset`], in the dataset's scenes with its features.
 pub fn evaluate(
     settings: &Settings,
     kinds: &[AgentKind],
     e: &Evaluation,
 ) -> Result<Vec<SeedSummary>> {
+    let dataset = match &settings.features {
+        crate::FeatureSource::Dataset { root, .. } => Some(root.as_path()),
+        crate::FeatureSource::Cache => None,
+    };
     let (episodes, scenes) = episodes_and_scenes(
         settings,
         e.split,
         e.episodes.as_deref(),
         e.sample,
-        None,
+        dataset,
         e.progress,
     )?;
     evaluate_agents(

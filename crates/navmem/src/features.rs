@@ -11,7 +11,7 @@ use navmem_nn::{CompactEncoder, ImageEncoder, ResNetEncoder};
 use navmem_sim::{Camera, Outputs, RenderScene, Renderer, SceneId, DEFAULT_FOV};
 
 use crate::world::{self, World};
-use crate::Settings;
+use crate::{FeatureSource, Settings};
 
 /// Which image encoder makes the features.
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
@@ -90,15 +90,26 @@ pub fn scene_features(
     Ok((feats, false))
 }
 
-/// Scenes with their default-encoder features from the cache (built where missing or
-/// stale), for the trainers and the learned agents; with a place encoder
-/// ([`Settings::place_encoder`]), also its features for S_f (cached the same way).
+/// Scenes with their features, for the trainers and the learned agents: by default the
+/// built-in rooms with the default encoder's features from the cache (built where missing
+/// or stale) and, with a place encoder ([`Settings::place_encoder`]), its features for S_f
+/// (cached the same way); with [`FeatureSource::Dataset`] the dataset's scene folders and
+/// their feature files as stored.
 pub fn env_scenes(
     settings: &Settings,
     ids: &[SceneId],
     cache: Option<&Path>,
     progress: bool,
 ) -> Result<Vec<navmem_envs::EnvScene>> {
+    if let FeatureSource::Dataset { root, file } = &settings.features {
+        if let Some(w) = &settings.place_encoder {
+            anyhow::bail!(
+                "the place encoder {} encodes the built-in rooms; with a dataset every network reads its {file}",
+                w.display()
+            );
+        }
+        return dataset_env_scenes(root, file, ids, progress);
+    }
     let enc = load_encoder(settings, EncoderKind::Default, None)?;
     let place = match &settings.place_encoder {
         Some(w) => Some(
@@ -125,4 +136,118 @@ pub fn env_scenes(
     }
     bar.finish_and_clear();
     Ok(out)
+}
+
+/// The shape of one state's feature map in a dataset's feature file: SAVN stores
+/// (1, C, H, W); (C, H, W) is taken as well.
+#[cfg_attr(not(feature = "hdf5"), allow(dead_code))]
+fn map_shape(stored: &[usize]) -> Option<[usize; 3]> {
+    match *stored {
+        [1, c, h, w] | [c, h, w] if c * h * w > 0 => Some([c, h, w]),
+        _ => None,
+    }
+}
+
+/// The dataset's scenes `ids` (`root/FloorPlanN[_physics]`) with the features of each
+/// folder's `file`, kept as f16 like the cache (half of the stored f32; SAVN's
+/// 512 x 7 x 7 maps take 50 KB a state).
+#[cfg(feature = "hdf5")]
+fn dataset_env_scenes(
+    root: &Path,
+    file: &str,
+    ids: &[SceneId],
+    progress: bool,
+) -> Result<Vec<navmem_envs::EnvScene>> {
+    let bar = world::progress_bar(
+        ids.len() as u64,
+        "loading dataset scenes + features",
+        progress,
+    );
+    let mut out = Vec::with_capacity(ids.len());
+    for &id in ids {
+        bar.set_message(id.name());
+        let dir = navmem_data::find_scene_dir(root, id)?;
+        let folder = navmem_data::load_scene(&dir)?;
+        let stored = folder.read_features(file, None)?;
+        let path = dir.join(file);
+        let shape = map_shape(&stored.shape).with_context(|| {
+            format!(
+                "{}: feature maps of shape {:?}, expected (1, C, H, W) or (C, H, W)",
+                path.display(),
+                stored.shape
+            )
+        })?;
+        let keys = folder.nav.graph.keys();
+        let f = SceneFeatures::from_f32(
+            &format!("dataset:{file}"),
+            &id.name(),
+            &shape,
+            keys,
+            &stored.data,
+        )
+        .with_context(|| path.display().to_string())?;
+        drop(stored);
+        let es = navmem_envs::EnvScene::new(folder.nav, f)
+            .with_context(|| path.display().to_string())?;
+        out.push(es);
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    Ok(out)
+}
+
+#[cfg(not(feature = "hdf5"))]
+fn dataset_env_scenes(
+    _: &Path,
+    file: &str,
+    _: &[SceneId],
+    _: bool,
+) -> Result<Vec<navmem_envs::EnvScene>> {
+    anyhow::bail!("reading {file} needs navmem's hdf5 feature (the system HDF5 library)")
+}
+
+/// Write the default encoder's features of every state of the built-in room `id` into
+/// `dir/file` in SAVN's layout (one float32 (1, C, H, W) dataset per state key), from the
+/// cache (built if missing), so that the built-in rooms run through the dataset path.
+#[cfg(feature = "hdf5")]
+pub fn export_features(settings: &Settings, id: SceneId, dir: &Path, file: &str) -> Result<()> {
+    let enc = load_encoder(settings, EncoderKind::Default, None)?;
+    let (f, _) = scene_features(&World::builtin(), enc.as_ref(), &settings.cache_dir, id)?;
+    let keys: Vec<navmem_sim::StateKey> = f
+        .header
+        .keys
+        .iter()
+        .map(|k| navmem_data::savn_json::parse_state_key(k))
+        .collect::<std::result::Result<_, _>>()
+        .map_err(|e| anyhow::anyhow!("{}: {e}", id.name()))?;
+    let mut values = Vec::with_capacity(f.len() * f.per_state());
+    let mut one = Vec::new();
+    for i in 0..f.len() {
+        f.state_f32(i, &mut one);
+        values.extend_from_slice(&one);
+    }
+    let mut shape = vec![1];
+    shape.extend_from_slice(&f.header.shape);
+    navmem_data::h5::write_features(&dir.join(file), &keys, &shape, &values)?;
+    Ok(())
+}
+
+/// Without HDF5 the features cannot be written: an error naming the file.
+#[cfg(not(feature = "hdf5"))]
+pub fn export_features(_: &Settings, _: SceneId, _: &Path, file: &str) -> Result<()> {
+    anyhow::bail!("writing {file} needs navmem's hdf5 feature (the system HDF5 library)")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::map_shape;
+
+    #[test]
+    fn dataset_map_shapes() {
+        assert_eq!(map_shape(&[1, 512, 7, 7]), Some([512, 7, 7]));
+        assert_eq!(map_shape(&[32, 7, 7]), Some([32, 7, 7]));
+        assert_eq!(map_shape(&[2, 512, 7, 7]), None);
+        assert_eq!(map_shape(&[512, 49]), None);
+        assert_eq!(map_shape(&[0, 7, 7]), None);
+    }
 }

@@ -24,6 +24,24 @@ pub struct MemoryOptions {
     pub exploration: ExplorationPolicy,
 }
 
+/// Where the learned agents and the trainers read each state's features.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub enum FeatureSource {
+    /// The built-in rooms rendered and encoded by the default encoder, in the feature
+    /// cache ([`Settings::cache_dir`]).
+    #[default]
+    Cache,
+    /// A SAVN-format dataset: each scene folder's feature file `file` (e.g.
+    /// `resnet18_featuremap.hdf5`, one (1, C, H, W) or (C, H, W) float array per state
+    /// key), read as stored; the scenes themselves come from the same folders.
+    Dataset {
+        /// The dataset folder (one folder per scene).
+        root: PathBuf,
+        /// The feature file's name in each scene folder.
+        file: String,
+    },
+}
+
 /// Everything the library reads from outside: found at run time, never compiled in.
 #[derive(Debug, Clone)]
 pub struct Settings {
@@ -43,6 +61,8 @@ pub struct Settings {
     pub place_encoder: Option<PathBuf>,
     /// How the memory agents run.
     pub memory: MemoryOptions,
+    /// Where the states' features come from.
+    pub features: FeatureSource,
 }
 
 impl Settings {
@@ -77,6 +97,7 @@ impl Settings {
             cache_dir: default_cache_dir(),
             place_encoder: None,
             memory: MemoryOptions::default(),
+            features: FeatureSource::Cache,
         }
     }
 
@@ -87,6 +108,23 @@ impl Settings {
             bail!("weights folder {}: not a folder", dir.display());
         }
         self.weights_dir = dir;
+        Ok(self)
+    }
+
+    /// Read the features of the SAVN-format dataset `root` from each scene folder's
+    /// `file` (see [`FeatureSource::Dataset`]).
+    pub fn with_dataset_features(mut self, root: impl Into<PathBuf>, file: &str) -> Result<Self> {
+        let root = root.into();
+        if !root.is_dir() {
+            bail!("dataset {}: not a folder", root.display());
+        }
+        if file.is_empty() || file.contains(['/', '\\']) {
+            bail!("feature file {file:?}: a file name inside each scene folder");
+        }
+        self.features = FeatureSource::Dataset {
+            root,
+            file: file.to_string(),
+        };
         Ok(self)
     }
 
