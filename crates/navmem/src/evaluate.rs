@@ -306,15 +306,15 @@ pub fn episodes_and_scenes(
 
 /// The Table 1 figures of each agent of `kinds` (mean and std over the seeds), every
 /// agent on the same episodes, in the built-in rooms or, with
-/// [`crate::FeatureSource::Dataset`], in the dataset's scenes with its features.
+/// [`crate::FeatureOrigin::Dataset`], in the dataset's scenes with its features.
 pub fn evaluate(
     settings: &Settings,
     kinds: &[AgentKind],
     e: &Evaluation,
 ) -> Result<Vec<SeedSummary>> {
     let dataset = match &settings.features {
-        crate::FeatureSource::Dataset { root, .. } => Some(root.as_path()),
-        crate::FeatureSource::Cache => None,
+        crate::FeatureOrigin::Dataset { root, .. } => Some(root.as_path()),
+        crate::FeatureOrigin::Cache => None,
     };
     let (episodes, scenes) = episodes_and_scenes(
         settings,

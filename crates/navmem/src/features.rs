@@ -11,7 +11,7 @@ use navmem_nn::{CompactEncoder, ImageEncoder, ResNetEncoder};
 use navmem_sim::{Camera, Outputs, RenderScene, Renderer, SceneId, DEFAULT_FOV};
 
 use crate::world::{self, World};
-use crate::{FeatureSource, Settings};
+use crate::{FeatureOrigin, Settings};
 
 /// Which image encoder makes the features.
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
@@ -93,7 +93,7 @@ pub fn scene_features(
 /// Scenes with their features, for the trainers and the learned agents: by default the
 /// built-in rooms with the default encoder's features from the cache (built where missing
 /// or stale) and, with a place encoder ([`Settings::place_encoder`]), its features for S_f
-/// (cached the same way); with [`FeatureSource::Dataset`] the dataset's scene folders and
+/// (cached the same way); with [`FeatureOrigin::Dataset`] the dataset's scene folders and
 /// their feature files as stored.
 pub fn env_scenes(
     settings: &Settings,
@@ -101,7 +101,7 @@ pub fn env_scenes(
     cache: Option<&Path>,
     progress: bool,
 ) -> Result<Vec<navmem_envs::EnvScene>> {
-    if let FeatureSource::Dataset { root, file } = &settings.features {
+    if let FeatureOrigin::Dataset { root, file } = &settings.features {
         if let Some(w) = &settings.place_encoder {
             anyhow::bail!(
                 "the place encoder {} encodes the built-in rooms; with a dataset every network reads its {file}",

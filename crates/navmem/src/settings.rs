@@ -26,7 +26,7 @@ pub struct MemoryOptions {
 
 /// Where the learned agents and the trainers read each state's features.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
-pub enum FeatureSource {
+pub enum FeatureOrigin {
     /// The built-in rooms rendered and encoded by the default encoder, in the feature
     /// cache ([`Settings::cache_dir`]).
     #[default]
@@ -62,7 +62,7 @@ pub struct Settings {
     /// How the memory agents run.
     pub memory: MemoryOptions,
     /// Where the states' features come from.
-    pub features: FeatureSource,
+    pub features: FeatureOrigin,
 }
 
 impl Settings {
@@ -97,7 +97,7 @@ impl Settings {
             cache_dir: default_cache_dir(),
             place_encoder: None,
             memory: MemoryOptions::default(),
-            features: FeatureSource::Cache,
+            features: FeatureOrigin::Cache,
         }
     }
 
@@ -112,7 +112,7 @@ impl Settings {
     }
 
     /// Read the features of the SAVN-format dataset `root` from each scene folder's
-    /// `file` (see [`FeatureSource::Dataset`]).
+    /// `file` (see [`FeatureOrigin::Dataset`]).
     pub fn with_dataset_features(mut self, root: impl Into<PathBuf>, file: &str) -> Result<Self> {
         let root = root.into();
         if !root.is_dir() {
@@ -121,7 +121,7 @@ impl Settings {
         if file.is_empty() || file.contains(['/', '\\']) {
             bail!("feature file {file:?}: a file name inside each scene folder");
         }
-        self.features = FeatureSource::Dataset {
+        self.features = FeatureOrigin::Dataset {
             root,
             file: file.to_string(),
         };
