@@ -328,6 +328,8 @@ pub fn reproduce(settings: &Settings, preset: Preset, out: &Path, json_out: bool
             TrainWhat::Baseline {
                 args: policy_args("baseline", b.baseline_frames),
                 val_episodes: b.val_episodes,
+                dataset: None,
+                features: navmem_data::RESNET18_FEATURES_FILE.into(),
             },
         )?;
         ship("baseline")

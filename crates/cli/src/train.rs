@@ -96,6 +96,12 @@ pub enum TrainWhat {
         /// Validation episodes (an even sample of the shipped val episodes).
         #[arg(long, default_value_t = 200)]
         val_episodes: usize,
+        /// Train on a SAVN-format dataset's scenes of the training split instead of the built-in rooms (validating on episodes drawn from its val scenes); the policy takes the shape of its features (--features).
+        #[arg(long)]
+        dataset: Option<PathBuf>,
+        /// With --dataset: the feature file in each scene folder.
+        #[arg(long, requires = "dataset", default_value = navmem_data::RESNET18_FEATURES_FILE)]
+        features: String,
     },
     /// Train S_f, the place-similarity network (siamese; self-supervised from random walks
     /// in the training rooms: < 2 steps apart along the walk = same place), and report
@@ -377,17 +383,53 @@ struct NavData {
     val_bank: SceneBank,
 }
 
+/// The training scenes, the validation episodes and their scenes: the built-in rooms and
+/// the shipped val episodes, or a dataset's scenes of each split with val episodes drawn
+/// from its val scenes by the shipped sets' rules.
 fn nav_data(settings: &Settings, a: &PolicyTrainArgs, val_episodes: usize) -> Result<NavData> {
+    let (train_ids, val_ids, val_set) = match &settings.features {
+        navmem::FeatureOrigin::Cache => (
+            SplitScheme::Paper.scenes(Split::Train),
+            SplitScheme::Paper.scenes(Split::Val),
+            navmem::load_episodes(settings, Split::Val, None)?,
+        ),
+        navmem::FeatureOrigin::Dataset { root, .. } => {
+            let have: Vec<navmem_sim::SceneId> = navmem_data::list_scene_dirs(root)?
+                .into_iter()
+                .map(|(id, _)| id)
+                .collect();
+            let train: Vec<_> = SplitScheme::Paper
+                .scenes(Split::Train)
+                .into_iter()
+                .filter(|id| have.contains(id))
+                .collect();
+            if train.is_empty() {
+                bail!(
+                    "dataset {} holds none of the train split's scenes",
+                    root.display()
+                );
+            }
+            let (set, _) =
+                navmem::world::dataset_episode_set(root, Split::Val, SplitScheme::Paper, !a.json)?;
+            let mut val: Vec<_> = set
+                .episodes
+                .iter()
+                .map(|e| e.scene.parse().map_err(anyhow::Error::msg))
+                .collect::<Result<_>>()?;
+            val.sort();
+            val.dedup();
+            (train, val, set)
+        }
+    };
     let train = Arc::new(navmem::features::env_scenes(
         settings,
-        &SplitScheme::Paper.scenes(Split::Train),
+        &train_ids,
         a.cache.as_deref(),
         !a.json,
     )?);
-    let val_set = navmem::load_episodes(settings, Split::Val, None)?;
     let val_bank = SceneBank::new(Arc::new(navmem::features::env_scenes(
         settings,
-        &SplitScheme::Paper.scenes(Split::Val),
+        &val_ids,
         a.cache.as_deref(),
         !a.json,
     )?));
@@ -397,6 +439,19 @@ fn nav_data(settings: &Settings, a: &PolicyTrainArgs, val_episodes: usize) -> Re
         val_eps: navmem::evaluate::sample_episodes(&val_set.episodes, val_episodes),
         val_bank,
     })
+}
+
+/// The (C, H, W) of the scenes' features (all the same: one encoder or one feature file).
+fn feature_shape_of(scenes: &[navmem_envs::EnvScene]) -> Result<[usize; 3]> {
+    let first = scenes.first().context("no training scenes")?;
+    let shape = &first.features.header.shape;
+    match shape[..] {
+        [c, h, w] => Ok([c, h, w]),
+        _ => bail!(
+            "{}: features of shape {shape:?}, expected (C, H, W)",
+            first.scene.name
+        ),
+    }
 }
 
 fn train_baseline(settings: &Settings, a: PolicyTrainArgs, val_episodes: usize) -> Result<()> {
@@ -419,6 +474,9 @@ fn train_baseline(settings: &Settings, a: PolicyTrainArgs, val_episodes: usize) 
         val_eps,
         val_bank,
     } = nav_data(settings, &a, val_episodes)?;
+    // The network takes the shape of the data (SAVN's 512 x 7 x 7 on its ResNet features).
+    let mut cfg = cfg;
+    cfg.policy.feature_shape = feature_shape_of(&train)?;
     let (b, e2) = (cfg.num_envs, emb.clone());
     let mut tr: Box<dyn run::PolicyTrainer> = match a.mode {
         TrainerMode::A2c => Box::new(trainer(cfg, &out, a.resume, |seed| {
@@ -727,7 +785,18 @@ pub fn run(settings: &Settings, what: TrainWhat) -> Result<()> {
             explorer.as_deref(),
             init_from.as_deref(),
         ),
-        TrainWhat::Baseline { args, val_episodes } => train_baseline(settings, args, val_episodes),
+        TrainWhat::Baseline {
+            args,
+            val_episodes,
+            dataset,
+            features,
+        } => {
+            let s = match dataset {
+                Some(d) => settings.clone().with_dataset_features(d, &features)?,
+                None => settings.clone(),
+            };
+            train_baseline(&s, args, val_episodes)
+        }
         TrainWhat::Explorer {
             args,
             val_runs,

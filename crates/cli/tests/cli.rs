@@ -508,6 +508,110 @@ fn learned_agents_on_exported_features_evaluate_like_the_builtin_path() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+#[test]
+fn a_baseline_trains_and_evaluates_on_savn_shaped_dataset_features() {
+    // A dataset of one training and one val room with SAVN's 512 x 7 x 7 feature maps
+    // (float32 (1, 512, 7, 7) per state key, as h5py writes them; values made up).
+    let dir = std::env::temp_dir().join(format!("navmem-ds512-{}", std::process::id()));
+    let data = dir.join("data");
+    let d = data.to_str().unwrap();
+    let (ok, _, err) = navmem(&[
+        "export",
+        "--scenes",
+        "FloorPlan401,FloorPlan421",
+        "--out",
+        d,
+    ]);
+    assert!(ok, "{err}");
+    for scene in ["FloorPlan401", "FloorPlan421"] {
+        let folder = data.join(format!("{scene}_physics"));
+        let keys = navmem_data::load_scene(&folder)
+            .unwrap()
+            .nav
+            .graph
+            .keys()
+            .to_vec();
+        let per = 512 * 7 * 7;
+        let values: Vec<f32> = (0..keys.len() * per)
+            .map(|i| ((i as u64).wrapping_mul(2_654_435_761) % 1000) as f32 / 500.0)
+            .collect();
+        navmem_data::h5::write_features(
+            &folder.join("feats.hdf5"),
+            &keys,
+            &[1, 512, 7, 7],
+            &values,
+        )
+        .unwrap();
+    }
+    let cache = dir.join("cache");
+    let run = dir.join("run");
+    let with_data = |c: &mut Command| {
+        c.args(["--dataset", d, "--features", "feats.hdf5"])
+            .env("HDF5_USE_FILE_LOCKING", "FALSE");
+    };
+    let mut train = navmem_in(&cache);
+    train
+        .args([
+            "train",
+            "baseline",
+            "--frames",
+            "1600",
+            "--checkpoint-every",
+            "1600",
+        ])
+        .args(["--val-episodes", "4", "--json", "--out"])
+        .arg(&run);
+    with_data(&mut train);
+    let v = json_of(&mut train);
+    assert_eq!(
+        v["summary"]["last_validation"]["figures"]["episodes"], 4,
+        "{v}"
+    );
+    let config = std::fs::read_to_string(run.join("config.toml")).unwrap();
+    assert!(config.contains("feature_shape = [512, 7, 7]"), "{config}");
+    // Episodes drawn from the dataset's val room, then the trained policy evaluated there.
+    let eps = dir.join("val.json");
+    let (ok, _, err) = navmem(&[
+        "gen-episodes",
+        "--dataset",
+        d,
+        "--split",
+        "val",
+        "-o",
+        eps.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let best = run.join("best.safetensors");
+    let mut eval = navmem_in(&cache);
+    eval.args([
+        "eval", "--agent", "baseline", "--split", "val", "--sample", "10", "--json",
+    ])
+    .arg("--checkpoint")
+    .arg(&best)
+    .arg("--episodes")
+    .arg(&eps);
+    with_data(&mut eval);
+    let v = json_of(&mut eval);
+    assert_eq!(v["overall"]["episodes"], 10);
+    // On the built-in rooms' 32 x 7 x 7 features the same checkpoint is refused.
+    fails_saying(
+        navmem_in(&cache)
+            .args([
+                "eval",
+                "--agent",
+                "baseline",
+                "--split",
+                "val",
+                "--sample",
+                "2",
+                "--checkpoint",
+            ])
+            .arg(&best),
+        "wants [512, 7, 7] features",
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// The first `n` shipped test episodes as an episode file.
 fn few_test_episodes(dir: &std::path::Path, n: usize) -> std::path::PathBuf {
     let shipped = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../episodes/test.json");

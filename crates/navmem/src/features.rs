@@ -167,7 +167,9 @@ fn dataset_env_scenes(
     for &id in ids {
         bar.set_message(id.name());
         let dir = navmem_data::find_scene_dir(root, id)?;
-        let folder = navmem_data::load_scene(&dir)?;
+        let mut folder = navmem_data::load_scene(&dir)?;
+        // Named as AI2-THOR and the episodes name it, whatever the folder's suffix.
+        folder.nav.name = id.name();
         let stored = folder.read_features(file, None)?;
         let path = dir.join(file);
         let shape = map_shape(&stored.shape).with_context(|| {

@@ -81,7 +81,10 @@ pub fn dataset_scenes_for(
         bar.set_message(name.to_string());
         let id: SceneId = name.parse().map_err(anyhow::Error::msg)?;
         let dir = navmem_data::find_scene_dir(root, id)?;
-        out.insert(name.to_string(), navmem_data::load_scene(&dir)?.nav);
+        let mut nav = navmem_data::load_scene(&dir)?.nav;
+        // Named as AI2-THOR and the episodes name it, whatever the folder's suffix.
+        nav.name = id.name();
+        out.insert(name.to_string(), nav);
         bar.inc(1);
     }
     bar.finish_and_clear();
