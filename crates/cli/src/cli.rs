@@ -26,6 +26,11 @@ pub(crate) struct Cli {
     /// Folder of the default checkpoints (explorer, sf, so, baseline, memory, memory_start .safetensors) instead of the shipped weights/.
     #[arg(long, global = true)]
     pub(crate) weights_dir: Option<PathBuf>,
+    /// Target words of the navigation policies (training and evaluation): SAVN's
+    /// glove_map<D>d.hdf5 (one dataset per category name) instead of the built-in GloVe
+    /// 6B 50-d table; the policy's target branch takes their size.
+    #[arg(long, global = true)]
+    pub(crate) glove: Option<PathBuf>,
     /// How the memory agents match the view to graph nodes: `sf` (the paper's S_f),
     /// `oracle` (the truly nearest explored states: a diagnostic upper bound, privileged)
     /// or `random` (k random nodes, seeded per state: a control for what the hints give

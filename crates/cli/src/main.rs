@@ -309,6 +309,12 @@ fn settings_of(cli: &Cli) -> Result<Settings> {
             .with_weights_dir(w)
             .with_context(|| format!("--weights-dir {}", w.display()))?;
     }
+    if let Some(g) = &cli.glove {
+        if !g.is_file() {
+            bail!("--glove {}: no such file", g.display());
+        }
+        s.target_words = Some(g.clone());
+    }
     if let Some(p) = &cli.place_encoder {
         if !p.is_file() {
             bail!("--place-encoder {}: no such file", p.display());

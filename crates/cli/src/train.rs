@@ -434,7 +434,7 @@ fn nav_data(settings: &Settings, a: &PolicyTrainArgs, val_episodes: usize) -> Re
         !a.json,
     )?));
     Ok(NavData {
-        emb: navmem::agents::builtin_embeddings(),
+        emb: navmem::agents::target_words(settings)?,
         train,
         val_eps: navmem::evaluate::sample_episodes(&val_set.episodes, val_episodes),
         val_bank,
@@ -477,6 +477,8 @@ fn train_baseline(settings: &Settings, a: PolicyTrainArgs, val_episodes: usize) 
     // The network takes the shape of the data (SAVN's 512 x 7 x 7 on its ResNet features).
     let mut cfg = cfg;
     cfg.policy.feature_shape = feature_shape_of(&train)?;
+    // The target branch takes the words' size (SAVN's glove_map300d.hdf5: 300).
+    cfg.policy.embed_dim = emb.dim();
     let (b, e2) = (cfg.num_envs, emb.clone());
     let mut tr: Box<dyn run::PolicyTrainer> = match a.mode {
         TrainerMode::A2c => Box::new(trainer(cfg, &out, a.resume, |seed| {

@@ -543,10 +543,28 @@ fn a_baseline_trains_and_evaluates_on_savn_shaped_dataset_features() {
         )
         .unwrap();
     }
+    // SAVN's target words: glove_map300d.hdf5, one 300-d dataset per category name.
+    let glove = dir.join("glove_map300d.hdf5");
+    {
+        let f = navmem_data::h5::hdf5::File::create(&glove).unwrap();
+        for (i, name) in navmem_sim::generate::builtin_categories()
+            .iter()
+            .enumerate()
+        {
+            let v: Vec<f32> = (0..300)
+                .map(|k| ((i * 7 + k) % 23) as f32 / 23.0 - 0.5)
+                .collect();
+            f.new_dataset_builder()
+                .with_data(&v)
+                .create(name.as_str())
+                .unwrap();
+        }
+    }
     let cache = dir.join("cache");
     let run = dir.join("run");
     let with_data = |c: &mut Command| {
-        c.args(["--dataset", d, "--features", "feats.hdf5"])
+        c.args(["--dataset", d, "--features", "feats.hdf5", "--glove"])
+            .arg(&glove)
             .env("HDF5_USE_FILE_LOCKING", "FALSE");
     };
     let mut train = navmem_in(&cache);
@@ -569,6 +587,7 @@ fn a_baseline_trains_and_evaluates_on_savn_shaped_dataset_features() {
     );
     let config = std::fs::read_to_string(run.join("config.toml")).unwrap();
     assert!(config.contains("feature_shape = [512, 7, 7]"), "{config}");
+    assert!(config.contains("embed_dim = 300"), "{config}");
     // Episodes drawn from the dataset's val room, then the trained policy evaluated there.
     let eps = dir.join("val.json");
     let (ok, _, err) = navmem(&[
@@ -593,7 +612,19 @@ fn a_baseline_trains_and_evaluates_on_savn_shaped_dataset_features() {
     with_data(&mut eval);
     let v = json_of(&mut eval);
     assert_eq!(v["overall"]["episodes"], 10);
-    // On the built-in rooms' 32 x 7 x 7 features the same checkpoint is refused.
+    // Without the 300-d words, and on the built-in rooms' 32 x 7 x 7 features, the same
+    // checkpoint is refused.
+    let mut no_words = navmem_in(&cache);
+    no_words
+        .args([
+            "eval", "--agent", "baseline", "--split", "val", "--sample", "2",
+        ])
+        .args(["--dataset", d, "--features", "feats.hdf5", "--checkpoint"])
+        .arg(&best)
+        .arg("--episodes")
+        .arg(&eps)
+        .env("HDF5_USE_FILE_LOCKING", "FALSE");
+    fails_saying(&mut no_words, "takes 300-d words");
     fails_saying(
         navmem_in(&cache)
             .args([
@@ -606,7 +637,9 @@ fn a_baseline_trains_and_evaluates_on_savn_shaped_dataset_features() {
                 "2",
                 "--checkpoint",
             ])
-            .arg(&best),
+            .arg(&best)
+            .arg("--glove")
+            .arg(&glove),
         "wants [512, 7, 7] features",
     );
     let _ = std::fs::remove_dir_all(&dir);

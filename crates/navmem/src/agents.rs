@@ -220,10 +220,11 @@ fn baseline_agent(
     if p.config.num_hints() > 0 {
         bail!("--agent baseline: this checkpoint has hint inputs (a memory policy: use --agent memory)");
     }
+    let words = policy_words(settings, &p, "baseline")?;
     Ok(AnyAgent::Policy(Box::new(PolicyAgent::new(
         "baseline",
         p,
-        Some(builtin_embeddings()),
+        Some(words),
         choice,
     ))))
 }
@@ -266,10 +267,11 @@ pub fn memory_policy_agent(
     if p.config.num_hints() == 0 {
         bail!("--agent memory: this checkpoint has no hint inputs (a baseline policy?)");
     }
+    let words = policy_words(settings, &p, "memory")?;
     Ok(PolicyAgent::new(
         "memory",
         p,
-        Some(builtin_embeddings()),
+        Some(words),
         action_choice(greedy),
     ))
 }
@@ -304,6 +306,55 @@ pub fn builtin_embeddings() -> TargetEmbeddings {
         .map(|c| c.to_string())
         .collect();
     TargetEmbeddings::builtin(&cats)
+}
+
+/// The navigation policies' target words: the settings' file ([`Settings::target_words`],
+/// SAVN's `glove_map<D>d.hdf5`), else the built-in GloVe 50-d table.
+pub fn target_words(settings: &Settings) -> Result<TargetEmbeddings> {
+    let Some(path) = &settings.target_words else {
+        return Ok(builtin_embeddings());
+    };
+    let words = read_words(path)?;
+    if words.dim() == 0 {
+        bail!("target words {}: no vectors", path.display());
+    }
+    Ok(words)
+}
+
+#[cfg(feature = "hdf5")]
+fn read_words(path: &Path) -> Result<TargetEmbeddings> {
+    Ok(TargetEmbeddings::from_table(
+        navmem_data::h5::read_named_vectors(path)?,
+    ))
+}
+
+#[cfg(not(feature = "hdf5"))]
+fn read_words(path: &Path) -> Result<TargetEmbeddings> {
+    bail!(
+        "target words {}: reading HDF5 needs navmem's hdf5 feature",
+        path.display()
+    )
+}
+
+/// The target words for `policy`, refusing words of another size than its target branch.
+fn policy_words(
+    settings: &Settings,
+    policy: &navmem_rl::Policy,
+    name: &str,
+) -> Result<TargetEmbeddings> {
+    let words = target_words(settings)?;
+    let want = policy.config.embed_dim;
+    if want != words.dim() {
+        let from = settings.target_words.as_ref().map_or_else(
+            || "the built-in GloVe table".to_string(),
+            |p| p.display().to_string(),
+        );
+        bail!(
+            "the {name} policy's target branch takes {want}-d words; {from} gives {}-d (--glove)",
+            words.dim()
+        );
+    }
+    Ok(words)
 }
 
 /// A trained policy from `checkpoint` (default: the settings' `<name>.safetensors`), as

@@ -63,6 +63,10 @@ pub struct Settings {
     pub memory: MemoryOptions,
     /// Where the states' features come from.
     pub features: FeatureOrigin,
+    /// The navigation policies' target words: SAVN's `glove_map<D>d.hdf5` (one dataset
+    /// per category name) instead of the built-in GloVe 6B 50-d table. S_o keeps the
+    /// built-in words it was trained on.
+    pub target_words: Option<PathBuf>,
 }
 
 impl Settings {
@@ -98,6 +102,7 @@ impl Settings {
             place_encoder: None,
             memory: MemoryOptions::default(),
             features: FeatureOrigin::Cache,
+            target_words: None,
         }
     }
 
