@@ -84,14 +84,8 @@ pub(crate) fn cmd_gen_episodes(
         None => world::generate_episode_set(split, true)?,
         Some(root) => {
             let (set, missing) = world::dataset_episode_set(root, split, scheme, true)?;
-            if !missing.is_empty() {
-                let names: Vec<String> = missing.iter().map(|id| id.name()).collect();
-                eprintln!(
-                    "{} lacks {} of the {split} split's scenes (the episodes use the others): {}",
-                    root.display(),
-                    missing.len(),
-                    names.join(", ")
-                );
+            if let Some(note) = world::missing_scenes_note(root, split, &missing) {
+                eprintln!("{note}");
             }
             set
         }

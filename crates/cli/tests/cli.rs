@@ -280,6 +280,11 @@ fn exported_savn_folders_evaluate_like_the_builtin_world() {
         "50",
     ]);
     assert_eq!(v["episodes"], 50);
+    // Without --episodes, eval --dataset draws the same episodes itself.
+    assert_eq!(
+        run(&["--dataset", dir.to_str().unwrap(), "--sample", "50"]),
+        v
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -276,9 +276,11 @@ impl Evaluation {
     }
 }
 
-/// The episodes to play (`file`, else the shipped set of `split`; an even `sample` of
-/// them where given) with their rooms (built-in, or from the SAVN-format `dataset`
-/// folder), every episode checked to be playable as written (errors name the file).
+/// The episodes to play (`file`, else the shipped set of `split`, or with a `dataset`
+/// and no file the split's episodes drawn from the dataset's scenes by the shipped sets'
+/// rules and seed; an even `sample` of them where given) with their rooms (built-in, or
+/// from the SAVN-format `dataset` folder), every episode checked to be playable as
+/// written (errors name the file).
 pub fn episodes_and_scenes(
     settings: &Settings,
     split: Split,
@@ -287,19 +289,34 @@ pub fn episodes_and_scenes(
     dataset: Option<&Path>,
     progress: bool,
 ) -> Result<(Vec<Episode>, BTreeMap<String, NavScene>)> {
-    let mut set = load_episodes(settings, split, file)?;
+    // A dataset without an episode file: the split's episodes drawn from its own scenes
+    // (the shipped files name states of the built-in rooms).
+    let mut set = match (dataset, file) {
+        (Some(root), None) => {
+            let (set, missing) =
+                world::dataset_episode_set(root, split, navmem_task::SplitScheme::Paper, progress)?;
+            if let Some(note) = world::missing_scenes_note(root, split, &missing) {
+                tracing::warn!("{note}");
+            }
+            set
+        }
+        _ => load_episodes(settings, split, file)?,
+    };
     if let Some(n) = sample {
         if n == 0 {
             bail!("a sample of 0 episodes (--sample 0): choose at least one episode");
         }
         set.episodes = sample_episodes(&set.episodes, n);
     }
-    let path = episodes_path(settings, split, file);
+    let (path, what) = match (dataset, file) {
+        (Some(root), None) => (root.to_path_buf(), "the episodes drawn from dataset"),
+        _ => (episodes_path(settings, split, file), "episode file"),
+    };
     let scenes = match dataset {
         Some(root) => world::dataset_scenes_for(root, &set.episodes, progress),
         None => world::World::builtin().nav_scenes_for(&set.episodes, progress),
     }
-    .with_context(|| format!("episode file {}", path.display()))?;
+    .with_context(|| format!("{what} {}", path.display()))?;
     check_episodes(&path, &set.episodes, &scenes)?;
     Ok((set.episodes, scenes))
 }

@@ -262,6 +262,20 @@ fn episode_set_of(
     }
 }
 
+/// What a dataset that lacks some of a split's scenes is told (None when it lacks none).
+pub fn missing_scenes_note(root: &Path, split: Split, missing: &[SceneId]) -> Option<String> {
+    if missing.is_empty() {
+        return None;
+    }
+    let names: Vec<String> = missing.iter().map(|id| id.name()).collect();
+    Some(format!(
+        "{} lacks {} of the {split} split's scenes (the episodes use the others): {}",
+        root.display(),
+        missing.len(),
+        names.join(", ")
+    ))
+}
+
 /// Episodes of `split` (under `scheme`) drawn from the scenes of a SAVN-format dataset
 /// by the shipped sets' rules and seed, with the split's scenes the dataset lacks. An
 /// error if it holds none of them.
