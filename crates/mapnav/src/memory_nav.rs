@@ -46,6 +46,10 @@ impl PlaceSimilarity {
             .map(<[f32]>::to_vec)
             .collect()
     }
+    /// The embedding of one view's feature row (a relocalisation query).
+    pub fn embed_one(&self, feats: &[f32]) -> Vec<f32> {
+        self.embed(feats).pop().expect("one row, one embedding")
+    }
 }
 
 impl Similarity for PlaceSimilarity {
@@ -176,9 +180,7 @@ fn place_features_of(es: &EnvScene, states: &[StateId]) -> Vec<f32> {
 
 /// The S_f embedding of the view at state `s`.
 pub fn view_embedding(es: &EnvScene, sf: &PlaceSimilarity, s: StateId) -> Vec<f32> {
-    sf.embed(&place_features_of(es, &[s]))
-        .pop()
-        .expect("one embedding")
+    sf.embed_one(&place_features_of(es, &[s]))
 }
 
 /// The nodes of the `k` hints (the next node on the route from each of the top-k
@@ -570,11 +572,7 @@ impl EpisodeMemory {
                 self.dim
             )));
         }
-        Ok(tools
-            .sf
-            .embed(view.place_features())
-            .pop()
-            .expect("one embedding"))
+        Ok(tools.sf.embed_one(view.place_features()))
     }
 }
 
@@ -704,12 +702,7 @@ impl MemoryStage {
     /// route to the target.
     fn hints(&self, view: &View, k: usize, truth: Option<&GroundTruth>) -> Vec<Hint> {
         let e = self.current();
-        let q = self
-            .tools
-            .sf
-            .embed(view.place_features())
-            .pop()
-            .expect("one embedding");
+        let q = self.tools.sf.embed_one(view.place_features());
         let mt = truth.map(|t| MemoryTruth {
             scene: t.scene,
             nodes: &self.node_states,
