@@ -1,4 +1,6 @@
-//! `navmem bench sim`: rendering frames/s on one core, graph steps/s, scene build times.
+//! `navmem bench sim`: rendering frames/s on one core, graph steps/s, scene build times;
+//! `navmem bench memory`: the memory graph's cost against its size; `navmem bench
+//! dataset`: loading a dataset split as the trainers do.
 
 use std::time::Instant;
 
@@ -201,4 +203,92 @@ pub fn memory(json_out: bool) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// `navmem --dataset DIR bench dataset --split S`: every scene of the split the dataset
+/// holds loaded as the trainers load it (graph, objects, the feature file read and kept
+/// as f16), all held at once: seconds per scene, bytes held, the file bytes read and the
+/// process's peak resident memory.
+pub fn dataset(
+    settings: &navmem::Settings,
+    split: navmem_task::Split,
+    json_out: bool,
+) -> Result<()> {
+    let Some(root) = settings.dataset() else {
+        anyhow::bail!("bench dataset loads a dataset's scenes: give it with --dataset DIR");
+    };
+    let navmem::FeatureOrigin::Dataset { file, .. } = &settings.features else {
+        unreachable!("a dataset has a feature file");
+    };
+    let ids = navmem::world::split_scenes(settings, split)?;
+    let bar = navmem::world::progress_bar(ids.len() as u64, "loading", !json_out);
+    let (mut held, mut rows) = (Vec::new(), Vec::new());
+    let t_all = Instant::now();
+    for id in ids {
+        bar.set_message(id.name());
+        let t = Instant::now();
+        let mut one = navmem::features::env_scenes(settings, &[id], None, false)?;
+        let secs = t.elapsed().as_secs_f64();
+        let es = one.pop().expect("one scene asked, one loaded");
+        let dir = navmem_data::find_scene_dir(root, id)?;
+        let file_bytes = std::fs::metadata(dir.join(file))
+            .map(|m| m.len())
+            .unwrap_or(0);
+        rows.push(json!({
+            "scene": id.name(), "states": es.scene.graph.len(), "seconds": secs,
+            "file_bytes": file_bytes,
+            "held_feature_bytes": es.features.len() * es.features.bytes_per_state(),
+        }));
+        held.push(es);
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    let total_s = t_all.elapsed().as_secs_f64();
+    let sum = |k: &str| {
+        rows.iter()
+            .map(|r| r[k].as_f64().unwrap_or(0.0))
+            .sum::<f64>()
+    };
+    let secs: Vec<f64> = rows
+        .iter()
+        .map(|r| r["seconds"].as_f64().unwrap_or(0.0))
+        .collect();
+    let max_s = secs.iter().copied().fold(0.0, f64::max);
+    let peak = peak_resident_bytes();
+    let shape = held.first().map(|e| e.features.header.shape.clone());
+    let v = json!({
+        "dataset": root.display().to_string(), "file": file, "split": split.name(),
+        "scenes": rows.len(), "states": sum("states"), "feature_shape": shape,
+        "seconds_total": total_s, "seconds_per_scene_mean": total_s / rows.len().max(1) as f64,
+        "seconds_per_scene_max": max_s, "file_bytes": sum("file_bytes"),
+        "held_feature_bytes": sum("held_feature_bytes"), "peak_resident_bytes": peak,
+        "per_scene": rows,
+    });
+    if json_out {
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        let gb = |b: f64| b / 1e9;
+        println!(
+            "{} {split} scenes, {} states, features {:?}: loaded in {total_s:.1} s ({:.2} s per scene, at most {max_s:.2} s; {:.2} GB/s of the feature files)",
+            v["scenes"], v["states"], shape.unwrap_or_default(),
+            v["seconds_per_scene_mean"].as_f64().unwrap_or(0.0),
+            gb(sum("file_bytes")) / total_s.max(1e-9),
+        );
+        println!(
+            "held as f16: {:.2} GB (the files' f32: {:.2} GB); peak resident memory {}",
+            gb(sum("held_feature_bytes")),
+            gb(sum("file_bytes")),
+            peak.map_or("unknown".to_string(), |p| format!("{:.2} GB", gb(p as f64)))
+        );
+    }
+    drop(held);
+    Ok(())
+}
+
+/// The process's peak resident memory (Linux: VmHWM of /proc/self/status).
+fn peak_resident_bytes() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
 }

@@ -31,6 +31,17 @@ pub(crate) struct Cli {
     /// 6B 50-d table; the policy's target branch takes their size.
     #[arg(long, global = true)]
     pub(crate) glove: Option<PathBuf>,
+    /// A SAVN-format dataset folder (one folder per scene: SAVN's thor_offline_data, or what
+    /// `navmem export` writes): every command reads its scenes instead of the built-in
+    /// rooms, and the learned agents and every trainer read each state's features from its
+    /// feature files (--features); the networks take their shape from the data.
+    #[arg(long, global = true)]
+    pub(crate) dataset: Option<PathBuf>,
+    /// The feature file in each scene folder: read with --dataset (one C x H x W map per
+    /// state key, any shape; default resnet18_featuremap.hdf5), written by `export` and by
+    /// `features --encode-images`.
+    #[arg(long, global = true)]
+    pub(crate) features: Option<String>,
     /// How the memory agents match the view to graph nodes: `sf` (the paper's S_f),
     /// `oracle` (the truly nearest explored states: a diagnostic upper bound, privileged)
     /// or `random` (k random nodes, seeded per state: a control for what the hints give
@@ -108,9 +119,6 @@ pub(crate) enum Command {
         room_type: Option<RoomType>,
         #[arg(long, default_value = "paper")]
         scheme: SplitScheme,
-        /// List the scene folders of a SAVN-format dataset instead of the built-in rooms.
-        #[arg(long)]
-        dataset: Option<PathBuf>,
         #[arg(long)]
         json: bool,
     },
@@ -127,9 +135,6 @@ pub(crate) enum Command {
         fov: f32,
         #[arg(long, value_enum, default_value = "rgb")]
         view: View,
-        /// Show the stored image of a SAVN-format dataset folder (its images.hdf5) instead of rendering.
-        #[arg(long)]
-        dataset: Option<PathBuf>,
         #[arg(short, long)]
         out: PathBuf,
         #[arg(long)]
@@ -150,9 +155,6 @@ pub(crate) enum Command {
         agent: AgentKind,
         #[arg(long, default_value = "test")]
         split: Split,
-        /// Map a SAVN-format dataset scene (positions and objects from its files) instead of a built-in room.
-        #[arg(long)]
-        dataset: Option<PathBuf>,
         #[arg(long)]
         json: bool,
     },
@@ -179,12 +181,6 @@ pub(crate) enum Command {
         /// Learned agents: take the most probable action instead of sampling (SAVN samples).
         #[arg(long)]
         greedy: bool,
-        /// Load the scenes from a SAVN-format dataset folder (as `navmem export` writes) instead of the built-in rooms; learned agents read the states' features from its feature files (--features).
-        #[arg(long)]
-        dataset: Option<PathBuf>,
-        /// With --dataset: the feature file in each scene folder (any C x H x W per state; the networks must take that shape).
-        #[arg(long, requires = "dataset", default_value = navmem_data::RESNET18_FEATURES_FILE)]
-        features: String,
         /// --agent memory / planner: skip the baseline and random rows of Table 1.
         #[arg(long)]
         alone: bool,
@@ -203,8 +199,9 @@ pub(crate) enum Command {
         /// Training runs folder with explorer/, baseline/, memory/ (default: the shipped learning curves).
         #[arg(long)]
         runs: Option<PathBuf>,
-        #[arg(long, default_value_t = 753)]
-        demo_episode: usize,
+        /// The demo's test episode (default: 753 of the shipped set; the first with --dataset).
+        #[arg(long)]
+        demo_episode: Option<usize>,
         #[arg(long)]
         json: bool,
     },
@@ -217,7 +214,7 @@ pub(crate) enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Write built-in scenes in SAVN's offline format: <out>/FloorPlanN_physics/{graph,grid,visible_object_map}.json [+ images.hdf5].
+    /// Write built-in scenes in SAVN's offline format: <out>/FloorPlanN_physics/{graph,grid,visible_object_map}.json [+ images.hdf5] [+ the default encoder's features of every state into --features FILE, float32 (1, C, H, W) per state key, from the feature cache].
     Export {
         #[arg(short, long)]
         out: PathBuf,
@@ -240,9 +237,6 @@ pub(crate) enum Command {
         /// Image size WxH for --images.
         #[arg(long, default_value = "300x300")]
         size: String,
-        /// Also write the default encoder's features of every state (from the feature cache, built if missing) into this file of each scene folder, in SAVN's layout (float32 (1, C, H, W) per state key), e.g. resnet18_featuremap.hdf5.
-        #[arg(long)]
-        features: Option<String>,
         #[arg(long)]
         json: bool,
     },
@@ -250,15 +244,15 @@ pub(crate) enum Command {
     Demo {
         #[arg(long, value_enum, default_value = "memory")]
         agent: AgentKind,
-        /// Shipped test episode to play (753: bathroom FloorPlan426, SoapBottle, optimal length 6).
-        #[arg(long, default_value_t = 753)]
-        episode: usize,
+        /// Test episode to play (default: shipped episode 753, bathroom FloorPlan426, SoapBottle, optimal length 6; with --dataset the first episode drawn from its test scenes).
+        #[arg(long)]
+        episode: Option<usize>,
         #[arg(long, default_value = "demo")]
         out: PathBuf,
         #[arg(long)]
         json: bool,
     },
-    /// Render and encode every state of the chosen scenes once into the feature cache (reused when current).
+    /// Render and encode every state of the chosen scenes once into the feature cache (reused when current); with --dataset check its feature files, or write new ones from its images (--encode-images).
     Features {
         #[arg(long, value_enum, default_value = "default")]
         encoder: navmem::features::EncoderKind,
@@ -274,12 +268,11 @@ pub(crate) enum Command {
         /// Cache folder (default: $NAVMEM_CACHE or ~/.cache/navmem/features).
         #[arg(long)]
         cache: Option<PathBuf>,
-        /// A SAVN-format dataset: its feature files are used as they are (read and checked, not re-encoded).
+        /// With --dataset: encode each scene's images.hdf5 with --encoder (resized to its
+        /// input) and write the features into --features of each scene folder, in SAVN's
+        /// layout. Without it, --dataset checks the feature files as stored.
         #[arg(long)]
-        dataset: Option<PathBuf>,
-        /// The dataset's feature file in each scene folder.
-        #[arg(long, default_value = navmem_data::RESNET18_FEATURES_FILE)]
-        file: String,
+        encode_images: bool,
         #[arg(long)]
         json: bool,
     },
@@ -354,10 +347,13 @@ pub(crate) enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Benchmarks: `sim` (render frames/s per core, graph steps/s, scene builds) and `memory` (memory-graph cost against its size).
+    /// Benchmarks: `sim` (render frames/s per core, graph steps/s, scene builds), `memory` (memory-graph cost against its size) and `dataset` (with --dataset: load time per scene and peak memory of a split's scenes and features).
     Bench {
         #[arg(value_enum)]
         what: BenchWhat,
+        /// `dataset`: the split whose scenes are loaded.
+        #[arg(long, default_value = "train")]
+        split: Split,
         #[arg(long)]
         json: bool,
     },
@@ -375,9 +371,6 @@ pub(crate) enum Command {
         split: Split,
         #[arg(short, long)]
         out: PathBuf,
-        /// Draw from this SAVN-format dataset's scenes of the split (those it has).
-        #[arg(long)]
-        dataset: Option<PathBuf>,
         /// How scene numbers map to splits (with --dataset).
         #[arg(long, default_value = "paper")]
         scheme: SplitScheme,
@@ -390,4 +383,6 @@ pub(crate) enum BenchWhat {
     Sim,
     /// Memory graph building, routes and per-step relocalisation against graph size.
     Memory,
+    /// Loading a dataset's scenes and features as the trainers do (--dataset).
+    Dataset,
 }

@@ -113,21 +113,8 @@ pub fn birdview(
         title,
     } = route_overlay(settings, nav, scene, path, episode, agent, split)?;
     let title = title.unwrap_or_else(|| format!("{} ({}, dataset)", nav.name, scene.room_type()));
-    // Object positions from their AI2-THOR objectIds (Type|x|y|z).
-    let objects: Vec<(String, f32, f32)> = nav
-        .objects
-        .iter()
-        .filter_map(|o| {
-            let f: Vec<&str> = o.object_id.split('|').collect();
-            Some((
-                o.category.clone(),
-                f.get(1)?.parse().ok()?,
-                f.get(3)?.parse().ok()?,
-            ))
-        })
-        .collect();
     let hl: Vec<&str> = highlight.iter().map(String::as_str).collect();
-    let img = navmem_viz::positions_birdview(nav.graph.positions(), &objects, &route, &hl, &title);
+    let (img, _) = crate::pictures::SceneMap::Positions.draw(nav, &route, &hl, &title);
     navmem_viz::save_png(&img, out).map_err(anyhow::Error::msg)?;
     if json_out {
         println!(

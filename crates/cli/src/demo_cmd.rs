@@ -9,88 +9,75 @@ use anyhow::{Context, Result};
 use serde_json::json;
 
 use navmem_mapnav::MemoryAgent;
-use navmem_sim::render::{Camera, Outputs, RenderScene, Renderer};
-use navmem_sim::{Layout, NavScene, SceneId, StateKey};
+use navmem_sim::{NavScene, SceneId, StateKey};
 use navmem_task::Split;
-use navmem_viz::{birdview, draw_graph, BirdviewOverlay, GraphOverlay};
+use navmem_viz::{draw_graph, GraphOverlay};
 
-use navmem::evaluate::load_episodes;
-use navmem::world::World;
+use navmem::evaluate::episodes_and_scenes;
 use navmem::{play, AgentKind, Settings};
+
+use crate::pictures::{SceneMap, SceneViews};
 
 use crate::print_json;
 use crate::render_cmd::episode_title;
 
-/// Play one test episode and write its pictures; prints unless `quiet`; returns the
-/// result as JSON.
+/// The shipped test episode the demo plays by default: a bathroom (FloorPlan426), the
+/// target a SoapBottle, 6 actions from the start.
+const SHIPPED_DEMO_EPISODE: usize = 753;
+
+/// Play one test episode (shipped, or drawn from a dataset's test scenes) and write its
+/// pictures (first-person views where the scene has them); prints unless `quiet`;
+/// returns the result as JSON.
 pub(crate) fn cmd_demo(
     settings: &Settings,
     agent: AgentKind,
-    episode: usize,
+    episode: Option<usize>,
     out: &Path,
     json: bool,
     quiet: bool,
 ) -> Result<serde_json::Value> {
-    let set = load_episodes(settings, Split::Test, None)?;
-    let ep = set.episodes.get(episode).with_context(|| {
-        format!(
-            "no test episode {episode} ({} episodes)",
-            set.episodes.len()
-        )
-    })?;
+    // The shipped test episodes, or a dataset's drawn from its test scenes.
+    let (episodes, scenes) =
+        episodes_and_scenes(settings, Split::Test, None, None, settings.dataset(), false)?;
+    let episode = episode.unwrap_or(if settings.dataset().is_some() {
+        0
+    } else {
+        SHIPPED_DEMO_EPISODE
+    });
+    let ep = episodes
+        .get(episode)
+        .with_context(|| format!("no test episode {episode} ({} episodes)", episodes.len()))?;
     let scene: SceneId = ep.scene.parse().map_err(anyhow::Error::msg)?;
-    let world = World::builtin();
-    let layout = world.layout(scene);
-    let nav = world.nav_scene(scene);
-    let (rec, played) = play(settings, &nav, ep, agent, 0)?;
+    let nav = &scenes[&ep.scene];
+    let (rec, played) = play(settings, nav, ep, agent, 0)?;
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     let route: Vec<StateKey> = rec.states.iter().map(|&s| nav.graph.key(s)).collect();
-    let positions = nav.graph.positions().to_vec();
     let title = episode_title(&scene.name(), agent, ep, &rec);
     let hl = [ep.target.as_str()];
-    let (map, _) = birdview(
-        &layout,
-        &BirdviewOverlay {
-            positions: &positions,
-            path: &route,
-            highlight: &hl,
-            title: Some(title.clone()),
-        },
-    );
+    let scene_map = SceneMap::of(settings, scene);
+    let mut views = SceneViews::of(settings, scene)?;
+    let (map, _) = scene_map.draw(nav, &route, &hl, &title);
     let map_file = out.join("birdview.png");
     navmem_viz::save_png(&map, &map_file).map_err(anyhow::Error::msg)?;
-    let rs = RenderScene::new(&layout);
-    let mut r = Renderer::new(300, 300);
-    let first = r.render(
-        &rs,
-        &Camera::at_state(route[0], navmem_sim::DEFAULT_FOV),
-        Outputs::RGB,
-    );
-    let last = r.render(
-        &rs,
-        &Camera::at_state(
-            *route.last().expect("path has a start"),
-            navmem_sim::DEFAULT_FOV,
-        ),
-        Outputs::RGB,
+    let mut pictures = vec![map_file.display().to_string()];
+    let start_end = (
+        views.view(nav, route[0]),
+        views.view(nav, *route.last().expect("path has a start")),
     );
     let views_file = out.join("start_and_end.png");
-    navmem_viz::save_png(
-        &navmem_viz::hstack(&[navmem_viz::frame_rgb(&first), navmem_viz::frame_rgb(&last)]),
-        &views_file,
-    )
-    .map_err(anyhow::Error::msg)?;
+    if let (Some(first), Some(last)) = start_end {
+        navmem_viz::save_png(&navmem_viz::hstack(&[first, last]), &views_file)
+            .map_err(anyhow::Error::msg)?;
+        pictures.push(views_file.display().to_string());
+    }
     let path_file = out.join("path.json");
     navmem_data::write_atomic(&path_file, serde_json::to_string_pretty(&route)?.as_bytes())?;
-    let mut pictures = vec![
-        map_file.display().to_string(),
-        views_file.display().to_string(),
-    ];
     let mut memory = serde_json::Value::Null;
     if let (Some(m), Some(explored)) = (played.memory_agent(), &rec.exploration) {
         let mp = memory_pictures(
-            &layout,
-            &nav,
+            &scene_map,
+            &mut views,
+            nav,
             m,
             &explored.states,
             &route,
@@ -104,6 +91,7 @@ pub(crate) fn cmd_demo(
                         "shortcuts": mp.shortcuts, "target_node_sees_target": mp.target_node_sees_target});
     }
     let result = json!({
+        "episode": episode,
         "scene": scene.name(),
         "target": ep.target,
         "agent": agent.name(),
@@ -148,19 +136,26 @@ pub(crate) fn cmd_demo(
                 ep.target
             );
         }
-        println!(
-            "pictures: {} (map with path), {} (first-person start | end){}",
-            map_file.display(),
-            views_file.display(),
-            if pictures.len() > 2 {
-                format!(
-                    ", {} (memory graph, Fig. 2), {} (episode)",
-                    pictures[2], pictures[3]
-                )
+        let what = [
+            "map with path",
+            "first-person start | end",
+            "memory graph, Fig. 2",
+            "episode",
+        ];
+        let mut named: Vec<String> = Vec::new();
+        for p in &pictures {
+            let w = if p.ends_with("birdview.png") {
+                what[0]
+            } else if p.ends_with("start_and_end.png") {
+                what[1]
+            } else if p.ends_with("memory_graph.png") {
+                what[2]
             } else {
-                String::new()
-            }
-        );
+                what[3]
+            };
+            named.push(format!("{p} ({w})"));
+        }
+        println!("pictures: {}", named.join(", "));
     }
     Ok(result)
 }
@@ -177,7 +172,8 @@ pub(crate) struct MemoryPictures {
 /// `episode.gif` into `out`.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn memory_pictures(
-    layout: &Layout,
+    scene_map: &SceneMap,
+    views: &mut SceneViews,
     nav: &NavScene,
     agent: &MemoryAgent,
     explored: &[navmem_sim::StateId],
@@ -198,18 +194,9 @@ pub(crate) fn memory_pictures(
         .into_iter()
         .map(|(a, b, k)| (a, b, k == navmem_memory::EdgeKind::Shortcut))
         .collect();
-    let positions = nav.graph.positions().to_vec();
     let hl = [target];
     let frame_at = |t: usize, path: &[StateKey], title: String, at: StateKey| {
-        let (mut img, tr) = birdview(
-            layout,
-            &BirdviewOverlay {
-                positions: &positions,
-                path,
-                highlight: &hl,
-                title: Some(title),
-            },
-        );
+        let (mut img, tr) = scene_map.draw(nav, path, &hl, &title);
         let step = agent.trace.get(t);
         let cands: Vec<usize> =
             step.map_or(vec![], |s| s.hints.iter().map(|h| h.candidate).collect());
@@ -247,16 +234,14 @@ pub(crate) fn memory_pictures(
     );
     navmem_viz::save_png(&still, &graph_file).map_err(anyhow::Error::msg)?;
 
-    let rs = RenderScene::new(layout);
-    let mut r = Renderer::new(300, 300);
     let mut frames = Vec::with_capacity(route.len());
     for t in 0..route.len() {
-        let view = r.render(
-            &rs,
-            &Camera::at_state(route[t], navmem_sim::DEFAULT_FOV),
-            Outputs::RGB,
-        );
         let m = frame_at(t, &route[..=t], short.clone(), route[t]);
+        // The first-person view beside the map where the scene has views.
+        let picture = match views.view(nav, route[t]) {
+            Some(view) => navmem_viz::hstack(&[view, m]),
+            None => m,
+        };
         let what = match (agent.trace.get(t), actions.get(t)) {
             (Some(s), Some(a)) => format!(
                 "step {t}: hint route lengths {} -> {}",
@@ -269,10 +254,7 @@ pub(crate) fn memory_pictures(
             ),
             _ => format!("step {t}: end"),
         };
-        frames.push(navmem_viz::caption(
-            &navmem_viz::hstack(&[navmem_viz::frame_rgb(&view), m]),
-            &[title.to_string(), what],
-        ));
+        frames.push(navmem_viz::caption(&picture, &[title.to_string(), what]));
     }
     let gif_file = out.join("episode.gif");
     navmem_viz::save_gif(&frames, 600, &gif_file).map_err(anyhow::Error::msg)?;

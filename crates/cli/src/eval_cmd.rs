@@ -22,11 +22,11 @@ pub(crate) fn cmd_eval(
     sample: Option<usize>,
     seeds: std::ops::Range<u64>,
     learned: LearnedOpts,
-    dataset: Option<&Path>,
     alone: bool,
     json: bool,
 ) -> Result<()> {
-    let (eps, scenes) = episodes_and_scenes(settings, split, episodes, sample, dataset, !json)?;
+    let (eps, scenes) =
+        episodes_and_scenes(settings, split, episodes, sample, settings.dataset(), !json)?;
     // The memory agents are judged against the baseline and random on the same episodes
     // and seeds (the paper's Table 1).
     let mut kinds = vec![agent];

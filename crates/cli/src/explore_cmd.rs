@@ -13,10 +13,9 @@ use navmem_agent::{
 use navmem_envs::SceneBank;
 use navmem_eval::{evaluate_exploration, ExploreReport};
 use navmem_sim::{SceneId, StateKey};
-use navmem_task::{Split, SplitScheme};
-use navmem_viz::{birdview, BirdviewOverlay};
+use navmem_task::Split;
 
-use navmem::world::{self, World};
+use navmem::world;
 use navmem::Settings;
 
 #[derive(Clone, Copy, ValueEnum, PartialEq, Debug)]
@@ -118,9 +117,7 @@ pub fn explore(
     out: &Path,
     json_out: bool,
 ) -> Result<()> {
-    let world = World::builtin();
-    let layout = world.layout(scene);
-    let nav = world.nav_scene(scene);
+    let nav = world::nav_scene(settings, scene)?;
     let start_id = match start {
         Some(k) => nav
             .state_id(&k)
@@ -144,16 +141,7 @@ pub fn explore(
         "{scene} {label} explorer: {}/{} objects, {} cells",
         rec.objects_found, rec.objects_total, rec.positions_visited
     );
-    let positions = nav.graph.positions().to_vec();
-    let (img, _) = birdview(
-        &layout,
-        &BirdviewOverlay {
-            positions: &positions,
-            path: &keys,
-            highlight: &[],
-            title: Some(title),
-        },
-    );
+    let (img, _) = crate::pictures::SceneMap::of(settings, scene).draw(&nav, &keys, &[], &title);
     let map = out.join("birdview.png");
     navmem_viz::save_png(&img, &map).map_err(anyhow::Error::msg)?;
     let v = json!({
@@ -192,17 +180,16 @@ pub fn eval_explore(
     if agents.is_empty() {
         bail!("no explorer given");
     }
-    let ids: Vec<SceneId> = SplitScheme::Paper.scenes(split);
-    let world = World::builtin();
+    let ids: Vec<SceneId> = world::split_scenes(settings, split)?;
     let bar = world::progress_bar(ids.len() as u64, "building scenes", !json_out);
     let scenes: std::collections::BTreeMap<String, navmem_sim::NavScene> = ids
         .iter()
         .map(|&id| {
-            let s = world.nav_scene(id);
+            let s = world::nav_scene(settings, id)?;
             bar.inc(1);
-            (id.name(), s)
+            Ok((id.name(), s))
         })
-        .collect();
+        .collect::<Result<_>>()?;
     bar.finish_and_clear();
     let mut reports = serde_json::Map::new();
     let mut table = String::from("| explorer | room type | runs | objects found % (std) | positions |\n|---|---|---|---|---|\n");

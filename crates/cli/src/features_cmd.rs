@@ -104,3 +104,43 @@ pub fn dataset(dir: &Path, file: &str, json_out: bool) -> Result<()> {
     }
     Ok(())
 }
+
+/// `navmem --dataset DIR features --encode-images --features FILE`: every scene's
+/// images.hdf5 encoded by the chosen encoder into FILE (SAVN's layout), so that the
+/// networks can train and run on features of that encoder.
+pub fn encode_dataset(
+    settings: &Settings,
+    dir: &Path,
+    kind: EncoderKind,
+    weights: Option<&Path>,
+    file: &str,
+    json_out: bool,
+) -> Result<()> {
+    let enc = load_encoder(settings, kind, weights)?;
+    let scenes = navmem_data::list_scene_dirs(dir)?;
+    let bar = world::progress_bar(scenes.len() as u64, "encoding images", !json_out);
+    let t = Instant::now();
+    let mut states = 0;
+    for (id, folder) in &scenes {
+        bar.set_message(id.name());
+        states += navmem::features::encode_dataset_images(enc.as_ref(), folder, file)?;
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    let secs = t.elapsed().as_secs_f64();
+    let [c, h, w] = enc.output_shape();
+    let v = json!({
+        "dataset": dir.display().to_string(), "encoder": enc.id(), "file": file,
+        "shape": [c, h, w], "scenes": scenes.len(), "states": states, "seconds": secs,
+    });
+    if json_out {
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        println!(
+            "{} scenes, {states} images encoded by {} into {c}x{h}x{w} features ({file} in each scene folder), {secs:.1} s",
+            scenes.len(),
+            enc.id()
+        );
+    }
+    Ok(())
+}

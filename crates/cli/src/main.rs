@@ -10,6 +10,7 @@ mod explore_cmd;
 mod export_cmd;
 mod features_cmd;
 mod memory_cmd;
+mod pictures;
 mod render_cmd;
 mod report_cmd;
 mod scenes_cmd;
@@ -47,40 +48,29 @@ fn main() {
 fn run(cli: Cli) -> Result<()> {
     let settings = settings_of(&cli)?;
     let s = &settings;
+    let dataset = cli.dataset.clone();
     match cli.command {
         Command::Scenes {
             split,
             room_type,
             scheme,
-            dataset: Some(dir),
             json,
-        } => dataset_cmd::scenes(&dir, split, room_type, scheme, json),
-        Command::Scenes {
-            split,
-            room_type,
-            scheme,
-            dataset: None,
-            json,
-        } => scenes_cmd::cmd_scenes(split, room_type, scheme, json),
+        } => match &dataset {
+            Some(dir) => dataset_cmd::scenes(dir, split, room_type, scheme, json),
+            None => scenes_cmd::cmd_scenes(split, room_type, scheme, json),
+        },
         Command::Render {
             scene,
-            dataset: Some(dir),
-            state,
-            view,
-            out,
-            json,
-            ..
-        } => dataset_cmd::render(&dir, scene, state, view == View::Rgb, &out, json),
-        Command::Render {
-            scene,
-            dataset: None,
             state,
             size,
             fov,
             view,
             out,
             json,
-        } => render_cmd::cmd_render(scene, state, &size, fov, view, &out, json),
+        } => match &dataset {
+            Some(dir) => dataset_cmd::render(dir, scene, state, view == View::Rgb, &out, json),
+            None => render_cmd::cmd_render(scene, state, &size, fov, view, &out, json),
+        },
         Command::Birdview {
             scene,
             out,
@@ -88,27 +78,6 @@ fn run(cli: Cli) -> Result<()> {
             episode,
             agent,
             split,
-            dataset: Some(dir),
-            json,
-        } => dataset_cmd::birdview(
-            s,
-            &dir,
-            scene,
-            &out,
-            path.as_deref(),
-            episode,
-            agent,
-            split,
-            json,
-        ),
-        Command::Birdview {
-            scene,
-            out,
-            path,
-            episode,
-            agent,
-            split,
-            dataset: None,
             json,
         } => render_cmd::cmd_birdview(s, scene, &out, path.as_deref(), episode, agent, split, json),
         Command::Eval {
@@ -120,15 +89,10 @@ fn run(cli: Cli) -> Result<()> {
             seeds,
             checkpoint,
             greedy,
-            dataset,
-            features,
             alone,
             json,
         } => eval_cmd::cmd_eval(
-            &match &dataset {
-                Some(d) => s.clone().with_dataset_features(d, &features)?,
-                None => s.clone(),
-            },
+            s,
             agent,
             split,
             episodes.as_deref(),
@@ -140,7 +104,6 @@ fn run(cli: Cli) -> Result<()> {
                 )
             })?,
             LearnedOpts { checkpoint, greedy },
-            dataset.as_deref(),
             alone,
             json,
         ),
@@ -151,7 +114,6 @@ fn run(cli: Cli) -> Result<()> {
             scheme,
             images,
             size,
-            features,
             json,
         } => export_cmd::cmd_export(
             s,
@@ -160,7 +122,7 @@ fn run(cli: Cli) -> Result<()> {
             split,
             scheme,
             images.then_some(size.as_str()),
-            features.as_deref(),
+            cli.features.as_deref(),
             json,
         ),
         Command::Report {
@@ -196,9 +158,10 @@ fn run(cli: Cli) -> Result<()> {
             out,
             json,
         } => demo_cmd::cmd_demo(s, agent, episode, &out, json, false).map(|_| ()),
-        Command::Bench { what, json } => match what {
+        Command::Bench { what, split, json } => match what {
             BenchWhat::Sim => bench::sim(json),
             BenchWhat::Memory => bench::memory(json),
+            BenchWhat::Dataset => bench::dataset(s, split, json),
         },
         Command::Explore {
             scene,
@@ -221,29 +184,38 @@ fn run(cli: Cli) -> Result<()> {
             json,
         ),
         Command::Features {
-            dataset: Some(dir),
-            file,
-            json,
-            ..
-        } => features_cmd::dataset(&dir, &file, json),
-        Command::Features {
             encoder,
             weights,
             split,
             scenes,
             cache,
+            encode_images,
             json,
-            dataset: None,
-            ..
-        } => features_cmd::run(
-            s,
-            encoder,
-            weights.as_deref(),
-            split,
-            &scenes,
-            cache.as_deref(),
-            json,
-        ),
+        } => match &dataset {
+            Some(dir) => {
+                let file = cli
+                    .features
+                    .as_deref()
+                    .unwrap_or(navmem_data::RESNET18_FEATURES_FILE);
+                if encode_images {
+                    features_cmd::encode_dataset(s, dir, encoder, weights.as_deref(), file, json)
+                } else {
+                    features_cmd::dataset(dir, file, json)
+                }
+            }
+            None if encode_images => {
+                bail!("--encode-images encodes a dataset's images.hdf5: give the dataset with --dataset DIR")
+            }
+            None => features_cmd::run(
+                s,
+                encoder,
+                weights.as_deref(),
+                split,
+                &scenes,
+                cache.as_deref(),
+                json,
+            ),
+        },
         Command::EvalExplore {
             split,
             agents,
@@ -290,12 +262,9 @@ fn run(cli: Cli) -> Result<()> {
                 json,
             )
         }
-        Command::GenEpisodes {
-            split,
-            out,
-            dataset,
-            scheme,
-        } => eval_cmd::cmd_gen_episodes(split, &out, dataset.as_deref(), scheme),
+        Command::GenEpisodes { split, out, scheme } => {
+            eval_cmd::cmd_gen_episodes(split, &out, dataset.as_deref(), scheme)
+        }
         Command::Train { what } => train::run(s, what),
     }
 }
@@ -314,6 +283,23 @@ fn settings_of(cli: &Cli) -> Result<Settings> {
             bail!("--glove {}: no such file", g.display());
         }
         s.target_words = Some(g.clone());
+    }
+    match (&cli.dataset, &cli.features) {
+        (Some(d), f) => {
+            s = s
+                .with_dataset_features(
+                    d,
+                    f.as_deref().unwrap_or(navmem_data::RESNET18_FEATURES_FILE),
+                )
+                .with_context(|| format!("--dataset {}", d.display()))?;
+        }
+        (None, Some(f)) if !matches!(cli.command, Command::Export { .. }) => {
+            bail!("--features {f}: the feature file of a dataset's scene folders; give the dataset with --dataset DIR (or write one with `navmem export --features {f}`)")
+        }
+        (None, _) => {}
+    }
+    if cli.dataset.is_some() && matches!(cli.command, Command::Export { .. }) {
+        bail!("export writes the built-in rooms in SAVN's format; --dataset does not apply to it");
     }
     if let Some(p) = &cli.place_encoder {
         if !p.is_file() {

@@ -26,14 +26,10 @@ pub fn diagnose(
     explorer_ck: Option<&Path>,
     progress: bool,
 ) -> Result<MemoryDiagnostics> {
-    let mut ids: Vec<navmem_sim::SceneId> = eps
-        .iter()
-        .map(|e| e.scene.parse().map_err(anyhow::Error::msg))
-        .collect::<Result<_>>()?;
-    ids.sort();
-    ids.dedup();
+    let ids = navmem::evaluate::episode_scene_ids(eps)?;
     let bank = navmem_envs::SceneBank::new(Arc::new(env_scenes(settings, &ids, None, progress)?));
     let explorer = load_policy(settings, "explorer", explorer_ck)?;
+    navmem::agents::check_scene_shape(explorer.config.feature_shape, &bank.scenes, "explorer")?;
     let explorer =
         navmem_rl::PolicyAgent::new("explorer", explorer, None, navmem_rl::ActionChoice::Sample);
     let tools = memory_tools(settings, &bank.scenes)?;
@@ -84,8 +80,14 @@ pub fn run(
     explorer_ck: Option<&Path>,
     json_out: bool,
 ) -> Result<()> {
-    let set = navmem::load_episodes(settings, split, None)?;
-    let eps = navmem::evaluate::sample_episodes(&set.episodes, episodes.max(1));
+    let (eps, _) = navmem::evaluate::episodes_and_scenes(
+        settings,
+        split,
+        None,
+        Some(episodes.max(1)),
+        settings.dataset(),
+        !json_out,
+    )?;
     let d = diagnose(settings, &eps, &rule, steps, seed, explorer_ck, !json_out)?;
     if json_out {
         println!(

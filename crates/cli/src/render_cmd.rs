@@ -83,6 +83,7 @@ pub(crate) fn cmd_render(
 }
 
 #[allow(clippy::too_many_arguments)]
+/// The map of `scene` (a dataset's where the settings name one) with a route.
 pub(crate) fn cmd_birdview(
     settings: &Settings,
     scene: SceneId,
@@ -93,6 +94,11 @@ pub(crate) fn cmd_birdview(
     split: Split,
     json: bool,
 ) -> Result<()> {
+    if let Some(dir) = settings.dataset() {
+        return crate::dataset_cmd::birdview(
+            settings, dir, scene, out, path, episode, agent, split, json,
+        );
+    }
     let world = World::builtin();
     let layout = world.layout(scene);
     let positions = world::reachable_positions(&layout);

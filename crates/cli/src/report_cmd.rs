@@ -21,7 +21,8 @@ pub struct ReportOptions {
     /// Training runs folder with explorer/, baseline/, memory/ (learning curves, metrics);
     /// default: the pictures shipped under docs/img.
     pub runs: Option<PathBuf>,
-    pub demo_episode: usize,
+    /// The demo's test episode (None: the demo's default).
+    pub demo_episode: Option<usize>,
     pub progress: bool,
 }
 
@@ -37,9 +38,16 @@ fn best_val(run: &Path) -> Option<(u64, f64)> {
 pub fn report(settings: &Settings, o: &ReportOptions) -> Result<serde_json::Value> {
     let img = o.out.join("img");
     std::fs::create_dir_all(&img).with_context(|| format!("cannot create {}", img.display()))?;
-    let set = navmem::load_episodes(settings, Split::Test, None)?;
-    let eps = sample_episodes(&set.episodes, o.episodes.unwrap_or(usize::MAX));
-    let scenes = navmem::World::builtin().nav_scenes_for(&eps, o.progress)?;
+    // The shipped test episodes, or a dataset's drawn from its test scenes.
+    let (all, scenes) = navmem::evaluate::episodes_and_scenes(
+        settings,
+        Split::Test,
+        None,
+        None,
+        settings.dataset(),
+        o.progress,
+    )?;
+    let eps = sample_episodes(&all, o.episodes.unwrap_or(usize::MAX));
     let kinds = [
         AgentKind::Memory,
         AgentKind::Baseline,
@@ -96,11 +104,15 @@ pub fn report(settings: &Settings, o: &ReportOptions) -> Result<serde_json::Valu
     let mut md = String::new();
     md.push_str("# navmem report: target-driven navigation with an environment map memory\n\n");
     md.push_str(&format!(
-        "Test episodes: {} of the shipped {} (rooms never seen in training); seeds {:?}; actions sampled from the policies as SAVN evaluates. \
+        "Test episodes: {} of {} {} (rooms never seen in training); seeds {:?}; actions sampled from the policies as SAVN evaluates. \
          Memory agents first explore each room for {} steps with the trained explorer from {} (not counted in the path), \
          build the graph with S_f, choose the target node with S_o, then navigate. Weights: {}.\n\n",
         eps.len(),
-        set.episodes.len(),
+        all.len(),
+        match settings.dataset() {
+            Some(d) => format!("drawn from the test scenes of dataset {}", d.display()),
+            None => "shipped".to_string(),
+        },
         summaries[0].seeds,
         navmem_agent::EXPLORATION_STEPS,
         settings.memory.explore_from.describe(),
@@ -130,7 +142,7 @@ pub fn report(settings: &Settings, o: &ReportOptions) -> Result<serde_json::Valu
     }
     md.push_str(&format!(
         "## Demo episode {}\n\n{} in {}: {} after {} actions (optimal {}).\n\n",
-        o.demo_episode,
+        demo["episode"],
         demo["target"].as_str().unwrap_or(""),
         demo["scene"].as_str().unwrap_or(""),
         if demo["success"] == true {
@@ -328,8 +340,6 @@ pub fn reproduce(settings: &Settings, preset: Preset, out: &Path, json_out: bool
             TrainWhat::Baseline {
                 args: policy_args("baseline", b.baseline_frames),
                 val_episodes: b.val_episodes,
-                dataset: None,
-                features: navmem_data::RESNET18_FEATURES_FILE.into(),
             },
         )?;
         ship("baseline")
@@ -358,7 +368,7 @@ pub fn reproduce(settings: &Settings, preset: Preset, out: &Path, json_out: bool
             seeds: 0..b.report_seeds,
             episodes: b.report_episodes,
             runs: Some(runs.clone()),
-            demo_episode: 753,
+            demo_episode: None,
             progress: !json_out,
         },
     )?;

@@ -12,7 +12,7 @@ use navmem_envs::{evaluate_explorer, evaluate_policy, ExploreEnv, FeatureEnv, Sc
 use navmem_rl::run::{self, RunOptions, Validation};
 use navmem_rl::{A2cConfig, A2cTrainer, ActionChoice, Checkpoint, PolicyConfig, TrainError};
 use navmem_task::Episode;
-use navmem_task::{Split, SplitScheme};
+use navmem_task::Split;
 
 use navmem::Settings;
 
@@ -96,12 +96,6 @@ pub enum TrainWhat {
         /// Validation episodes (an even sample of the shipped val episodes).
         #[arg(long, default_value_t = 200)]
         val_episodes: usize,
-        /// Train on a SAVN-format dataset's scenes of the training split instead of the built-in rooms (validating on episodes drawn from its val scenes); the policy takes the shape of its features (--features).
-        #[arg(long)]
-        dataset: Option<PathBuf>,
-        /// With --dataset: the feature file in each scene folder.
-        #[arg(long, requires = "dataset", default_value = navmem_data::RESNET18_FEATURES_FILE)]
-        features: String,
     },
     /// Train S_f, the place-similarity network (siamese; self-supervised from random walks
     /// in the training rooms: < 2 steps apart along the walk = same place), and report
@@ -191,7 +185,7 @@ impl SimilarityArgs {
         let load = |sp| -> Result<SceneBank> {
             Ok(SceneBank::new(Arc::new(navmem::features::env_scenes(
                 settings,
-                &SplitScheme::Paper.scenes(sp),
+                &navmem::world::split_scenes(settings, sp)?,
                 self.cache.as_deref(),
                 !self.json,
             )?)))
@@ -387,40 +381,19 @@ struct NavData {
 /// the shipped val episodes, or a dataset's scenes of each split with val episodes drawn
 /// from its val scenes by the shipped sets' rules.
 fn nav_data(settings: &Settings, a: &PolicyTrainArgs, val_episodes: usize) -> Result<NavData> {
-    let (train_ids, val_ids, val_set) = match &settings.features {
-        navmem::FeatureOrigin::Cache => (
-            SplitScheme::Paper.scenes(Split::Train),
-            SplitScheme::Paper.scenes(Split::Val),
-            navmem::load_episodes(settings, Split::Val, None)?,
-        ),
-        navmem::FeatureOrigin::Dataset { root, .. } => {
-            let have: Vec<navmem_sim::SceneId> = navmem_data::list_scene_dirs(root)?
-                .into_iter()
-                .map(|(id, _)| id)
-                .collect();
-            let train: Vec<_> = SplitScheme::Paper
-                .scenes(Split::Train)
-                .into_iter()
-                .filter(|id| have.contains(id))
-                .collect();
-            if train.is_empty() {
-                bail!(
-                    "dataset {} holds none of the train split's scenes",
-                    root.display()
-                );
-            }
-            let (set, _) =
-                navmem::world::dataset_episode_set(root, Split::Val, SplitScheme::Paper, !a.json)?;
-            let mut val: Vec<_> = set
-                .episodes
-                .iter()
-                .map(|e| e.scene.parse().map_err(anyhow::Error::msg))
-                .collect::<Result<_>>()?;
-            val.sort();
-            val.dedup();
-            (train, val, set)
-        }
-    };
+    let train_ids = navmem::world::split_scenes(settings, Split::Train)?;
+    let (val_eps, val_scenes) = navmem::evaluate::episodes_and_scenes(
+        settings,
+        Split::Val,
+        None,
+        Some(val_episodes),
+        settings.dataset(),
+        !a.json,
+    )?;
+    let val_ids: Vec<navmem_sim::SceneId> = val_scenes
+        .keys()
+        .map(|n| n.parse().map_err(anyhow::Error::msg))
+        .collect::<Result<_>>()?;
     let train = Arc::new(navmem::features::env_scenes(
         settings,
         &train_ids,
@@ -436,7 +409,7 @@ fn nav_data(settings: &Settings, a: &PolicyTrainArgs, val_episodes: usize) -> Re
     Ok(NavData {
         emb: navmem::agents::target_words(settings)?,
         train,
-        val_eps: navmem::evaluate::sample_episodes(&val_set.episodes, val_episodes),
+        val_eps,
         val_bank,
     })
 }
@@ -580,16 +553,18 @@ fn train_explorer(
         .unwrap_or_else(|| PathBuf::from("runs/explorer"));
     let train = Arc::new(navmem::features::env_scenes(
         settings,
-        &SplitScheme::Paper.scenes(Split::Train),
+        &navmem::world::split_scenes(settings, Split::Train)?,
         a.cache.as_deref(),
         !a.json,
     )?);
     let val_bank = SceneBank::new(Arc::new(navmem::features::env_scenes(
         settings,
-        &SplitScheme::Paper.scenes(Split::Val),
+        &navmem::world::split_scenes(settings, Split::Val)?,
         a.cache.as_deref(),
         !a.json,
     )?));
+    // The network takes the shape of the data (SAVN's 512 x 7 x 7 on its ResNet features).
+    cfg.policy.feature_shape = feature_shape_of(&train)?;
     let (b, bonus) = (cfg.num_envs, cfg.exploration_position_bonus);
     let steps = cfg.step_limit;
     let mut tr = trainer(cfg, &out, a.resume, |seed| {
@@ -681,19 +656,26 @@ fn train_memory(
         val_eps,
         val_bank,
     } = nav_data(settings, &a, val_episodes)?;
+    // The network takes the shape of the data and the words' size, as the baseline.
+    let mut cfg = cfg;
+    cfg.policy.feature_shape = feature_shape_of(&train)?;
+    cfg.policy.embed_dim = emb.dim();
     let tools = Arc::new(navmem::agents::memory_tools(settings, &train)?);
     let explorer = navmem::agents::load_policy(settings, "explorer", explorer_ck)?;
+    navmem::agents::check_scene_shape(explorer.config.feature_shape, &train, "explorer")?;
     let ex_agent =
         navmem_rl::PolicyAgent::new("explorer", explorer.clone(), None, ActionChoice::Sample);
     let t0 = std::time::Instant::now();
     let bar =
         navmem::world::Progress::new(train.len() as u64, "exploring the training rooms", !a.json);
     let tick = || bar.inc();
+    // S_o scores the target nodes with the built-in words it was trained on (the
+    // policy's words may be another table: --glove).
     let pool = Arc::new(MemoryPool::build(
         &train,
         &ex_agent,
         &tools,
-        &emb,
+        &navmem::agents::builtin_embeddings(),
         per_scene,
         cfg.seed,
         Some(&tick),
@@ -743,6 +725,7 @@ fn train_memory(
                 p.clone(),
                 explorer.clone(),
                 tools.clone(),
+                emb.clone(),
                 ActionChoice::Sample,
             ),
             &tools,
@@ -787,18 +770,7 @@ pub fn run(settings: &Settings, what: TrainWhat) -> Result<()> {
             explorer.as_deref(),
             init_from.as_deref(),
         ),
-        TrainWhat::Baseline {
-            args,
-            val_episodes,
-            dataset,
-            features,
-        } => {
-            let s = match dataset {
-                Some(d) => settings.clone().with_dataset_features(d, &features)?,
-                None => settings.clone(),
-            };
-            train_baseline(&s, args, val_episodes)
-        }
+        TrainWhat::Baseline { args, val_episodes } => train_baseline(settings, args, val_episodes),
         TrainWhat::Explorer {
             args,
             val_runs,

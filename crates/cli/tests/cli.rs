@@ -414,7 +414,7 @@ fn dataset_feature_files_are_used_as_they_are() {
     );
     assert_eq!(v["scenes"][0]["shape"], serde_json::json!([1, 8, 2, 2]));
     // A missing file is an error naming it.
-    let (ok, _, err) = navmem(&["features", "--dataset", d, "--file", "nope.hdf5"]);
+    let (ok, _, err) = navmem(&["features", "--dataset", d, "--features", "nope.hdf5"]);
     assert!(!ok && err.contains("nope.hdf5"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -514,21 +514,22 @@ fn learned_agents_on_exported_features_evaluate_like_the_builtin_path() {
 }
 
 #[test]
-fn a_baseline_trains_and_evaluates_on_savn_shaped_dataset_features() {
-    // A dataset of one training and one val room with SAVN's 512 x 7 x 7 feature maps
-    // (float32 (1, 512, 7, 7) per state key, as h5py writes them; values made up).
+fn the_pipeline_trains_and_runs_on_savn_shaped_dataset_features() {
+    // A dataset of one training, one val and one test room with SAVN's 512 x 7 x 7
+    // feature maps (float32 (1, 512, 7, 7) per state key, as h5py writes them; values
+    // made up).
     let dir = std::env::temp_dir().join(format!("navmem-ds512-{}", std::process::id()));
     let data = dir.join("data");
     let d = data.to_str().unwrap();
     let (ok, _, err) = navmem(&[
         "export",
         "--scenes",
-        "FloorPlan401,FloorPlan421",
+        "FloorPlan401,FloorPlan421,FloorPlan426",
         "--out",
         d,
     ]);
     assert!(ok, "{err}");
-    for scene in ["FloorPlan401", "FloorPlan421"] {
+    for scene in ["FloorPlan401", "FloorPlan421", "FloorPlan426"] {
         let folder = data.join(format!("{scene}_physics"));
         let keys = navmem_data::load_scene(&folder)
             .unwrap()
@@ -647,6 +648,78 @@ fn a_baseline_trains_and_evaluates_on_savn_shaped_dataset_features() {
             .arg(&glove),
         "wants [512, 7, 7] features",
     );
+    // The whole pipeline on the dataset: explorer, S_f, S_o, baseline and memory policy
+    // trained on its training room (tiny budgets), then the report on its test room.
+    let out = dir.join("reproduce");
+    let mut rep = navmem_in(&cache);
+    rep.args(["reproduce", "--preset", "smoke", "--json", "--out"])
+        .arg(&out);
+    with_data(&mut rep);
+    succeeds(&mut rep);
+    let weights = out.join("weights");
+    for name in ["explorer", "sf", "so", "baseline", "memory_start"] {
+        assert!(
+            weights.join(format!("{name}.safetensors")).exists(),
+            "{name}"
+        );
+    }
+    for name in ["explorer", "baseline", "memory"] {
+        let config =
+            std::fs::read_to_string(out.join("runs").join(name).join("config.toml")).unwrap();
+        assert!(
+            config.contains("feature_shape = [512, 7, 7]"),
+            "{name}: {config}"
+        );
+    }
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    let table = report.to_string();
+    for agent in ["memory", "baseline", "random", "planner"] {
+        assert!(table.contains(&format!("\"{agent}\"")), "{agent}: {report}");
+    }
+    // The memory agent built its graph from an exploration of the test room (the demo).
+    assert_eq!(report["demo"]["scene"], "FloorPlan426", "{report}");
+    assert!(
+        report["demo"]["memory"]["nodes"].as_u64().unwrap() > 1,
+        "{report}"
+    );
+    let demo = out.join("img").join("demo");
+    for f in ["birdview.png", "memory_graph.png", "episode.gif"] {
+        assert!(demo.join(f).exists(), "{f}");
+    }
+    // The exploration and memory commands on the dataset with those weights.
+    let mut mem = navmem_in(&cache);
+    mem.args([
+        "eval-memory",
+        "--split",
+        "test",
+        "--episodes",
+        "2",
+        "--json",
+        "--weights-dir",
+    ])
+    .arg(&weights);
+    with_data(&mut mem);
+    let v = json_of(&mut mem);
+    assert_eq!(v["diagnostics"]["episodes"], 2, "{v}");
+    let mut ex = navmem_in(&cache);
+    ex.args([
+        "eval-explore",
+        "--split",
+        "test",
+        "--agents",
+        "explorer,frontier",
+        "--runs",
+        "1",
+        "--steps",
+        "20",
+        "--json",
+        "--weights-dir",
+    ])
+    .arg(&weights);
+    with_data(&mut ex);
+    let v = json_of(&mut ex);
+    assert_eq!(v["agents"]["explorer"]["runs"], 1, "{v}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 

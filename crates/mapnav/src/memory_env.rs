@@ -41,7 +41,8 @@ pub struct MemoryPool {
 
 impl MemoryPool {
     /// `per_scene` explorations of each scene (in parallel over scenes; deterministic for
-    /// a seed), with S_o target nodes for every target word of the scene.
+    /// a seed), with S_o target nodes for every target word of the scene (`embeddings`:
+    /// the words S_o was trained on).
     pub fn build(
         scenes: &[EnvScene],
         explorer: &PolicyAgent,
@@ -51,6 +52,13 @@ impl MemoryPool {
         seed: u64,
         progress: Option<&(dyn Fn() + Sync)>,
     ) -> Result<Self, TrainError> {
+        let want = tools.so.input_dims().1;
+        if embeddings.dim() != want {
+            return Err(TrainError::Config(format!(
+                "S_o takes {want}-d target words; the words given are {}-d",
+                embeddings.dim()
+            )));
+        }
         let maps = navmem_eval::par_map_cloned(
             explorer,
             scenes,

@@ -173,15 +173,16 @@ pub fn make_agent(
         AgentKind::Baseline => {
             let agent = baseline_agent(settings, checkpoint, choice)?;
             if let AnyAgent::Policy(p) = &agent {
-                check_feature_shape(p.feature_shape(), need_bank()?, "baseline")?;
+                check_scene_shape(p.feature_shape(), &need_bank()?.scenes, "baseline")?;
             }
             agent
         }
         AgentKind::Memory => {
             let bank = need_bank()?;
             let nav = memory_policy_agent(settings, checkpoint, greedy)?;
-            check_feature_shape(nav.feature_shape(), bank, "memory")?;
+            check_scene_shape(nav.feature_shape(), &bank.scenes, "memory")?;
             let ex = load_policy(settings, "explorer", None)?;
+            check_scene_shape(ex.config.feature_shape, &bank.scenes, "explorer")?;
             let tools = Arc::new(memory_tools(settings, &bank.scenes)?);
             let agent = MemoryAgent::new(nav, memory_stage(ex, tools.clone()));
             memory_player(agent, &tools)
@@ -189,6 +190,7 @@ pub fn make_agent(
         AgentKind::Planner => {
             let bank = need_bank()?;
             let ex = load_policy(settings, "explorer", None)?;
+            check_scene_shape(ex.config.feature_shape, &bank.scenes, "explorer")?;
             let tools = Arc::new(memory_tools(settings, &bank.scenes)?);
             let privileged = !tools.privileged_settings().is_empty();
             let agent = PlannerAgent::new(memory_stage(ex, tools));
@@ -278,8 +280,12 @@ pub fn memory_policy_agent(
 
 /// Refuse a policy `name` that wants `want` features on scenes whose features have
 /// another shape, naming both (the source too: the cache's encoder or a dataset's file).
-fn check_feature_shape(want: [usize; 3], bank: &SceneBank, name: &str) -> Result<()> {
-    let Some(first) = bank.scenes.first() else {
+pub fn check_scene_shape(
+    want: [usize; 3],
+    scenes: &[navmem_envs::EnvScene],
+    name: &str,
+) -> Result<()> {
+    let Some(first) = scenes.first() else {
         bail!("the {name} agent has no scenes to play (no episodes?)");
     };
     let shape = &first.features.header.shape;
@@ -387,7 +393,7 @@ pub fn policy_agent(
 ) -> Result<(PolicyAgent, SceneBank)> {
     let policy = load_policy(settings, name, checkpoint)?;
     let bank = feature_bank(settings, ids, progress)?;
-    check_feature_shape(policy.config.feature_shape, &bank, name)?;
+    check_scene_shape(policy.config.feature_shape, &bank.scenes, name)?;
     let emb = policy.config.has_target().then(builtin_embeddings);
     let choice = action_choice(greedy);
     Ok((PolicyAgent::new(name, policy, emb, choice), bank))
@@ -432,13 +438,15 @@ pub fn memory_stage(
     navmem_mapnav::MemoryStage::new(ex, tools, builtin_embeddings())
 }
 
-/// The whole memory pipeline as an agent: explorer, graph, memory policy.
+/// The whole memory pipeline as an agent: explorer, graph, memory policy (its target
+/// words: `words`, see [`target_words`]).
 pub fn memory_agent(
     policy: navmem_rl::Policy,
     explorer: navmem_rl::Policy,
     tools: Arc<navmem_mapnav::MemoryTools>,
+    words: TargetEmbeddings,
     choice: ActionChoice,
 ) -> MemoryAgent {
-    let nav = PolicyAgent::new("memory", policy, Some(builtin_embeddings()), choice);
+    let nav = PolicyAgent::new("memory", policy, Some(words), choice);
     MemoryAgent::new(nav, memory_stage(explorer, tools))
 }

@@ -234,6 +234,64 @@ pub fn export_features(settings: &Settings, id: SceneId, dir: &Path, file: &str)
     Ok(())
 }
 
+/// Encode the images of a dataset's scene folder `dir` (its `images.hdf5`, one H x W x 3
+/// image per state) with `enc`, each image resized to the encoder's input where its size
+/// differs, and write every state's features into `dir/file` in SAVN's layout (float32
+/// (1, C, H, W) per state key, atomically). Returns the number of states encoded.
+#[cfg(feature = "hdf5")]
+pub fn encode_dataset_images(enc: &dyn ImageEncoder, dir: &Path, file: &str) -> Result<usize> {
+    if file == navmem_data::IMAGES_FILE {
+        anyhow::bail!("--features {file}: that is the images file; name another file to write");
+    }
+    let folder = navmem_data::load_scene(dir)?;
+    let images = folder.read_images()?;
+    let images_path = dir.join(navmem_data::IMAGES_FILE);
+    let (h, w) = match images.shape[..] {
+        [h, w, 3] if h * w > 0 => (h, w),
+        _ => anyhow::bail!(
+            "{}: images of shape {:?}, expected (H, W, 3)",
+            images_path.display(),
+            images.shape
+        ),
+    };
+    let (iw, ih) = enc.input_size();
+    let n = images.len();
+    // Resize in parallel, then encode in one call (the encoder batches).
+    let rgb: Vec<u8> = if (w, h) == (iw, ih) {
+        images.data
+    } else {
+        let resized: Vec<Vec<u8>> = (0..n as navmem_sim::StateId)
+            .into_par_iter()
+            .map(|s| {
+                let img = image::RgbImage::from_raw(w as u32, h as u32, images.get(s).to_vec())
+                    .expect("H x W x 3 bytes checked above");
+                image::imageops::resize(
+                    &img,
+                    iw as u32,
+                    ih as u32,
+                    image::imageops::FilterType::Triangle,
+                )
+                .into_raw()
+            })
+            .collect();
+        resized.concat()
+    };
+    let values = enc.encode(&rgb, n);
+    let mut shape = vec![1];
+    shape.extend_from_slice(&enc.output_shape());
+    navmem_data::h5::write_features(&dir.join(file), folder.nav.graph.keys(), &shape, &values)?;
+    Ok(n)
+}
+
+/// Without HDF5 the images cannot be read: an error naming the folder.
+#[cfg(not(feature = "hdf5"))]
+pub fn encode_dataset_images(_: &dyn ImageEncoder, dir: &Path, _: &str) -> Result<usize> {
+    anyhow::bail!(
+        "reading {}: needs navmem's hdf5 feature (the system HDF5 library)",
+        dir.display()
+    )
+}
+
 /// Without HDF5 the features cannot be written: an error naming the file.
 #[cfg(not(feature = "hdf5"))]
 pub fn export_features(_: &Settings, _: SceneId, _: &Path, file: &str) -> Result<()> {

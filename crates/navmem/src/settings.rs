@@ -133,6 +133,15 @@ impl Settings {
         Ok(self)
     }
 
+    /// The SAVN-format dataset the scenes and features come from (None: the built-in
+    /// rooms and the feature cache).
+    pub fn dataset(&self) -> Option<&Path> {
+        match &self.features {
+            FeatureOrigin::Dataset { root, .. } => Some(root),
+            FeatureOrigin::Cache => None,
+        }
+    }
+
     /// The default checkpoint of network `name` (`<weights>/<name>.safetensors`).
     pub fn checkpoint(&self, name: &str) -> PathBuf {
         self.weights_dir.join(format!("{name}.safetensors"))

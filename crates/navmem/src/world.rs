@@ -81,14 +81,54 @@ pub fn dataset_scenes_for(
         bar.set_message(name.to_string());
         let id: SceneId = name.parse().map_err(anyhow::Error::msg)?;
         let dir = navmem_data::find_scene_dir(root, id)?;
-        let mut nav = navmem_data::load_scene(&dir)?.nav;
-        // Named as AI2-THOR and the episodes name it, whatever the folder's suffix.
-        nav.name = id.name();
-        out.insert(name.to_string(), nav);
+        out.insert(name.to_string(), dataset_scene(&dir, id)?);
         bar.inc(1);
     }
     bar.finish_and_clear();
     Ok(out)
+}
+
+/// The scenes of `split` (paper scheme) in the settings' world: all of the built-in
+/// rooms', or those the dataset holds ([`crate::Settings::dataset`]; a warning names the
+/// ones it lacks, an error says when it holds none).
+pub fn split_scenes(settings: &crate::Settings, split: Split) -> Result<Vec<SceneId>> {
+    let ids = SplitScheme::Paper.scenes(split);
+    let Some(root) = settings.dataset() else {
+        return Ok(ids);
+    };
+    let have: Vec<SceneId> = navmem_data::list_scene_dirs(root)?
+        .into_iter()
+        .map(|(id, _)| id)
+        .collect();
+    let (present, missing): (Vec<SceneId>, Vec<SceneId>) =
+        ids.into_iter().partition(|id| have.contains(id));
+    if present.is_empty() {
+        anyhow::bail!(
+            "dataset {} holds none of the {split} split's scenes",
+            root.display()
+        );
+    }
+    if let Some(note) = missing_scenes_note(root, split, &missing) {
+        tracing::warn!("{note}");
+    }
+    Ok(present)
+}
+
+/// The navigation scene `id` in the settings' world: the built-in room, or the dataset's
+/// folder.
+pub fn nav_scene(settings: &crate::Settings, id: SceneId) -> Result<NavScene> {
+    let Some(root) = settings.dataset() else {
+        return Ok(World::builtin().nav_scene(id));
+    };
+    dataset_scene(&navmem_data::find_scene_dir(root, id)?, id)
+}
+
+/// The navigation scene of dataset folder `dir`, named as AI2-THOR and the episodes name
+/// it ("FloorPlan21"), whatever the folder's suffix ("_physics").
+fn dataset_scene(dir: &Path, id: SceneId) -> Result<NavScene> {
+    let mut nav = navmem_data::load_scene(dir)?.nav;
+    nav.name = id.name();
+    Ok(nav)
 }
 
 /// Progress of a long parallel loop: a bar on a terminal; when stderr is a file or pipe
@@ -267,9 +307,14 @@ pub fn missing_scenes_note(root: &Path, split: Split, missing: &[SceneId]) -> Op
     if missing.is_empty() {
         return None;
     }
-    let names: Vec<String> = missing.iter().map(|id| id.name()).collect();
+    // A dataset of a few scenes lacks most of a split: name the first ones only.
+    const NAMED: usize = 8;
+    let mut names: Vec<String> = missing.iter().take(NAMED).map(|id| id.name()).collect();
+    if missing.len() > NAMED {
+        names.push(format!("and {} more", missing.len() - NAMED));
+    }
     Some(format!(
-        "{} lacks {} of the {split} split's scenes (the episodes use the others): {}",
+        "{} lacks {} of the {split} split's scenes (the others are used): {}",
         root.display(),
         missing.len(),
         names.join(", ")
@@ -291,13 +336,7 @@ pub fn dataset_episode_set(
     for id in ids {
         bar.set_message(id.name());
         match navmem_data::find_scene_dir(root, id) {
-            Ok(dir) => {
-                // Episodes name scenes as AI2-THOR does ("FloorPlan21"), whatever the
-                // folder's suffix ("_physics").
-                let mut nav = navmem_data::load_scene(&dir)?.nav;
-                nav.name = id.name();
-                scenes.push(nav);
-            }
+            Ok(dir) => scenes.push(dataset_scene(&dir, id)?),
             Err(navmem_data::DataError::Missing { .. }) => missing.push(id),
             Err(e) => return Err(e.into()),
         }

@@ -468,14 +468,14 @@ pub fn save_gif(frames: &[RgbImage], delay_ms: u32, path: &Path) -> Result<(), S
 
 /// A bird's-eye map of a scene known only from its state graph and objectIds (a SAVN
 /// dataset folder has no geometry): reachable positions, objects at the positions their
-/// ids give (labelled), and an optional path.
+/// ids give (labelled), and an optional path; with the transform to draw more on it.
 pub fn positions_birdview(
     positions: &[navmem_sim::GridPos],
     objects: &[(String, f32, f32)],
     path: &[StateKey],
     highlight: &[&str],
     title: &str,
-) -> RgbImage {
+) -> (RgbImage, MapTransform) {
     let xs = positions
         .iter()
         .map(|p| p.x())
@@ -550,7 +550,7 @@ pub fn positions_birdview(
         draw_label(&mut img, lx, ly, cat, c);
     }
     draw_text(&mut img, 6, 4, title, Rgb([0, 0, 0]), 1);
-    img
+    (img, t)
 }
 
 #[cfg(test)]
