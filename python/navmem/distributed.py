@@ -12,23 +12,27 @@ from . import _native
 def evaluate(agent: str = "baseline", split: str = "test", seeds: int = 1, seed: int = 0,
              sample: Optional[int] = None, chunks: int = 8, checkpoint: Optional[str] = None,
              greedy: bool = False, explore_from: str = "start", home: Optional[str] = None,
-             cache_dir: Optional[str] = None, num_cpus_per_task: float = 1.0) -> dict[str, Any]:
+             cache_dir: Optional[str] = None, dataset: Optional[str] = None,
+             features: str = "resnet18_featuremap.hdf5",
+             num_cpus_per_task: float = 1.0) -> dict[str, Any]:
     """Table 1's figures of one agent (as ``navmem.evaluate(..., alone=True)``) computed by
     ``seeds x chunks`` Ray tasks. Ray must be initialised (``ray.init()`` locally, or
     ``ray.init(address="auto")`` on a cluster whose nodes have navmem installed with the
-    same weights)."""
+    same weights). With ``dataset`` (a SAVN-format folder every node can read) the
+    episodes are drawn from its scenes and the learned agents read its ``features`` files,
+    as ``navmem.evaluate(dataset=..., features=...)``."""
     import ray
 
     if seeds < 1 or chunks < 1:
         raise ValueError(f"seeds {seeds}, chunks {chunks}: both must be at least 1")
-    ids = _native.episode_ids(split, sample, home)
+    ids = _native.episode_ids(split, sample, home, dataset)
     size = -(-len(ids) // chunks)
     pieces = [ids[i:i + size] for i in range(0, len(ids), size)]
 
     @ray.remote(num_cpus=num_cpus_per_task)
     def piece(ids_: list, seed_: int) -> list:
         return _native.evaluate_piece(agent, ids_, seed_, split, None, checkpoint, greedy,
-                                      explore_from, home, cache_dir)
+                                      explore_from, home, cache_dir, dataset, features)
 
     all_seeds = list(range(seed, seed + seeds))
     refs = [[piece.remote(p, s) for p in pieces] for s in all_seeds]

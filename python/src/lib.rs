@@ -64,6 +64,15 @@ fn settings(home: Option<PathBuf>, cache_dir: Option<PathBuf>) -> PyResult<Setti
     Ok(s)
 }
 
+/// `s` reading the scenes and the `features` file of the SAVN-format `dataset` where
+/// one is given.
+fn dataset_settings(s: Settings, dataset: Option<PathBuf>, features: &str) -> PyResult<Settings> {
+    match dataset {
+        Some(d) => s.with_dataset_features(d, features).map_err(err),
+        None => Ok(s),
+    }
+}
+
 fn parse_split(split: &str) -> PyResult<Split> {
     split
         .parse::<Split>()
@@ -1187,10 +1196,7 @@ fn evaluate_json(
     features: &str,
 ) -> PyResult<String> {
     let kind = parse_agent(agent)?;
-    let mut s = settings(home, cache_dir)?;
-    if let Some(d) = dataset {
-        s = s.with_dataset_features(d, features).map_err(err)?;
-    }
+    let mut s = dataset_settings(settings(home, cache_dir)?, dataset, features)?;
     self::explore_from(&mut s, explore_from)?;
     let e = evaluation(split, seed, seeds, sample, episodes, checkpoint, greedy)?;
     let mut kinds = vec![kind];
@@ -1208,7 +1214,7 @@ fn evaluate_json(
 /// a list of (room_type, success, optimal_length, path_length), in the order of `ids`
 /// (one piece of an evaluation spread over workers; `summary_json` joins them).
 #[pyfunction]
-#[pyo3(signature = (agent, ids, seed, split="test", episodes=None, checkpoint=None, greedy=false, explore_from="start", home=None, cache_dir=None))]
+#[pyo3(signature = (agent, ids, seed, split="test", episodes=None, checkpoint=None, greedy=false, explore_from="start", home=None, cache_dir=None, dataset=None, features="resnet18_featuremap.hdf5"))]
 #[allow(clippy::too_many_arguments)]
 fn evaluate_piece(
     py: Python<'_>,
@@ -1222,9 +1228,11 @@ fn evaluate_piece(
     explore_from: &str,
     home: Option<PathBuf>,
     cache_dir: Option<PathBuf>,
+    dataset: Option<PathBuf>,
+    features: &str,
 ) -> PyResult<Vec<(String, bool, u32, u32)>> {
     let kind = parse_agent(agent)?;
-    let mut s = settings(home, cache_dir)?;
+    let mut s = dataset_settings(settings(home, cache_dir)?, dataset, features)?;
     self::explore_from(&mut s, explore_from)?;
     let e = evaluation(split, seed, 1, None, episodes, checkpoint, greedy)?;
     let out = run(py, || {
@@ -1293,16 +1301,39 @@ fn episode_seed(seed: u64, id: usize) -> u64 {
     navmem_eval::episode_seed(seed, id)
 }
 
-/// Number of shipped episodes of a split and their ids, without loading rooms.
+/// The ids of the split's episodes (an even `sample` of them where given): the shipped
+/// set, read without loading rooms, or with `dataset` the episodes drawn from its scenes
+/// (as `navmem eval --dataset`).
 #[pyfunction]
-#[pyo3(signature = (split="test", sample=None, home=None))]
-fn episode_ids(split: &str, sample: Option<usize>, home: Option<PathBuf>) -> PyResult<Vec<usize>> {
-    let s = settings(home, None)?;
-    let set = navmem::load_episodes(&s, parse_split(split)?, None).map_err(err)?;
+#[pyo3(signature = (split="test", sample=None, home=None, dataset=None))]
+fn episode_ids(
+    split: &str,
+    sample: Option<usize>,
+    home: Option<PathBuf>,
+    dataset: Option<PathBuf>,
+) -> PyResult<Vec<usize>> {
+    let s = dataset_settings(
+        settings(home, None)?,
+        dataset,
+        navmem_data::RESNET18_FEATURES_FILE,
+    )?;
+    let split = parse_split(split)?;
+    let all = match s.dataset() {
+        None => {
+            navmem::load_episodes(&s, split, None)
+                .map_err(err)?
+                .episodes
+        }
+        Some(root) => {
+            navmem::evaluate::episodes_and_scenes(&s, split, None, None, Some(root), false)
+                .map_err(err)?
+                .0
+        }
+    };
     let eps = match sample {
         Some(0) => return Err(PyValueError::new_err("a sample of 0 episodes")),
-        Some(n) => navmem::evaluate::sample_episodes(&set.episodes, n),
-        None => set.episodes,
+        Some(n) => navmem::evaluate::sample_episodes(&all, n),
+        None => all,
     };
     Ok(eps.iter().map(|e| e.id).collect())
 }

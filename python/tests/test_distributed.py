@@ -32,6 +32,28 @@ def test_ray_evaluation_of_the_memory_agent_equals_navmem_eval(local_ray, cache_
     assert spread == whole
 
 
+def test_ray_evaluation_on_a_dataset_equals_navmem_eval(local_ray, cache_dir, tmp_path):
+    """A built-in room exported with its features: the Ray evaluation draws the same
+    episodes from the dataset's scenes and gives navmem.evaluate(dataset=...)'s figures."""
+    import os
+    import subprocess
+
+    from navmem import distributed
+
+    from test_cli_equality import navmem_bin
+
+    data = tmp_path / "data"
+    out = subprocess.run([navmem_bin(), "export", "--scenes", "FloorPlan26", "--features",
+                          "feats.hdf5", "--out", str(data)], capture_output=True, text=True,
+                         env={**os.environ, "NAVMEM_CACHE": cache_dir}, timeout=900)
+    assert out.returncode == 0, out.stderr
+    kw = dict(split="test", sample=8, cache_dir=cache_dir, dataset=str(data),
+              features="feats.hdf5")
+    spread = distributed.evaluate("baseline", chunks=2, **kw)
+    assert spread["overall"]["episodes"] == 8
+    assert spread == navmem.evaluate("baseline", alone=True, **kw)
+
+
 def test_make_env_builds_what_an_engine_asks_for(cache_dir):
     """The config factory that RLlib's tune.register_env takes: the vector env when asked
     for num_envs (gym_env_vectorize_mode="vector_entry_point"), the single env otherwise;

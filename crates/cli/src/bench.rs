@@ -244,11 +244,7 @@ pub fn dataset(
     }
     bar.finish_and_clear();
     let total_s = t_all.elapsed().as_secs_f64();
-    let sum = |k: &str| {
-        rows.iter()
-            .map(|r| r[k].as_f64().unwrap_or(0.0))
-            .sum::<f64>()
-    };
+    let sum = |k: &str| rows.iter().map(|r| r[k].as_u64().unwrap_or(0)).sum::<u64>();
     let secs: Vec<f64> = rows
         .iter()
         .map(|r| r["seconds"].as_f64().unwrap_or(0.0))
@@ -272,12 +268,12 @@ pub fn dataset(
             "{} {split} scenes, {} states, features {:?}: loaded in {total_s:.1} s ({:.2} s per scene, at most {max_s:.2} s; {:.2} GB/s of the feature files)",
             v["scenes"], v["states"], shape.unwrap_or_default(),
             v["seconds_per_scene_mean"].as_f64().unwrap_or(0.0),
-            gb(sum("file_bytes")) / total_s.max(1e-9),
+            gb(sum("file_bytes") as f64) / total_s.max(1e-9),
         );
         println!(
             "held as f16: {:.2} GB (the files' f32: {:.2} GB); peak resident memory {}",
-            gb(sum("held_feature_bytes")),
-            gb(sum("file_bytes")),
+            gb(sum("held_feature_bytes") as f64),
+            gb(sum("file_bytes") as f64),
             peak.map_or("unknown".to_string(), |p| format!("{:.2} GB", gb(p as f64)))
         );
     }

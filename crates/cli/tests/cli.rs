@@ -439,32 +439,54 @@ fn learned_agents_on_exported_features_evaluate_like_the_builtin_path() {
             .args(["export", "--features", "feats.hdf5", "--out"])
             .arg(&data)
             .arg("--scenes")
-            .arg(scenes.join(",")),
+            .arg(scenes.join(","))
+            // Images at the default encoder's input size, for --encode-images below.
+            .args(["--images", "--size", "128x128"]),
     );
-    let eval = |agent: &str, dataset: bool| {
+    let eval = |agent: &str, features: Option<&str>| {
         let mut c = navmem_in(&cache);
         c.args([
             "eval", "--agent", agent, "--alone", "--seeds", "2", "--json",
         ])
         .arg("--episodes")
         .arg(&eps);
-        if dataset {
-            c.arg("--dataset")
-                .arg(&data)
-                .args(["--features", "feats.hdf5"]);
+        if let Some(f) = features {
+            c.arg("--dataset").arg(&data).args(["--features", f]);
         }
         c.env("HDF5_USE_FILE_LOCKING", "FALSE");
         json_of(&mut c)
     };
+    let builtin_baseline = eval("baseline", None);
     for agent in ["baseline", "memory"] {
-        let builtin = eval(agent, false);
+        let builtin = eval(agent, None);
         assert_eq!(builtin["overall"]["episodes"], 5);
         assert_eq!(
             builtin,
-            eval(agent, true),
+            eval(agent, Some("feats.hdf5")),
             "{agent}: dataset path = built-in path"
         );
     }
+    // The dataset's images encoded by the default encoder give the cache's features: the
+    // same figures again.
+    let v = json_of(
+        navmem_in(&cache)
+            .args([
+                "features",
+                "--encode-images",
+                "--features",
+                "encoded.hdf5",
+                "--json",
+            ])
+            .arg("--dataset")
+            .arg(&data)
+            .env("HDF5_USE_FILE_LOCKING", "FALSE"),
+    );
+    assert_eq!(v["shape"], serde_json::json!([32, 7, 7]), "{v}");
+    assert_eq!(
+        builtin_baseline,
+        eval("baseline", Some("encoded.hdf5")),
+        "features encoded from the dataset's images = the cache's"
+    );
     // Features of another shape than the policy's: refused with both shapes.
     let folder = data.join(format!("{}_physics", scenes[0]));
     let keys = navmem_data::load_scene(&folder)
@@ -620,17 +642,17 @@ fn the_pipeline_trains_and_runs_on_savn_shaped_dataset_features() {
     assert_eq!(v["overall"]["episodes"], 10);
     // Without the 300-d words, and on the built-in rooms' 32 x 7 x 7 features, the same
     // checkpoint is refused.
-    let mut no_words = navmem_in(&cache);
-    no_words
-        .args([
+    let eval_best = || {
+        let mut c = navmem_in(&cache);
+        c.args([
             "eval", "--agent", "baseline", "--split", "val", "--sample", "2",
         ])
         .args(["--dataset", d, "--features", "feats.hdf5", "--checkpoint"])
         .arg(&best)
-        .arg("--episodes")
-        .arg(&eps)
         .env("HDF5_USE_FILE_LOCKING", "FALSE");
-    fails_saying(&mut no_words, "takes 300-d words");
+        c
+    };
+    fails_saying(eval_best().arg("--episodes").arg(&eps), "takes 300-d words");
     fails_saying(
         navmem_in(&cache)
             .args([
@@ -647,6 +669,23 @@ fn the_pipeline_trains_and_runs_on_savn_shaped_dataset_features() {
             .arg("--glove")
             .arg(&glove),
         "wants [512, 7, 7] features",
+    );
+    // A words file without one of the targets is refused, naming the file and the target.
+    let short = dir.join("glove_short.hdf5");
+    {
+        let f = navmem_data::h5::hdf5::File::create(&short).unwrap();
+        for name in navmem_sim::generate::builtin_categories() {
+            if name != "Toaster" {
+                f.new_dataset_builder()
+                    .with_data(&[0.5f32; 300])
+                    .create(name.as_str())
+                    .unwrap();
+            }
+        }
+    }
+    fails_saying(
+        eval_best().arg("--glove").arg(&short),
+        "glove_short.hdf5: no vector for the target(s) Toaster",
     );
     // The whole pipeline on the dataset: explorer, S_f, S_o, baseline and memory policy
     // trained on its training room (tiny budgets), then the report on its test room.

@@ -324,6 +324,19 @@ pub fn target_words(settings: &Settings) -> Result<TargetEmbeddings> {
     if words.dim() == 0 {
         bail!("target words {}: no vectors", path.display());
     }
+    // Every target of the task needs its word: name the ones the file lacks up front.
+    let missing: Vec<&str> = navmem_sim::RoomType::ALL
+        .iter()
+        .flat_map(|&t| navmem_task::targets(t).iter().copied())
+        .filter(|t| words.get(t).is_err())
+        .collect();
+    if !missing.is_empty() {
+        bail!(
+            "target words {}: no vector for the target(s) {}",
+            path.display(),
+            missing.join(", ")
+        );
+    }
     Ok(words)
 }
 

@@ -167,12 +167,12 @@ pub fn evaluate_piece(
     ids: &[usize],
     seed: u64,
 ) -> Result<Vec<EpisodeOutcome>> {
-    let (all, _) = episodes_and_scenes(
+    let (all, scenes) = episodes_and_scenes(
         settings,
         e.split,
         e.episodes.as_deref(),
         e.sample,
-        None,
+        settings.dataset(),
         false,
     )?;
     let picked: Vec<Episode> = ids
@@ -184,7 +184,6 @@ pub fn evaluate_piece(
                 .with_context(|| format!("episode {i} is not in the {} episodes", e.split))
         })
         .collect::<Result<_>>()?;
-    let scenes = world::World::builtin().nav_scenes_for(&picked, false)?;
     let bank = if kind.learned() {
         Some(agents::feature_bank(
             settings,
