@@ -393,6 +393,18 @@ pub struct EpisodeRecord {
 }
 
 impl EpisodeRecord {
+    /// An episode at its start `s`, before any action.
+    pub fn start(s: StateId) -> Self {
+        EpisodeRecord {
+            states: vec![s],
+            actions: Vec::new(),
+            action_success: Vec::new(),
+            success: false,
+            total_reward: 0.0,
+            exploration: None,
+        }
+    }
+
     /// P of SPL: every action taken, failed moves and Done included.
     pub fn path_length(&self) -> usize {
         self.actions.len()
@@ -428,37 +440,138 @@ pub fn run_episode(
         &GroundTruth { scene, state: s },
     )?;
     let mut rec = EpisodeRecord {
-        states: vec![s],
-        actions: Vec::new(),
-        action_success: Vec::new(),
-        success: false,
-        total_reward: 0.0,
         exploration,
+        ..EpisodeRecord::start(s)
     };
     let mut view = View::default();
-    let mut last_ok = true;
     for step in 0..spec.max_steps {
         sensor.observe(scene, s, &mut view);
         let obs = Observation {
             view: &view,
             step,
-            last_action_success: last_ok,
+            last_action_success: rec.action_success.last().copied().unwrap_or(true),
         };
         let a = agent.act(&obs, &GroundTruth { scene, state: s });
-        let out = reward.evaluate(scene, s, a, spec.target);
-        let st = scene.graph.step(s, a);
-        rec.actions.push(a);
-        rec.action_success.push(st.success);
-        rec.total_reward += out.reward;
-        s = st.state;
-        rec.states.push(s);
-        last_ok = st.success;
-        if out.done {
-            rec.success = out.success;
+        if take_step(spec, &reward, &mut rec, a) {
             break;
         }
+        s = *rec.states.last().expect("the start at least");
     }
     Ok(rec)
+}
+
+/// Take action `a` in the episode recorded by `rec` (its last state is the current one)
+/// by the SAVN rules: the move, its success, the reward; true when the episode ended (any
+/// Done: `rec.success` says whether the target was in view).
+fn take_step(
+    spec: &EpisodeSpec,
+    reward: &NavigationReward,
+    rec: &mut EpisodeRecord,
+    a: Action,
+) -> bool {
+    let s = *rec.states.last().expect("the start at least");
+    let out = reward.evaluate(spec.scene, s, a, spec.target);
+    let st = spec.scene.graph.step(s, a);
+    rec.actions.push(a);
+    rec.action_success.push(st.success);
+    rec.total_reward += out.reward;
+    rec.states.push(st.state);
+    if out.done {
+        rec.success = out.success;
+    }
+    out.done
+}
+
+/// Agents that act in many navigation episodes at once: one call per step for all the
+/// running episodes (one batched policy forward). Each episode, in its `slot`, keeps its
+/// own state and random stream (seeded by its context), so its actions do not depend on
+/// which episodes share its batch. Observations only, as for [`Agent`].
+pub trait BatchAgent {
+    /// Name for logs and tables.
+    fn name(&self) -> &str;
+    /// A navigation episode begins in `slot` (replacing the one that ended there).
+    fn begin(&mut self, slot: usize, ctx: &EpisodeContext) -> Result<(), AgentError>;
+    /// The actions of the episodes in `slots`, `obs[i]` being the observation of
+    /// `slots[i]`.
+    fn act(&mut self, slots: &[usize], obs: &[Observation]) -> Vec<Action>;
+}
+
+/// Play the navigation episodes `specs` with `agent`, `width` of them in lock-step (a
+/// finished one's slot takes the next episode), by the rules of [`run_episode`]; the
+/// records in the order of `specs`. `done(i)` is called when episode `i` ends. For agents
+/// without an exploration stage.
+pub fn run_lockstep(
+    agent: &mut dyn BatchAgent,
+    specs: &[EpisodeSpec],
+    sensor: &dyn Sensor,
+    width: usize,
+    done: &mut dyn FnMut(usize),
+) -> Result<Vec<EpisodeRecord>, AgentError> {
+    let reward = NavigationReward::default();
+    let mut records: Vec<Option<EpisodeRecord>> = vec![None; specs.len()];
+    // Slot k: the episode it plays and its record so far (None: free).
+    let mut slots: Vec<Option<(usize, EpisodeRecord)>> = vec![None; width.max(1)];
+    let mut views = vec![View::default(); slots.len()];
+    let mut next = 0;
+    loop {
+        for (k, slot) in slots.iter_mut().enumerate() {
+            while slot.is_none() && next < specs.len() {
+                let spec = &specs[next];
+                sensor.check(spec.scene)?;
+                let rec = EpisodeRecord::start(spec.start);
+                if spec.max_steps == 0 {
+                    records[next] = Some(rec);
+                    done(next);
+                } else {
+                    agent.begin(
+                        k,
+                        &EpisodeContext {
+                            target: spec.target,
+                            seed: spec.seed,
+                            experience: None,
+                        },
+                    )?;
+                    *slot = Some((next, rec));
+                }
+                next += 1;
+            }
+        }
+        let active: Vec<usize> = (0..slots.len()).filter(|&k| slots[k].is_some()).collect();
+        if active.is_empty() {
+            break;
+        }
+        for &k in &active {
+            let (i, rec) = slots[k].as_ref().expect("active");
+            let s = *rec.states.last().expect("the start at least");
+            sensor.observe(specs[*i].scene, s, &mut views[k]);
+        }
+        let obs: Vec<Observation> = active
+            .iter()
+            .map(|&k| {
+                let (_, rec) = slots[k].as_ref().expect("active");
+                Observation {
+                    view: &views[k],
+                    step: rec.actions.len(),
+                    last_action_success: rec.action_success.last().copied().unwrap_or(true),
+                }
+            })
+            .collect();
+        let actions = agent.act(&active, &obs);
+        drop(obs);
+        for (&k, &a) in active.iter().zip(&actions) {
+            let (i, rec) = slots[k].as_mut().expect("active");
+            let spec = &specs[*i];
+            if take_step(spec, &reward, rec, a) || rec.actions.len() >= spec.max_steps {
+                let (i, rec) = slots[k].take().expect("active");
+                records[i] = Some(rec);
+                done(i);
+            }
+        }
+    }
+    Ok(records
+        .into_iter()
+        .map(|r| r.expect("every episode ran"))
+        .collect())
 }
 
 #[cfg(test)]
@@ -593,6 +706,62 @@ mod tests {
         // Navigation starts at the episode's start again, wherever the exploration ended.
         assert_eq!(agent.seen, vec![vec![5.0]]);
         assert_eq!(rec.states[0], 5);
+    }
+
+    /// Random agents in slots: each episode's actions from its own seeded stream.
+    #[derive(Default)]
+    struct RandomBatch(Vec<RandomAgent>);
+    impl BatchAgent for RandomBatch {
+        fn name(&self) -> &str {
+            "random batch"
+        }
+        fn begin(&mut self, slot: usize, ctx: &EpisodeContext) -> Result<(), AgentError> {
+            if self.0.len() <= slot {
+                self.0.resize_with(slot + 1, RandomAgent::default);
+            }
+            Agent::begin(&mut self.0[slot], ctx)
+        }
+        fn act(&mut self, slots: &[usize], obs: &[Observation]) -> Vec<Action> {
+            slots
+                .iter()
+                .zip(obs)
+                .map(|(&k, o)| Agent::act(&mut self.0[k], o))
+                .collect()
+        }
+    }
+
+    #[test]
+    fn lockstep_episodes_equal_the_episodes_played_one_by_one() {
+        let scene = corridor();
+        let specs: Vec<EpisodeSpec> = (0..23)
+            .map(|i| {
+                EpisodeSpec::new(
+                    &scene,
+                    (i % 20) as StateId,
+                    "Fridge",
+                    [0, 1, 7, 40][i % 4],
+                    i as u64,
+                )
+            })
+            .collect();
+        let alone: Vec<EpisodeRecord> = specs
+            .iter()
+            .map(|s| run_episode(&mut RandomAgent::default(), s, &Blind).unwrap())
+            .collect();
+        for width in [1, 4, 64] {
+            let mut ended = Vec::new();
+            let recs = run_lockstep(
+                &mut RandomBatch::default(),
+                &specs,
+                &Blind,
+                width,
+                &mut |i| ended.push(i),
+            )
+            .unwrap();
+            assert_eq!(recs, alone, "width {width}");
+            ended.sort_unstable();
+            assert_eq!(ended, (0..specs.len()).collect::<Vec<_>>());
+        }
     }
 
     #[test]

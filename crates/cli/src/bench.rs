@@ -288,3 +288,82 @@ fn peak_resident_bytes() -> Option<u64> {
     let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
     Some(kb * 1024)
 }
+
+/// `navmem bench eval`: the baseline played on the same episodes per episode (in parallel
+/// over the cores, batch-1 forwards) and in lock-step batches of each width: seconds,
+/// frames (actions) per second, and whether the figures equal the per-episode ones.
+pub fn eval(
+    settings: &navmem::Settings,
+    split: navmem_task::Split,
+    sample: Option<usize>,
+    widths: &[usize],
+    json_out: bool,
+) -> Result<()> {
+    use navmem::AgentKind;
+    let progress = !json_out;
+    let t = Instant::now();
+    let (eps, scenes) = navmem::evaluate::episodes_and_scenes(
+        settings,
+        split,
+        None,
+        sample,
+        settings.dataset(),
+        progress,
+    )?;
+    let bank = navmem::agents::feature_bank(
+        settings,
+        &navmem::evaluate::episode_scene_ids(&eps)?,
+        progress,
+    )?;
+    let agent = navmem::make_agent(settings, AgentKind::Baseline, Some(&bank), None, false)?;
+    let setup_s = t.elapsed().as_secs_f64();
+    let mut rows = Vec::new();
+    let mut reference: Option<Vec<navmem_eval::EpisodeOutcome>> = None;
+    for &w in std::iter::once(&1).chain(widths.iter().filter(|&&w| w > 1)) {
+        let s = navmem::Settings {
+            eval_batch: w,
+            ..settings.clone()
+        };
+        let t = Instant::now();
+        let outs = navmem::evaluate::play_seed(&s, &agent, &bank, &scenes, &eps, 0, &|| {})?;
+        let secs = t.elapsed().as_secs_f64();
+        let frames: u64 = outs.iter().map(|o| o.path_length as u64).sum();
+        let differ = reference
+            .as_ref()
+            .map_or(0, |r| r.iter().zip(&outs).filter(|(a, b)| a != b).count());
+        let m = navmem_eval::Metrics::of(&outs);
+        rows.push(json!({
+            "batch": w, "seconds": secs, "frames": frames, "frames_per_s": frames as f64 / secs,
+            "success": m.success, "spl": m.spl, "episodes_differing_from_batch_1": differ,
+        }));
+        if reference.is_none() {
+            reference = Some(outs);
+        }
+    }
+    let base = rows[0]["seconds"].as_f64().unwrap_or(1.0);
+    for r in &mut rows {
+        r["speedup"] = json!(base / r["seconds"].as_f64().unwrap_or(base));
+    }
+    let v = json!({
+        "agent": "baseline", "split": split.name(), "episodes": eps.len(),
+        "threads": rayon::current_num_threads(), "setup_seconds": setup_s, "runs": rows,
+    });
+    if json_out {
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        println!(
+            "baseline on {} {split} episodes (seed 0, {} threads; scenes and features loaded in {setup_s:.1} s):",
+            eps.len(),
+            rayon::current_num_threads()
+        );
+        for r in &rows {
+            println!(
+                "  batch {:>4}: {:6.2} s, {:7.0} frames/s, {:.2}x; Success {:.1} SPL {:.2}; {} episodes differ from batch 1",
+                r["batch"], r["seconds"].as_f64().unwrap_or(0.0), r["frames_per_s"].as_f64().unwrap_or(0.0),
+                r["speedup"].as_f64().unwrap_or(0.0), r["success"].as_f64().unwrap_or(0.0),
+                r["spl"].as_f64().unwrap_or(0.0), r["episodes_differing_from_batch_1"]
+            );
+        }
+    }
+    Ok(())
+}

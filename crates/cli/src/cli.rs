@@ -42,6 +42,10 @@ pub(crate) struct Cli {
     /// `features --encode-images`.
     #[arg(long, global = true)]
     pub(crate) features: Option<String>,
+    /// Episodes an evaluation plays in lock-step, one batched policy forward per step for
+    /// all of them (the baseline; eval, report); 1 plays each episode on its own.
+    #[arg(long, global = true, default_value_t = navmem::settings::EVAL_BATCH, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=4096))]
+    pub(crate) batch: usize,
     /// How the memory agents match the view to graph nodes: `sf` (the paper's S_f),
     /// `oracle` (the truly nearest explored states: a diagnostic upper bound, privileged)
     /// or `random` (k random nodes, seeded per state: a control for what the hints give
@@ -351,9 +355,16 @@ pub(crate) enum Command {
     Bench {
         #[arg(value_enum)]
         what: BenchWhat,
-        /// `dataset`: the split whose scenes are loaded.
-        #[arg(long, default_value = "train")]
-        split: Split,
+        /// `dataset`: the split whose scenes are loaded (default train); `eval`: the split
+        /// whose episodes are played (default test).
+        #[arg(long)]
+        split: Option<Split>,
+        /// `eval`: an even sample of this many episodes (default: all).
+        #[arg(long)]
+        sample: Option<usize>,
+        /// `eval`: the lock-step widths compared with per-episode play (comma-separated).
+        #[arg(long, value_delimiter = ',', default_value = "16,64,256")]
+        widths: Vec<usize>,
         #[arg(long)]
         json: bool,
     },
@@ -385,4 +396,7 @@ pub(crate) enum BenchWhat {
     Memory,
     /// Loading a dataset's scenes and features as the trainers do (--dataset).
     Dataset,
+    /// Evaluation speed: frames/s of the baseline played per episode (--batch 1) and in
+    /// lock-step batches, on the same episodes, with the figures of each.
+    Eval,
 }

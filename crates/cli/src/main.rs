@@ -21,6 +21,7 @@ use clap::Parser;
 
 use navmem::evaluate::LearnedOpts;
 use navmem::Settings;
+use navmem_task::Split;
 
 use crate::cli::{BenchWhat, Cli, Command, Exploration, ExploreFrom, Relocalize, TargetNode, View};
 
@@ -158,10 +159,17 @@ fn run(cli: Cli) -> Result<()> {
             out,
             json,
         } => demo_cmd::cmd_demo(s, agent, episode, &out, json, false).map(|_| ()),
-        Command::Bench { what, split, json } => match what {
+        Command::Bench {
+            what,
+            split,
+            sample,
+            widths,
+            json,
+        } => match what {
             BenchWhat::Sim => bench::sim(json),
             BenchWhat::Memory => bench::memory(json),
-            BenchWhat::Dataset => bench::dataset(s, split, json),
+            BenchWhat::Dataset => bench::dataset(s, split.unwrap_or(Split::Train), json),
+            BenchWhat::Eval => bench::eval(s, split.unwrap_or(Split::Test), sample, &widths, json),
         },
         Command::Explore {
             scene,
@@ -301,6 +309,7 @@ fn settings_of(cli: &Cli) -> Result<Settings> {
     if cli.dataset.is_some() && matches!(cli.command, Command::Export { .. }) {
         bail!("export writes the built-in rooms in SAVN's format; --dataset does not apply to it");
     }
+    s.eval_batch = cli.batch;
     if let Some(p) = &cli.place_encoder {
         if !p.is_file() {
             bail!("--place-encoder {}: no such file", p.display());

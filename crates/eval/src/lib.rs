@@ -14,7 +14,8 @@ use serde::{Deserialize, Serialize};
 use std::sync::Mutex;
 
 use navmem_agent::{
-    run_episode, EpisodeRecord, EpisodeSpec, ExplorationPlayer, ExplorationStart, Player, Sensor,
+    run_episode, run_lockstep, BatchAgent, EpisodeRecord, EpisodeSpec, ExplorationPlayer,
+    ExplorationStart, Player, Sensor,
 };
 use navmem_sim::{NavScene, RoomType};
 use navmem_task::Episode;
@@ -279,41 +280,97 @@ where
     A: Player + Clone + Send,
 {
     par_map_cloned(agent, episodes, |agent, ep| {
-        let scene = scenes.get(&ep.scene).ok_or_else(|| {
-            format!(
-                "episode {} names scene {} which is not loaded",
-                ep.id, ep.scene
-            )
-        })?;
-        let start = scene.state_id(&ep.start).ok_or_else(|| {
-            format!(
-                "episode {}: start state {} is not a state of {}",
-                ep.id, ep.start, ep.scene
-            )
-        })?;
-        let mut spec = EpisodeSpec::new(
-            scene,
-            start,
-            &ep.target,
-            navmem_task::eval_step_limit(ep.room_type),
-            episode_seed(opts.seed, ep.id),
-        );
-        spec.explore_from = opts.explore_from;
+        let spec = episode_spec(scenes, ep, opts)?;
         let rec = run_episode(agent, &spec, sensor)
             .map_err(|e| format!("episode {} ({}, {}): {e}", ep.id, ep.scene, ep.target))?;
         done();
-        Ok((
-            EpisodeOutcome {
-                room_type: ep.room_type,
-                success: rec.success,
-                optimal_length: ep.optimal_length,
-                path_length: rec.path_length() as u32,
-            },
-            rec,
-        ))
+        Ok((outcome(ep, &rec), rec))
     })
     .into_iter()
     .collect()
+}
+
+/// [`evaluate`] for an agent that acts in many episodes at once: the episodes split into
+/// one contiguous group per worker thread, each group played by its own copy of `agent`
+/// `width` episodes in lock-step, one batched step for all of them ([`run_lockstep`]).
+/// Each episode is seeded as in [`evaluate`], so the figures are [`evaluate`]'s up to the
+/// rounding of the batched products. For agents without an exploration stage.
+pub fn evaluate_lockstep<A>(
+    scenes: &BTreeMap<String, NavScene>,
+    episodes: &[Episode],
+    agent: &A,
+    sensor: &dyn Sensor,
+    opts: &EvalOptions,
+    width: usize,
+    done: &(dyn Fn() + Sync),
+) -> Result<Vec<(EpisodeOutcome, EpisodeRecord)>, String>
+where
+    A: BatchAgent + Clone + Send + Sync,
+{
+    let specs = episodes
+        .iter()
+        .map(|ep| episode_spec(scenes, ep, opts))
+        .collect::<Result<Vec<_>, _>>()?;
+    // Why groups: one batched product of this size runs on one core about as fast as on
+    // two, so two groups side by side use both.
+    let groups = rayon::current_num_threads().clamp(1, specs.len().max(1));
+    let size = specs.len().div_ceil(groups).max(1);
+    let parts: Vec<Result<Vec<EpisodeRecord>, String>> = specs
+        .par_chunks(size)
+        .map(|part| {
+            let mut a = agent.clone();
+            run_lockstep(&mut a, part, sensor, width, &mut |_| done())
+                .map_err(|e| format!("{}: {e}", agent.name()))
+        })
+        .collect();
+    let mut out = Vec::with_capacity(episodes.len());
+    let mut eps = episodes.iter();
+    for part in parts {
+        for rec in part? {
+            let ep = eps.next().expect("one record per episode");
+            out.push((outcome(ep, &rec), rec));
+        }
+    }
+    Ok(out)
+}
+
+/// The episode `ep` to play: its room, start, target, step limit and seed.
+fn episode_spec<'a>(
+    scenes: &'a BTreeMap<String, NavScene>,
+    ep: &'a Episode,
+    opts: &EvalOptions,
+) -> Result<EpisodeSpec<'a>, String> {
+    let scene = scenes.get(&ep.scene).ok_or_else(|| {
+        format!(
+            "episode {} names scene {} which is not loaded",
+            ep.id, ep.scene
+        )
+    })?;
+    let start = scene.state_id(&ep.start).ok_or_else(|| {
+        format!(
+            "episode {}: start state {} is not a state of {}",
+            ep.id, ep.start, ep.scene
+        )
+    })?;
+    let mut spec = EpisodeSpec::new(
+        scene,
+        start,
+        &ep.target,
+        navmem_task::eval_step_limit(ep.room_type),
+        episode_seed(opts.seed, ep.id),
+    );
+    spec.explore_from = opts.explore_from;
+    Ok(spec)
+}
+
+/// What SPL and Success count of an episode played.
+fn outcome(ep: &Episode, rec: &EpisodeRecord) -> EpisodeOutcome {
+    EpisodeOutcome {
+        room_type: ep.room_type,
+        success: rec.success,
+        optimal_length: ep.optimal_length,
+        path_length: rec.path_length() as u32,
+    }
 }
 
 /// The agent's seed in episode `id` of an evaluation with seed `seed` (every front end

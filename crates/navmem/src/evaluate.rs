@@ -133,8 +133,9 @@ pub fn evaluate_agents(
     Ok(summaries)
 }
 
-/// Every episode played once by `agent` with evaluation seed `seed`, in episode order.
-fn play_seed(
+/// Every episode played once by `agent` with evaluation seed `seed`, in episode order
+/// (a policy without memory in lock-step batches of [`Settings::eval_batch`]).
+pub fn play_seed(
     settings: &Settings,
     agent: &agents::AnyAgent,
     sensor: &dyn navmem_agent::Sensor,
@@ -147,13 +148,27 @@ fn play_seed(
         seed,
         explore_from: settings.memory.explore_from,
     };
-    Ok(
-        navmem_eval::evaluate(scenes, episodes, agent, sensor, &opts, done)
-            .map_err(anyhow::Error::msg)?
-            .into_iter()
-            .map(|(o, _)| o)
-            .collect(),
-    )
+    let played = match agent {
+        // A policy without memory acts for a batch of episodes at once.
+        agents::AnyAgent::Policy(p) if settings.eval_batch > 1 => {
+            let batch = p.batch(settings.eval_batch);
+            navmem_eval::evaluate_lockstep(
+                scenes,
+                episodes,
+                &batch,
+                sensor,
+                &opts,
+                settings.eval_batch,
+                done,
+            )
+        }
+        _ => navmem_eval::evaluate(scenes, episodes, agent, sensor, &opts, done),
+    };
+    Ok(played
+        .map_err(anyhow::Error::msg)?
+        .into_iter()
+        .map(|(o, _)| o)
+        .collect())
 }
 
 /// The outcomes of `kind` on some episodes of `split` (ids into the shipped set, or into

@@ -67,7 +67,13 @@ pub struct Settings {
     /// per category name) instead of the built-in GloVe 6B 50-d table. S_o keeps the
     /// built-in words it was trained on.
     pub target_words: Option<PathBuf>,
+    /// Episodes an evaluation plays in lock-step with one batched policy forward per
+    /// step (the baseline); 1 plays every episode on its own, in parallel over the cores.
+    pub eval_batch: usize,
 }
+
+/// The default [`Settings::eval_batch`].
+pub const EVAL_BATCH: usize = 128;
 
 impl Settings {
     /// The shipped weights and episodes, found in this order: `$NAVMEM_HOME`, the folder
@@ -103,6 +109,7 @@ impl Settings {
             memory: MemoryOptions::default(),
             features: FeatureOrigin::Cache,
             target_words: None,
+            eval_batch: EVAL_BATCH,
         }
     }
 

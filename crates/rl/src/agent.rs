@@ -172,28 +172,195 @@ impl PolicyAgent {
 
     /// The action from the probabilities: sampled with this episode's stream, or the argmax.
     pub fn choose(&mut self, probs: &[f32]) -> Action {
-        let i = match self.choice {
-            ActionChoice::Greedy => probs
-                .iter()
-                .enumerate()
-                .max_by(|a, b| a.1.total_cmp(b.1))
-                .map(|(i, _)| i)
-                .unwrap_or(0),
-            ActionChoice::Sample => {
-                let u: f32 = self.rng.random();
-                let mut acc = 0.0;
-                let mut pick = probs.len() - 1;
-                for (i, p) in probs.iter().enumerate() {
-                    acc += p;
-                    if u < acc {
-                        pick = i;
-                        break;
-                    }
+        choose(self.choice, &mut self.rng, probs)
+    }
+
+    /// The same policy acting in `width` episodes at once (one batched forward per step):
+    /// see [`PolicyBatch`].
+    pub fn batch(&self, width: usize) -> PolicyBatch {
+        PolicyBatch::new(
+            &self.name,
+            self.policy.clone(),
+            self.embeddings.clone(),
+            self.choice,
+            width,
+        )
+    }
+}
+
+/// The action from `probs`: sampled with `rng`, or the argmax.
+fn choose(choice: ActionChoice, rng: &mut ChaCha8Rng, probs: &[f32]) -> Action {
+    let i = match choice {
+        ActionChoice::Greedy => probs
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1.total_cmp(b.1))
+            .map(|(i, _)| i)
+            .unwrap_or(0),
+        ActionChoice::Sample => {
+            let u: f32 = rng.random();
+            let mut acc = 0.0;
+            let mut pick = probs.len() - 1;
+            for (i, p) in probs.iter().enumerate() {
+                acc += p;
+                if u < acc {
+                    pick = i;
+                    break;
                 }
-                pick
             }
+            pick
+        }
+    };
+    Action::from_index(i).expect("six actions")
+}
+
+/// A navigation policy acting in many episodes at once: each step one forward of the
+/// running episodes as a batch, each episode (slot) with its own LSTM state, previous
+/// action and random stream seeded as [`PolicyAgent`] seeds it, so an episode's actions
+/// are [`PolicyAgent`]'s up to the rounding of the batched products.
+pub struct PolicyBatch {
+    name: String,
+    policy: Policy,
+    embeddings: Option<TargetEmbeddings>,
+    choice: ActionChoice,
+    device: Device,
+    slots: Vec<Slot>,
+}
+
+/// A copy with the same policy and width, its slots cleared.
+impl Clone for PolicyBatch {
+    fn clone(&self) -> Self {
+        PolicyBatch::new(
+            &self.name,
+            self.policy.clone(),
+            self.embeddings.clone(),
+            self.choice,
+            self.slots.len(),
+        )
+    }
+}
+
+impl PolicyBatch {
+    /// `policy` (as for [`PolicyAgent::new`]) acting in `width` episodes at once.
+    pub fn new(
+        name: &str,
+        policy: Policy,
+        embeddings: Option<TargetEmbeddings>,
+        choice: ActionChoice,
+        width: usize,
+    ) -> Self {
+        let hd = policy.config.hidden;
+        PolicyBatch {
+            name: name.to_string(),
+            policy,
+            embeddings,
+            choice,
+            device: Device::flex(),
+            slots: (0..width.max(1)).map(|_| Slot::new(hd)).collect(),
+        }
+    }
+}
+
+/// One episode's state in a [`PolicyBatch`].
+struct Slot {
+    rng: ChaCha8Rng,
+    target: Vec<f32>,
+    prev: [f32; NUM_ACTIONS],
+    h: Vec<f32>,
+    c: Vec<f32>,
+}
+
+impl Slot {
+    /// A slot before its first episode (`hd`: the LSTM's size).
+    fn new(hd: usize) -> Self {
+        Slot {
+            rng: ChaCha8Rng::seed_from_u64(0),
+            target: Vec::new(),
+            prev: [0.0; NUM_ACTIONS],
+            h: vec![0.0; hd],
+            c: vec![0.0; hd],
+        }
+    }
+}
+
+impl navmem_agent::BatchAgent for PolicyBatch {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn begin(&mut self, slot: usize, ctx: &EpisodeContext) -> Result<(), AgentError> {
+        let emb = self.embeddings.as_ref().ok_or_else(|| {
+            AgentError::new(format!(
+                "{}: a navigation policy needs target embeddings",
+                self.name
+            ))
+        })?;
+        let target = emb
+            .get(ctx.target)
+            .map_err(|e| AgentError::new(format!("{}: {e}", self.name)))?
+            .to_vec();
+        let n = self.slots.len();
+        let s = self
+            .slots
+            .get_mut(slot)
+            .ok_or_else(|| AgentError::new(format!("{}: slot {slot} of {n}", self.name)))?;
+        s.rng = ChaCha8Rng::seed_from_u64(ctx.seed);
+        s.target = target;
+        s.prev = [0.0; NUM_ACTIONS];
+        s.h.fill(0.0);
+        s.c.fill(0.0);
+        Ok(())
+    }
+
+    fn act(&mut self, slots: &[usize], obs: &[Observation]) -> Vec<Action> {
+        let cfg = &self.policy.config;
+        let (b, hd, dev) = (slots.len(), cfg.hidden, &self.device);
+        let per = cfg.positions() * cfg.channels();
+        let mut feats = Vec::with_capacity(b * per);
+        let (mut target, mut prev) = (Vec::new(), Vec::with_capacity(b * NUM_ACTIONS));
+        let (mut h, mut c) = (Vec::with_capacity(b * hd), Vec::with_capacity(b * hd));
+        for (&k, o) in slots.iter().zip(obs) {
+            assert_eq!(
+                o.view.features.len(),
+                per,
+                "{}: the policy takes views of {per} values (the caller checks the feature shape)",
+                self.name
+            );
+            feats.extend_from_slice(&o.view.features);
+            let s = &self.slots[k];
+            target.extend_from_slice(&s.target);
+            prev.extend_from_slice(&s.prev);
+            h.extend_from_slice(&s.h);
+            c.extend_from_slice(&s.c);
+        }
+        let input = PolicyInput {
+            features: tensor2(feats, [b * cfg.positions(), cfg.channels()], dev),
+            hints: Vec::new(),
+            target: cfg
+                .has_target()
+                .then(|| tensor2(target, [b, cfg.embed_dim], dev)),
+            prev_action: tensor2(prev, [b, NUM_ACTIONS], dev),
+            keep: None,
+            masks: None,
         };
-        Action::from_index(i).expect("six actions")
+        let out = self
+            .policy
+            .forward(input, tensor2(h, [b, hd], dev), tensor2(c, [b, hd], dev));
+        let rows = |t: Tensor<2>| t.into_data().try_to_vec::<f32>().expect("f32");
+        let (h, c) = (rows(out.h), rows(out.c));
+        let probs = rows(softmax(out.logits, 1));
+        slots
+            .iter()
+            .enumerate()
+            .map(|(j, &k)| {
+                let s = &mut self.slots[k];
+                s.h.copy_from_slice(&h[j * hd..(j + 1) * hd]);
+                s.c.copy_from_slice(&c[j * hd..(j + 1) * hd]);
+                let p = &probs[j * NUM_ACTIONS..(j + 1) * NUM_ACTIONS];
+                s.prev.copy_from_slice(p);
+                choose(self.choice, &mut s.rng, p)
+            })
+            .collect()
     }
 }
 

@@ -25,7 +25,7 @@ use std::path::PathBuf;
 
 pub use a2c::{gae, A2cConfig, A2cTrainer, LossParts, UpdateStats};
 pub use a3c::A3cTrainer;
-pub use agent::{ActionChoice, PolicyAgent};
+pub use agent::{ActionChoice, PolicyAgent, PolicyBatch};
 pub use checkpoint::{Checkpoint, TrainState};
 pub use env::{EpisodeEnd, StepResult, TrainEnv};
 pub use policy::{HintConfig, Policy, PolicyConfig, PolicyInput};
