@@ -212,50 +212,153 @@ pub fn run_exploration(
             state: start,
         },
     )?;
-    let mut reward = ExplorationReward::new(scene);
-    let mut total = reward.observe(scene, start).max(0.0);
-    let mut s = start;
-    let mut states = vec![s];
-    let mut actions = Vec::with_capacity(steps);
-    let mut exp = Experience {
-        views: Vec::with_capacity(steps + 1),
-        actions: Vec::with_capacity(steps),
-        success: Vec::with_capacity(steps),
-    };
-    let mut view = View::default();
-    sensor.observe(scene, s, &mut view);
-    let mut ok = true;
-    for step in 0..steps {
-        let obs = Observation {
-            view: &view,
-            step,
-            last_action_success: ok,
-        };
-        let a = explorer.act(&obs, &GroundTruth { scene, state: s });
-        exp.views.push(std::mem::take(&mut view));
-        let st = scene.graph.step(s, a);
-        s = st.state;
-        ok = st.success && a != Action::Done;
-        total += reward.observe(scene, s);
-        states.push(s);
-        actions.push(a);
-        exp.actions.push(a);
-        exp.success.push(ok);
-        sensor.observe(scene, s, &mut view);
+    let mut run = ExplorationRun::new(scene, sensor, start, steps);
+    for _ in 0..steps {
+        let a = explorer.act(&run.observation(), &run.truth());
+        run.step(a, sensor);
     }
-    exp.views.push(view);
-    let mut positions: Vec<_> = states.iter().map(|&x| scene.graph.key(x).pos).collect();
-    positions.sort();
-    positions.dedup();
-    let rec = ExplorationRecord {
-        states,
-        actions,
-        objects_found: reward.found(),
-        objects_total: scene.objects.len(),
-        positions_visited: positions.len(),
-        total_reward: total,
-    };
-    Ok((rec, exp))
+    Ok(run.finish())
+}
+
+/// One exploration in progress: the runner's record and the explorer's experience.
+struct ExplorationRun<'a> {
+    scene: &'a NavScene,
+    reward: ExplorationReward,
+    total: f32,
+    states: Vec<StateId>,
+    exp: Experience,
+    /// The current view.
+    view: View,
+    ok: bool,
+}
+
+impl<'a> ExplorationRun<'a> {
+    fn new(scene: &'a NavScene, sensor: &dyn Sensor, start: StateId, steps: usize) -> Self {
+        let mut reward = ExplorationReward::new(scene);
+        let total = reward.observe(scene, start).max(0.0);
+        let mut view = View::default();
+        sensor.observe(scene, start, &mut view);
+        ExplorationRun {
+            scene,
+            reward,
+            total,
+            states: vec![start],
+            exp: Experience {
+                views: Vec::with_capacity(steps + 1),
+                actions: Vec::with_capacity(steps),
+                success: Vec::with_capacity(steps),
+            },
+            view,
+            ok: true,
+        }
+    }
+
+    fn state(&self) -> StateId {
+        *self.states.last().expect("the start at least")
+    }
+
+    fn observation(&self) -> Observation<'_> {
+        Observation {
+            view: &self.view,
+            step: self.exp.actions.len(),
+            last_action_success: self.ok,
+        }
+    }
+
+    fn truth(&self) -> GroundTruth<'a> {
+        GroundTruth {
+            scene: self.scene,
+            state: self.state(),
+        }
+    }
+
+    /// Take action `a` (a Done, or a blocked move, reads as failed) and look again.
+    fn step(&mut self, a: Action, sensor: &dyn Sensor) {
+        self.exp.views.push(std::mem::take(&mut self.view));
+        let st = self.scene.graph.step(self.state(), a);
+        self.ok = st.success && a != Action::Done;
+        self.total += self.reward.observe(self.scene, st.state);
+        self.states.push(st.state);
+        self.exp.actions.push(a);
+        self.exp.success.push(self.ok);
+        sensor.observe(self.scene, st.state, &mut self.view);
+    }
+
+    fn finish(mut self) -> (ExplorationRecord, Experience) {
+        self.exp.views.push(self.view);
+        let mut positions: Vec<_> = self
+            .states
+            .iter()
+            .map(|&x| self.scene.graph.key(x).pos)
+            .collect();
+        positions.sort();
+        positions.dedup();
+        let rec = ExplorationRecord {
+            actions: self.exp.actions.clone(),
+            states: self.states,
+            objects_found: self.reward.found(),
+            objects_total: self.scene.objects.len(),
+            positions_visited: positions.len(),
+            total_reward: self.total,
+        };
+        (rec, self.exp)
+    }
+}
+
+/// Explorers that act in many explorations at once (one batched forward per step), each
+/// exploration in its `slot` with its own state and random stream seeded by its seed.
+/// Observations only, as [`Explorer`].
+pub trait BatchExplorer {
+    /// Name for logs and tables.
+    fn name(&self) -> &str;
+    /// An exploration seeded by `seed` begins in `slot`.
+    fn begin(&mut self, slot: usize, seed: u64) -> Result<(), AgentError>;
+    /// The actions of the explorations in `slots`, `obs[i]` being the observation of
+    /// `slots[i]`.
+    fn act(&mut self, slots: &[usize], obs: &[Observation]) -> Vec<Action>;
+}
+
+/// One exploration to play: the room, the start and the explorer's seed.
+#[derive(Clone, Copy)]
+pub struct ExplorationSpec<'a> {
+    /// The room.
+    pub scene: &'a NavScene,
+    /// Where the exploration starts.
+    pub start: StateId,
+    /// The explorer's seed.
+    pub seed: u64,
+}
+
+/// [`run_exploration`] of each of `runs`, `width` of them in lock-step (all take the same
+/// `steps`), one [`BatchExplorer::act`] per step for a whole group; in the order of
+/// `runs`.
+pub fn run_explorations_lockstep(
+    explorer: &mut dyn BatchExplorer,
+    runs: &[ExplorationSpec],
+    sensor: &dyn Sensor,
+    steps: usize,
+    width: usize,
+) -> Result<Vec<(ExplorationRecord, Experience)>, AgentError> {
+    let mut out = Vec::with_capacity(runs.len());
+    for group in runs.chunks(width.max(1)) {
+        let mut live = Vec::with_capacity(group.len());
+        for (k, r) in group.iter().enumerate() {
+            sensor.check(r.scene)?;
+            explorer.begin(k, r.seed)?;
+            live.push(ExplorationRun::new(r.scene, sensor, r.start, steps));
+        }
+        let slots: Vec<usize> = (0..group.len()).collect();
+        for _ in 0..steps {
+            let obs: Vec<Observation> = live.iter().map(ExplorationRun::observation).collect();
+            let actions = explorer.act(&slots, &obs);
+            drop(obs);
+            for (run, a) in live.iter_mut().zip(actions) {
+                run.step(a, sensor);
+            }
+        }
+        out.extend(live.into_iter().map(ExplorationRun::finish));
+    }
+    Ok(out)
 }
 
 /// Uniformly random moving actions.

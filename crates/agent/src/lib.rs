@@ -34,9 +34,9 @@ use rand_chacha::ChaCha8Rng;
 
 pub mod explore;
 pub use explore::{
-    exploration_starts, run_exploration, Experience, ExplorationPlayer, ExplorationRecord,
-    ExplorationStart, Explorer, FrontierExplorer, PrivilegedExplorer, RandomExplorer,
-    EXPLORATION_STEPS,
+    exploration_starts, run_exploration, run_explorations_lockstep, BatchExplorer, Experience,
+    ExplorationPlayer, ExplorationRecord, ExplorationSpec, ExplorationStart, Explorer,
+    FrontierExplorer, PrivilegedExplorer, RandomExplorer, EXPLORATION_STEPS,
 };
 
 pub use navmem_sim::Action;
@@ -418,16 +418,44 @@ pub fn run_episode(
     spec: &EpisodeSpec,
     sensor: &dyn Sensor,
 ) -> Result<EpisodeRecord, AgentError> {
+    sensor.check(spec.scene)?;
+    let steps = agent.exploration_steps();
+    let explored = if steps > 0 {
+        let x = exploration_of(spec);
+        let mut stage = explore::AgentExploring(&mut *agent);
+        Some(run_exploration(
+            &mut stage, x.scene, sensor, x.start, steps, x.seed,
+        )?)
+    } else {
+        None
+    };
+    navigate(agent, spec, sensor, explored)
+}
+
+/// The exploration of `spec` for an agent with an exploration stage: where it starts
+/// and its seed (as [`run_episode`] plays it).
+pub fn exploration_of<'a>(spec: &EpisodeSpec<'a>) -> ExplorationSpec<'a> {
+    ExplorationSpec {
+        scene: spec.scene,
+        start: spec.explore_from.state(spec.scene, spec.start, spec.seed),
+        seed: spec.seed,
+    }
+}
+
+/// The navigation of one episode after its exploration stage (`explored`: what
+/// [`run_exploration`] returned for the agent's own exploration; None for agents without
+/// one), by the rules of [`run_episode`].
+pub fn navigate(
+    agent: &mut (impl Player + ?Sized),
+    spec: &EpisodeSpec,
+    sensor: &dyn Sensor,
+    explored: Option<(ExplorationRecord, Experience)>,
+) -> Result<EpisodeRecord, AgentError> {
     let scene = spec.scene;
     sensor.check(scene)?;
-    let steps = agent.exploration_steps();
-    let (exploration, experience) = if steps > 0 {
-        let from = spec.explore_from.state(scene, spec.start, spec.seed);
-        let mut stage = explore::AgentExploring(&mut *agent);
-        let (rec, exp) = run_exploration(&mut stage, scene, sensor, from, steps, spec.seed)?;
-        (Some(rec), Some(exp))
-    } else {
-        (None, None)
+    let (exploration, experience) = match explored {
+        Some((rec, exp)) => (Some(rec), Some(exp)),
+        None => (None, None),
     };
     let reward = NavigationReward::default();
     let mut s = spec.start;

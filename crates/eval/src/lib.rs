@@ -14,8 +14,8 @@ use serde::{Deserialize, Serialize};
 use std::sync::Mutex;
 
 use navmem_agent::{
-    run_episode, run_lockstep, BatchAgent, EpisodeRecord, EpisodeSpec, ExplorationPlayer,
-    ExplorationStart, Player, Sensor,
+    exploration_of, navigate, run_episode, run_explorations_lockstep, run_lockstep, BatchAgent,
+    BatchExplorer, EpisodeRecord, EpisodeSpec, ExplorationPlayer, ExplorationStart, Player, Sensor,
 };
 use navmem_sim::{NavScene, RoomType};
 use navmem_task::Episode;
@@ -307,22 +307,31 @@ pub fn evaluate_lockstep<A>(
 where
     A: BatchAgent + Clone + Send + Sync,
 {
+    // Why groups: one batched product of this size runs on one core about as fast as on
+    // two, so two groups side by side use both.
+    par_groups(scenes, episodes, opts, |part| {
+        let mut a = agent.clone();
+        run_lockstep(&mut a, part, sensor, width, &mut |_| done())
+            .map_err(|e| format!("{}: {e}", agent.name()))
+    })
+}
+
+/// `play` on one contiguous group of the episodes per worker thread (in parallel), the
+/// records joined in episode order with their outcomes.
+fn par_groups(
+    scenes: &BTreeMap<String, NavScene>,
+    episodes: &[Episode],
+    opts: &EvalOptions,
+    play: impl Fn(&[EpisodeSpec]) -> Result<Vec<EpisodeRecord>, String> + Sync,
+) -> Result<Vec<(EpisodeOutcome, EpisodeRecord)>, String> {
     let specs = episodes
         .iter()
         .map(|ep| episode_spec(scenes, ep, opts))
         .collect::<Result<Vec<_>, _>>()?;
-    // Why groups: one batched product of this size runs on one core about as fast as on
-    // two, so two groups side by side use both.
     let groups = rayon::current_num_threads().clamp(1, specs.len().max(1));
     let size = specs.len().div_ceil(groups).max(1);
-    let parts: Vec<Result<Vec<EpisodeRecord>, String>> = specs
-        .par_chunks(size)
-        .map(|part| {
-            let mut a = agent.clone();
-            run_lockstep(&mut a, part, sensor, width, &mut |_| done())
-                .map_err(|e| format!("{}: {e}", agent.name()))
-        })
-        .collect();
+    let parts: Vec<Result<Vec<EpisodeRecord>, String>> =
+        specs.par_chunks(size).map(&play).collect();
     let mut out = Vec::with_capacity(episodes.len());
     let mut eps = episodes.iter();
     for part in parts {
@@ -332,6 +341,47 @@ where
         }
     }
     Ok(out)
+}
+
+/// [`evaluate`] for an agent with an exploration stage whose explorer acts in many
+/// explorations at once (`explorer`: the agent's own exploration policy): per worker
+/// thread a contiguous group of the episodes, explored `width` at a time in lock-step
+/// ([`run_explorations_lockstep`]), then each navigated by the agent from what it saw
+/// ([`navigate`]). Each episode is seeded as in [`evaluate`], so the figures are
+/// [`evaluate`]'s up to the rounding of the batched products. For agents that explore on
+/// observations alone.
+#[allow(clippy::too_many_arguments)]
+pub fn evaluate_explored_lockstep<A, X>(
+    scenes: &BTreeMap<String, NavScene>,
+    episodes: &[Episode],
+    agent: &A,
+    explorer: &X,
+    sensor: &dyn Sensor,
+    opts: &EvalOptions,
+    width: usize,
+    done: &(dyn Fn() + Sync),
+) -> Result<Vec<(EpisodeOutcome, EpisodeRecord)>, String>
+where
+    A: Player + Clone + Send + Sync,
+    X: BatchExplorer + Clone + Send + Sync,
+{
+    let steps = agent.exploration_steps();
+    let err = |e: navmem_agent::AgentError| format!("{}: {e}", agent.name());
+    par_groups(scenes, episodes, opts, |part| {
+        let (mut x, mut a) = (explorer.clone(), agent.clone());
+        let mut recs = Vec::with_capacity(part.len());
+        // `width` explorations at a time: their views are held until navigated.
+        for chunk in part.chunks(width.max(1)) {
+            let runs: Vec<_> = chunk.iter().map(exploration_of).collect();
+            let explored =
+                run_explorations_lockstep(&mut x, &runs, sensor, steps, width).map_err(err)?;
+            for (spec, e) in chunk.iter().zip(explored) {
+                recs.push(navigate(&mut a, spec, sensor, Some(e)).map_err(err)?);
+                done();
+            }
+        }
+        Ok(recs)
+    })
 }
 
 /// The episode `ep` to play: its room, start, target, step limit and seed.

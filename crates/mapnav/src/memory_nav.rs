@@ -716,6 +716,12 @@ impl MemoryStage {
         self.episode.as_ref()
     }
 
+    /// The trained exploration policy that explores the room (on observations alone;
+    /// None with the frontier diagnostic, which reads the true map).
+    pub fn explorer(&self) -> Option<&PolicyAgent> {
+        (self.tools.exploration == ExplorationPolicy::Learned).then_some(&self.explorer)
+    }
+
     /// The networks and rules it uses.
     pub fn tools(&self) -> &MemoryTools {
         &self.tools
@@ -794,6 +800,11 @@ impl MemoryAgent {
         self.stage.memory()
     }
 
+    /// Its memory stage (the exploration and the graph).
+    pub fn stage(&self) -> &MemoryStage {
+        &self.stage
+    }
+
     fn start(
         &mut self,
         ctx: &EpisodeContext,
@@ -828,6 +839,11 @@ pub struct PlannerAgent {
 }
 
 impl PlannerAgent {
+    /// Its memory stage (the exploration and the graph).
+    pub fn stage(&self) -> &MemoryStage {
+        &self.stage
+    }
+
     /// A planner whose memory `stage` explores and builds the graph.
     pub fn new(stage: MemoryStage) -> Self {
         PlannerAgent { stage }

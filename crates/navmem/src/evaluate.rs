@@ -162,6 +162,27 @@ pub fn play_seed(
                 done,
             )
         }
+        // The memory agents explore a batch of rooms at once, then navigate one by one.
+        agents::AnyAgent::Memory(_) | agents::AnyAgent::Planner(_) if settings.eval_batch > 1 => {
+            let stage = match agent {
+                agents::AnyAgent::Memory(m) => m.stage(),
+                agents::AnyAgent::Planner(p) => p.stage(),
+                _ => unreachable!("matched above"),
+            };
+            match stage.explorer() {
+                Some(ex) => navmem_eval::evaluate_explored_lockstep(
+                    scenes,
+                    episodes,
+                    agent,
+                    &ex.batch(settings.eval_batch),
+                    sensor,
+                    &opts,
+                    settings.eval_batch,
+                    done,
+                ),
+                None => navmem_eval::evaluate(scenes, episodes, agent, sensor, &opts, done),
+            }
+        }
         _ => navmem_eval::evaluate(scenes, episodes, agent, sensor, &opts, done),
     };
     Ok(played

@@ -271,6 +271,14 @@ struct Slot {
 }
 
 impl Slot {
+    /// A new episode seeded by `seed`: the LSTM state and the previous action cleared.
+    fn reset(&mut self, seed: u64) {
+        self.rng = ChaCha8Rng::seed_from_u64(seed);
+        self.prev = [0.0; NUM_ACTIONS];
+        self.h.fill(0.0);
+        self.c.fill(0.0);
+    }
+
     /// A slot before its first episode (`hd`: the LSTM's size).
     fn new(hd: usize) -> Self {
         Slot {
@@ -299,20 +307,46 @@ impl navmem_agent::BatchAgent for PolicyBatch {
             .get(ctx.target)
             .map_err(|e| AgentError::new(format!("{}: {e}", self.name)))?
             .to_vec();
-        let n = self.slots.len();
-        let s = self
-            .slots
-            .get_mut(slot)
-            .ok_or_else(|| AgentError::new(format!("{}: slot {slot} of {n}", self.name)))?;
-        s.rng = ChaCha8Rng::seed_from_u64(ctx.seed);
+        let s = self.slot(slot)?;
+        s.reset(ctx.seed);
         s.target = target;
-        s.prev = [0.0; NUM_ACTIONS];
-        s.h.fill(0.0);
-        s.c.fill(0.0);
         Ok(())
     }
 
     fn act(&mut self, slots: &[usize], obs: &[Observation]) -> Vec<Action> {
+        self.step(slots, obs)
+    }
+}
+
+/// The explorer (a policy without the target branch) in many explorations at once.
+impl navmem_agent::BatchExplorer for PolicyBatch {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn begin(&mut self, slot: usize, seed: u64) -> Result<(), AgentError> {
+        let s = self.slot(slot)?;
+        s.reset(seed);
+        s.target.clear();
+        Ok(())
+    }
+
+    fn act(&mut self, slots: &[usize], obs: &[Observation]) -> Vec<Action> {
+        self.step(slots, obs)
+    }
+}
+
+impl PolicyBatch {
+    /// Slot `k`, or an error naming it.
+    fn slot(&mut self, k: usize) -> Result<&mut Slot, AgentError> {
+        let n = self.slots.len();
+        self.slots
+            .get_mut(k)
+            .ok_or_else(|| AgentError::new(format!("{}: slot {k} of {n}", self.name)))
+    }
+
+    /// One batched forward for the episodes in `slots`: their actions.
+    fn step(&mut self, slots: &[usize], obs: &[Observation]) -> Vec<Action> {
         let cfg = &self.policy.config;
         let (b, hd, dev) = (slots.len(), cfg.hidden, &self.device);
         let per = cfg.positions() * cfg.channels();
