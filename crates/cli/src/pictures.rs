@@ -76,6 +76,7 @@ pub(crate) enum SceneViews {
     /// Rendered from the built-in room (300 x 300).
     Render(Box<(RenderScene, Renderer)>),
     /// A dataset folder's images.hdf5: height, width, H x W x 3 bytes per state.
+    #[cfg_attr(not(feature = "hdf5"), allow(dead_code))]
     Stored(usize, usize, Vec<u8>),
     /// A dataset folder without images.hdf5.
     None,
