@@ -111,6 +111,16 @@ impl AnyAgent {
         }
     }
 
+    /// The trained policy that explores for the memory agents played on observations
+    /// alone (None for the other agents, the diagnostics and the frontier explorer).
+    pub fn exploration_policy(&self) -> Option<&PolicyAgent> {
+        match self {
+            AnyAgent::Memory(a) => a.stage().explorer(),
+            AnyAgent::Planner(a) => a.stage().explorer(),
+            _ => None,
+        }
+    }
+
     /// The memory agent, played plainly or as privileged.
     pub fn memory_agent(&self) -> Option<&MemoryAgent> {
         match self {

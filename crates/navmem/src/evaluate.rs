@@ -133,8 +133,9 @@ pub fn evaluate_agents(
     Ok(summaries)
 }
 
-/// Every episode played once by `agent` with evaluation seed `seed`, in episode order
-/// (a policy without memory in lock-step batches of [`Settings::eval_batch`]).
+/// Every episode played once by `agent` with evaluation seed `seed`, in episode order,
+/// in lock-step batches of [`Settings::eval_batch`] where the agent can act so: a policy
+/// without memory for the whole episode, the memory agents for their exploration.
 pub fn play_seed(
     settings: &Settings,
     agent: &agents::AnyAgent,
@@ -148,41 +149,22 @@ pub fn play_seed(
         seed,
         explore_from: settings.memory.explore_from,
     };
-    let played = match agent {
-        // A policy without memory acts for a batch of episodes at once.
-        agents::AnyAgent::Policy(p) if settings.eval_batch > 1 => {
-            let batch = p.batch(settings.eval_batch);
-            navmem_eval::evaluate_lockstep(
-                scenes,
-                episodes,
-                &batch,
-                sensor,
-                &opts,
-                settings.eval_batch,
-                done,
-            )
+    let w = settings.eval_batch;
+    let played = match (agent, agent.exploration_policy()) {
+        (agents::AnyAgent::Policy(p), _) if w > 1 => {
+            navmem_eval::evaluate_lockstep(scenes, episodes, &p.batch(w), sensor, &opts, w, done)
         }
         // The memory agents explore a batch of rooms at once, then navigate one by one.
-        agents::AnyAgent::Memory(_) | agents::AnyAgent::Planner(_) if settings.eval_batch > 1 => {
-            let stage = match agent {
-                agents::AnyAgent::Memory(m) => m.stage(),
-                agents::AnyAgent::Planner(p) => p.stage(),
-                _ => unreachable!("matched above"),
-            };
-            match stage.explorer() {
-                Some(ex) => navmem_eval::evaluate_explored_lockstep(
-                    scenes,
-                    episodes,
-                    agent,
-                    &ex.batch(settings.eval_batch),
-                    sensor,
-                    &opts,
-                    settings.eval_batch,
-                    done,
-                ),
-                None => navmem_eval::evaluate(scenes, episodes, agent, sensor, &opts, done),
-            }
-        }
+        (_, Some(ex)) if w > 1 => navmem_eval::evaluate_explored_lockstep(
+            scenes,
+            episodes,
+            agent,
+            &ex.batch(w),
+            sensor,
+            &opts,
+            w,
+            done,
+        ),
         _ => navmem_eval::evaluate(scenes, episodes, agent, sensor, &opts, done),
     };
     Ok(played

@@ -96,16 +96,7 @@ impl PolicyAgent {
     /// embeddings do not have.
     pub fn begin_navigation(&mut self, target: &str, seed: u64) -> Result<(), AgentError> {
         self.reset(seed);
-        let emb = self.embeddings.as_ref().ok_or_else(|| {
-            AgentError::new(format!(
-                "{}: a navigation policy needs target embeddings",
-                self.name
-            ))
-        })?;
-        self.target = emb
-            .get(target)
-            .map_err(|e| AgentError::new(format!("{}: {e}", self.name)))?
-            .to_vec();
+        self.target = target_vector(&self.name, self.embeddings.as_ref(), target)?;
         Ok(())
     }
 
@@ -186,6 +177,24 @@ impl PolicyAgent {
             width,
         )
     }
+}
+
+/// The embedding of `target` for the navigation policy `name`: an error names a target
+/// word the embeddings do not have, or a policy without embeddings.
+fn target_vector(
+    name: &str,
+    embeddings: Option<&TargetEmbeddings>,
+    target: &str,
+) -> Result<Vec<f32>, AgentError> {
+    let emb = embeddings.ok_or_else(|| {
+        AgentError::new(format!(
+            "{name}: a navigation policy needs target embeddings"
+        ))
+    })?;
+    Ok(emb
+        .get(target)
+        .map_err(|e| AgentError::new(format!("{name}: {e}")))?
+        .to_vec())
 }
 
 /// The action from `probs`: sampled with `rng`, or the argmax.
@@ -297,16 +306,7 @@ impl navmem_agent::BatchAgent for PolicyBatch {
     }
 
     fn begin(&mut self, slot: usize, ctx: &EpisodeContext) -> Result<(), AgentError> {
-        let emb = self.embeddings.as_ref().ok_or_else(|| {
-            AgentError::new(format!(
-                "{}: a navigation policy needs target embeddings",
-                self.name
-            ))
-        })?;
-        let target = emb
-            .get(ctx.target)
-            .map_err(|e| AgentError::new(format!("{}: {e}", self.name)))?
-            .to_vec();
+        let target = target_vector(&self.name, self.embeddings.as_ref(), ctx.target)?;
         let s = self.slot(slot)?;
         s.reset(ctx.seed);
         s.target = target;
