@@ -142,7 +142,7 @@ impl ExplorationStart {
 
 /// Seeded exploration starts: `per_scene` random states at horizon 0 in a scene.
 pub fn exploration_starts(scene: &NavScene, per_scene: usize, seed: u64) -> Vec<StateId> {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ ((scene.id.number as u64) << 24));
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ (scene.id.seed_key() << 24));
     let level: Vec<u32> = (0..scene.graph.len() as u32)
         .filter(|&s| scene.graph.key(s).horizon == 0)
         .collect();

@@ -42,6 +42,11 @@ pub(crate) struct Cli {
     /// `features --encode-images`.
     #[arg(long, global = true)]
     pub(crate) features: Option<String>,
+    /// Train on N generated rooms (`Gen-Kitchen-00001` ...; a quarter of each room type)
+    /// instead of the 80 named training rooms: every trainer, and `scenes`, `features`
+    /// and `export` with `--split train`. Validation and test keep the named rooms.
+    #[arg(long, global = true, value_name = "N")]
+    pub(crate) train_rooms: Option<usize>,
     /// Episodes an evaluation plays in lock-step, one batched policy forward per step for
     /// all of them (the baseline; eval, report); 1 plays each episode on its own.
     #[arg(long, global = true, default_value_t = navmem::settings::EVAL_BATCH, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=4096))]

@@ -26,7 +26,7 @@ pub(crate) fn cmd_export(
 ) -> Result<()> {
     let size = images.map(parse_size).transpose()?;
     let ids: Vec<SceneId> = match split {
-        Some(sp) => scheme.scenes(sp),
+        Some(sp) => world::scheme_split_scenes(settings, sp, scheme)?,
         None => scenes,
     };
     let world = World::builtin();

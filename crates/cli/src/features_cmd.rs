@@ -5,6 +5,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use anyhow::Result;
+use rayon::prelude::*;
 use serde_json::json;
 
 use navmem::features::{load_encoder, scene_features, EncoderKind};
@@ -25,31 +26,38 @@ pub fn run(
     let enc = load_encoder(settings, kind, weights)?;
     let root = cache.map_or_else(|| settings.cache_dir.clone(), Path::to_path_buf);
     let ids: Vec<SceneId> = if scenes.is_empty() {
-        SceneId::all()
-            .filter(|s| split.is_none_or(|sp| SplitScheme::Paper.split_of(*s) == sp))
-            .collect()
+        world::builtin_scenes(settings, split, SplitScheme::Paper)?
     } else {
         scenes.to_vec()
     };
     let world = World::builtin();
     let bar = world::progress_bar(ids.len() as u64, "features", !json_out);
     let t = Instant::now();
-    let (mut states, mut reused, mut bytes, mut peak_scene) = (0usize, 0usize, 0usize, 0usize);
-    for &id in &ids {
-        bar.set_message(id.name());
-        let (f, was_cached) = scene_features(&world, enc.as_ref(), &root, id)?;
-        states += f.len();
-        reused += was_cached as usize;
-        bytes += f.len() * f.bytes_per_state();
-        peak_scene = peak_scene.max(f.len());
-        bar.inc(1);
-    }
+    // Scenes in parallel as well as the states within one: a scene's encoding alone keeps
+    // the cores only partly busy. Each worker has its own encoder (it holds the burn
+    // module's buffers).
+    let built: Vec<(usize, bool, usize)> = ids
+        .par_iter()
+        .map_init(
+            || load_encoder(settings, kind, weights),
+            |worker, &id| {
+                let worker = worker.as_ref().map_err(|e| anyhow::anyhow!("{e:#}"))?;
+                let (f, was_cached) = scene_features(&world, worker.as_ref(), &root, id)?;
+                bar.inc(1);
+                Ok((f.len(), was_cached, f.len() * f.bytes_per_state()))
+            },
+        )
+        .collect::<Result<_>>()?;
+    let states: usize = built.iter().map(|b| b.0).sum();
+    let reused = built.iter().filter(|b| b.1).count();
+    let bytes: usize = built.iter().map(|b| b.2).sum();
+    let peak_scene = built.iter().map(|b| b.0).max().unwrap_or(0);
     bar.finish_and_clear();
     let secs = t.elapsed().as_secs_f64();
     let [c, h, w] = enc.output_shape();
     let (iw, ih) = enc.input_size();
-    // Peak RAM of a build: one scene's images (u8) + f32 features + f16 copy.
-    let peak_ram = peak_scene * (iw * ih * 3 + c * h * w * 6);
+    // Peak RAM of a build: per worker, one scene's images (u8) + f32 features + f16 copy.
+    let peak_ram = rayon::current_num_threads() * peak_scene * (iw * ih * 3 + c * h * w * 6);
     let v = json!({
         "encoder": enc.id(), "shape": [c, h, w], "scenes": ids.len(), "scenes_reused": reused,
         "states": states, "seconds": secs, "bytes_per_state": c * h * w * 2, "bytes_total": bytes,

@@ -58,7 +58,7 @@ fn run(cli: Cli) -> Result<()> {
             json,
         } => match &dataset {
             Some(dir) => dataset_cmd::scenes(dir, split, room_type, scheme, json),
-            None => scenes_cmd::cmd_scenes(split, room_type, scheme, json),
+            None => scenes_cmd::cmd_scenes(s, split, room_type, scheme, json),
         },
         Command::Render {
             scene,
@@ -310,6 +310,11 @@ fn settings_of(cli: &Cli) -> Result<Settings> {
         bail!("export writes the built-in rooms in SAVN's format; --dataset does not apply to it");
     }
     s.eval_batch = cli.batch;
+    if let Some(n) = cli.train_rooms {
+        s = s
+            .with_train_rooms(n)
+            .with_context(|| format!("--train-rooms {n}"))?;
+    }
     if let Some(p) = &cli.place_encoder {
         if !p.is_file() {
             bail!("--place-encoder {}: no such file", p.display());

@@ -1,4 +1,4 @@
-//! `navmem scenes`: the built-in rooms listed (the table or JSON list that `--dataset`
+//! `navmem scenes`: the built-in rooms (and generated training rooms) listed (the table or JSON list that `--dataset`
 //! shares).
 
 use anyhow::Result;
@@ -11,13 +11,14 @@ use navmem::world;
 use crate::print_json;
 
 pub(crate) fn cmd_scenes(
+    settings: &navmem::Settings,
     split: Option<Split>,
     room_type: Option<RoomType>,
     scheme: SplitScheme,
     json: bool,
 ) -> Result<()> {
-    let ids: Vec<SceneId> = SceneId::all()
-        .filter(|s| split.is_none_or(|sp| scheme.split_of(*s) == sp))
+    let ids: Vec<SceneId> = world::builtin_scenes(settings, split, scheme)?
+        .into_iter()
         .filter(|s| room_type.is_none_or(|t| s.room_type() == t))
         .collect();
     let rows = world::scene_summaries(&ids, scheme);

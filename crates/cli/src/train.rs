@@ -25,7 +25,8 @@ pub struct PolicyTrainArgs {
     /// Frame budget (overrides the config's total_frames).
     #[arg(long)]
     pub frames: Option<u64>,
-    /// Run folder: config.toml, metrics.jsonl, last/best.safetensors, learning_curve.png.
+    /// Run folder: config.toml, metrics.jsonl, last/best.safetensors, learning_curve.png,
+    /// train_scenes.json (the training rooms' names).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Continue the run in --out from its last checkpoint.
@@ -341,6 +342,39 @@ fn trainer<E: navmem_rl::TrainEnv>(
     Ok(A2cTrainer::new(cfg, env)?)
 }
 
+/// The run folder's list of its training rooms, written when a run starts.
+const TRAIN_SCENES: &str = "train_scenes.json";
+
+/// Write the names of the run's training rooms into `OUT/train_scenes.json`; a resumed run
+/// must train on the same rooms (another `--train-rooms` or dataset would change the task
+/// halfway through the run).
+fn record_train_scenes(out: &Path, train: &[navmem_envs::EnvScene], resume: bool) -> Result<()> {
+    if !resume && run::can_resume(out) {
+        return Ok(()); // the trainer refuses to start over a run: leave its record alone
+    }
+    let names: Vec<&str> = train.iter().map(|s| s.scene.name.as_str()).collect();
+    let path = out.join(TRAIN_SCENES);
+    if resume && path.exists() {
+        let text = std::fs::read_to_string(&path)
+            .with_context(|| format!("reading {}", path.display()))?;
+        let before: Vec<String> = serde_json::from_str(&text)
+            .with_context(|| format!("{}: not a JSON list of scene names", path.display()))?;
+        if before != names {
+            bail!(
+                "{}: the run trained on {} rooms ({}...), this resume would train on {} ({}...); resume with the run's --train-rooms and --dataset",
+                path.display(),
+                before.len(),
+                before.first().map_or("", String::as_str),
+                names.len(),
+                names.first().copied().unwrap_or("")
+            );
+        }
+        return Ok(());
+    }
+    navmem_data::write_atomic(&path, serde_json::to_string(&names)?.as_bytes())?;
+    Ok(())
+}
+
 /// After a run: the best checkpoint also as f16 (`best_f16.safetensors`, what ships).
 fn finish(out: &Path, summary: &run::RunSummary, json_out: bool) -> Result<()> {
     let best = out.join(run::BEST);
@@ -447,6 +481,7 @@ fn train_baseline(settings: &Settings, a: PolicyTrainArgs, val_episodes: usize) 
         val_eps,
         val_bank,
     } = nav_data(settings, &a, val_episodes)?;
+    record_train_scenes(&out, &train, a.resume)?;
     // The network takes the shape of the data (SAVN's 512 x 7 x 7 on its ResNet features).
     let mut cfg = cfg;
     cfg.policy.feature_shape = feature_shape_of(&train)?;
@@ -563,6 +598,7 @@ fn train_explorer(
         a.cache.as_deref(),
         !a.json,
     )?));
+    record_train_scenes(&out, &train, a.resume)?;
     // The network takes the shape of the data (SAVN's 512 x 7 x 7 on its ResNet features).
     cfg.policy.feature_shape = feature_shape_of(&train)?;
     let (b, bonus) = (cfg.num_envs, cfg.exploration_position_bonus);
@@ -656,6 +692,7 @@ fn train_memory(
         val_eps,
         val_bank,
     } = nav_data(settings, &a, val_episodes)?;
+    record_train_scenes(&out, &train, a.resume)?;
     // The network takes the shape of the data and the words' size, as the baseline.
     let mut cfg = cfg;
     cfg.policy.feature_shape = feature_shape_of(&train)?;
@@ -800,6 +837,10 @@ pub fn run(settings: &Settings, what: TrainWhat) -> Result<()> {
                 seed,
                 place_weight,
                 progress: !json,
+                train_rooms: match settings.train_rooms {
+                    Some(_) => Some(navmem::world::split_scenes(settings, Split::Train)?),
+                    None => None,
+                },
                 ..Default::default()
             };
             if let Some(out) = out {

@@ -327,6 +327,146 @@ fn features_are_cached_reused_and_invalidated_by_another_encoder() {
 }
 
 #[test]
+fn generated_training_rooms_are_listed_rendered_cached_and_trained_on() {
+    let dir = std::env::temp_dir().join(format!("navmem-gen-{}", std::process::id()));
+    let cache = dir.join("cache");
+    let names_of = |v: &serde_json::Value| -> Vec<String> {
+        v.as_array()
+            .unwrap()
+            .iter()
+            .map(|r| r["name"].as_str().unwrap().to_string())
+            .collect()
+    };
+    // Eight generated training rooms, two of each type; validation keeps the named rooms.
+    let train = json_of(navmem_in(&cache).args([
+        "--train-rooms",
+        "8",
+        "scenes",
+        "--split",
+        "train",
+        "--json",
+    ]));
+    let names = names_of(&train);
+    assert_eq!(names.len(), 8, "{train}");
+    assert!(names.iter().all(|n| n.starts_with("Gen-")), "{names:?}");
+    assert!(names.contains(&"Gen-LivingRoom-00002".to_string()));
+    assert!(train
+        .as_array()
+        .unwrap()
+        .iter()
+        .all(|r| r["split"] == "train"));
+    let val = json_of(navmem_in(&cache).args([
+        "--train-rooms",
+        "8",
+        "scenes",
+        "--split",
+        "val",
+        "--json",
+    ]));
+    assert_eq!(names_of(&val).len(), 20);
+    assert!(names_of(&val).iter().all(|n| n.starts_with("FloorPlan")));
+    // Rendered and mapped by name.
+    let png = dir.join("view.png");
+    succeeds(
+        navmem_in(&cache)
+            .args(["render", "Gen-Kitchen-00002", "--size", "64x48", "-o"])
+            .arg(&png),
+    );
+    assert_eq!(image::open(&png).unwrap().height(), 48);
+    let map = dir.join("map.png");
+    succeeds(
+        navmem_in(&cache)
+            .args(["birdview", "Gen-Bathroom-00001", "-o"])
+            .arg(&map),
+    );
+    assert!(image::open(&map).unwrap().width() > 200);
+    // Their features are cached like the named rooms', then reused.
+    let features = || {
+        json_of(navmem_in(&cache).args([
+            "--train-rooms",
+            "4",
+            "features",
+            "--split",
+            "train",
+            "--json",
+        ]))
+    };
+    let first = features();
+    assert_eq!(
+        (first["scenes"].as_u64(), first["scenes_reused"].as_u64()),
+        (Some(4), Some(0)),
+        "{first}"
+    );
+    assert_eq!(features()["scenes_reused"], 4);
+    // A baseline trains on them, and its run folder names them.
+    let run = dir.join("run");
+    let train_on = |rooms: &str, frames: &str| {
+        let mut c = navmem_in(&cache);
+        c.args([
+            "--train-rooms",
+            rooms,
+            "train",
+            "baseline",
+            "--frames",
+            frames,
+        ])
+        .args([
+            "--checkpoint-every",
+            "1600",
+            "--val-episodes",
+            "4",
+            "--json",
+            "--out",
+        ])
+        .arg(&run);
+        c
+    };
+    let v = json_of(&mut train_on("4", "1600"));
+    assert_eq!(v["summary"]["frames"], 1600, "{v}");
+    let recorded: Vec<String> =
+        serde_json::from_str(&std::fs::read_to_string(run.join("train_scenes.json")).unwrap())
+            .unwrap();
+    assert_eq!(
+        recorded,
+        [
+            "Gen-Kitchen-00001",
+            "Gen-LivingRoom-00001",
+            "Gen-Bedroom-00001",
+            "Gen-Bathroom-00001"
+        ]
+    );
+    // Resuming it on another training set is refused, naming the record.
+    fails_saying(train_on("8", "3200").arg("--resume"), "train_scenes.json");
+    // Exported in SAVN's layout, a generated room is a training room of the dataset.
+    let data = dir.join("data");
+    succeeds(
+        navmem_in(&cache)
+            .args(["export", "--scenes", "Gen-Kitchen-00001", "--out"])
+            .arg(&data),
+    );
+    let listed = json_of(
+        navmem_in(&cache)
+            .arg("--dataset")
+            .arg(&data)
+            .args(["scenes", "--json"]),
+    );
+    assert_eq!(listed[0]["name"], "Gen-Kitchen-00001_physics", "{listed}");
+    assert_eq!(listed[0]["split"], "train");
+    // Bad sizes and names are named errors.
+    fails_saying(
+        navmem_in(&cache).args(["--train-rooms", "3", "scenes"]),
+        "3 generated training rooms",
+    );
+    fails_saying(
+        navmem_in(&cache)
+            .args(["render", "Gen-Kitchen-1", "-o"])
+            .arg(&png),
+        "Gen-Kitchen-1",
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn scenes_render_and_birdview_read_a_dataset_folder() {
     let dir = std::env::temp_dir().join(format!("navmem-ds-{}", std::process::id()));
     let d = dir.to_str().unwrap();

@@ -36,7 +36,7 @@ fn hand_written_savn_folder_loads() {
     let dir = write_folder(&root, GRAPH, VISIBLE);
     let f = load_scene(&dir).unwrap();
     let nav = &f.nav;
-    assert_eq!(nav.id.number, 1);
+    assert_eq!(nav.id.floorplan(), Some(1));
     assert_eq!(nav.name, "FloorPlan1_physics");
     assert_eq!(nav.graph.len(), 4);
     let id = |s: &str| nav.state_id(&k(s)).unwrap();

@@ -590,7 +590,7 @@ where
             exploration_starts(s, per_scene, seed)
                 .into_iter()
                 .enumerate()
-                .map(move |(k, st)| (s, st, seed ^ (k as u64) << 8 ^ s.id.number as u64))
+                .map(move |(k, st)| (s, st, seed ^ (k as u64) << 8 ^ s.id.seed_key()))
         })
         .collect();
     par_map_cloned(explorer, &runs, |e, &(s, st, run_seed)| {

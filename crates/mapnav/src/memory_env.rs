@@ -76,7 +76,7 @@ impl MemoryPool {
                             &tools.sf,
                             &tools.rule,
                             tools.steps,
-                            seed ^ ((r as u64) << 32) ^ es.scene.id.number as u64,
+                            seed ^ ((r as u64) << 32) ^ es.scene.id.seed_key(),
                         )
                         .map_err(|e| TrainError::Data(e.to_string()))?;
                         let mut target_nodes = Vec::new();

@@ -123,7 +123,8 @@ pub struct SplitRooms {
 }
 
 impl SplitRooms {
-    /// The built-in rooms of `split` (the paper's scheme), observed as `observe` with
+    /// The built-in rooms of `split` (the paper's scheme; for training, the generated rooms
+    /// of [`Settings::train_rooms`] when set), observed as `observe` with
     /// images of `image_size` (width, height); the split's shipped episodes where it has
     /// them (val, test).
     pub fn new(
@@ -132,13 +133,8 @@ impl SplitRooms {
         observe: Observe,
         image_size: (usize, usize),
     ) -> Result<Self> {
-        Self::of_scenes(
-            settings,
-            split,
-            SplitScheme::default().scenes(split),
-            observe,
-            image_size,
-        )
+        let ids = crate::world::scheme_split_scenes(&settings, split, SplitScheme::default())?;
+        Self::of_scenes(settings, split, ids, observe, image_size)
     }
 
     /// As [`Self::new`], on the split's rooms `ids` only (shipped episodes in other rooms

@@ -70,6 +70,9 @@ pub struct Settings {
     /// Episodes an evaluation plays in lock-step with one batched policy forward per
     /// step (the baseline); 1 plays every episode on its own, in parallel over the cores.
     pub eval_batch: usize,
+    /// Train on this many generated rooms ([`navmem_task::generated_training_rooms`])
+    /// instead of the 80 named training rooms; validation and test keep the named rooms.
+    pub train_rooms: Option<usize>,
 }
 
 /// The default [`Settings::eval_batch`].
@@ -110,6 +113,7 @@ impl Settings {
             features: FeatureOrigin::Cache,
             target_words: None,
             eval_batch: EVAL_BATCH,
+            train_rooms: None,
         }
     }
 
@@ -137,6 +141,14 @@ impl Settings {
             root,
             file: file.to_string(),
         };
+        Ok(self)
+    }
+
+    /// Train on `n` generated rooms instead of the 80 named ones (4 to
+    /// [`navmem_task::MAX_TRAINING_ROOMS`]); see [`Settings::train_rooms`].
+    pub fn with_train_rooms(mut self, n: usize) -> Result<Self> {
+        navmem_task::generated_training_rooms(n).map_err(anyhow::Error::msg)?;
+        self.train_rooms = Some(n);
         Ok(self)
     }
 

@@ -92,7 +92,7 @@ pub fn dataset_scenes_for(
 /// rooms', or those the dataset holds ([`crate::Settings::dataset`]; a warning names the
 /// ones it lacks, an error says when it holds none).
 pub fn split_scenes(settings: &crate::Settings, split: Split) -> Result<Vec<SceneId>> {
-    let ids = SplitScheme::Paper.scenes(split);
+    let ids = scheme_split_scenes(settings, split, SplitScheme::Paper)?;
     let Some(root) = settings.dataset() else {
         return Ok(ids);
     };
@@ -112,6 +112,38 @@ pub fn split_scenes(settings: &crate::Settings, split: Split) -> Result<Vec<Scen
         tracing::warn!("{note}");
     }
     Ok(present)
+}
+
+/// The rooms of `split` under `scheme` before any dataset is consulted: the named rooms,
+/// or for the training split the generated rooms of [`crate::Settings::train_rooms`].
+pub fn scheme_split_scenes(
+    settings: &crate::Settings,
+    split: Split,
+    scheme: SplitScheme,
+) -> Result<Vec<SceneId>> {
+    match (split, settings.train_rooms) {
+        (Split::Train, Some(n)) => {
+            navmem_task::generated_training_rooms(n).map_err(anyhow::Error::msg)
+        }
+        _ => Ok(scheme.scenes(split)),
+    }
+}
+
+/// The rooms of the settings' built-in world, of `split` if given (all splits' otherwise):
+/// the floor plans by number, then the generated rooms by type and index.
+pub fn builtin_scenes(
+    settings: &crate::Settings,
+    split: Option<Split>,
+    scheme: SplitScheme,
+) -> Result<Vec<SceneId>> {
+    let mut ids = Vec::new();
+    for s in [Split::Train, Split::Val, Split::Test] {
+        if split.is_none_or(|sp| sp == s) {
+            ids.extend(scheme_split_scenes(settings, s, scheme)?);
+        }
+    }
+    ids.sort();
+    Ok(ids)
 }
 
 /// The navigation scene `id` in the settings' world: the built-in room, or the dataset's

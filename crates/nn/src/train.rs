@@ -77,7 +77,10 @@ pub struct TrainConfig {
     pub monitor_images: usize,
     /// Place-retrieval queries per val room.
     pub retrieval_queries: usize,
-    /// Use only the first N training / val rooms (tests).
+    /// The training rooms (None: the 80 named ones; e.g. generated rooms,
+    /// `navmem_task::generated_training_rooms`).
+    pub train_rooms: Option<Vec<SceneId>>,
+    /// Use only the first N training rooms (tests).
     pub max_train_scenes: Option<usize>,
     /// Use only the first N val rooms (tests).
     pub max_val_scenes: Option<usize>,
@@ -101,6 +104,7 @@ impl Default for TrainConfig {
             arch: CompactConfig::default(),
             monitor_images: 1_000,
             retrieval_queries: 100,
+            train_rooms: None,
             max_train_scenes: None,
             max_val_scenes: None,
             progress: true,
@@ -369,8 +373,8 @@ fn render_states(ctx: &Context, layout: &Layout, scene: &NavScene, states: &[Sta
     all
 }
 
-fn scenes_of(split: Split, limit: Option<usize>) -> Vec<SceneId> {
-    let v: Vec<SceneId> = SplitScheme::Paper.scenes(split);
+fn scenes_of(split: Split, rooms: Option<&[SceneId]>, limit: Option<usize>) -> Vec<SceneId> {
+    let v: Vec<SceneId> = rooms.map_or_else(|| SplitScheme::Paper.scenes(split), <[_]>::to_vec);
     match limit {
         Some(n) => {
             // Spread over room types: take every (len / n)-th scene.
@@ -499,7 +503,11 @@ pub fn train_encoder(cfg: &TrainConfig) -> Result<EncoderReport, NnError> {
     let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
 
     // Training images: an even share of random states from every training room.
-    let train_ids = scenes_of(Split::Train, cfg.max_train_scenes);
+    let train_ids = scenes_of(
+        Split::Train,
+        cfg.train_rooms.as_deref(),
+        cfg.max_train_scenes,
+    );
     let per_scene = cfg.images.div_ceil(train_ids.len().max(1));
     tracing::info!(
         scenes = train_ids.len(),
@@ -581,7 +589,7 @@ pub fn train_encoder(cfg: &TrainConfig) -> Result<EncoderReport, NnError> {
     }
 
     // Val rooms: built once, used for monitoring and the final validation.
-    let val_ids = scenes_of(Split::Val, cfg.max_val_scenes);
+    let val_ids = scenes_of(Split::Val, None, cfg.max_val_scenes);
     let val_scenes: Vec<(Layout, NavScene)> =
         val_ids.par_iter().map(|&id| build_scene(id)).collect();
     let mut monitor = ImageSet::default();

@@ -349,37 +349,89 @@ impl<'de> Deserialize<'de> for StateKey {
     }
 }
 
-/// An AI2-THOR scene name `FloorPlanN`, also accepting SAVN's `FloorPlanN_physics`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+/// A room: an AI2-THOR floor plan `FloorPlanN` (also accepting SAVN's folder names,
+/// `FloorPlanN_physics`), the 120 built-in rooms among them, or a generated training room
+/// `Gen-Kitchen-00042` (see [`SceneId::generated`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct SceneId {
-    /// The FloorPlan number (1-99 kitchens, 201-299 living rooms, 301-399 bedrooms, 401-499
-    /// bathrooms; the built-in scenes are 1-30 of each).
-    pub number: u32,
+    // Field order is the sort order: floor plans first (by number), then generated rooms
+    // by type and index.
+    generated: bool,
+    room_type: RoomType,
+    index: u32,
 }
+
+/// The largest index of a generated room within its type (five digits in its name).
+pub const MAX_GENERATED_INDEX: u32 = 99_999;
+
+/// Where the generated rooms' seed keys begin: far above every FloorPlan number (at most
+/// 499), so no generated room draws the random stream of a floor plan.
+const GENERATED_SEED_BASE: u64 = 1_000_000;
 
 impl SceneId {
     /// The scene `FloorPlan{number}`, if the number falls in a room type's range.
     pub fn new(number: u32) -> Option<Self> {
-        RoomType::of_floorplan(number)?;
-        Some(SceneId { number })
+        let room_type = RoomType::of_floorplan(number)?;
+        Some(SceneId {
+            generated: false,
+            room_type,
+            index: number - room_type.floorplan_base(),
+        })
     }
     /// Scene `index_in_type` (1-30) of a room type, e.g. `of(Bedroom, 1)` = FloorPlan301.
     pub fn of(room_type: RoomType, index_in_type: u32) -> Self {
         SceneId {
-            number: room_type.floorplan_base() + index_in_type,
+            generated: false,
+            room_type,
+            index: index_in_type,
         }
     }
-    /// The scene's room type, from its number.
+    /// Generated training room `index` (1-[`MAX_GENERATED_INDEX`]) of a room type,
+    /// `Gen-{Type}-{index:05}`: drawn by the same generator as the built-in rooms from a
+    /// seed no floor plan uses, so it is none of them.
+    pub fn generated(room_type: RoomType, index: u32) -> Option<Self> {
+        (1..=MAX_GENERATED_INDEX)
+            .contains(&index)
+            .then_some(SceneId {
+                generated: true,
+                room_type,
+                index,
+            })
+    }
+    /// The scene's room type.
     pub fn room_type(self) -> RoomType {
-        RoomType::of_floorplan(self.number).expect("SceneId holds a valid floorplan number")
+        self.room_type
     }
-    /// 1-30 within the room type.
+    /// 1-30 within the room type for the built-in rooms; a generated room's index.
     pub fn index_in_type(self) -> u32 {
-        self.number - self.room_type().floorplan_base()
+        self.index
     }
-    /// The AI2-THOR scene name, "FloorPlan{number}".
+    /// Whether this is a generated training room (not an AI2-THOR floor plan).
+    pub fn is_generated(self) -> bool {
+        self.generated
+    }
+    /// The AI2-THOR FloorPlan number (None for a generated room).
+    pub fn floorplan(self) -> Option<u32> {
+        (!self.generated).then(|| self.room_type.floorplan_base() + self.index)
+    }
+    /// The key every random stream of this room is seeded from (its generation, its
+    /// episodes, its exploration starts): the FloorPlan number, or for a generated room a
+    /// number above [`GENERATED_SEED_BASE`] unique to its type and index.
+    pub fn seed_key(self) -> u64 {
+        match self.floorplan() {
+            Some(n) => n as u64,
+            None => {
+                let ordinal = RoomType::ALL
+                    .iter()
+                    .position(|&t| t == self.room_type)
+                    .expect("a room type") as u64;
+                GENERATED_SEED_BASE + ordinal * (MAX_GENERATED_INDEX as u64 + 1) + self.index as u64
+            }
+        }
+    }
+    /// The scene's name: "FloorPlan{number}" (AI2-THOR's), or "Gen-{Type}-{index:05}".
     pub fn name(self) -> String {
-        format!("FloorPlan{}", self.number)
+        self.to_string()
     }
     /// All 120 built-in scenes, in type order.
     pub fn all() -> impl Iterator<Item = SceneId> {
@@ -391,7 +443,10 @@ impl SceneId {
 
 impl fmt::Display for SceneId {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "FloorPlan{}", self.number)
+        match self.floorplan() {
+            Some(n) => write!(f, "FloorPlan{n}"),
+            None => write!(f, "Gen-{}-{:05}", self.room_type, self.index),
+        }
     }
 }
 
@@ -400,16 +455,43 @@ impl FromStr for SceneId {
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         let t = s.trim();
         let t = t.strip_suffix("_physics").unwrap_or(t);
+        if let Some(rest) = t.strip_prefix("Gen-") {
+            let bad = || {
+                format!(
+                    "bad generated room name {s:?} (expected Gen-<Type>-<index>, e.g. Gen-Kitchen-00042)"
+                )
+            };
+            let (ty, index) = rest.split_once('-').ok_or_else(bad)?;
+            let room_type: RoomType = ty.parse().map_err(|_| bad())?;
+            if room_type.name() != ty || index.len() != 5 {
+                return Err(bad());
+            }
+            let index: u32 = index.parse().map_err(|_| bad())?;
+            return SceneId::generated(room_type, index).ok_or_else(bad);
+        }
         let digits = t
             .strip_prefix("FloorPlan")
             .or_else(|| t.strip_prefix("floorplan"))
             .unwrap_or(t);
         let number: u32 = digits
             .parse()
-            .map_err(|_| format!("bad scene name {s:?} (expected FloorPlanN, e.g. FloorPlan26)"))?;
+            .map_err(|_| format!("bad scene name {s:?} (expected FloorPlanN, e.g. FloorPlan26, or a generated room Gen-Kitchen-00042)"))?;
         SceneId::new(number).ok_or_else(|| {
             format!("scene number {number} in {s:?} is not an AI2-THOR floor plan (1-30, 201-230, 301-330, 401-430)")
         })
+    }
+}
+
+impl Serialize for SceneId {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(self)
+    }
+}
+
+impl<'de> Deserialize<'de> for SceneId {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let s = String::deserialize(d)?;
+        s.parse().map_err(serde::de::Error::custom)
     }
 }
 
@@ -461,7 +543,23 @@ mod tests {
 
     #[test]
     fn scene_names_parse() {
-        assert_eq!("FloorPlan1_physics".parse::<SceneId>().unwrap().number, 1);
+        assert_eq!(
+            "FloorPlan1_physics".parse::<SceneId>().unwrap().floorplan(),
+            Some(1)
+        );
         assert!("FloorPlan150".parse::<SceneId>().is_err());
+        let g = SceneId::generated(RoomType::LivingRoom, 42).unwrap();
+        assert_eq!(g.name(), "Gen-LivingRoom-00042");
+        assert_eq!("Gen-LivingRoom-00042".parse::<SceneId>().unwrap(), g);
+        assert_eq!(g.floorplan(), None);
+        for bad in [
+            "Gen-Kitchen-0",
+            "Gen-Kitchen-00000",
+            "Gen-kitchen-00001",
+            "Gen-Attic-00001",
+            "Gen-Kitchen",
+        ] {
+            assert!(bad.parse::<SceneId>().is_err(), "{bad}");
+        }
     }
 }

@@ -170,7 +170,7 @@ pub fn generate_episodes(scenes: &[&NavScene], per_room_type: usize, seed: u64) 
         for (k, scene) in of_type.iter().enumerate() {
             // Spread the remainder over the first scenes.
             let n = per_room_type / of_type.len() + usize::from(k < per_room_type % of_type.len());
-            let mut rng = ChaCha8Rng::seed_from_u64(seed ^ ((scene.id.number as u64) << 20));
+            let mut rng = ChaCha8Rng::seed_from_u64(seed ^ (scene.id.seed_key() << 20));
             let Some(draw) = EpisodeDraw::new(scene) else {
                 continue;
             };

@@ -16,5 +16,5 @@ pub mod targets;
 
 pub use episodes::{generate_episodes, Episode, EpisodeDraw, EpisodeError, EpisodeSet};
 pub use rewards::{ExplorationReward, NavigationOutcome, NavigationReward, TRAIN_STEP_LIMIT};
-pub use splits::{Split, SplitScheme};
+pub use splits::{generated_training_rooms, Split, SplitScheme, MAX_TRAINING_ROOMS};
 pub use targets::{eval_step_limit, reachable_targets, targets};

@@ -3,7 +3,8 @@
 use std::fmt;
 use std::str::FromStr;
 
-use navmem_sim::SceneId;
+use navmem_sim::types::MAX_GENERATED_INDEX;
+use navmem_sim::{RoomType, SceneId};
 use serde::{Deserialize, Serialize};
 
 /// Which split a scene belongs to.
@@ -59,8 +60,11 @@ pub enum SplitScheme {
 }
 
 impl SplitScheme {
-    /// The split of a scene.
+    /// The split of a scene (a generated room is always a training room).
     pub fn split_of(self, scene: SceneId) -> Split {
+        if scene.is_generated() {
+            return Split::Train;
+        }
         match (self, scene.index_in_type()) {
             (_, 0..=20) => Split::Train,
             (SplitScheme::Paper, 21..=25) => Split::Val,
@@ -89,6 +93,31 @@ impl FromStr for SplitScheme {
             )),
         }
     }
+}
+
+/// The largest generated training set: [`MAX_GENERATED_INDEX`] rooms of each type.
+pub const MAX_TRAINING_ROOMS: usize = 4 * MAX_GENERATED_INDEX as usize;
+
+/// A training set of `n` generated rooms (`Gen-Kitchen-00001`, ...) in the built-in
+/// training split's proportions: a quarter of each room type, the first types in
+/// [`RoomType::ALL`] taking one more where `n` is not a multiple of four. The same `n`
+/// always gives the same rooms, and a larger set holds every room of a smaller one, so
+/// their feature caches are shared. The validation and test rooms stay the named ones.
+pub fn generated_training_rooms(n: usize) -> Result<Vec<SceneId>, String> {
+    if !(RoomType::ALL.len()..=MAX_TRAINING_ROOMS).contains(&n) {
+        return Err(format!(
+            "{n} generated training rooms: expected 4 to {MAX_TRAINING_ROOMS} (at least one of each room type)"
+        ));
+    }
+    let types = RoomType::ALL.len();
+    Ok(RoomType::ALL
+        .into_iter()
+        .enumerate()
+        .flat_map(|(k, t)| {
+            let count = n / types + usize::from(k < n % types);
+            (1..=count as u32).map(move |i| SceneId::generated(t, i).expect("index in range"))
+        })
+        .collect())
 }
 
 #[cfg(test)]

@@ -29,7 +29,7 @@ use crate::types::{RoomType, SceneId, GRID_STEP};
 
 /// Generate the built-in room of a scene.
 pub fn generate(scene: SceneId) -> Layout {
-    let mut rng = ChaCha8Rng::seed_from_u64(0x6e61_766d_656d_0000 ^ scene.number as u64);
+    let mut rng = ChaCha8Rng::seed_from_u64(0x6e61_766d_656d_0000 ^ scene.seed_key());
     let mut b = Builder::new(scene, &mut rng);
     match scene.room_type() {
         RoomType::Kitchen => b.furnish_kitchen(),
