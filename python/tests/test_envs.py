@@ -22,6 +22,15 @@ def test_make_and_reset_features(cache_dir):
     assert env.unwrapped.categories[int(obs["target"])] == info["target"]
 
 
+def test_generated_training_rooms_are_rooms_of_the_train_split(cache_dir):
+    """A generated room (`navmem --train-rooms`) is a training room like the named ones."""
+    env = navmem.ObjectNavEnv(split="train", scenes=["Gen-Bathroom-00003"], cache_dir=cache_dir)
+    obs, info = env.reset(seed=0)
+    assert info["scene"] == "Gen-Bathroom-00003" and obs in env.observation_space
+    with pytest.raises(ValueError, match="Gen-Bathroom-00003 is not a room of the test split"):
+        navmem.ObjectNavEnv(split="test", scenes=["Gen-Bathroom-00003"], cache_dir=cache_dir)
+
+
 @pytest.mark.parametrize("observation", ["features", "rgbd"])
 def test_check_env(observation, cache_dir):
     env = navmem.ObjectNavEnv(split="test", observation=observation, image_size=(32, 48),

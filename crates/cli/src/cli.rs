@@ -330,6 +330,30 @@ pub(crate) enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Success and SPL of baselines trained on training sets of different sizes
+    /// (`navmem --train-rooms N train baseline --out DIR`) against the number of their
+    /// training rooms (each run's train_scenes.json), on the same episodes and seeds.
+    EvalRooms {
+        /// Run folders of `navmem train baseline`.
+        #[arg(required = true, num_args = 1..)]
+        runs: Vec<PathBuf>,
+        /// Which checkpoint of each run.
+        #[arg(long, value_enum, default_value = "best")]
+        checkpoint: crate::rooms_cmd::RunCheckpoint,
+        #[arg(long, default_value = "test")]
+        split: Split,
+        /// An even sample of this many episodes (default: all).
+        #[arg(long)]
+        sample: Option<usize>,
+        /// Evaluation seeds 0..N.
+        #[arg(long, default_value_t = 3, value_parser = clap::builder::RangedU64ValueParser::<u64>::new().range(1..=100))]
+        seeds: u64,
+        /// Draw Success and SPL against the training rooms into this PNG.
+        #[arg(long)]
+        plot: Option<PathBuf>,
+        #[arg(long)]
+        json: bool,
+    },
     /// Map-memory diagnostics against the simulator's ground truth: per episode the
     /// learned explorer explores, the S_f graph is built, S_o picks the target node and the
     /// start is relocalised; reports shortcut precision, target-node and relocalisation

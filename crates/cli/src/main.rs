@@ -13,6 +13,7 @@ mod memory_cmd;
 mod pictures;
 mod render_cmd;
 mod report_cmd;
+mod rooms_cmd;
 mod scenes_cmd;
 mod train;
 
@@ -240,6 +241,24 @@ fn run(cli: Cli) -> Result<()> {
             runs,
             steps,
             seed,
+            json,
+        ),
+        Command::EvalRooms {
+            runs,
+            checkpoint,
+            split,
+            sample,
+            seeds,
+            plot,
+            json,
+        } => rooms_cmd::cmd_eval_rooms(
+            s,
+            &runs,
+            checkpoint,
+            split,
+            sample,
+            seeds,
+            plot.as_deref(),
             json,
         ),
         Command::EvalMemory {

@@ -435,6 +435,26 @@ fn generated_training_rooms_are_listed_rendered_cached_and_trained_on() {
             "Gen-Bathroom-00001"
         ]
     );
+    // eval-rooms reads the run's training set and evaluates its checkpoint.
+    let plot = dir.join("rooms.png");
+    let curve = json_of(
+        navmem_in(&cache)
+            .arg("eval-rooms")
+            .arg(&run)
+            .args([
+                "--split", "val", "--sample", "4", "--seeds", "2", "--json", "--plot",
+            ])
+            .arg(&plot),
+    );
+    assert_eq!(curve["runs"][0]["train_rooms"], 4, "{curve}");
+    assert_eq!(curve["runs"][0]["generated"], true);
+    assert_eq!(curve["runs"][0]["per_seed"].as_array().unwrap().len(), 2);
+    assert_eq!(curve["episodes"], 4);
+    assert!(image::open(&plot).unwrap().width() > 400);
+    fails_saying(
+        navmem_in(&cache).arg("eval-rooms").arg(&dir),
+        "train_scenes.json",
+    );
     // Resuming it on another training set is refused, naming the record.
     fails_saying(train_on("8", "3200").arg("--resume"), "train_scenes.json");
     // Exported in SAVN's layout, a generated room is a training room of the dataset.
