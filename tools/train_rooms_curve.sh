@@ -4,9 +4,9 @@
 # smaller sets are its first rooms), one baseline per set, two at a time on one thread
 # each, then every run on the val and the test episodes over 3 seeds with a plot.
 #
-#   tools/train_rooms_curve.sh [FRAMES=600000] [OUT=runs/rooms] [ROOMS="80 320 1000"]
+#   tools/train_rooms_curve.sh [FRAMES=500000] [OUT=runs/rooms] [ROOMS="80 320 1000"]
 set -euo pipefail
-frames=${1:-600000}
+frames=${1:-500000}
 out=${2:-runs/rooms}
 rooms=${3:-80 320 1000}
 navmem=${NAVMEM:-navmem}
