@@ -4,7 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 use serde_json::json;
 
 use navmem::evaluate::{episodes_and_scenes, evaluate_agents, LearnedOpts};
@@ -34,17 +34,12 @@ struct RunInfo {
 }
 
 fn run_info(dir: &Path) -> Result<RunInfo> {
-    let list = dir.join("train_scenes.json");
-    let text = std::fs::read_to_string(&list).with_context(|| {
-        format!(
-            "{}: no training-room record (a run of `navmem train baseline` writes it)",
-            list.display()
-        )
-    })?;
-    let names: Vec<String> = serde_json::from_str(&text)
-        .with_context(|| format!("{}: not a JSON list of scene names", list.display()))?;
+    let names = crate::train::read_train_scenes(dir)?;
     if names.is_empty() {
-        bail!("{}: an empty list of training rooms", list.display());
+        bail!(
+            "{}: an empty list of training rooms",
+            dir.join(crate::train::TRAIN_SCENES).display()
+        );
     }
     // The validation rows of the run: the best score and the frames trained.
     let metrics = dir.join(navmem_rl::run::METRICS_FILE);

@@ -343,7 +343,7 @@ fn trainer<E: navmem_rl::TrainEnv>(
 }
 
 /// The run folder's list of its training rooms, written when a run starts.
-const TRAIN_SCENES: &str = "train_scenes.json";
+pub(crate) const TRAIN_SCENES: &str = "train_scenes.json";
 
 /// Write the names of the run's training rooms into `OUT/train_scenes.json`; a resumed run
 /// must train on the same rooms (another `--train-rooms` or dataset would change the task
@@ -355,10 +355,7 @@ fn record_train_scenes(out: &Path, train: &[navmem_envs::EnvScene], resume: bool
     let names: Vec<&str> = train.iter().map(|s| s.scene.name.as_str()).collect();
     let path = out.join(TRAIN_SCENES);
     if resume && path.exists() {
-        let text = std::fs::read_to_string(&path)
-            .with_context(|| format!("reading {}", path.display()))?;
-        let before: Vec<String> = serde_json::from_str(&text)
-            .with_context(|| format!("{}: not a JSON list of scene names", path.display()))?;
+        let before = read_train_scenes(out)?;
         if before != names {
             bail!(
                 "{}: the run trained on {} rooms ({}...), this resume would train on {} ({}...); resume with the run's --train-rooms and --dataset",
@@ -373,6 +370,19 @@ fn record_train_scenes(out: &Path, train: &[navmem_envs::EnvScene], resume: bool
     }
     navmem_data::write_atomic(&path, serde_json::to_string(&names)?.as_bytes())?;
     Ok(())
+}
+
+/// The training rooms' names a run folder records (`OUT/train_scenes.json`).
+pub(crate) fn read_train_scenes(out: &Path) -> Result<Vec<String>> {
+    let path = out.join(TRAIN_SCENES);
+    let text = std::fs::read_to_string(&path).with_context(|| {
+        format!(
+            "{}: no training-room record (a run of `navmem train` writes it)",
+            path.display()
+        )
+    })?;
+    serde_json::from_str(&text)
+        .with_context(|| format!("{}: not a JSON list of scene names", path.display()))
 }
 
 /// After a run: the best checkpoint also as f16 (`best_f16.safetensors`, what ships).
@@ -837,10 +847,10 @@ pub fn run(settings: &Settings, what: TrainWhat) -> Result<()> {
                 seed,
                 place_weight,
                 progress: !json,
-                train_rooms: match settings.train_rooms {
-                    Some(_) => Some(navmem::world::split_scenes(settings, Split::Train)?),
-                    None => None,
-                },
+                train_rooms: settings
+                    .train_rooms
+                    .map(|_| navmem::world::split_scenes(settings, Split::Train))
+                    .transpose()?,
                 ..Default::default()
             };
             if let Some(out) = out {
