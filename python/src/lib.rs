@@ -1128,9 +1128,10 @@ fn parse_agent(kind: &str) -> PyResult<AgentKind> {
         "baseline" => AgentKind::Baseline,
         "memory" => AgentKind::Memory,
         "planner" => AgentKind::Planner,
+        "pose-memory" => AgentKind::PoseMemory,
         _ => {
             return Err(PyValueError::new_err(format!(
-                "agent {kind:?}: expected random, oracle, baseline, memory or planner"
+                "agent {kind:?}: expected random, oracle, baseline, memory, planner or pose-memory"
             )))
         }
     })
@@ -1200,7 +1201,11 @@ fn evaluate_json(
     self::explore_from(&mut s, explore_from)?;
     let e = evaluation(split, seed, seeds, sample, episodes, checkpoint, greedy)?;
     let mut kinds = vec![kind];
-    if matches!(kind, AgentKind::Memory | AgentKind::Planner) && !alone {
+    if matches!(
+        kind,
+        AgentKind::Memory | AgentKind::Planner | AgentKind::PoseMemory
+    ) && !alone
+    {
         kinds.extend([AgentKind::Baseline, AgentKind::Random]);
     }
     run(py, || -> anyhow::Result<String> {

@@ -74,6 +74,19 @@ pub(crate) struct Cli {
     /// true map that covers ~3x more positions: a diagnostic upper bound, privileged).
     #[arg(long, global = true, help_heading = MEMORY_FLAGS, value_enum, default_value_t = Exploration::Learned)]
     pub(crate) exploration: Exploration,
+    /// The pose-aware memory agent follows its memory when the best node's target
+    /// evidence (its S_o score plus the mean of its neighbouring poses', 0 to 2) is at
+    /// least this (below it the search policy plays the episode).
+    #[arg(long, global = true, help_heading = MEMORY_FLAGS, default_value_t = navmem::PoseRule::default().trust)]
+    pub(crate) pose_trust: f32,
+    /// The pose-aware memory agent goes to the nearest node whose evidence is at least
+    /// this fraction of the best (1: the best node).
+    #[arg(long, global = true, help_heading = MEMORY_FLAGS, default_value_t = navmem::PoseRule::default().near)]
+    pub(crate) pose_near: f32,
+    /// The pose-aware memory agent says Done on its way as soon as its view's S_o score
+    /// reaches this (above 1: never).
+    #[arg(long, global = true, help_heading = MEMORY_FLAGS, default_value_t = navmem::PoseRule::default().see)]
+    pub(crate) pose_see: f32,
     /// Weights of a compact encoder (`navmem train encoder --out F`, e.g. one trained with
     /// --place-weight) whose features S_f and the map memory graph see, while the policies
     /// and S_o keep the default encoder's. S_f (--weights-dir's sf.safetensors) must have
@@ -249,9 +262,9 @@ pub(crate) enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// One episode in a test room: the explorer explores, the map memory is built and the memory agent navigates to the target (default); prints the result and writes pictures (map, views, memory graph, episode GIF).
+    /// One episode in a test room: the explorer explores, the map memory is built and the pose-aware memory agent (default) walks to the target; prints the result and writes pictures (map with the path, first-person views; `--agent memory`: the paper's agent, with the memory graph and the episode GIF).
     Demo {
-        #[arg(long, value_enum, default_value = "memory")]
+        #[arg(long, value_enum, default_value = "pose-memory")]
         agent: AgentKind,
         /// Test episode to play (default: shipped episode 753, bathroom FloorPlan426, SoapBottle, optimal length 6; with --dataset the first episode drawn from its test scenes).
         #[arg(long)]
@@ -377,6 +390,10 @@ pub(crate) enum Command {
         /// Explorer checkpoint (default: weights/explorer.safetensors).
         #[arg(long)]
         checkpoint: Option<PathBuf>,
+        /// Write every episode's checks, each node's S_o score, pose and truth included,
+        /// to this file (JSON lines).
+        #[arg(long)]
+        dump: Option<PathBuf>,
         #[arg(long)]
         json: bool,
     },

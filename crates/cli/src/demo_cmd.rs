@@ -90,6 +90,21 @@ pub(crate) fn cmd_demo(
         memory = json!({"exploration_steps": navmem_agent::EXPLORATION_STEPS, "nodes": mp.nodes,
                         "shortcuts": mp.shortcuts, "target_node_sees_target": mp.target_node_sees_target});
     }
+    if let (Some(p), Some(explored)) = (played.pose_agent(), &rec.exploration) {
+        let map = p
+            .pose_map()
+            .expect("the pose-aware agent played an episode");
+        let seen = nav.distances_to_category(&ep.target);
+        let goal_sees = p
+            .goal_node()
+            .map(|n| seen[explored.states[n] as usize] == 0);
+        let followed = p.trace.iter().filter(|s| s.following).count();
+        memory = json!({"exploration_steps": navmem_agent::EXPLORATION_STEPS,
+                        "nodes": map.poses().len(), "cells": map.cell_count(),
+                        "grid_frame": format!("{:?}", map.frame()).to_lowercase(),
+                        "goal_node": p.goal_node(), "goal_node_sees_target": goal_sees,
+                        "route_actions": followed, "search_actions": p.trace.len() - followed});
+    }
     let result = json!({
         "episode": episode,
         "scene": scene.name(),
@@ -125,7 +140,27 @@ pub(crate) fn cmd_demo(
                 .collect::<Vec<_>>()
                 .join(" ")
         );
-        if !memory.is_null() {
+        if let Some(cells) = memory["cells"].as_u64() {
+            println!(
+                "memory: {} explored {} steps first from {} (not counted in the path); odometry (its actions and their success) placed the {} views in {cells} cells ({} grid frame); {}",
+                settings.memory.exploration.describe(),
+                memory["exploration_steps"],
+                settings.memory.explore_from.describe(),
+                memory["nodes"],
+                memory["grid_frame"].as_str().unwrap_or("?"),
+                match memory["goal_node_sees_target"].as_bool() {
+                    Some(sees) => format!(
+                        "the agent walked the shortest route through them to the node S_o's evidence ranks first (node {}, which {} the {}): {} route actions, {} by the search policy",
+                        memory["goal_node"],
+                        if sees { "sees" } else { "does not see" },
+                        ep.target,
+                        memory["route_actions"],
+                        memory["search_actions"]
+                    ),
+                    None => "S_o's evidence was too weak to trust: the search policy (the no-memory control) played the episode".to_string(),
+                }
+            );
+        } else if !memory.is_null() {
             println!(
                 "memory: {} explored {} steps first from {} (not counted in the path); graph of {} nodes, {} shortcuts; the S_o target node {} the {}",
                 settings.memory.exploration.describe(),

@@ -30,7 +30,11 @@ pub(crate) fn cmd_eval(
     // The memory agents are judged against the baseline and random on the same episodes
     // and seeds (the paper's Table 1).
     let mut kinds = vec![agent];
-    if matches!(agent, AgentKind::Memory | AgentKind::Planner) && !alone {
+    if matches!(
+        agent,
+        AgentKind::Memory | AgentKind::Planner | AgentKind::PoseMemory
+    ) && !alone
+    {
         kinds.extend([AgentKind::Baseline, AgentKind::Random]);
     }
     let summaries = evaluate_agents(

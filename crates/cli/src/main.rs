@@ -269,6 +269,7 @@ fn run(cli: Cli) -> Result<()> {
             steps,
             seed,
             checkpoint,
+            dump,
             json,
         } => {
             if cli.relocalize != Relocalize::Sf || cli.target_node == TargetNode::Oracle {
@@ -286,6 +287,7 @@ fn run(cli: Cli) -> Result<()> {
                 steps,
                 seed,
                 checkpoint.as_deref(),
+                dump.as_deref(),
                 json,
             )
         }
@@ -348,6 +350,20 @@ fn settings_of(cli: &Cli) -> Result<Settings> {
     if cli.target_node == TargetNode::Oracle {
         s.memory.target_node = TargetChoice::Oracle;
     }
+    for (flag, v) in [
+        ("--pose-trust", cli.pose_trust),
+        ("--pose-near", cli.pose_near),
+        ("--pose-see", cli.pose_see),
+    ] {
+        if !v.is_finite() || v < 0.0 {
+            bail!("{flag} {v}: expected a score of 0 or more");
+        }
+    }
+    s.memory.pose = navmem::PoseRule {
+        trust: cli.pose_trust,
+        near: cli.pose_near,
+        see: cli.pose_see,
+    };
     s.memory.explore_from = match cli.explore_from {
         ExploreFrom::Start => ExplorationStart::EpisodeStart,
         ExploreFrom::Random => ExplorationStart::Random,

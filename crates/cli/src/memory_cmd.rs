@@ -26,6 +26,27 @@ pub fn diagnose(
     explorer_ck: Option<&Path>,
     progress: bool,
 ) -> Result<MemoryDiagnostics> {
+    Ok(MemoryDiagnostics::of(&check_all(
+        settings,
+        eps,
+        rule,
+        steps,
+        seed,
+        explorer_ck,
+        progress,
+    )?))
+}
+
+/// Every episode's checks, node details included.
+fn check_all(
+    settings: &Settings,
+    eps: &[navmem_task::Episode],
+    rule: &ShortcutRule,
+    steps: usize,
+    seed: u64,
+    explorer_ck: Option<&Path>,
+    progress: bool,
+) -> Result<Vec<MemoryCheck>> {
     let ids = navmem::evaluate::episode_scene_ids(eps)?;
     let bank = navmem_envs::SceneBank::new(Arc::new(env_scenes(settings, &ids, None, progress)?));
     let explorer = load_policy(settings, "explorer", explorer_ck)?;
@@ -49,6 +70,7 @@ pub fn diagnose(
             seed,
             tools.explore_from,
             tools.exploration,
+            &settings.memory.pose,
         )
         .map_err(anyhow::Error::msg)?;
         bar.inc(1);
@@ -57,7 +79,7 @@ pub fn diagnose(
     .into_iter()
     .collect::<Result<_>>()?;
     bar.finish_and_clear();
-    Ok(MemoryDiagnostics::of(&checks))
+    Ok(checks)
 }
 
 /// The diagnostics as markdown table rows.
@@ -78,6 +100,7 @@ pub fn run(
     steps: usize,
     seed: u64,
     explorer_ck: Option<&Path>,
+    dump: Option<&Path>,
     json_out: bool,
 ) -> Result<()> {
     let (eps, _) = navmem::evaluate::episodes_and_scenes(
@@ -88,7 +111,16 @@ pub fn run(
         settings.dataset(),
         !json_out,
     )?;
-    let d = diagnose(settings, &eps, &rule, steps, seed, explorer_ck, !json_out)?;
+    let checks = check_all(settings, &eps, &rule, steps, seed, explorer_ck, !json_out)?;
+    if let Some(path) = dump {
+        let mut text = String::new();
+        for c in &checks {
+            text.push_str(&serde_json::to_string(c)?);
+            text.push('\n');
+        }
+        navmem_data::write_atomic(path, text.as_bytes())?;
+    }
+    let d = MemoryDiagnostics::of(&checks);
     if json_out {
         println!(
             "{}",
@@ -154,6 +186,14 @@ fn rows(d: &MemoryDiagnostics) -> Vec<(&'static str, String)> {
         (
             "the same for a random node's next node (control)",
             format!("{:.1}%", d.random_hint_closer),
+        ),
+        (
+            "pose map: grid frame of the start heading right",
+            format!("{:.1}%", d.pose_frame_correct),
+        ),
+        (
+            "pose-aware agent trusts the memory / its goal node sees the target (of those)",
+            format!("{:.1}% / {:.1}%", d.pose_trusted, d.pose_goal_precision),
         ),
     ]
 }

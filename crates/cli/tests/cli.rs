@@ -1207,6 +1207,28 @@ fn memory_eval_compares_with_baseline_and_random_on_the_same_episodes() {
         "--json",
     ]));
     assert_eq!(v["overall"]["episodes"], 4);
+    // The pose-aware agent on the same episodes, with its oracle-target diagnostic; a
+    // memory policy (hint inputs) is refused as its search policy.
+    for extra in [&[][..], &["--target-node", "oracle"][..]] {
+        let mut args = extra.to_vec();
+        args.extend(["eval", "--agent", "pose-memory", "--alone", "--json"]);
+        let v = json_of(&mut eval(&args));
+        assert_eq!(v["agent"], "pose-memory", "{v}");
+        assert_eq!(v["overall"]["episodes"], 4, "{v}");
+    }
+    let memory =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../weights/memory.safetensors");
+    fails_saying(
+        &mut eval(&[
+            "eval",
+            "--agent",
+            "pose-memory",
+            "--alone",
+            "--checkpoint",
+            memory.to_str().unwrap(),
+        ]),
+        "takes no hints",
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -1231,6 +1253,26 @@ fn memory_demo_prints_its_contract_and_writes_the_graph_and_gif() {
     assert!(image::open(dir.join("demo/memory_graph.png")).is_ok());
     let gif = image::open(dir.join("demo/episode.gif")).unwrap();
     assert!(gif.width() > 300, "first-person view beside the map");
+    // The default demo agent is the pose-aware one: its memory says where odometry put
+    // the views and which node it walked to.
+    let out = navmem_in(dir.join("cache"))
+        .args(["demo", "--out"])
+        .arg(dir.join("pose"))
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{text}");
+    assert!(text.contains("the pose-memory agent looks for"), "{text}");
+    assert!(text.contains("odometry"), "{text}");
+    let v = json_of(
+        navmem_in(dir.join("cache"))
+            .args(["demo", "--json", "--out"])
+            .arg(dir.join("pose")),
+    );
+    assert_eq!(v["agent"], "pose-memory", "{v}");
+    assert_eq!(v["memory"]["nodes"], 201, "{v}");
+    assert!(v["memory"]["cells"].as_u64().unwrap() > 1, "{v}");
+    assert!(image::open(dir.join("pose/birdview.png")).is_ok());
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -1313,7 +1355,14 @@ fn malformed_episode_files_are_named_errors_for_every_agent() {
     for (name, text, what) in &cases {
         let file = dir.join(format!("{name}.json"));
         std::fs::write(&file, text).unwrap();
-        for agent in ["random", "oracle", "baseline", "memory", "planner"] {
+        for agent in [
+            "random",
+            "oracle",
+            "baseline",
+            "memory",
+            "planner",
+            "pose-memory",
+        ] {
             let out = navmem_in(dir.join("cache"))
                 .args(["eval", "--agent", agent, "--alone", "--episodes"])
                 .arg(&file)

@@ -640,7 +640,7 @@ impl MemoryStage {
         Ok(())
     }
 
-    fn begin_exploration(
+    pub(crate) fn begin_exploration(
         &mut self,
         seed: u64,
         truth: Option<&GroundTruth>,
@@ -655,7 +655,7 @@ impl MemoryStage {
         }
     }
 
-    fn explore(&mut self, obs: &Observation, truth: Option<&GroundTruth>) -> Action {
+    pub(crate) fn explore(&mut self, obs: &Observation, truth: Option<&GroundTruth>) -> Action {
         let a = match (self.tools.exploration, truth) {
             (ExplorationPolicy::Frontier, Some(t)) => self.frontier.act(obs, t),
             _ => Explorer::act(&mut self.explorer, obs),
@@ -668,7 +668,7 @@ impl MemoryStage {
     }
 
     /// Build the episode's memory from what the exploration saw (`ctx.experience`).
-    fn begin(
+    pub(crate) fn begin(
         &mut self,
         ctx: &EpisodeContext,
         truth: Option<&GroundTruth>,
@@ -694,8 +694,18 @@ impl MemoryStage {
         Ok(())
     }
 
-    fn current(&self) -> &EpisodeMemory {
+    pub(crate) fn current(&self) -> &EpisodeMemory {
         self.episode.as_ref().expect("begin() was called")
+    }
+
+    /// The target word S_o scores views for (None: not a word it knows).
+    pub(crate) fn target_word(&self, target: &str) -> Option<&[f32]> {
+        self.embeddings.get(target).ok()
+    }
+
+    /// S_o's probability that `view` sees the target with word `word`.
+    pub(crate) fn view_target_score(&self, view: &View, word: &[f32]) -> f32 {
+        target_scores(&self.tools.so, &view.features, view.features.len(), word)[0]
     }
 
     /// The top-k relocalisation candidates of `view`, each with the next node of its
@@ -990,6 +1000,27 @@ pub struct MemoryCheck {
     /// The same for a node drawn at random instead of the S_f candidate (the control:
     /// how often any route step lands closer than the start).
     pub random_hint_closer: bool,
+    /// The pose map chose the grid frame of the true start heading.
+    pub pose_frame_correct: bool,
+    /// The pose-aware agent trusts the memory (S_o's best score passes the rule).
+    pub pose_trusted: bool,
+    /// It trusts the memory and its goal node sees the target.
+    pub pose_goal_correct: bool,
+    /// Each node's detail (`eval-memory --dump`).
+    pub node_checks: Vec<NodeCheck>,
+}
+
+/// One node of a checked memory: what S_o said, where odometry put it, what was true.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct NodeCheck {
+    /// S_o's score of its view for the target.
+    pub score: f32,
+    /// Its pose by odometry: x, z, heading, horizon.
+    pub pose: [i32; 4],
+    /// Actions from the start to its pose through the pose map.
+    pub steps_from_start: Option<u32>,
+    /// Its view truly sees the target.
+    pub sees_target: bool,
 }
 
 /// Aggregates in percent.
@@ -1025,6 +1056,14 @@ pub struct MemoryDiagnostics {
     /// Percent of episodes whose random node's next hop is truly closer to the target than
     /// the start (the control).
     pub random_hint_closer: f64,
+    /// Percent of episodes whose pose map chose the true grid frame.
+    pub pose_frame_correct: f64,
+    /// Percent of episodes where the pose-aware agent trusts the memory.
+    pub pose_trusted: f64,
+    /// Percent of the trusted episodes whose goal node sees the target.
+    pub pose_goal_precision: f64,
+    /// Percent of all episodes with a trusted goal node that sees the target.
+    pub pose_goal_correct: f64,
 }
 
 impl MemoryDiagnostics {
@@ -1052,6 +1091,12 @@ impl MemoryDiagnostics {
             reloc_possible_within2: pct(&|c| c.nearest_node_distance <= 2),
             hint_closer: pct(&|c| c.hint_closer),
             random_hint_closer: pct(&|c| c.random_hint_closer),
+            pose_frame_correct: pct(&|c| c.pose_frame_correct),
+            pose_trusted: pct(&|c| c.pose_trusted),
+            pose_goal_precision: 100.0
+                * checks.iter().filter(|c| c.pose_goal_correct).count() as f64
+                / checks.iter().filter(|c| c.pose_trusted).count().max(1) as f64,
+            pose_goal_correct: pct(&|c| c.pose_goal_correct),
         }
     }
 }
@@ -1071,6 +1116,7 @@ pub fn check_episode(
     seed: u64,
     explore_from: ExplorationStart,
     exploration: ExplorationPolicy,
+    pose: &crate::PoseRule,
 ) -> Result<MemoryCheck, String> {
     let es = bank
         .get(&ep.scene)
@@ -1103,8 +1149,19 @@ pub fn check_episode(
         .filter(|&&(a, b)| true_distance(sc, nodes[a], nodes[b]) < 2)
         .count();
     let dist_t = sc.distances_to_category(&ep.target);
-    let target = map.target_node(es, so, word);
+    let scores = map.target_scores(es, so, word);
+    let target = MemoryGraph::best_node(&scores).expect("an exploration has at least its start");
     let routes = graph.routes_to(target);
+    let emb = graph.embeddings();
+    let poses = crate::pose::PoseMap::build(&map.actions, &map.moved(), &|i, j| {
+        sf.score(&emb[i], &emb[j])
+    });
+    let true_frame = if sc.graph.key(xs).rotation % 90 == 0 {
+        crate::pose::GridFrame::Axial
+    } else {
+        crate::pose::GridFrame::Diagonal
+    };
+    let pose_goal = crate::pose_nav::goal_node(&poses, &scores, pose).map(|(n, _)| n);
     let qe = view_embedding(es, sf, start);
     let hs = hints(graph, &routes, sf, &qe, 3);
     // Steps between the start and any state, the shorter direction (two BFS per episode).
@@ -1135,6 +1192,23 @@ pub fn check_episode(
             let r =
                 (seed ^ ep.id as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15) as usize % nodes.len();
             dist_t[nodes[routes.next_hop(r)] as usize] < dist_t[start as usize]
+        },
+        pose_frame_correct: poses.frame() == true_frame,
+        pose_trusted: pose_goal.is_some(),
+        pose_goal_correct: pose_goal.is_some_and(|n| dist_t[nodes[n] as usize] == 0),
+        node_checks: {
+            let from_start = poses.distances(crate::pose::Pose::START);
+            (0..nodes.len())
+                .map(|i| {
+                    let p = poses.pose(i);
+                    NodeCheck {
+                        score: scores[i],
+                        pose: [p.x, p.z, p.heading as i32, p.horizon as i32],
+                        steps_from_start: from_start.get(&p).copied(),
+                        sees_target: dist_t[nodes[i] as usize] == 0,
+                    }
+                })
+                .collect()
         },
     })
 }

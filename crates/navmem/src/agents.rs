@@ -11,7 +11,7 @@ use navmem_agent::{
     RandomAgent,
 };
 use navmem_envs::SceneBank;
-use navmem_mapnav::{MemoryAgent, PlannerAgent};
+use navmem_mapnav::{MemoryAgent, PlannerAgent, PoseMemoryAgent};
 use navmem_rl::{ActionChoice, PolicyAgent};
 use navmem_sim::SceneId;
 
@@ -34,6 +34,8 @@ pub enum AgentKind {
     Memory,
     /// The map memory with a classical SPTM-style planner instead of the policy: relocalise, follow the route, replay the exploration's actions.
     Planner,
+    /// The pose-aware map memory: the explorer explores 200 steps, odometry (its actions and their success) gives each node a pose, the agent walks the shortest route through the explored cells to S_o's node and says Done; where S_o is not confident the equal-budget no-memory control searches (default checkpoint weights/baseline_control.safetensors).
+    PoseMemory,
 }
 
 impl AgentKind {
@@ -45,6 +47,7 @@ impl AgentKind {
             AgentKind::Baseline => "baseline",
             AgentKind::Memory => "memory",
             AgentKind::Planner => "planner",
+            AgentKind::PoseMemory => "pose-memory",
         }
     }
 
@@ -52,7 +55,7 @@ impl AgentKind {
     pub fn learned(self) -> bool {
         matches!(
             self,
-            AgentKind::Baseline | AgentKind::Memory | AgentKind::Planner
+            AgentKind::Baseline | AgentKind::Memory | AgentKind::Planner | AgentKind::PoseMemory
         )
     }
 }
@@ -75,6 +78,10 @@ pub enum AnyAgent {
     Planner(Box<PlannerAgent>),
     /// The graph planner with a diagnostic that reads the simulator's truth.
     PlannerDiagnostic(Box<Privileged<PlannerAgent>>),
+    /// The pose-aware memory agent (observations only).
+    PoseMemory(Box<PoseMemoryAgent>),
+    /// The pose-aware memory agent with a diagnostic that reads the simulator's truth.
+    PoseMemoryDiagnostic(Box<Privileged<PoseMemoryAgent>>),
 }
 
 impl AnyAgent {
@@ -87,6 +94,8 @@ impl AnyAgent {
             AnyAgent::MemoryDiagnostic(a) => a.as_ref(),
             AnyAgent::Planner(a) => a.as_ref(),
             AnyAgent::PlannerDiagnostic(a) => a.as_ref(),
+            AnyAgent::PoseMemory(a) => a.as_ref(),
+            AnyAgent::PoseMemoryDiagnostic(a) => a.as_ref(),
         }
     }
     fn player_mut(&mut self) -> &mut dyn Player {
@@ -98,6 +107,8 @@ impl AnyAgent {
             AnyAgent::MemoryDiagnostic(a) => a.as_mut(),
             AnyAgent::Planner(a) => a.as_mut(),
             AnyAgent::PlannerDiagnostic(a) => a.as_mut(),
+            AnyAgent::PoseMemory(a) => a.as_mut(),
+            AnyAgent::PoseMemoryDiagnostic(a) => a.as_mut(),
         }
     }
     /// The agent as an [`navmem_agent::Agent`] that acts on observations alone, step by
@@ -117,6 +128,16 @@ impl AnyAgent {
         match self {
             AnyAgent::Memory(a) => a.stage().explorer(),
             AnyAgent::Planner(a) => a.stage().explorer(),
+            AnyAgent::PoseMemory(a) => a.stage().explorer(),
+            _ => None,
+        }
+    }
+
+    /// The pose-aware memory agent, played plainly or as privileged.
+    pub fn pose_agent(&self) -> Option<&PoseMemoryAgent> {
+        match self {
+            AnyAgent::PoseMemory(a) => Some(a),
+            AnyAgent::PoseMemoryDiagnostic(a) => Some(&a.0),
             _ => None,
         }
     }
@@ -208,6 +229,30 @@ pub fn make_agent(
                 AnyAgent::PlannerDiagnostic(Box::new(Privileged(agent)))
             } else {
                 AnyAgent::Planner(Box::new(agent))
+            }
+        }
+        AgentKind::PoseMemory => {
+            let bank = need_bank()?;
+            let search = load_policy(settings, "baseline_control", checkpoint)?;
+            if search.config.num_hints() > 0 {
+                bail!("--agent pose-memory: its search policy takes no hints (a baseline or control checkpoint)");
+            }
+            check_scene_shape(
+                search.config.feature_shape,
+                &bank.scenes,
+                "pose-memory search",
+            )?;
+            let words = policy_words(settings, &search, "pose-memory search")?;
+            let search = PolicyAgent::new("search", search, Some(words), choice);
+            let ex = load_policy(settings, "explorer", None)?;
+            check_scene_shape(ex.config.feature_shape, &bank.scenes, "explorer")?;
+            let tools = Arc::new(memory_tools(settings, &bank.scenes)?);
+            let privileged = !tools.privileged_settings().is_empty();
+            let agent = PoseMemoryAgent::new(memory_stage(ex, tools), search, settings.memory.pose);
+            if privileged {
+                AnyAgent::PoseMemoryDiagnostic(Box::new(Privileged(agent)))
+            } else {
+                AnyAgent::PoseMemory(Box::new(agent))
             }
         }
     })

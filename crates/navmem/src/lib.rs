@@ -64,5 +64,5 @@ pub use navmem_agent::{
 pub use navmem_eval::{table1, Metrics, Report, SeedSummary};
 pub use navmem_sim::{NavScene, SceneId};
 pub use navmem_task::{Episode, Split};
-pub use settings::{FeatureOrigin, MemoryOptions, Settings};
+pub use settings::{FeatureOrigin, MemoryOptions, PoseRule, Settings};
 pub use world::World;

@@ -8,11 +8,12 @@ use anyhow::{bail, Result};
 
 pub use navmem_agent::ExplorationStart;
 pub use navmem_mapnav::memory_nav::{ExplorationPolicy, Relocalization, TargetChoice};
+pub use navmem_mapnav::PoseRule;
 
 /// How the memory agents run: the paper's pipeline by default; the other values are
 /// diagnostics and controls (those that read the simulator's truth make the agent
 /// privileged).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct MemoryOptions {
     /// How the view is matched to graph nodes (S_f, or a diagnostic).
     pub relocalize: Relocalization,
@@ -22,6 +23,8 @@ pub struct MemoryOptions {
     pub explore_from: ExplorationStart,
     /// Who explores (the trained explorer, or the privileged frontier planner).
     pub exploration: ExplorationPolicy,
+    /// When the pose-aware memory agent trusts its memory and where it goes.
+    pub pose: PoseRule,
 }
 
 /// Where the learned agents and the trainers read each state's features.

@@ -1,0 +1,264 @@
+//! The pose-aware memory agent: it explores like the paper's agent ([`MemoryStage`]),
+//! gives every node of its memory a pose by dead reckoning ([`PoseMap`]), and, when S_o
+//! is confident that some explored view sees the target, walks the shortest route through
+//! the explored cells to that view's pose and says Done there. When the memory is not
+//! confident, or the route fails, a learned policy without memory searches instead.
+//! It sees observations only: its views, its own actions and whether each succeeded.
+
+use std::collections::HashMap;
+
+use navmem_agent::{
+    Action, Agent, AgentError, EpisodeContext, GroundTruth, Observation, PrivilegedAgent,
+};
+use navmem_memory::Similarity;
+use navmem_rl::PolicyAgent;
+use serde::{Deserialize, Serialize};
+
+use crate::memory_nav::{MemoryStage, TargetChoice};
+use crate::pose::{Pose, PoseMap};
+
+/// When the pose-aware agent trusts its memory, and where it goes.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PoseRule {
+    /// Follow the memory when the best node's evidence ([`target_evidence`], 0 to 2) is
+    /// at least this; below it the search policy plays the whole episode.
+    pub trust: f32,
+    /// Go to the nearest (in actions) of the nodes whose evidence is at least `near` x
+    /// the best (1: the best node itself).
+    pub near: f32,
+    /// Say Done on the way as soon as the view's S_o score reaches this (above 1: never).
+    pub see: f32,
+}
+
+impl Default for PoseRule {
+    fn default() -> Self {
+        PoseRule {
+            trust: 1.6,
+            near: 0.98,
+            see: 1.1,
+        }
+    }
+}
+
+/// Each node's evidence that it sees the target: its S_o score plus the mean score of
+/// the nodes at its neighbouring poses (a 45-degree turn either way, the other horizon,
+/// the four neighbouring cells at the same heading), so that a view among views that
+/// also score high counts more than a lone one. In [0, 2].
+pub fn target_evidence(map: &PoseMap, scores: &[f32]) -> Vec<f32> {
+    let at: HashMap<Pose, f32> = map
+        .poses()
+        .iter()
+        .copied()
+        .zip(scores.iter().copied())
+        .collect();
+    map.poses()
+        .iter()
+        .zip(scores)
+        .map(|(&p, &s)| {
+            let turn = |dh: u8| Pose {
+                heading: (p.heading + dh) % 8,
+                ..p
+            };
+            let near = [
+                turn(1),
+                turn(7),
+                Pose {
+                    horizon: p.horizon + 1,
+                    ..p
+                },
+                Pose {
+                    horizon: p.horizon - 1,
+                    ..p
+                },
+                Pose { x: p.x + 1, ..p },
+                Pose { x: p.x - 1, ..p },
+                Pose { z: p.z + 1, ..p },
+                Pose { z: p.z - 1, ..p },
+            ];
+            let seen: Vec<f32> = near.iter().filter_map(|q| at.get(q).copied()).collect();
+            s + if seen.is_empty() {
+                0.0
+            } else {
+                seen.iter().sum::<f32>() / seen.len() as f32
+            }
+        })
+        .collect()
+}
+
+/// The node the pose-aware agent walks to, given S_o's `scores` of the nodes of `map`,
+/// with the evidence bar it passed: of the nodes whose [`target_evidence`] is at least
+/// `rule.near` x the best, the nearest in actions from the start; None when the best
+/// evidence is below `rule.trust` (the memory is not trusted).
+pub fn goal_node(map: &PoseMap, scores: &[f32], rule: &PoseRule) -> Option<(usize, f32)> {
+    let evidence = target_evidence(map, scores);
+    let best = evidence.iter().copied().fold(f32::MIN, f32::max);
+    if evidence.is_empty() || best < rule.trust {
+        return None;
+    }
+    let bar = rule.near * best;
+    let dist = map.distances(Pose::START);
+    let d = |i: usize| dist.get(&map.pose(i)).copied().unwrap_or(u32::MAX);
+    (0..evidence.len())
+        .filter(|&i| evidence[i] >= bar)
+        .min_by(|&a, &b| d(a).cmp(&d(b)).then(evidence[b].total_cmp(&evidence[a])))
+        .map(|n| (n, scores[n]))
+}
+
+/// What the pose-aware agent did at one navigation step (for pictures and diagnostics).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PoseStep {
+    /// Its pose by odometry, relative to the start.
+    pub pose: Pose,
+    /// S_o's score of its view for the target.
+    pub target_score: f32,
+    /// Whether it followed the memory's route (false: the search policy acted).
+    pub following: bool,
+}
+
+/// One episode's state of the pose-aware agent.
+#[derive(Debug, Clone)]
+struct PoseEpisode {
+    map: PoseMap,
+    pose: Pose,
+    /// The pose it walks to (None: searching with the policy).
+    goal: Option<Pose>,
+    /// The node it chose to walk to (None: the memory was not trusted).
+    goal_node: Option<usize>,
+    /// S_o's score of the goal node's view.
+    goal_score: f32,
+    /// Its last action, whose success the next observation reports.
+    last: Option<Action>,
+    word: Vec<f32>,
+    target: String,
+    seed: u64,
+}
+
+/// The map memory with poses: explore, dead-reckon, walk to S_o's node, Done; a learned
+/// search policy where the memory is not confident (see the module documentation).
+#[derive(Clone)]
+pub struct PoseMemoryAgent {
+    stage: MemoryStage,
+    search: PolicyAgent,
+    rule: PoseRule,
+    episode: Option<PoseEpisode>,
+    /// This episode's steps.
+    pub trace: Vec<PoseStep>,
+}
+
+impl PoseMemoryAgent {
+    /// `stage` explores and builds the memory, `search` (a policy without hint inputs)
+    /// searches where the memory is not trusted.
+    pub fn new(stage: MemoryStage, search: PolicyAgent, rule: PoseRule) -> Self {
+        PoseMemoryAgent {
+            stage,
+            search,
+            rule,
+            episode: None,
+            trace: Vec::new(),
+        }
+    }
+
+    /// Its memory stage (the exploration and the graph).
+    pub fn stage(&self) -> &MemoryStage {
+        &self.stage
+    }
+
+    /// This episode's map of poses (after `begin`).
+    pub fn pose_map(&self) -> Option<&PoseMap> {
+        self.episode.as_ref().map(|e| &e.map)
+    }
+
+    /// The memory node it chose to walk to this episode (None: the memory was not
+    /// trusted and the search policy played it).
+    pub fn goal_node(&self) -> Option<usize> {
+        self.episode.as_ref().and_then(|e| e.goal_node)
+    }
+
+    /// Its rule.
+    pub fn rule(&self) -> PoseRule {
+        self.rule
+    }
+
+    fn start(
+        &mut self,
+        ctx: &EpisodeContext,
+        truth: Option<&GroundTruth>,
+    ) -> Result<(), AgentError> {
+        self.stage.begin(ctx, truth)?;
+        self.search.begin_navigation(ctx.target, ctx.seed)?;
+        self.trace.clear();
+        let word = self
+            .stage
+            .target_word(ctx.target)
+            .ok_or_else(|| AgentError::new(format!("S_o has no word for {}", ctx.target)))?
+            .to_vec();
+        let mem = self.stage.current();
+        let sf = &self.stage.tools().sf;
+        let emb = mem.graph.embeddings();
+        let map = PoseMap::build(&mem.actions, &mem.moved, &|i, j| sf.score(&emb[i], &emb[j]));
+        let chosen = if self.stage.tools().target == TargetChoice::Oracle {
+            // The diagnostic's target node (read from the truth), followed always.
+            Some((mem.target, 0.0))
+        } else {
+            goal_node(&map, &mem.target_scores, &self.rule)
+        };
+        let goal = chosen.map(|(n, _)| map.pose(n));
+        let goal_score = chosen.map_or(0.0, |(_, s)| s);
+        self.episode = Some(PoseEpisode {
+            map,
+            pose: Pose::START,
+            goal,
+            goal_node: chosen.map(|(n, _)| n),
+            goal_score,
+            last: None,
+            word,
+            target: ctx.target.to_string(),
+            seed: ctx.seed,
+        });
+        Ok(())
+    }
+
+    fn step(&mut self, obs: &Observation, _truth: Option<&GroundTruth>) -> Action {
+        let ep = self.episode.as_mut().expect("begin() was called");
+        if let Some(a) = ep.last.take() {
+            if a == Action::MoveAhead {
+                ep.map.record_move(ep.pose, obs.last_action_success);
+            }
+            ep.pose = ep.map.next_pose(ep.pose, a, obs.last_action_success);
+        }
+        let score = self.stage.view_target_score(obs.view, &ep.word);
+        let routed = ep.goal.and_then(|goal| {
+            if score >= self.rule.see {
+                return Some(Action::Done);
+            }
+            if ep.pose == goal {
+                // Odometry says it is there: the view should look like the node's (half
+                // its score leaves room for rounding; a wrong frame shows another view).
+                return (score >= 0.5 * ep.goal_score).then_some(Action::Done);
+            }
+            ep.map.plan(ep.pose, goal).and_then(|p| p.first().copied())
+        });
+        let a = match routed {
+            Some(a) => a,
+            None => {
+                // The memory gave up here: search afresh from this view.
+                if ep.goal.take().is_some()
+                    && self.search.begin_navigation(&ep.target, ep.seed).is_err()
+                {
+                    return Action::Done;
+                }
+                let p = self.search.probabilities(&obs.view.features);
+                self.search.choose(&p)
+            }
+        };
+        self.trace.push(PoseStep {
+            pose: ep.pose,
+            target_score: score,
+            following: routed.is_some(),
+        });
+        ep.last = Some(a);
+        a
+    }
+}
+
+memory_agent_impls!(PoseMemoryAgent, "pose-memory");
