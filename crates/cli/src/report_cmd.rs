@@ -53,6 +53,7 @@ pub fn report(settings: &Settings, o: &ReportOptions) -> Result<serde_json::Valu
         AgentKind::Baseline,
         AgentKind::Random,
         AgentKind::Planner,
+        AgentKind::PoseMemory,
     ];
     let summaries = evaluate_agents(
         settings,
@@ -120,7 +121,7 @@ pub fn report(settings: &Settings, o: &ReportOptions) -> Result<serde_json::Valu
     ));
     md.push_str("## Table 1 (Success and SPL in %, mean ± std over seeds)\n\n");
     md.push_str(&navmem_eval::table1(&summaries));
-    md.push_str("\n`planner` follows the graph's route with the exploration's own actions (no policy): the SPTM-style check of how far the graph hints alone go.\n\n");
+    md.push_str("\n`planner` follows the graph's route with the exploration's own actions (no policy): the SPTM-style check of how far the graph hints alone go. `pose-memory` gives each node a pose by odometry, walks the shortest route to the node S_o's evidence ranks first and says Done; where S_o is not confident the no-memory control (or the baseline) searches.\n\n");
     for s in &summaries[..2] {
         md.push_str(&format!("### {} per room type\n\n{}\n", s.agent, s.table()));
     }

@@ -873,7 +873,7 @@ fn the_pipeline_trains_and_runs_on_savn_shaped_dataset_features() {
     let report: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
     let table = report.to_string();
-    for agent in ["memory", "baseline", "random", "planner"] {
+    for agent in ["memory", "baseline", "random", "planner", "pose-memory"] {
         assert!(table.contains(&format!("\"{agent}\"")), "{agent}: {report}");
     }
     // The memory agent built its graph from an exploration of the test room (the demo).
@@ -1300,7 +1300,10 @@ fn report_writes_table1_with_every_agent() {
         .iter()
         .map(|r| r["agent"].as_str().unwrap())
         .collect();
-    assert_eq!(rows, ["memory", "baseline", "random", "planner"]);
+    assert_eq!(
+        rows,
+        ["memory", "baseline", "random", "planner", "pose-memory"]
+    );
     let md = std::fs::read_to_string(dir.join("r/report.md")).unwrap();
     assert!(md.contains("Table 1") && md.contains("| memory |"));
     assert!(dir.join("r/img/demo/memory_graph.png").exists());

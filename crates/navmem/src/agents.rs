@@ -34,7 +34,7 @@ pub enum AgentKind {
     Memory,
     /// The map memory with a classical SPTM-style planner instead of the policy: relocalise, follow the route, replay the exploration's actions.
     Planner,
-    /// The pose-aware map memory: the explorer explores 200 steps, odometry (its actions and their success) gives each node a pose, the agent walks the shortest route through the explored cells to S_o's node and says Done; where S_o is not confident the equal-budget no-memory control searches (default checkpoint weights/baseline_control.safetensors).
+    /// The pose-aware map memory: the explorer explores 200 steps, odometry (its actions and their success) gives each node a pose, the agent walks the shortest route through the explored cells to S_o's node and says Done; where S_o is not confident the equal-budget no-memory control searches (default checkpoint weights/baseline_control.safetensors; the weights folder's baseline where it has no control).
     PoseMemory,
 }
 
@@ -233,7 +233,15 @@ pub fn make_agent(
         }
         AgentKind::PoseMemory => {
             let bank = need_bank()?;
-            let search = load_policy(settings, "baseline_control", checkpoint)?;
+            // The equal-budget control where the weights have one (the shipped ones
+            // do), else the baseline (e.g. `reproduce`'s weights).
+            let name = if checkpoint.is_none() && !settings.checkpoint("baseline_control").exists()
+            {
+                "baseline"
+            } else {
+                "baseline_control"
+            };
+            let search = load_policy(settings, name, checkpoint)?;
             if search.config.num_hints() > 0 {
                 bail!("--agent pose-memory: its search policy takes no hints (a baseline or control checkpoint)");
             }
