@@ -1156,7 +1156,7 @@ pub fn check_episode(
     let poses = crate::pose::PoseMap::build(&map.actions, &map.moved(), &|i, j| {
         sf.score(&emb[i], &emb[j])
     });
-    let true_frame = if sc.graph.key(xs).rotation % 90 == 0 {
+    let true_frame = if sc.graph.key(xs).rotation.is_multiple_of(90) {
         crate::pose::GridFrame::Axial
     } else {
         crate::pose::GridFrame::Diagonal

@@ -290,7 +290,8 @@ impl PoseMap {
             return None;
         }
         let known = |c: &(i32, i32)| self.cells.contains(c);
-        let through = known(&to) && (d % 2 == 0 || (known(&(x + dx, z)) && known(&(x, z + dz))));
+        let through =
+            known(&to) && (d.is_multiple_of(2) || (known(&(x + dx, z)) && known(&(x, z + dz))));
         through.then_some(to)
     }
 
@@ -396,7 +397,7 @@ mod tests {
         for seed in 0..20 {
             let (states, acts, ok) = walk(&sc, 300, seed);
             let start = sc.graph.key(states[0]);
-            let frame = if start.rotation % 90 == 0 {
+            let frame = if start.rotation.is_multiple_of(90) {
                 GridFrame::Axial
             } else {
                 GridFrame::Diagonal
@@ -433,7 +434,7 @@ mod tests {
         let sc = scene();
         for seed in 0..10 {
             let (states, acts, ok) = walk(&sc, 200, seed);
-            let frame = if sc.graph.key(states[0]).rotation % 90 == 0 {
+            let frame = if sc.graph.key(states[0]).rotation.is_multiple_of(90) {
                 GridFrame::Axial
             } else {
                 GridFrame::Diagonal
