@@ -16,29 +16,9 @@ use navmem::agents::{builtin_embeddings, load_policy, memory_tools};
 use navmem::features::env_scenes;
 use navmem::Settings;
 
-/// Ground-truth checks of the memory on `eps` (explore, build, check), in parallel.
+/// Ground-truth checks of the memory on `eps` (explore, build, check), in parallel: every
+/// episode's checks, node details included ([`MemoryDiagnostics::of`] aggregates them).
 pub fn diagnose(
-    settings: &Settings,
-    eps: &[navmem_task::Episode],
-    rule: &ShortcutRule,
-    steps: usize,
-    seed: u64,
-    explorer_ck: Option<&Path>,
-    progress: bool,
-) -> Result<MemoryDiagnostics> {
-    Ok(MemoryDiagnostics::of(&check_all(
-        settings,
-        eps,
-        rule,
-        steps,
-        seed,
-        explorer_ck,
-        progress,
-    )?))
-}
-
-/// Every episode's checks, node details included.
-fn check_all(
     settings: &Settings,
     eps: &[navmem_task::Episode],
     rule: &ShortcutRule,
@@ -111,7 +91,7 @@ pub fn run(
         settings.dataset(),
         !json_out,
     )?;
-    let checks = check_all(settings, &eps, &rule, steps, seed, explorer_ck, !json_out)?;
+    let checks = diagnose(settings, &eps, &rule, steps, seed, explorer_ck, !json_out)?;
     if let Some(path) = dump {
         let mut text = String::new();
         for c in &checks {
