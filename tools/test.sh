@@ -3,6 +3,8 @@
 # checkout (maturin, through pip) and its pytest suite.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# One feature cache for the Rust and the Python tests, so each room is encoded once.
+export NAVMEM_TEST_CACHE="${NAVMEM_TEST_CACHE:-${CARGO_TARGET_DIR:-$PWD/target}/test-feature-cache}"
 
 cargo test --workspace --locked
 

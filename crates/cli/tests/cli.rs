@@ -1,6 +1,6 @@
 //! The `navmem` binary as a user runs it: JSON contracts, pictures, clear errors.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 /// The binary with its feature cache in `cache` (tests do not share the user's cache).
@@ -8,6 +8,16 @@ fn navmem_in(cache: impl AsRef<Path>) -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_navmem"));
     c.env("NAVMEM_CACHE", cache.as_ref());
     c
+}
+
+/// The feature cache of the tests that do not test the cache itself, so that each room is
+/// encoded once per test run rather than once per test: `$NAVMEM_TEST_CACHE` (tools/test.sh
+/// gives the Python tests the same one), else a folder in cargo's temporary folder for
+/// tests. Cache files are written atomically, so tests running at once fill it together.
+fn test_cache() -> PathBuf {
+    std::env::var_os("NAVMEM_TEST_CACHE")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| Path::new(env!("CARGO_TARGET_TMPDIR")).join("feature-cache"))
 }
 
 /// Run `c`, check it succeeded (else fail with its stderr) and parse its stdout as JSON.
@@ -38,7 +48,7 @@ fn fails_saying(c: &mut Command, what: &str) {
 }
 
 fn navmem(args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_navmem"))
+    let out = navmem_in(test_cache())
         .args(args)
         .output()
         .expect("navmem runs");
@@ -1055,7 +1065,7 @@ fn walk(dir: &std::path::Path) -> Vec<std::path::PathBuf> {
 fn shipped_explorer_explores_with_a_map_and_states() {
     let dir = std::env::temp_dir().join(format!("navmem-explorer-{}", std::process::id()));
     let v = json_of(
-        navmem_in(dir.join("cache"))
+        navmem_in(test_cache())
             .args([
                 "explore",
                 "FloorPlan28",
@@ -1079,7 +1089,7 @@ fn shipped_explorer_explores_with_a_map_and_states() {
 #[test]
 fn memory_diagnostics_report_percentages() {
     let dir = std::env::temp_dir().join(format!("navmem-evalmem-{}", std::process::id()));
-    let v = json_of(navmem_in(dir.join("cache")).args([
+    let v = json_of(navmem_in(test_cache()).args([
         "eval-memory",
         "--episodes",
         "3",
@@ -1105,7 +1115,7 @@ fn memory_diagnostics_report_percentages() {
     assert_eq!(v["exploration"], "Learned");
     let d_learned = d.clone();
     // The privileged frontier diagnostic explores instead of the learned explorer...
-    let v = json_of(navmem_in(dir.join("cache")).args([
+    let v = json_of(navmem_in(test_cache()).args([
         "--exploration",
         "frontier",
         "eval-memory",
@@ -1119,7 +1129,7 @@ fn memory_diagnostics_report_percentages() {
     assert_eq!(v["diagnostics"]["mean_nodes"], 41.0);
     // ... and is refused where it would train something other than the memory policy.
     fails_saying(
-        navmem_in(dir.join("cache")).args([
+        navmem_in(test_cache()).args([
             "--exploration",
             "frontier",
             "train",
@@ -1131,13 +1141,7 @@ fn memory_diagnostics_report_percentages() {
     );
     // eval-memory measures S_f and S_o, so the oracles do not apply to it.
     fails_saying(
-        navmem_in(dir.join("cache")).args([
-            "--relocalize",
-            "oracle",
-            "eval-memory",
-            "--episodes",
-            "3",
-        ]),
+        navmem_in(test_cache()).args(["--relocalize", "oracle", "eval-memory", "--episodes", "3"]),
         "do not apply",
     );
     // --place-encoder: the default encoder's own weights give the same features, so the
@@ -1147,14 +1151,14 @@ fn memory_diagnostics_report_percentages() {
         "/../../weights/encoder_default.safetensors"
     );
     let placed = json_of(
-        navmem_in(dir.join("cache"))
+        navmem_in(test_cache())
             .args(["--place-encoder", enc])
             .args(["eval-memory", "--episodes", "3", "--steps", "40", "--json"]),
     );
     assert_eq!(placed["diagnostics"], d_learned);
     // A missing file is named.
     fails_saying(
-        navmem_in(dir.join("cache")).args([
+        navmem_in(test_cache()).args([
             "--place-encoder",
             "no/such/encoder.safetensors",
             "eval-memory",
@@ -1169,7 +1173,7 @@ fn memory_eval_compares_with_baseline_and_random_on_the_same_episodes() {
     let dir = std::env::temp_dir().join(format!("navmem-evalmemagent-{}", std::process::id()));
     let eps = few_test_episodes(&dir, 4);
     let eval = |args: &[&str]| {
-        let mut c = navmem_in(dir.join("cache"));
+        let mut c = navmem_in(test_cache());
         c.args(args).arg("--episodes").arg(&eps);
         c
     };
@@ -1236,7 +1240,7 @@ fn memory_eval_compares_with_baseline_and_random_on_the_same_episodes() {
 fn memory_demo_prints_its_contract_and_writes_the_graph_and_gif() {
     let dir = std::env::temp_dir().join(format!("navmem-demomem-{}", std::process::id()));
     let v = json_of(
-        navmem_in(dir.join("cache"))
+        navmem_in(test_cache())
             .args(["demo", "--agent", "memory", "--json", "--out"])
             .arg(dir.join("demo")),
     );
@@ -1255,7 +1259,7 @@ fn memory_demo_prints_its_contract_and_writes_the_graph_and_gif() {
     assert!(gif.width() > 300, "first-person view beside the map");
     // The default demo agent is the pose-aware one: its memory says where odometry put
     // the views and which node it walked to.
-    let out = navmem_in(dir.join("cache"))
+    let out = navmem_in(test_cache())
         .args(["demo", "--out"])
         .arg(dir.join("pose"))
         .output()
@@ -1265,7 +1269,7 @@ fn memory_demo_prints_its_contract_and_writes_the_graph_and_gif() {
     assert!(text.contains("the pose-memory agent looks for"), "{text}");
     assert!(text.contains("odometry"), "{text}");
     let v = json_of(
-        navmem_in(dir.join("cache"))
+        navmem_in(test_cache())
             .args(["demo", "--json", "--out"])
             .arg(dir.join("pose")),
     );
@@ -1280,7 +1284,7 @@ fn memory_demo_prints_its_contract_and_writes_the_graph_and_gif() {
 fn report_writes_table1_with_every_agent() {
     let dir = std::env::temp_dir().join(format!("navmem-report-{}", std::process::id()));
     succeeds(
-        navmem_in(dir.join("cache"))
+        navmem_in(test_cache())
             .args([
                 "report",
                 "--episodes",
@@ -1366,7 +1370,7 @@ fn malformed_episode_files_are_named_errors_for_every_agent() {
             "planner",
             "pose-memory",
         ] {
-            let out = navmem_in(dir.join("cache"))
+            let out = navmem_in(test_cache())
                 .args(["eval", "--agent", agent, "--alone", "--episodes"])
                 .arg(&file)
                 .output()
