@@ -4,7 +4,9 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 # One feature cache for the Rust and the Python tests, so each room is encoded once.
-export NAVMEM_TEST_CACHE="${NAVMEM_TEST_CACHE:-${CARGO_TARGET_DIR:-$PWD/target}/test-feature-cache}"
+# (An absolute path: the Rust tests run in their crate's folder.)
+export NAVMEM_TEST_CACHE="${NAVMEM_TEST_CACHE:-${CARGO_TARGET_DIR:-target}/test-feature-cache}"
+case "$NAVMEM_TEST_CACHE" in /*) ;; *) NAVMEM_TEST_CACHE="$PWD/$NAVMEM_TEST_CACHE" ;; esac
 
 cargo test --workspace --locked
 
