@@ -1088,7 +1088,6 @@ fn shipped_explorer_explores_with_a_map_and_states() {
 
 #[test]
 fn memory_diagnostics_report_percentages() {
-    let dir = std::env::temp_dir().join(format!("navmem-evalmem-{}", std::process::id()));
     let v = json_of(navmem_in(test_cache()).args([
         "eval-memory",
         "--episodes",
@@ -1165,7 +1164,6 @@ fn memory_diagnostics_report_percentages() {
         ]),
         "no/such/encoder.safetensors",
     );
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
