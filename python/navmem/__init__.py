@@ -43,8 +43,9 @@ __all__ = [
 
 
 class Agent:
-    """A shipped agent acting on observations: ``"random"``, ``"baseline"`` or
-    ``"memory"`` (the shipped checkpoint, or ``checkpoint``). The memory agent's policy
+    """A shipped agent acting on observations: ``"random"``, ``"baseline"``,
+    ``"control"`` (the equal-budget no-memory control) or ``"memory"`` (the shipped
+    checkpoint, or ``checkpoint``). The memory agent's policy
     reads the view and the map memory's hints: play it on ``navmem/ObjectNav-v0`` with
     ``memory=True``, whose reset runs the exploration stage and whose observations carry
     ``"hints"``.
@@ -103,9 +104,11 @@ def evaluate(agent: str = "baseline", split: str = "test", seeds: int = 1, seed:
              features: str = "resnet18_featuremap.hdf5") -> dict[str, Any]:
     """Table 1's figures (Success, SPL; all episodes and L >= 5; per room type; mean, std
     and each seed) of ``agent`` on the split's shipped episodes: the same dict as
-    ``navmem eval --agent AGENT --json`` prints. The memory and planner agents are compared
-    with the baseline and random on the same episodes (under ``"compared"``) unless
-    ``alone``. With ``dataset`` (a SAVN-format folder) the scenes come from it and the
+    ``navmem eval --agent AGENT --json`` prints. Agents: ``"random"``, ``"oracle"``,
+    ``"baseline"``, ``"control"`` (the baseline fine-tuned as long as the memory policy,
+    without hints), ``"memory"`` (the paper's), ``"planner"`` and ``"pose-memory"`` (the
+    pose-aware memory agent). The memory agents are compared with the baseline and random
+    on the same episodes (under ``"compared"``) unless ``alone``. With ``dataset`` (a SAVN-format folder) the scenes come from it and the
     learned agents read each state's features from its scene folders' ``features`` file,
     as ``navmem eval --dataset DIR --features FILE``."""
     text = _native.evaluate_json(agent, split, seeds, seed, sample, episodes, checkpoint,

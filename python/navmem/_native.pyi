@@ -72,8 +72,8 @@ class VecNavCore:
     def num_envs(self) -> int: ...
 
 class AgentCore:
-    """A random, baseline or memory agent acting on observations (the memory agent also
-    on the hints)."""
+    """A random, baseline, control or memory agent acting on observations (the memory
+    agent also on the hints)."""
     def __init__(self, kind: str, checkpoint: Optional[_Path] = None, greedy: bool = False,
                  home: Optional[_Path] = None) -> None: ...
     @property

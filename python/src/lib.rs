@@ -1126,12 +1126,13 @@ fn parse_agent(kind: &str) -> PyResult<AgentKind> {
         "random" => AgentKind::Random,
         "oracle" => AgentKind::Oracle,
         "baseline" => AgentKind::Baseline,
+        "control" => AgentKind::Control,
         "memory" => AgentKind::Memory,
         "planner" => AgentKind::Planner,
         "pose-memory" => AgentKind::PoseMemory,
         _ => {
             return Err(PyValueError::new_err(format!(
-                "agent {kind:?}: expected random, oracle, baseline, memory, planner or pose-memory"
+                "agent {kind:?}: expected random, oracle, baseline, control, memory, planner or pose-memory"
             )))
         }
     })

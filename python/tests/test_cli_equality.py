@@ -33,6 +33,26 @@ def test_memory_agent_figures_equal_the_cli(cache_dir):
     assert set(py["compared"]) == {"baseline", "random"}
 
 
+def test_pose_memory_agent_figures_equal_the_cli(cache_dir):
+    """The pose-aware memory agent (odometry poses, S_o's evidence, the control searching
+    where the memory is not trusted): the same figures from Python and the command."""
+    cli = cli_eval(cache_dir, "--agent", "pose-memory", "--split", "test", "--sample", "12",
+                   "--alone")
+    py = navmem.evaluate("pose-memory", split="test", sample=12, alone=True,
+                         cache_dir=cache_dir)
+    assert py == cli
+    assert py["agent"] == "pose-memory" and py["overall"]["episodes"] == 12
+
+
+def test_control_figures_equal_the_cli_and_differ_from_the_baseline(cache_dir):
+    """The equal-budget no-memory control is its own agent (weights/baseline_control)."""
+    cli = cli_eval(cache_dir, "--agent", "control", "--split", "val", "--sample", "30")
+    py = navmem.evaluate("control", split="val", sample=30, cache_dir=cache_dir)
+    assert py == cli and py["agent"] == "control"
+    base = navmem.evaluate("baseline", split="val", sample=30, cache_dir=cache_dir)
+    assert base["overall"] != py["overall"]
+
+
 def test_baseline_figures_equal_the_cli(cache_dir):
     cli = cli_eval(cache_dir, "--agent", "baseline", "--split", "val", "--sample", "30")
     assert navmem.evaluate("baseline", split="val", sample=30, cache_dir=cache_dir) == cli

@@ -227,7 +227,7 @@ pub(crate) enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Retrain explorer, S_f, S_o, baseline and the memory policy from scratch into OUT/weights (runs in OUT/runs, resumable), then write OUT/report.md.
+    /// Retrain explorer, S_f, S_o and the baseline from scratch into OUT/weights, fine-tune the baseline twice with one budget (the memory policy, and the no-hint control beside it), runs in OUT/runs (resumable), then write OUT/report.md.
     Reproduce {
         #[arg(long, value_enum, default_value = "quick")]
         preset: report_cmd::Preset,

@@ -48,13 +48,17 @@ pub fn report(settings: &Settings, o: &ReportOptions) -> Result<serde_json::Valu
         o.progress,
     )?;
     let eps = sample_episodes(&all, o.episodes.unwrap_or(usize::MAX));
-    let kinds = [
+    // The new memory agent, the paper's, the baseline, the equal-budget control where the
+    // weights have one (the shipped ones and reproduce's do), and the bounds.
+    let mut kinds = vec![
+        AgentKind::PoseMemory,
         AgentKind::Memory,
         AgentKind::Baseline,
-        AgentKind::Random,
-        AgentKind::Planner,
-        AgentKind::PoseMemory,
     ];
+    if settings.checkpoint("baseline_control").exists() {
+        kinds.push(AgentKind::Control);
+    }
+    kinds.extend([AgentKind::Random, AgentKind::Planner]);
     let summaries = evaluate_agents(
         settings,
         &kinds,
@@ -95,7 +99,7 @@ pub fn report(settings: &Settings, o: &ReportOptions) -> Result<serde_json::Valu
     }
     let demo = crate::demo_cmd::cmd_demo(
         settings,
-        AgentKind::Memory,
+        AgentKind::PoseMemory,
         o.demo_episode,
         &img.join("demo"),
         true,
@@ -121,8 +125,11 @@ pub fn report(settings: &Settings, o: &ReportOptions) -> Result<serde_json::Valu
     ));
     md.push_str("## Table 1 (Success and SPL in %, mean ± std over seeds)\n\n");
     md.push_str(&navmem_eval::table1(&summaries));
-    md.push_str("\n`planner` follows the graph's route with the exploration's own actions (no policy): the SPTM-style check of how far the graph hints alone go. `pose-memory` gives each node a pose by odometry, walks the shortest route to the node S_o's evidence ranks first and says Done; where S_o is not confident the no-memory control (or the baseline) searches.\n\n");
-    for s in &summaries[..2] {
+    md.push_str("\n`pose-memory` gives each node a pose by odometry (its actions and whether each succeeded), walks the shortest route through the explored cells to the node S_o's evidence ranks first and says Done; where S_o is not confident the no-memory control (or the baseline) searches. `memory` is the paper's method: the policy with the route hints of the S_f graph. `control` is the baseline fine-tuned as many frames as the memory policy, without hints (the equal-budget comparison). `planner` follows the graph's route with the exploration's own actions (no policy): the SPTM-style check of how far the graph hints alone go.\n\n");
+    for s in summaries
+        .iter()
+        .filter(|s| ["pose-memory", "memory", "control"].contains(&s.agent.as_str()))
+    {
         md.push_str(&format!("### {} per room type\n\n{}\n", s.agent, s.table()));
     }
     md.push_str(&format!(
@@ -142,7 +149,7 @@ pub fn report(settings: &Settings, o: &ReportOptions) -> Result<serde_json::Valu
         ));
     }
     md.push_str(&format!(
-        "## Demo episode {}\n\n{} in {}: {} after {} actions (optimal {}).\n\n",
+        "## Demo episode {} (the pose-aware memory agent)\n\n{} in {}: {} after {} actions (optimal {}).\n\n",
         demo["episode"],
         demo["target"].as_str().unwrap_or(""),
         demo["scene"].as_str().unwrap_or(""),
@@ -198,12 +205,17 @@ struct Budgets {
     sim_steps: usize,
     so_steps: usize,
     baseline_frames: u64,
-    memory_frames: u64,
+    /// Frames of each fine-tuning of the baseline: the memory policy and, beside it, the
+    /// equal-budget no-hint control.
+    finetune_frames: u64,
     val_episodes: usize,
     report_seeds: u64,
     report_episodes: Option<usize>,
     pool: usize,
 }
+
+/// Learning rate of the fine-tunings (the shipped memory policy's and control's).
+const FINETUNE_LR: f64 = 5e-4;
 
 impl Preset {
     fn budgets(self) -> Budgets {
@@ -213,29 +225,30 @@ impl Preset {
                 sim_steps: 1_000,
                 so_steps: 4_000,
                 baseline_frames: 300_000,
-                memory_frames: 300_000,
+                finetune_frames: 150_000,
                 val_episodes: 100,
                 report_seeds: 1,
                 report_episodes: Some(300),
                 pool: 4,
             },
+            // The shipped weights' recipe (docs/training.md).
             Preset::Full => Budgets {
                 explorer_frames: 500_000,
                 sim_steps: navmem_nn::similarity::SimilarityConfig::default().steps,
                 so_steps: navmem_nn::similarity::OBJECT_STEPS,
-                baseline_frames: 1_200_000,
-                memory_frames: 1_200_000,
+                baseline_frames: 1_100_000,
+                finetune_frames: 300_000,
                 val_episodes: 200,
                 report_seeds: 3,
                 report_episodes: None,
-                pool: 4,
+                pool: 8,
             },
             Preset::Smoke => Budgets {
                 explorer_frames: 3_200,
                 sim_steps: 30,
                 so_steps: 30,
                 baseline_frames: 3_200,
-                memory_frames: 3_200,
+                finetune_frames: 3_200,
                 val_episodes: 20,
                 report_seeds: 1,
                 report_episodes: Some(20),
@@ -245,9 +258,11 @@ impl Preset {
     }
 }
 
-/// Retrain explorer, S_f, S_o, baseline and memory policy into OUT/weights (each run in
-/// OUT/runs/<name>, resumable), then write the report to OUT. Stages whose weights exist
-/// are kept, so a killed reproduce continues where it stopped.
+/// Retrain explorer, S_f, S_o and the baseline into OUT/weights, then fine-tune the
+/// baseline twice with the same budget: the memory policy (with the hint branch) and the
+/// no-hint control (each run in OUT/runs/<name>, resumable), then write the report to
+/// OUT. Stages whose weights exist are kept, so a killed reproduce continues where it
+/// stopped.
 pub fn reproduce(settings: &Settings, preset: Preset, out: &Path, json_out: bool) -> Result<()> {
     use crate::train::{PolicyTrainArgs, SimilarityArgs, TrainWhat};
     let b = preset.budgets();
@@ -257,19 +272,20 @@ pub fn reproduce(settings: &Settings, preset: Preset, out: &Path, json_out: bool
         .with_context(|| format!("cannot create {}", weights.display()))?;
     let settings = &settings.clone().with_weights_dir(&weights)?;
     let t0 = std::time::Instant::now();
-    let policy_args = |name: &str, frames: u64| PolicyTrainArgs {
-        config: None,
-        frames: Some(frames),
-        out: Some(runs.join(name)),
-        resume: navmem_rl::run::can_resume(&runs.join(name)),
-        lr: None,
-        num_envs: None,
-        seed: None,
-        checkpoint_every: Some((frames / 10).max(1_600)),
-        cache: None,
-        json: json_out,
-        mode: crate::train::TrainerMode::A2c,
-    };
+    let policy_args =
+        |name: &str, frames: u64, lr: Option<f64>, validations: u64| PolicyTrainArgs {
+            config: None,
+            frames: Some(frames),
+            out: Some(runs.join(name)),
+            resume: navmem_rl::run::can_resume(&runs.join(name)),
+            lr,
+            num_envs: None,
+            seed: None,
+            checkpoint_every: Some((frames / validations).max(1_600)),
+            cache: None,
+            json: json_out,
+            mode: crate::train::TrainerMode::A2c,
+        };
     let sim_args = |name: &str, steps: usize| SimilarityArgs {
         steps: Some(steps),
         lr: navmem_nn::similarity::SimilarityConfig::default().lr,
@@ -278,31 +294,26 @@ pub fn reproduce(settings: &Settings, preset: Preset, out: &Path, json_out: bool
         cache: None,
         json: json_out,
     };
-    // A trained policy run ships its best checkpoint (f16) under the weights name; the
-    // memory policy under the name the memory agents load for the exploration protocol.
-    let ship = |name: &str| -> Result<()> {
-        let shipped_as = match name {
-            "memory" if settings.memory.explore_from == ExplorationStart::EpisodeStart => {
-                "memory_start"
-            }
-            other => other,
-        };
-        let src = runs.join(name).join("best_f16.safetensors");
+    // A run from scratch ships its best checkpoint (f16); a fine-tuning its last, as the
+    // shipped memory policy and control are (validation cannot rank checkpoints a point
+    // apart).
+    let ship = |run: &str, checkpoint: &str, shipped_as: &str| -> Result<()> {
+        let src = runs.join(run).join(checkpoint);
         let dst = weights.join(format!("{shipped_as}.safetensors"));
-        std::fs::copy(&src, &dst)
-            .with_context(|| format!("cannot copy {} to {}", src.display(), dst.display()))?;
-        Ok(())
+        navmem_rl::Checkpoint::load(&src)
+            .and_then(|ck| ck.save_f16(&dst))
+            .with_context(|| format!("cannot ship {} as {}", src.display(), dst.display()))
     };
-    let stage = |name: &str, f: &mut dyn FnMut() -> Result<()>| -> Result<()> {
-        if weights.join(format!("{name}.safetensors")).exists() {
+    let stage = |shipped_as: &str, f: &mut dyn FnMut() -> Result<()>| -> Result<()> {
+        if weights.join(format!("{shipped_as}.safetensors")).exists() {
             eprintln!(
-                "reproduce: {name} already trained in {}, kept",
+                "reproduce: {shipped_as} already trained in {}, kept",
                 weights.display()
             );
             return Ok(());
         }
         eprintln!(
-            "reproduce: training {name} ({:.0} s so far)",
+            "reproduce: training {shipped_as} ({:.0} s so far)",
             t0.elapsed().as_secs_f64()
         );
         f()
@@ -311,12 +322,12 @@ pub fn reproduce(settings: &Settings, preset: Preset, out: &Path, json_out: bool
         crate::train::run(
             settings,
             TrainWhat::Explorer {
-                args: policy_args("explorer", b.explorer_frames),
+                args: policy_args("explorer", b.explorer_frames, None, 10),
                 val_runs: 2,
                 position_bonus: None,
             },
         )?;
-        ship("explorer")
+        ship("explorer", "best.safetensors", "explorer")
     })?;
     stage("sf", &mut || {
         crate::train::run(
@@ -339,24 +350,42 @@ pub fn reproduce(settings: &Settings, preset: Preset, out: &Path, json_out: bool
         crate::train::run(
             settings,
             TrainWhat::Baseline {
-                args: policy_args("baseline", b.baseline_frames),
+                args: policy_args("baseline", b.baseline_frames, None, 10),
                 val_episodes: b.val_episodes,
-            },
-        )?;
-        ship("baseline")
-    })?;
-    stage("memory", &mut || {
-        crate::train::run(
-            settings,
-            TrainWhat::Memory {
-                args: policy_args("memory", b.memory_frames),
-                val_episodes: b.val_episodes,
-                pool: b.pool,
-                explorer: None,
                 init_from: None,
             },
         )?;
-        ship("memory")
+        ship("baseline", "best.safetensors", "baseline")
+    })?;
+    let baseline = settings.checkpoint("baseline");
+    // The memory agents load the policy trained for their exploration start.
+    let memory_as = match settings.memory.explore_from {
+        ExplorationStart::EpisodeStart => "memory_start",
+        ExplorationStart::Random => "memory",
+    };
+    stage(memory_as, &mut || {
+        crate::train::run(
+            settings,
+            TrainWhat::Memory {
+                args: policy_args("memory", b.finetune_frames, Some(FINETUNE_LR), 3),
+                val_episodes: b.val_episodes,
+                pool: b.pool,
+                explorer: None,
+                init_from: Some(baseline.clone()),
+            },
+        )?;
+        ship("memory", navmem_rl::run::LAST, memory_as)
+    })?;
+    stage("baseline_control", &mut || {
+        crate::train::run(
+            settings,
+            TrainWhat::Baseline {
+                args: policy_args("baseline_control", b.finetune_frames, Some(FINETUNE_LR), 3),
+                val_episodes: b.val_episodes,
+                init_from: Some(baseline.clone()),
+            },
+        )?;
+        ship("baseline_control", navmem_rl::run::LAST, "baseline_control")
     })?;
     eprintln!(
         "reproduce: writing the report ({:.0} s so far)",

@@ -97,6 +97,12 @@ pub enum TrainWhat {
         /// Validation episodes (an even sample of the shipped val episodes).
         #[arg(long, default_value_t = 200)]
         val_episodes: usize,
+        /// Warm start from a baseline checkpoint: its weights, with the frames, Adam and
+        /// the episodes afresh. The equal-budget no-memory control is the baseline
+        /// fine-tuned so, as long as the memory policy (`--init-from
+        /// weights/baseline.safetensors --frames 300000 --lr 5e-4`).
+        #[arg(long)]
+        init_from: Option<PathBuf>,
     },
     /// Train S_f, the place-similarity network (siamese; self-supervised from random walks
     /// in the training rooms: < 2 steps apart along the walk = same place), and report
@@ -471,7 +477,26 @@ fn feature_shape_of(scenes: &[navmem_envs::EnvScene]) -> Result<[usize; 3]> {
     }
 }
 
-fn train_baseline(settings: &Settings, a: PolicyTrainArgs, val_episodes: usize) -> Result<()> {
+/// The policy of checkpoint `path` to warm-start a new run in `out` from (refused where
+/// `out` already holds a run: that one resumes with --resume).
+fn warm_start_policy(path: &Path, out: &Path) -> Result<navmem_rl::Policy> {
+    if run::can_resume(out) {
+        bail!(
+            "{} already holds a run; pass --resume to continue it or choose another --out",
+            out.display()
+        );
+    }
+    let policy = Checkpoint::load(path)?.policy(&navmem_nn::Device::flex().autodiff())?;
+    eprintln!("warm start from {}", path.display());
+    Ok(policy)
+}
+
+fn train_baseline(
+    settings: &Settings,
+    a: PolicyTrainArgs,
+    val_episodes: usize,
+    init_from: Option<&Path>,
+) -> Result<()> {
     // The measured budget and learning rate of the shipped checkpoint (README); the
     // rest is SAVN's.
     let base = A2cConfig {
@@ -498,11 +523,25 @@ fn train_baseline(settings: &Settings, a: PolicyTrainArgs, val_episodes: usize) 
     // The target branch takes the words' size (SAVN's glove_map300d.hdf5: 300).
     cfg.policy.embed_dim = emb.dim();
     let (b, e2) = (cfg.num_envs, emb.clone());
-    let mut tr: Box<dyn run::PolicyTrainer> = match a.mode {
-        TrainerMode::A2c => Box::new(trainer(cfg, &out, a.resume, |seed| {
+    let mut tr: Box<dyn run::PolicyTrainer> = match (a.mode, init_from) {
+        (TrainerMode::A2c, Some(p)) if !a.resume => {
+            let policy = warm_start_policy(p, &out)?;
+            if policy.config.num_hints() > 0 {
+                bail!(
+                    "--init-from {}: a memory policy (it has hint inputs); the baseline starts from a baseline",
+                    p.display()
+                );
+            }
+            let env = FeatureEnv::new(train.clone(), e2, b, cfg.seed)?;
+            Box::new(A2cTrainer::warm_start(cfg, env, policy)?)
+        }
+        (TrainerMode::A2c, _) => Box::new(trainer(cfg, &out, a.resume, |seed| {
             Ok(FeatureEnv::new(train.clone(), e2, b, seed)?)
         })?),
-        TrainerMode::A3c => {
+        (TrainerMode::A3c, Some(_)) if !a.resume => {
+            bail!("--init-from is implemented for the A2C trainer (--mode a2c)")
+        }
+        (TrainerMode::A3c, _) => {
             // One batch-1 environment per worker thread, each with its own seed.
             let envs = |seed: u64| -> Result<Vec<FeatureEnv>> {
                 (0..b)
@@ -742,17 +781,9 @@ fn train_memory(
     let hints = cfg.policy.hints.expect("checked above");
     let mut tr = match init_from {
         Some(p) if !a.resume => {
-            if run::can_resume(&out) {
-                bail!(
-                    "{} already holds a run; pass --resume to continue it or choose another --out",
-                    out.display()
-                );
-            }
-            let base = Checkpoint::load(p)?.policy(&navmem_nn::Device::flex().autodiff())?;
-            let policy = base
+            let policy = warm_start_policy(p, &out)?
                 .with_hint_branch(hints)
                 .map_err(|e| anyhow::anyhow!("--init-from {}: {e}", p.display()))?;
-            eprintln!("warm start from {}", p.display());
             A2cTrainer::warm_start(cfg.clone(), make_env(cfg.seed)?, policy)?
         }
         _ => trainer(cfg, &out, a.resume, make_env)?,
@@ -817,7 +848,11 @@ pub fn run(settings: &Settings, what: TrainWhat) -> Result<()> {
             explorer.as_deref(),
             init_from.as_deref(),
         ),
-        TrainWhat::Baseline { args, val_episodes } => train_baseline(settings, args, val_episodes),
+        TrainWhat::Baseline {
+            args,
+            val_episodes,
+            init_from,
+        } => train_baseline(settings, args, val_episodes, init_from.as_deref()),
         TrainWhat::Explorer {
             args,
             val_runs,

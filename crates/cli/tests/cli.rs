@@ -857,8 +857,9 @@ fn the_pipeline_trains_and_runs_on_savn_shaped_dataset_features() {
         eval_best().arg("--glove").arg(&short),
         "glove_short.hdf5: no vector for the target(s) Toaster",
     );
-    // The whole pipeline on the dataset: explorer, S_f, S_o, baseline and memory policy
-    // trained on its training room (tiny budgets), then the report on its test room.
+    // The whole pipeline on the dataset: explorer, S_f, S_o and baseline trained on its
+    // training room (tiny budgets), the memory policy and the no-hint control fine-tuned
+    // from that baseline, then the report on its test room.
     let out = dir.join("reproduce");
     let mut rep = navmem_in(&cache);
     rep.args(["reproduce", "--preset", "smoke", "--json", "--out"])
@@ -866,13 +867,20 @@ fn the_pipeline_trains_and_runs_on_savn_shaped_dataset_features() {
     with_data(&mut rep);
     succeeds(&mut rep);
     let weights = out.join("weights");
-    for name in ["explorer", "sf", "so", "baseline", "memory_start"] {
+    for name in [
+        "explorer",
+        "sf",
+        "so",
+        "baseline",
+        "memory_start",
+        "baseline_control",
+    ] {
         assert!(
             weights.join(format!("{name}.safetensors")).exists(),
             "{name}"
         );
     }
-    for name in ["explorer", "baseline", "memory"] {
+    for name in ["explorer", "baseline", "memory", "baseline_control"] {
         let config =
             std::fs::read_to_string(out.join("runs").join(name).join("config.toml")).unwrap();
         assert!(
@@ -880,20 +888,28 @@ fn the_pipeline_trains_and_runs_on_savn_shaped_dataset_features() {
             "{name}: {config}"
         );
     }
-    let report: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
-    let table = report.to_string();
-    for agent in ["memory", "baseline", "random", "planner", "pose-memory"] {
-        assert!(table.contains(&format!("\"{agent}\"")), "{agent}: {report}");
+    let report = table1_of_report(&out);
+    // The memory policy and the control are fine-tuned with one budget (the smoke
+    // preset's 3,200 frames, counted from the warm start) and validated.
+    for name in ["memory", "baseline_control"] {
+        let metrics =
+            std::fs::read_to_string(out.join("runs").join(name).join("metrics.jsonl")).unwrap();
+        let rows: Vec<serde_json::Value> = metrics
+            .lines()
+            .map(|l| serde_json::from_str(l).unwrap())
+            .collect();
+        let frames = rows.iter().filter_map(|r| r["frames"].as_u64()).max();
+        assert_eq!(frames, Some(3200), "{name}: {metrics}");
+        assert!(rows.iter().any(|r| r["kind"] == "val"), "{name}: {metrics}");
     }
-    // The memory agent built its graph from an exploration of the test room (the demo).
+    // The pose-aware agent built its memory from an exploration of the test room (the demo).
     assert_eq!(report["demo"]["scene"], "FloorPlan426", "{report}");
     assert!(
         report["demo"]["memory"]["nodes"].as_u64().unwrap() > 1,
         "{report}"
     );
     let demo = out.join("img").join("demo");
-    for f in ["birdview.png", "memory_graph.png", "episode.gif"] {
+    for f in ["birdview.png", "start_and_end.png"] {
         assert!(demo.join(f).exists(), "{f}");
     }
     // The exploration and memory commands on the dataset with those weights.
@@ -1278,6 +1294,29 @@ fn memory_demo_prints_its_contract_and_writes_the_graph_and_gif() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// The report.json `navmem report` wrote into `out`, after checking its Table 1 rows: the
+/// new memory agent, the paper's, the baseline, the equal-budget control and the bounds.
+fn table1_of_report(out: &Path) -> serde_json::Value {
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    let rows: Vec<&str> = report["table1"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["agent"].as_str().unwrap())
+        .collect();
+    let want = [
+        "pose-memory",
+        "memory",
+        "baseline",
+        "control",
+        "random",
+        "planner",
+    ];
+    assert_eq!(rows, want, "{report}");
+    report
+}
+
 #[test]
 fn report_writes_table1_with_every_agent() {
     let dir = std::env::temp_dir().join(format!("navmem-report-{}", std::process::id()));
@@ -1294,21 +1333,11 @@ fn report_writes_table1_with_every_agent() {
             ])
             .arg(dir.join("r")),
     );
-    let v: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("r/report.json")).unwrap()).unwrap();
-    let rows: Vec<&str> = v["table1"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|r| r["agent"].as_str().unwrap())
-        .collect();
-    assert_eq!(
-        rows,
-        ["memory", "baseline", "random", "planner", "pose-memory"]
-    );
+    table1_of_report(&dir.join("r"));
     let md = std::fs::read_to_string(dir.join("r/report.md")).unwrap();
-    assert!(md.contains("Table 1") && md.contains("| memory |"));
-    assert!(dir.join("r/img/demo/memory_graph.png").exists());
+    assert!(md.contains("Table 1") && md.contains("| memory |") && md.contains("| control |"));
+    assert!(md.contains("the pose-aware memory agent"));
+    assert!(dir.join("r/img/demo/birdview.png").exists());
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -469,6 +469,20 @@ impl EpisodeMemory {
         experience: &Experience,
         truth: Option<&MemoryTruth>,
     ) -> Result<Self, AgentError> {
+        Self::build_with(tools, words, target, experience, truth, true)
+    }
+
+    /// [`EpisodeMemory::build`], with the S_f shortcuts only when `shortcuts` (without,
+    /// the graph is the exploration's path: no pair of nodes is scored, for agents that
+    /// plan elsewhere).
+    pub fn build_with(
+        tools: &MemoryTools,
+        words: &TargetEmbeddings,
+        target: &str,
+        experience: &Experience,
+        truth: Option<&MemoryTruth>,
+        shortcuts: bool,
+    ) -> Result<Self, AgentError> {
         let exp = experience;
         if exp.views.len() != exp.actions.len() + 1 || exp.success.len() != exp.actions.len() {
             return Err(AgentError::new(format!(
@@ -509,7 +523,12 @@ impl EpisodeMemory {
             features.extend_from_slice(&v.features);
             place.extend_from_slice(v.place_features());
         }
-        let graph = MemoryGraph::build(tools.sf.embed(&place), &tools.sf, &tools.rule);
+        let embeddings = tools.sf.embed(&place);
+        let graph = if shortcuts {
+            MemoryGraph::build(embeddings, &tools.sf, &tools.rule)
+        } else {
+            MemoryGraph::path(embeddings, tools.rule.temporal_weight)
+        };
         let target_scores = target_scores(&tools.so, &features, dim, word);
         let target_node = tools.target_node(&target_scores, target, truth);
         let routes = graph.routes_to(target_node);
@@ -591,16 +610,23 @@ pub struct MemoryStage {
     /// The last exploration action and the state it was taken in (privileged play only).
     last: Option<(StateId, Action)>,
     episode: Option<EpisodeMemory>,
+    /// Whether the graph gets S_f's shortcuts (the agents that route through it).
+    shortcuts: bool,
 }
 
 impl Clone for MemoryStage {
     /// A fresh stage (no episode yet) with the same networks.
     fn clone(&self) -> Self {
-        MemoryStage::new(
+        let stage = MemoryStage::new(
             self.explorer.clone(),
             self.tools.clone(),
             self.embeddings.clone(),
-        )
+        );
+        if self.shortcuts {
+            stage
+        } else {
+            stage.without_shortcuts()
+        }
     }
 }
 
@@ -619,7 +645,16 @@ impl MemoryStage {
             node_states: Vec::new(),
             last: None,
             episode: None,
+            shortcuts: true,
         }
+    }
+
+    /// The same stage building graphs without S_f's shortcuts (the exploration's path
+    /// only), for an agent that does not route through the graph: it saves the n^2 / 2
+    /// pair scores of every episode.
+    pub fn without_shortcuts(mut self) -> Self {
+        self.shortcuts = false;
+        self
     }
 
     /// The exploration budget.
@@ -688,8 +723,14 @@ impl MemoryStage {
             nodes: &self.node_states,
             state: t.state,
         });
-        let memory =
-            EpisodeMemory::build(&self.tools, &self.embeddings, ctx.target, exp, mt.as_ref())?;
+        let memory = EpisodeMemory::build_with(
+            &self.tools,
+            &self.embeddings,
+            ctx.target,
+            exp,
+            mt.as_ref(),
+            self.shortcuts,
+        )?;
         self.episode = Some(memory);
         Ok(())
     }

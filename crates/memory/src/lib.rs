@@ -125,8 +125,10 @@ pub struct MemoryGraph {
 }
 
 impl MemoryGraph {
-    /// Build the graph of an exploration sequence: node i is the i-th visited state.
-    pub fn build(embeddings: Vec<Vec<f32>>, sim: &dyn Similarity, rule: &ShortcutRule) -> Self {
+    /// The exploration's path alone: node i is the i-th visited state, joined to the next
+    /// by a temporal edge of weight `temporal_weight`, no shortcuts (no pair is scored).
+    /// For agents that keep the nodes and their embeddings but plan elsewhere.
+    pub fn path(embeddings: Vec<Vec<f32>>, temporal_weight: f32) -> Self {
         let n = embeddings.len();
         let mut graph = UnGraph::with_capacity(n, n * 2);
         for i in 0..n {
@@ -136,9 +138,19 @@ impl MemoryGraph {
             graph.add_edge(
                 NodeIndex::new(i - 1),
                 NodeIndex::new(i),
-                (EdgeKind::Temporal, rule.temporal_weight),
+                (EdgeKind::Temporal, temporal_weight),
             );
         }
+        MemoryGraph { embeddings, graph }
+    }
+
+    /// Build the graph of an exploration sequence: node i is the i-th visited state.
+    pub fn build(embeddings: Vec<Vec<f32>>, sim: &dyn Similarity, rule: &ShortcutRule) -> Self {
+        let MemoryGraph {
+            embeddings,
+            mut graph,
+        } = Self::path(embeddings, rule.temporal_weight);
+        let n = embeddings.len();
         // Score every pair at least min_gap apart (n^2 / 2 head evaluations).
         let mut candidates: Vec<(f32, usize, usize)> = Vec::new();
         let gap = rule.min_gap.max(1);

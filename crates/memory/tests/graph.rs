@@ -149,3 +149,41 @@ proptest! {
         }
     }
 }
+
+/// Counts the pairs it is asked to score.
+struct Counting(std::sync::atomic::AtomicUsize);
+impl Similarity for Counting {
+    fn score(&self, _: &[f32], _: &[f32]) -> f32 {
+        self.0.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        1.0
+    }
+}
+
+#[test]
+fn the_path_alone_has_the_temporal_edges_and_scores_no_pair() {
+    let n = 12;
+    let g = MemoryGraph::path(ids(n), 2.0);
+    let mut want: Vec<(usize, usize, EdgeKind)> =
+        (1..n).map(|i| (i - 1, i, EdgeKind::Temporal)).collect();
+    let mut got = g.edges();
+    got.sort_by_key(|e| (e.0, e.1));
+    want.sort_by_key(|e| (e.0, e.1));
+    assert_eq!(got, want);
+    assert_eq!(g.shortcut_count(), 0);
+    assert_eq!(g.embeddings(), ids(n).as_slice());
+    // Routes follow the walk with the temporal weight.
+    let r = g.routes_to(n - 1);
+    assert_eq!(r.next_hop(0), 1);
+    assert!((r.distance(0) - 2.0 * (n - 1) as f32).abs() < 1e-6);
+    // build() adds to the same path: every pair far enough apart is scored once.
+    let sim = Counting(std::sync::atomic::AtomicUsize::new(0));
+    let rule = ShortcutRule {
+        threshold: 2.0,
+        ..Default::default()
+    };
+    let built = MemoryGraph::build(ids(n), &sim, &rule);
+    let gap = rule.min_gap;
+    let scored = sim.0.load(std::sync::atomic::Ordering::Relaxed);
+    assert_eq!(scored, (n - gap) * (n - gap + 1) / 2);
+    assert_eq!(built.edges().len(), n - 1);
+}

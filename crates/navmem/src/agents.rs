@@ -1,4 +1,4 @@
-//! The agents of Table 1 (random, oracle, baseline, memory, planner) built from the
+//! The agents of Table 1 (random, oracle, baseline, control, memory, planner, pose-memory) built from the
 //! settings' weights, behind one enum so every front end builds and plays them the same
 //! way; and the pieces they are made of (policies, S_f / S_o, target words).
 
@@ -30,6 +30,8 @@ pub enum AgentKind {
     Oracle,
     /// The trained no-memory baseline (SAVN's A3C LSTM; default checkpoint weights/baseline.safetensors).
     Baseline,
+    /// The equal-budget no-memory control: the baseline fine-tuned as many frames, at the same learning rate, as the memory policy, without hints (default checkpoint weights/baseline_control.safetensors).
+    Control,
     /// The paper's method: the explorer explores 200 steps, the map memory is built, the memory policy navigates with its hints (default checkpoint weights/memory.safetensors).
     Memory,
     /// The map memory with a classical SPTM-style planner instead of the policy: relocalise, follow the route, replay the exploration's actions.
@@ -45,6 +47,7 @@ impl AgentKind {
             AgentKind::Random => "random",
             AgentKind::Oracle => "oracle",
             AgentKind::Baseline => "baseline",
+            AgentKind::Control => "control",
             AgentKind::Memory => "memory",
             AgentKind::Planner => "planner",
             AgentKind::PoseMemory => "pose-memory",
@@ -55,7 +58,11 @@ impl AgentKind {
     pub fn learned(self) -> bool {
         matches!(
             self,
-            AgentKind::Baseline | AgentKind::Memory | AgentKind::Planner | AgentKind::PoseMemory
+            AgentKind::Baseline
+                | AgentKind::Control
+                | AgentKind::Memory
+                | AgentKind::Planner
+                | AgentKind::PoseMemory
         )
     }
 }
@@ -201,10 +208,10 @@ pub fn make_agent(
     Ok(match kind {
         AgentKind::Random => AnyAgent::Random(Box::default()),
         AgentKind::Oracle => AnyAgent::Oracle(Privileged(OracleAgent::default())),
-        AgentKind::Baseline => {
-            let agent = baseline_agent(settings, checkpoint, choice)?;
+        AgentKind::Baseline | AgentKind::Control => {
+            let agent = baseline_agent(settings, kind, checkpoint, choice)?;
             if let AnyAgent::Policy(p) = &agent {
-                check_scene_shape(p.feature_shape(), &need_bank()?.scenes, "baseline")?;
+                check_scene_shape(p.feature_shape(), &need_bank()?.scenes, kind.name())?;
             }
             agent
         }
@@ -256,7 +263,11 @@ pub fn make_agent(
             check_scene_shape(ex.config.feature_shape, &bank.scenes, "explorer")?;
             let tools = Arc::new(memory_tools(settings, &bank.scenes)?);
             let privileged = !tools.privileged_settings().is_empty();
-            let agent = PoseMemoryAgent::new(memory_stage(ex, tools), search, settings.memory.pose);
+            let agent = PoseMemoryAgent::new(
+                memory_stage(ex, tools).without_shortcuts(),
+                search,
+                settings.memory.pose,
+            );
             if privileged {
                 AnyAgent::PoseMemoryDiagnostic(Box::new(Privileged(agent)))
             } else {
@@ -275,19 +286,37 @@ pub fn action_choice(greedy: bool) -> ActionChoice {
     }
 }
 
-/// The baseline (a policy without hint inputs) from `checkpoint` or the shipped weights.
+/// The baseline or the control (`kind`: a policy without hint inputs) from `checkpoint`
+/// or the weights folder.
 fn baseline_agent(
     settings: &Settings,
+    kind: AgentKind,
     checkpoint: Option<&Path>,
     choice: ActionChoice,
 ) -> Result<AnyAgent> {
-    let p = load_policy(settings, "baseline", checkpoint)?;
+    let name = kind.name();
+    let p = if kind == AgentKind::Control && checkpoint.is_none() {
+        let path = settings.checkpoint("baseline_control");
+        if !path.exists() {
+            bail!(
+                "no control checkpoint at {} (fine-tune one: `navmem train baseline --init-from {} \
+                 --frames 300000 --lr 5e-4`, then pass --checkpoint OUT/last.safetensors)",
+                path.display(),
+                settings.checkpoint("baseline").display()
+            );
+        }
+        navmem_rl::Checkpoint::load(&path)?.inference_policy()?
+    } else {
+        load_policy(settings, "baseline", checkpoint)?
+    };
     if p.config.num_hints() > 0 {
-        bail!("--agent baseline: this checkpoint has hint inputs (a memory policy: use --agent memory)");
+        bail!(
+            "--agent {name}: this checkpoint has hint inputs (a memory policy: use --agent memory)"
+        );
     }
-    let words = policy_words(settings, &p, "baseline")?;
+    let words = policy_words(settings, &p, name)?;
     Ok(AnyAgent::Policy(Box::new(PolicyAgent::new(
-        "baseline",
+        name,
         p,
         Some(words),
         choice,
@@ -306,7 +335,9 @@ pub fn make_observation_agent(
     let choice = action_choice(greedy);
     match kind {
         AgentKind::Random => Ok(AnyAgent::Random(Box::default())),
-        AgentKind::Baseline => baseline_agent(settings, checkpoint, choice),
+        AgentKind::Baseline | AgentKind::Control => {
+            baseline_agent(settings, kind, checkpoint, choice)
+        }
         other => bail!(
             "the {} agent {}: play it whole (evaluate, play), not step by step",
             other.name(),
