@@ -87,6 +87,11 @@ pub(crate) struct Cli {
     /// reaches this (above 1: never).
     #[arg(long, global = true, help_heading = MEMORY_FLAGS, default_value_t = navmem::PoseRule::default().see)]
     pub(crate) pose_see: f32,
+    /// At its goal the pose-aware memory agent says Done only when the search policy's
+    /// probability of Done on the view is at least this, else the policy searches from
+    /// there (0: always Done).
+    #[arg(long, global = true, help_heading = MEMORY_FLAGS, default_value_t = navmem::PoseRule::default().confirm)]
+    pub(crate) pose_confirm: f32,
     /// Weights of a compact encoder (`navmem train encoder --out F`, e.g. one trained with
     /// --place-weight) whose features S_f and the map memory graph see, while the policies
     /// and S_o keep the default encoder's. S_f (--weights-dir's sf.safetensors) must have
@@ -218,7 +223,7 @@ pub(crate) enum Command {
         /// An even sample of this many test episodes (default: all 1000).
         #[arg(long)]
         episodes: Option<usize>,
-        /// Training runs folder with explorer/, baseline/, memory/ (default: the shipped learning curves).
+        /// Training runs folder with explorer/, baseline/, memory/, baseline_control/ (default: the shipped learning curves).
         #[arg(long)]
         runs: Option<PathBuf>,
         /// The demo's test episode (default: 753 of the shipped set; the first with --dataset).

@@ -354,6 +354,7 @@ fn settings_of(cli: &Cli) -> Result<Settings> {
         ("--pose-trust", cli.pose_trust),
         ("--pose-near", cli.pose_near),
         ("--pose-see", cli.pose_see),
+        ("--pose-confirm", cli.pose_confirm),
     ] {
         if !v.is_finite() || v < 0.0 {
             bail!("{flag} {v}: expected a score of 0 or more");
@@ -363,6 +364,7 @@ fn settings_of(cli: &Cli) -> Result<Settings> {
         trust: cli.pose_trust,
         near: cli.pose_near,
         see: cli.pose_see,
+        confirm: cli.pose_confirm,
     };
     s.memory.explore_from = match cli.explore_from {
         ExploreFrom::Start => ExplorationStart::EpisodeStart,

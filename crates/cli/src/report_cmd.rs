@@ -18,7 +18,7 @@ pub struct ReportOptions {
     pub seeds: std::ops::Range<u64>,
     /// An even sample of this many test episodes (None: all).
     pub episodes: Option<usize>,
-    /// Training runs folder with explorer/, baseline/, memory/ (learning curves, metrics);
+    /// Training runs folder with explorer/, baseline/, memory/, baseline_control/ (learning curves, metrics);
     /// default: the pictures shipped under docs/img.
     pub runs: Option<PathBuf>,
     /// The demo's test episode (None: the demo's default).
@@ -84,7 +84,7 @@ pub fn report(settings: &Settings, o: &ReportOptions) -> Result<serde_json::Valu
         .map(|h| h.join("docs").join("img"))
         .unwrap_or_default();
     let mut curves = Vec::new();
-    for name in ["explorer", "baseline", "memory"] {
+    for name in ["explorer", "baseline", "memory", "baseline_control"] {
         let src = match &o.runs {
             Some(r) => r.join(name).join("learning_curve.png"),
             None => shipped.join(name).join("learning_curve.png"),

@@ -491,12 +491,21 @@ fn warm_start_policy(path: &Path, out: &Path) -> Result<navmem_rl::Policy> {
     Ok(policy)
 }
 
+/// A warm start's checkpoint must be there before the rooms are loaded.
+fn check_init_from(init_from: Option<&Path>) -> Result<()> {
+    match init_from {
+        Some(p) if !p.is_file() => bail!("--init-from {}: no such file", p.display()),
+        _ => Ok(()),
+    }
+}
+
 fn train_baseline(
     settings: &Settings,
     a: PolicyTrainArgs,
     val_episodes: usize,
     init_from: Option<&Path>,
 ) -> Result<()> {
+    check_init_from(init_from)?;
     // The measured budget and learning rate of the shipped checkpoint (README); the
     // rest is SAVN's.
     let base = A2cConfig {
@@ -710,6 +719,7 @@ fn train_memory(
     init_from: Option<&Path>,
 ) -> Result<()> {
     use navmem_mapnav::{MemoryEnv, MemoryPool};
+    check_init_from(init_from)?;
     if a.mode == TrainerMode::A3c {
         bail!("--mode a3c is implemented for `train baseline` only");
     }

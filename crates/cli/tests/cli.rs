@@ -1225,9 +1225,14 @@ fn memory_eval_compares_with_baseline_and_random_on_the_same_episodes() {
         "--json",
     ]));
     assert_eq!(v["overall"]["episodes"], 4);
-    // The pose-aware agent on the same episodes, with its oracle-target diagnostic; a
-    // memory policy (hint inputs) is refused as its search policy.
-    for extra in [&[][..], &["--target-node", "oracle"][..]] {
+    // The pose-aware agent on the same episodes, with its oracle-target diagnostic and
+    // with the search policy confirming Done at the goal; a memory policy (hint inputs)
+    // is refused as its search policy.
+    for extra in [
+        &[][..],
+        &["--target-node", "oracle"][..],
+        &["--pose-confirm", "0.5"][..],
+    ] {
         let mut args = extra.to_vec();
         args.extend(["eval", "--agent", "pose-memory", "--alone", "--json"]);
         let v = json_of(&mut eval(&args));
@@ -1520,6 +1525,15 @@ fn bad_values_are_named_errors_never_panics() {
         &["train", "baseline", "--lr", "nan", "--out", o],
         &["train", "baseline", "--lr", "0", "--out", o],
         &["train", "explorer", "--frames", "-5", "--out", o],
+        &["--pose-confirm", "nan", "eval", "--agent", "pose-memory"],
+        &[
+            "train",
+            "baseline",
+            "--init-from",
+            "/nonexistent/baseline.safetensors",
+            "--out",
+            o,
+        ],
     ];
     for args in cases {
         let r = Command::new(env!("CARGO_BIN_EXE_navmem"))

@@ -28,6 +28,12 @@ pub struct PoseRule {
     pub near: f32,
     /// Say Done on the way as soon as the view's S_o score reaches this (above 1: never).
     pub see: f32,
+    /// At the goal, say Done only when the search policy's probability of Done on the
+    /// view is at least this, else let it search from there (0: always Done). S_o says
+    /// whether the target is in view; the policy was trained on success, which also
+    /// needs it near.
+    #[serde(default)]
+    pub confirm: f32,
 }
 
 impl Default for PoseRule {
@@ -36,6 +42,7 @@ impl Default for PoseRule {
             trust: 1.6,
             near: 0.98,
             see: 1.1,
+            confirm: 0.0,
         }
     }
 }
@@ -227,20 +234,37 @@ impl PoseMemoryAgent {
             ep.pose = ep.map.next_pose(ep.pose, a, obs.last_action_success);
         }
         let score = self.stage.view_target_score(obs.view, &ep.word);
-        let routed = ep.goal.and_then(|goal| {
-            if score >= self.rule.see {
-                return Some(Action::Done);
-            }
-            if ep.pose == goal {
+        // The search policy's step on this view where it already took one (the check at
+        // the goal), so that it is not stepped twice on one view.
+        let mut searched: Option<Vec<f32>> = None;
+        let routed = match ep.goal {
+            None => None,
+            Some(_) if score >= self.rule.see => Some(Action::Done),
+            Some(goal) if ep.pose == goal => {
                 // Odometry says it is there: the view should look like the node's (half
                 // its score leaves room for rounding; a wrong frame shows another view).
-                return (score >= 0.5 * ep.goal_score).then_some(Action::Done);
+                if score < 0.5 * ep.goal_score {
+                    None
+                } else if self.rule.confirm <= 0.0 {
+                    Some(Action::Done)
+                } else {
+                    // The search policy has not acted yet (it starts fresh on this view).
+                    let p = self.search.probabilities(&obs.view.features);
+                    let confirmed = p[Action::Done.index()] >= self.rule.confirm;
+                    searched = Some(p);
+                    confirmed.then_some(Action::Done)
+                }
             }
-            ep.map.plan(ep.pose, goal).and_then(|p| p.first().copied())
-        });
-        let a = match routed {
-            Some(a) => a,
-            None => {
+            Some(goal) => ep.map.plan(ep.pose, goal).and_then(|p| p.first().copied()),
+        };
+        let a = match (routed, searched) {
+            (Some(a), _) => a,
+            (None, Some(p)) => {
+                // Not confirmed at the goal: the search policy goes on from this view.
+                ep.goal = None;
+                self.search.choose(&p)
+            }
+            (None, None) => {
                 // The memory gave up here: search afresh from this view.
                 if ep.goal.take().is_some()
                     && self.search.begin_navigation(&ep.target, ep.seed).is_err()
