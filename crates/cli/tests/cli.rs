@@ -908,10 +908,8 @@ fn the_pipeline_trains_and_runs_on_savn_shaped_dataset_features() {
         report["demo"]["memory"]["nodes"].as_u64().unwrap() > 1,
         "{report}"
     );
-    let demo = out.join("img").join("demo");
-    for f in ["birdview.png", "start_and_end.png"] {
-        assert!(demo.join(f).exists(), "{f}");
-    }
+    // The dataset has no images: the demo draws the map with the path, not the views.
+    assert!(out.join("img/demo/birdview.png").exists(), "{report}");
     // The exploration and memory commands on the dataset with those weights.
     let mut mem = navmem_in(&cache);
     mem.args([
