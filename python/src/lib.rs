@@ -1201,14 +1201,7 @@ fn evaluate_json(
     let mut s = dataset_settings(settings(home, cache_dir)?, dataset, features)?;
     self::explore_from(&mut s, explore_from)?;
     let e = evaluation(split, seed, seeds, sample, episodes, checkpoint, greedy)?;
-    let mut kinds = vec![kind];
-    if matches!(
-        kind,
-        AgentKind::Memory | AgentKind::Planner | AgentKind::PoseMemory
-    ) && !alone
-    {
-        kinds.extend([AgentKind::Baseline, AgentKind::Random]);
-    }
+    let kinds = kind.with_companions(alone);
     run(py, || -> anyhow::Result<String> {
         let rows = navmem::evaluate(&s, &kinds, &e)?;
         Ok(navmem::evaluate::summary_json(&rows, e.split, e.seeds.start)?.to_string())

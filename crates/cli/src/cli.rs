@@ -92,6 +92,11 @@ pub(crate) struct Cli {
     /// there (0: always Done).
     #[arg(long, global = true, help_heading = MEMORY_FLAGS, default_value_t = navmem::PoseRule::default().confirm)]
     pub(crate) pose_confirm: f32,
+    /// Where the best evidence is at least this but below --pose-trust, the pose-aware
+    /// memory agent walks to its goal all the same and the search policy searches from
+    /// there instead of from the start (--pose-trust or more: never).
+    #[arg(long, global = true, help_heading = MEMORY_FLAGS, default_value_t = navmem::PoseRule::default().scout)]
+    pub(crate) pose_scout: f32,
     /// Weights of a compact encoder (`navmem train encoder --out F`, e.g. one trained with
     /// --place-weight) whose features S_f and the map memory graph see, while the policies
     /// and S_o keep the default encoder's. S_f (--weights-dir's sf.safetensors) must have

@@ -27,16 +27,7 @@ pub(crate) fn cmd_eval(
 ) -> Result<()> {
     let (eps, scenes) =
         episodes_and_scenes(settings, split, episodes, sample, settings.dataset(), !json)?;
-    // The memory agents are judged against the baseline and random on the same episodes
-    // and seeds (the paper's Table 1).
-    let mut kinds = vec![agent];
-    if matches!(
-        agent,
-        AgentKind::Memory | AgentKind::Planner | AgentKind::PoseMemory
-    ) && !alone
-    {
-        kinds.extend([AgentKind::Baseline, AgentKind::Random]);
-    }
+    let kinds = agent.with_companions(alone);
     let summaries = evaluate_agents(
         settings,
         &kinds,

@@ -355,6 +355,7 @@ fn settings_of(cli: &Cli) -> Result<Settings> {
         ("--pose-near", cli.pose_near),
         ("--pose-see", cli.pose_see),
         ("--pose-confirm", cli.pose_confirm),
+        ("--pose-scout", cli.pose_scout),
     ] {
         if !v.is_finite() || v < 0.0 {
             bail!("{flag} {v}: expected a score of 0 or more");
@@ -365,6 +366,7 @@ fn settings_of(cli: &Cli) -> Result<Settings> {
         near: cli.pose_near,
         see: cli.pose_see,
         confirm: cli.pose_confirm,
+        scout: cli.pose_scout,
     };
     s.memory.explore_from = match cli.explore_from {
         ExploreFrom::Start => ExplorationStart::EpisodeStart,

@@ -55,7 +55,7 @@ pub fn report(settings: &Settings, o: &ReportOptions) -> Result<serde_json::Valu
         AgentKind::Memory,
         AgentKind::Baseline,
     ];
-    if settings.checkpoint("baseline_control").exists() {
+    if settings.has_control() {
         kinds.push(AgentKind::Control);
     }
     kinds.extend([AgentKind::Random, AgentKind::Planner]);
@@ -204,6 +204,9 @@ struct Budgets {
     /// S_f and S_o training steps.
     sim_steps: usize,
     so_steps: usize,
+    /// S_o trains on this many generated rooms (`--train-rooms`; None: the 80 named
+    /// training rooms), as the shipped S_o does.
+    so_rooms: Option<usize>,
     baseline_frames: u64,
     /// Frames of each fine-tuning of the baseline: the memory policy and, beside it, the
     /// equal-budget no-hint control.
@@ -217,6 +220,10 @@ struct Budgets {
 /// Learning rate of the fine-tunings (the shipped memory policy's and control's).
 const FINETUNE_LR: f64 = 5e-4;
 
+/// Generated rooms the shipped S_o trains on (docs/encoders.md: val AUC 0.851 against
+/// 0.822 on the 80 named rooms).
+const SO_TRAIN_ROOMS: usize = 320;
+
 impl Preset {
     fn budgets(self) -> Budgets {
         match self {
@@ -224,6 +231,8 @@ impl Preset {
                 explorer_frames: 100_000,
                 sim_steps: 1_000,
                 so_steps: 4_000,
+                // The 320 rooms' feature cache alone takes ~25 minutes to build.
+                so_rooms: None,
                 baseline_frames: 300_000,
                 finetune_frames: 150_000,
                 val_episodes: 100,
@@ -236,6 +245,7 @@ impl Preset {
                 explorer_frames: 500_000,
                 sim_steps: navmem_nn::similarity::SimilarityConfig::default().steps,
                 so_steps: navmem_nn::similarity::OBJECT_STEPS,
+                so_rooms: Some(SO_TRAIN_ROOMS),
                 baseline_frames: 1_100_000,
                 finetune_frames: 300_000,
                 val_episodes: 200,
@@ -247,6 +257,7 @@ impl Preset {
                 explorer_frames: 3_200,
                 sim_steps: 30,
                 so_steps: 30,
+                so_rooms: None,
                 baseline_frames: 3_200,
                 finetune_frames: 3_200,
                 val_episodes: 20,
@@ -339,10 +350,17 @@ pub fn reproduce(settings: &Settings, preset: Preset, out: &Path, json_out: bool
         )
     })?;
     stage("so", &mut || {
+        // Generated rooms for the built-in world only, unless --train-rooms chose the
+        // training rooms of every stage.
+        let rooms = match (b.so_rooms, settings.dataset(), settings.train_rooms) {
+            (Some(n), None, None) => settings.clone().with_train_rooms(n)?,
+            _ => settings.clone(),
+        };
         crate::train::run(
-            settings,
+            &rooms,
             TrainWhat::ObjectSimilarity {
                 sim: sim_args("so", b.so_steps),
+                width: navmem_nn::similarity::OBJECT_HIDDEN,
             },
         )
     })?;

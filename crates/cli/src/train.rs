@@ -119,6 +119,9 @@ pub enum TrainWhat {
     ObjectSimilarity {
         #[command(flatten)]
         sim: SimilarityArgs,
+        /// Width of the per-position MLP (its second layer is half as wide).
+        #[arg(long, default_value_t = navmem_nn::similarity::OBJECT_HIDDEN)]
+        width: usize,
     },
     /// Train the memory-guided navigation policy (paper Fig. 3b: the baseline network plus
     /// a branch for the features of the 3 next-step nodes of the map memory), with the
@@ -233,8 +236,12 @@ fn train_similarity(settings: &Settings, a: SimilarityArgs, true_distance: bool)
     Ok(())
 }
 
-fn train_object_similarity(settings: &Settings, a: SimilarityArgs) -> Result<()> {
-    let cfg = a.config(navmem_nn::similarity::OBJECT_STEPS);
+fn train_object_similarity(settings: &Settings, a: SimilarityArgs, width: usize) -> Result<()> {
+    if width < 2 {
+        bail!("--width {width}: S_o's per-position MLP needs a width of at least 2");
+    }
+    let mut cfg = a.config(navmem_nn::similarity::OBJECT_STEPS);
+    cfg.object_width = width;
     let out = a.out.clone().unwrap_or_else(|| settings.checkpoint("so"));
     let (train, val) = a.banks(settings)?;
     let emb = navmem::agents::builtin_embeddings();
@@ -871,7 +878,7 @@ pub fn run(settings: &Settings, what: TrainWhat) -> Result<()> {
         TrainWhat::Similarity { sim, true_distance } => {
             train_similarity(settings, sim, true_distance)
         }
-        TrainWhat::ObjectSimilarity { sim } => train_object_similarity(settings, sim),
+        TrainWhat::ObjectSimilarity { sim, width } => train_object_similarity(settings, sim, width),
         TrainWhat::Encoder {
             images,
             epochs,

@@ -1223,13 +1223,15 @@ fn memory_eval_compares_with_baseline_and_random_on_the_same_episodes() {
         "--json",
     ]));
     assert_eq!(v["overall"]["episodes"], 4);
-    // The pose-aware agent on the same episodes, with its oracle-target diagnostic and
-    // with the search policy confirming Done at the goal; a memory policy (hint inputs)
-    // is refused as its search policy.
+    // The pose-aware agent on the same episodes, with its oracle-target diagnostic, with
+    // the search policy confirming Done at the goal and with every goal scouted (walk
+    // there, search from there); a memory policy (hint inputs) is refused as its search
+    // policy.
     for extra in [
         &[][..],
         &["--target-node", "oracle"][..],
         &["--pose-confirm", "0.5"][..],
+        &["--pose-trust", "2", "--pose-scout", "0"][..],
     ] {
         let mut args = extra.to_vec();
         args.extend(["eval", "--agent", "pose-memory", "--alone", "--json"]);
@@ -1524,6 +1526,7 @@ fn bad_values_are_named_errors_never_panics() {
         &["train", "baseline", "--lr", "0", "--out", o],
         &["train", "explorer", "--frames", "-5", "--out", o],
         &["--pose-confirm", "nan", "eval", "--agent", "pose-memory"],
+        &["--pose-scout", "-1", "eval", "--agent", "pose-memory"],
         &[
             "train",
             "baseline",

@@ -1,8 +1,9 @@
 //! The pose-aware memory agent: it explores like the paper's agent ([`MemoryStage`]),
 //! gives every node of its memory a pose by dead reckoning ([`PoseMap`]), and, when S_o
 //! is confident that some explored view sees the target, walks the shortest route through
-//! the explored cells to that view's pose and says Done there. When the memory is not
-//! confident, or the route fails, a learned policy without memory searches instead.
+//! the explored cells to that view's pose and says Done there. When S_o is less sure it
+//! walks there all the same and a learned policy without memory searches from there;
+//! when the memory has no such view, or the route fails, that policy searches instead.
 //! It sees observations only: its views, its own actions and whether each succeeded.
 
 use std::collections::HashMap;
@@ -34,6 +35,16 @@ pub struct PoseRule {
     /// needs it near.
     #[serde(default)]
     pub confirm: f32,
+    /// Where the best evidence is at least this but below `trust`, walk to the goal all
+    /// the same and let the search policy search from there instead of from the start
+    /// (S_o's goal is then a place to start searching, not an answer; `trust` or more:
+    /// never).
+    #[serde(default = "default_scout")]
+    pub scout: f32,
+}
+
+fn default_scout() -> f32 {
+    PoseRule::default().scout
 }
 
 impl Default for PoseRule {
@@ -43,6 +54,7 @@ impl Default for PoseRule {
             near: 0.98,
             see: 1.1,
             confirm: 0.0,
+            scout: 1.2,
         }
     }
 }
@@ -97,18 +109,29 @@ pub fn target_evidence(map: &PoseMap, scores: &[f32]) -> Vec<f32> {
 /// `rule.near` x the best, the nearest in actions from the start; None when the best
 /// evidence is below `rule.trust` (the memory is not trusted).
 pub fn goal_node(map: &PoseMap, scores: &[f32], rule: &PoseRule) -> Option<(usize, f32)> {
+    goal_with_evidence(map, scores, rule.near, rule.trust).map(|(n, s, _)| (n, s))
+}
+
+/// [`goal_node`] with the bar `least` on the best evidence: the node, its S_o score and
+/// the best evidence.
+fn goal_with_evidence(
+    map: &PoseMap,
+    scores: &[f32],
+    near: f32,
+    least: f32,
+) -> Option<(usize, f32, f32)> {
     let evidence = target_evidence(map, scores);
     let best = evidence.iter().copied().fold(f32::MIN, f32::max);
-    if evidence.is_empty() || best < rule.trust {
+    if evidence.is_empty() || best < least {
         return None;
     }
-    let bar = rule.near * best;
+    let bar = near * best;
     let dist = map.distances(Pose::START);
     let d = |i: usize| dist.get(&map.pose(i)).copied().unwrap_or(u32::MAX);
     (0..evidence.len())
         .filter(|&i| evidence[i] >= bar)
         .min_by(|&a, &b| d(a).cmp(&d(b)).then(evidence[b].total_cmp(&evidence[a])))
-        .map(|n| (n, scores[n]))
+        .map(|n| (n, scores[n], best))
 }
 
 /// What the pose-aware agent did at one navigation step (for pictures and diagnostics).
@@ -133,6 +156,8 @@ struct PoseEpisode {
     goal_node: Option<usize>,
     /// S_o's score of the goal node's view.
     goal_score: f32,
+    /// Say Done at the goal (false: the search policy searches from there).
+    done_at_goal: bool,
     /// Its last action, whose success the next observation reports.
     last: Option<Action>,
     word: Vec<f32>,
@@ -205,18 +230,21 @@ impl PoseMemoryAgent {
         let map = PoseMap::build(&mem.actions, &mem.moved, &|i, j| sf.score(&emb[i], &emb[j]));
         let chosen = if self.stage.tools().target == TargetChoice::Oracle {
             // The diagnostic's target node (read from the truth), followed always.
-            Some((mem.target, 0.0))
+            Some((mem.target, 0.0, f32::INFINITY))
         } else {
-            goal_node(&map, &mem.target_scores, &self.rule)
+            let least = self.rule.trust.min(self.rule.scout);
+            goal_with_evidence(&map, &mem.target_scores, self.rule.near, least)
         };
-        let goal = chosen.map(|(n, _)| map.pose(n));
-        let goal_score = chosen.map_or(0.0, |(_, s)| s);
+        let goal = chosen.map(|(n, _, _)| map.pose(n));
+        let goal_score = chosen.map_or(0.0, |(_, s, _)| s);
+        let done_at_goal = chosen.is_some_and(|(_, _, best)| best >= self.rule.trust);
         self.episode = Some(PoseEpisode {
             map,
             pose: Pose::START,
             goal,
-            goal_node: chosen.map(|(n, _)| n),
+            goal_node: chosen.map(|(n, _, _)| n),
             goal_score,
+            done_at_goal,
             last: None,
             word,
             target: ctx.target.to_string(),
@@ -243,7 +271,8 @@ impl PoseMemoryAgent {
             Some(goal) if ep.pose == goal => {
                 // Odometry says it is there: the view should look like the node's (half
                 // its score leaves room for rounding; a wrong frame shows another view).
-                if score < 0.5 * ep.goal_score {
+                // A scouted goal is where the search starts.
+                if !ep.done_at_goal || score < 0.5 * ep.goal_score {
                     None
                 } else if self.rule.confirm <= 0.0 {
                     Some(Action::Done)

@@ -110,7 +110,7 @@ fn tools(steps: usize) -> MemoryTools {
     let dev = Device::flex();
     MemoryTools {
         sf: PlaceSimilarity::new(PlaceNet::init(FEAT, &dev)),
-        so: ObjectNet::init(FEAT, 3, &dev),
+        so: ObjectNet::init(FEAT, 3, navmem_nn::similarity::OBJECT_HIDDEN, &dev),
         rule: ShortcutRule::default(),
         steps,
         reloc: Default::default(),

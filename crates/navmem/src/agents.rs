@@ -41,6 +41,21 @@ pub enum AgentKind {
 }
 
 impl AgentKind {
+    /// The agents an evaluation of this one plays on the same episodes and seeds: a map
+    /// memory agent is judged against the baseline and random (the paper's Table 1)
+    /// unless `alone`; every other agent plays alone.
+    pub fn with_companions(self, alone: bool) -> Vec<AgentKind> {
+        let mut kinds = vec![self];
+        if matches!(
+            self,
+            AgentKind::Memory | AgentKind::Planner | AgentKind::PoseMemory
+        ) && !alone
+        {
+            kinds.extend([AgentKind::Baseline, AgentKind::Random]);
+        }
+        kinds
+    }
+
     /// The agent's name in reports.
     pub fn name(self) -> &'static str {
         match self {
@@ -242,8 +257,7 @@ pub fn make_agent(
             let bank = need_bank()?;
             // The equal-budget control where the weights have one (the shipped ones
             // do), else the baseline (e.g. `reproduce`'s weights).
-            let name = if checkpoint.is_none() && !settings.checkpoint("baseline_control").exists()
-            {
+            let name = if checkpoint.is_none() && !settings.has_control() {
                 "baseline"
             } else {
                 "baseline_control"

@@ -169,6 +169,12 @@ impl Settings {
         self.weights_dir.join(format!("{name}.safetensors"))
     }
 
+    /// Whether the weights folder has the equal-budget no-memory control
+    /// (`baseline_control.safetensors`; the shipped weights and `reproduce`'s do).
+    pub fn has_control(&self) -> bool {
+        self.checkpoint("baseline_control").exists()
+    }
+
     /// The shipped episode file of `split`.
     pub fn episodes(&self, split: navmem_task::Split) -> PathBuf {
         self.episodes_dir.join(format!("{split}.json"))

@@ -314,6 +314,8 @@ pub struct SimilarityConfig {
     pub rule: LabelRule,
     /// Validation pairs / queries.
     pub val_pairs: usize,
+    /// S_o: width of the per-position MLP.
+    pub object_width: usize,
     /// Whether to show a progress bar.
     pub progress: bool,
 }
@@ -337,6 +339,7 @@ impl Default for SimilarityConfig {
             walk_len: 200,
             rule: LabelRule::Sequence,
             val_pairs: 20_000,
+            object_width: OBJECT_HIDDEN,
             progress: true,
         }
     }
@@ -524,13 +527,13 @@ pub fn train_place(
 /// 12k; this one 0.82 at 12k).
 #[derive(Module, Debug)]
 pub struct ObjectNet {
-    /// Per position: C -> 64.
+    /// Per position: C -> W (the width, 64 by default).
     pub image: Linear,
-    /// Word embedding E -> 64, added to every position.
+    /// Word embedding E -> W, added to every position.
     pub word: Linear,
-    /// Per position: 64 -> 32 (ReLU before and after it).
+    /// Per position: W -> W / 2 (ReLU before and after it).
     pub hidden: Linear,
-    /// Per position: 32 -> the position's logit (the image's is their maximum).
+    /// Per position: W / 2 -> the position's logit (the image's is their maximum).
     pub out: Linear,
 }
 
@@ -538,18 +541,24 @@ pub struct ObjectNet {
 /// at 3k, 0.822 at 12k), where v1's dense head fell.
 pub const OBJECT_STEPS: usize = 12_000;
 
-/// Hidden width of S_o's per-position MLP.
-const OBJECT_HIDDEN: usize = 64;
+/// Default width of S_o's per-position MLP (its second layer is half as wide).
+pub const OBJECT_HIDDEN: usize = 64;
 
 impl ObjectNet {
-    /// `channels` per position (features are channels-last, `positions x channels`).
-    pub fn init(channels: usize, embed: usize, device: &Device) -> Self {
+    /// `channels` per position (features are channels-last, `positions x channels`),
+    /// word embeddings of `embed` values, a per-position MLP `width` wide
+    /// ([`OBJECT_HIDDEN`] by default).
+    pub fn init(channels: usize, embed: usize, width: usize, device: &Device) -> Self {
         ObjectNet {
-            image: LinearConfig::new(channels, OBJECT_HIDDEN).init(device),
-            word: LinearConfig::new(embed, OBJECT_HIDDEN).init(device),
-            hidden: LinearConfig::new(OBJECT_HIDDEN, 32).init(device),
-            out: LinearConfig::new(32, 1).init(device),
+            image: LinearConfig::new(channels, width).init(device),
+            word: LinearConfig::new(embed, width).init(device),
+            hidden: LinearConfig::new(width, width / 2).init(device),
+            out: LinearConfig::new(width / 2, 1).init(device),
         }
+    }
+    /// Width of the per-position MLP's first layer.
+    pub fn width(&self) -> usize {
+        self.image.weight.dims()[1]
     }
     /// (channels per position, word embedding size).
     pub fn input_dims(&self) -> (usize, usize) {
@@ -560,12 +569,10 @@ impl ObjectNet {
         let [n, d] = x.dims();
         let c = self.input_dims().0;
         let p = d / c;
-        let img = self
-            .image
-            .forward(x.reshape([n * p, c]))
-            .reshape([n, p, OBJECT_HIDDEN]);
-        let word = self.word.forward(w).reshape([n, 1, OBJECT_HIDDEN]);
-        let z = relu(img + word).reshape([n * p, OBJECT_HIDDEN]);
+        let h = self.width();
+        let img = self.image.forward(x.reshape([n * p, c])).reshape([n, p, h]);
+        let word = self.word.forward(w).reshape([n, 1, h]);
+        let z = relu(img + word).reshape([n * p, h]);
         let per_pos = self
             .out
             .forward(relu(self.hidden.forward(z)))
@@ -599,13 +606,18 @@ impl ObjectNet {
     pub fn load(path: &Path, device: &Device) -> Result<Self, NnError> {
         let wm = WeightMap::load(path)?;
         check_format(&wm, path, OBJECT_FORMAT)?;
-        let c = wm.shape("image.weight")?[0];
+        let &[c, h] = wm.shape("image.weight")? else {
+            return Err(NnError::Format(
+                path.to_path_buf(),
+                "image.weight is not a matrix".into(),
+            ));
+        };
         let e = wm.shape("word.weight")?[0];
         Ok(ObjectNet {
-            image: linear_from(&wm, "image", c, OBJECT_HIDDEN, device)?,
-            word: linear_from(&wm, "word", e, OBJECT_HIDDEN, device)?,
-            hidden: linear_from(&wm, "hidden", OBJECT_HIDDEN, 32, device)?,
-            out: linear_from(&wm, "out", 32, 1, device)?,
+            image: linear_from(&wm, "image", c, h, device)?,
+            word: linear_from(&wm, "word", e, h, device)?,
+            hidden: linear_from(&wm, "hidden", h, h / 2, device)?,
+            out: linear_from(&wm, "out", h / 2, 1, device)?,
         })
     }
 }
@@ -685,7 +697,7 @@ pub fn train_object(
             format!("features of {d} values are not positions of {c} channels"),
         ));
     }
-    let mut net = ObjectNet::init(c, e, &device);
+    let mut net = ObjectNet::init(c, e, cfg.object_width, &device);
     let mut optim = AdamConfig::new().init();
     let bar = crate::train::bar(cfg.progress, cfg.steps as u64, "train S_o");
     let mut ema = 0.69f64;
@@ -881,7 +893,21 @@ mod tests {
         let r = train_object(&train, &val, &words, &cfg(), &path).unwrap();
         assert!(r.auc > 0.9, "{r:?}");
         assert_eq!(r.top1_sees_target, 1.0, "{r:?}");
-        ObjectNet::load(&path, &crate::cpu_device()).unwrap();
+        let dev = crate::cpu_device();
+        assert_eq!(ObjectNet::load(&path, &dev).unwrap().width(), OBJECT_HIDDEN);
+        // A wider net trains and loads at its own width, scoring as it did in training.
+        let wide = SimilarityConfig {
+            object_width: 16,
+            ..cfg()
+        };
+        let r = train_object(&train, &val, &words, &wide, &path).unwrap();
+        assert!(r.auc > 0.9, "{r:?}");
+        let net = ObjectNet::load(&path, &dev).unwrap();
+        assert_eq!(net.width(), 16);
+        let mut f = Vec::new();
+        val.features(0, 0, &mut f);
+        let p = net.score_states(&f, val.dim(), &[1.0, 0.5, -0.5], &dev);
+        assert!(p.len() == 1 && (0.0..=1.0).contains(&p[0]), "{p:?}");
         let _ = std::fs::remove_file(&path);
     }
 }
