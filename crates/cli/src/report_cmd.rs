@@ -191,7 +191,7 @@ pub fn report(settings: &Settings, o: &ReportOptions) -> Result<serde_json::Valu
 /// Budgets of `navmem reproduce`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Preset {
-    /// Small budgets (under an hour on 2 cores): shows the whole pipeline, not the figures.
+    /// Small budgets: shows the whole pipeline and the ordering of Table 1, not its figures.
     Quick,
     /// The budgets of the shipped weights (several hours on 2 cores).
     Full,
@@ -225,6 +225,15 @@ const FINETUNE_LR: f64 = 5e-4;
 const SO_TRAIN_ROOMS: usize = 320;
 
 impl Preset {
+    /// The name `--preset` takes.
+    fn name(self) -> &'static str {
+        match self {
+            Preset::Quick => "quick",
+            Preset::Full => "full",
+            Preset::Smoke => "smoke",
+        }
+    }
+
     fn budgets(self) -> Budgets {
         match self {
             Preset::Quick => Budgets {
@@ -315,6 +324,9 @@ pub fn reproduce(settings: &Settings, preset: Preset, out: &Path, json_out: bool
             .and_then(|ck| ck.save_f16(&dst))
             .with_context(|| format!("cannot ship {} as {}", src.display(), dst.display()))
     };
+    // Each finished stage's time and the process's peak memory so far, kept across
+    // resumes, so a reproduce run over several sittings still has its total.
+    let stages = std::cell::RefCell::new(StageTimes::load(out, preset)?);
     let stage = |shipped_as: &str, f: &mut dyn FnMut() -> Result<()>| -> Result<()> {
         if weights.join(format!("{shipped_as}.safetensors")).exists() {
             eprintln!(
@@ -327,7 +339,11 @@ pub fn reproduce(settings: &Settings, preset: Preset, out: &Path, json_out: bool
             "reproduce: training {shipped_as} ({:.0} s so far)",
             t0.elapsed().as_secs_f64()
         );
-        f()
+        let t = std::time::Instant::now();
+        f()?;
+        stages
+            .borrow_mut()
+            .record(shipped_as, t.elapsed().as_secs_f64())
     };
     stage("explorer", &mut || {
         crate::train::run(
@@ -409,6 +425,7 @@ pub fn reproduce(settings: &Settings, preset: Preset, out: &Path, json_out: bool
         "reproduce: writing the report ({:.0} s so far)",
         t0.elapsed().as_secs_f64()
     );
+    let t = std::time::Instant::now();
     let v = report(
         settings,
         &ReportOptions {
@@ -420,17 +437,87 @@ pub fn reproduce(settings: &Settings, preset: Preset, out: &Path, json_out: bool
             progress: !json_out,
         },
     )?;
+    let mut stages = stages.into_inner();
+    stages.record("report", t.elapsed().as_secs_f64())?;
     if json_out {
-        crate::print_json(
-            &json!({"preset": format!("{preset:?}").to_lowercase(), "seconds": t0.elapsed().as_secs_f64(), "report": v}),
-        );
+        crate::print_json(&json!({
+            "preset": preset.name(), "seconds": t0.elapsed().as_secs_f64(),
+            "stages": stages.value, "report": v,
+        }));
     } else {
         println!(
-            "reproduce ({preset:?}) done in {:.0} s: weights in {}, report {}",
+            "reproduce ({}) done in {:.0} s (every stage, resumed ones included: {:.0} s, peak memory {:.2} GB, {}): weights in {}, report {}",
+            preset.name(),
             t0.elapsed().as_secs_f64(),
+            stages.total_seconds(),
+            stages.peak_bytes() as f64 / 1e9,
+            stages.path.display(),
             weights.display(),
             out.join("report.md").display()
         );
     }
     Ok(())
+}
+
+/// `OUT/stages.json`: the wall time of each finished stage of `reproduce` and the peak
+/// resident memory of the process that ran it (written after every stage, atomically).
+struct StageTimes {
+    path: PathBuf,
+    value: serde_json::Value,
+}
+
+impl StageTimes {
+    /// The record in `out`, else an empty one; a record of another preset is an error
+    /// (its stages' weights would be mixed with this preset's).
+    fn load(out: &Path, preset: Preset) -> Result<Self> {
+        let path = out.join("stages.json");
+        let value = match std::fs::read_to_string(&path) {
+            Ok(text) => {
+                let v: serde_json::Value = serde_json::from_str(&text)
+                    .with_context(|| format!("{}: not a stage record", path.display()))?;
+                let was = v["preset"].as_str().unwrap_or("?");
+                if was != preset.name() {
+                    anyhow::bail!(
+                        "{}: {} holds the {was} preset's stages, not {}'s: choose another --out",
+                        path.display(),
+                        out.display(),
+                        preset.name()
+                    );
+                }
+                v
+            }
+            Err(_) => json!({"preset": preset.name(), "stages": []}),
+        };
+        Ok(StageTimes { path, value })
+    }
+
+    fn record(&mut self, stage: &str, seconds: f64) -> Result<()> {
+        let peak = crate::bench::peak_resident_bytes();
+        if let Some(list) = self.value["stages"].as_array_mut() {
+            list.retain(|s| s["stage"] != stage);
+            list.push(json!({"stage": stage, "seconds": seconds, "peak_resident_bytes": peak}));
+        }
+        self.value["total_seconds"] = json!(self.total_seconds());
+        self.value["peak_resident_bytes"] = json!(self.peak_bytes());
+        navmem_data::write_atomic(
+            &self.path,
+            serde_json::to_string_pretty(&self.value)?.as_bytes(),
+        )?;
+        Ok(())
+    }
+
+    fn stages(&self) -> impl Iterator<Item = &serde_json::Value> {
+        self.value["stages"].as_array().into_iter().flatten()
+    }
+
+    fn total_seconds(&self) -> f64 {
+        self.stages().filter_map(|s| s["seconds"].as_f64()).sum()
+    }
+
+    fn peak_bytes(&self) -> u64 {
+        self.stages()
+            .filter_map(|s| s["peak_resident_bytes"].as_u64())
+            .max()
+            .unwrap_or(0)
+    }
 }

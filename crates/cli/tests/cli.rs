@@ -867,14 +867,15 @@ fn the_pipeline_trains_and_runs_on_savn_shaped_dataset_features() {
     with_data(&mut rep);
     succeeds(&mut rep);
     let weights = out.join("weights");
-    for name in [
+    let shipped = [
         "explorer",
         "sf",
         "so",
         "baseline",
         "memory_start",
         "baseline_control",
-    ] {
+    ];
+    for name in shipped {
         assert!(
             weights.join(format!("{name}.safetensors")).exists(),
             "{name}"
@@ -888,6 +889,17 @@ fn the_pipeline_trains_and_runs_on_savn_shaped_dataset_features() {
             "{name}: {config}"
         );
     }
+    // Every stage's time is on record, and the record refuses another preset's stages.
+    let stages = json_file(&out.join("stages.json"));
+    let names = field_of_each(&stages["stages"], "stage");
+    assert_eq!(names, [&shipped[..], &["report"]].concat(), "{stages}");
+    assert!(stages["total_seconds"].as_f64().unwrap() > 0.0, "{stages}");
+    let mut quick = navmem_in(&cache);
+    quick
+        .args(["reproduce", "--preset", "quick", "--out"])
+        .arg(&out);
+    with_data(&mut quick);
+    fails_saying(&mut quick, "holds the smoke preset's stages");
     let report = table1_of_report(&out);
     // The memory policy and the control are fine-tuned with one budget (the smoke
     // preset's 3,200 frames, counted from the warm start) and validated.
@@ -1299,17 +1311,25 @@ fn memory_demo_prints_its_contract_and_writes_the_graph_and_gif() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// The JSON file at `path`.
+fn json_file(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+/// The string `field` of each object of the array `list`.
+fn field_of_each<'a>(list: &'a serde_json::Value, field: &str) -> Vec<&'a str> {
+    list.as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r[field].as_str().unwrap())
+        .collect()
+}
+
 /// The report.json `navmem report` wrote into `out`, after checking its Table 1 rows: the
 /// new memory agent, the paper's, the baseline, the equal-budget control and the bounds.
 fn table1_of_report(out: &Path) -> serde_json::Value {
-    let report: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
-    let rows: Vec<&str> = report["table1"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|r| r["agent"].as_str().unwrap())
-        .collect();
+    let report = json_file(&out.join("report.json"));
+    let rows = field_of_each(&report["table1"], "agent");
     let want = [
         "pose-memory",
         "memory",
