@@ -486,7 +486,10 @@ impl StageTimes {
                 }
                 v
             }
-            Err(_) => json!({"preset": preset.name(), "stages": []}),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+                json!({"preset": preset.name(), "stages": []})
+            }
+            Err(e) => return Err(anyhow::anyhow!("cannot read {}: {e}", path.display())),
         };
         Ok(StageTimes { path, value })
     }
