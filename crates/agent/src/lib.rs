@@ -512,8 +512,9 @@ fn take_step(
 
 /// Agents that act in many navigation episodes at once: one call per step for all the
 /// running episodes (one batched policy forward). Each episode, in its `slot`, keeps its
-/// own state and random stream (seeded by its context), so its actions do not depend on
-/// which episodes share its batch. Observations only, as for [`Agent`].
+/// own state and random stream (seeded by its context), and an agent with an exploration
+/// stage its own memory (built from `ctx.experience` in `begin`), so its actions do not
+/// depend on which episodes share its batch. Observations only, as for [`Agent`].
 pub trait BatchAgent {
     /// Name for logs and tables.
     fn name(&self) -> &str;
@@ -527,7 +528,7 @@ pub trait BatchAgent {
 /// Play the navigation episodes `specs` with `agent`, `width` of them in lock-step (a
 /// finished one's slot takes the next episode), by the rules of [`run_episode`]; the
 /// records in the order of `specs`. `done(i)` is called when episode `i` ends. For agents
-/// without an exploration stage.
+/// without an exploration stage ([`navigate_lockstep`] for those with one).
 pub fn run_lockstep(
     agent: &mut dyn BatchAgent,
     specs: &[EpisodeSpec],
@@ -535,8 +536,33 @@ pub fn run_lockstep(
     width: usize,
     done: &mut dyn FnMut(usize),
 ) -> Result<Vec<EpisodeRecord>, AgentError> {
+    let none = (0..specs.len()).map(|_| None).collect();
+    navigate_lockstep(agent, specs, none, sensor, width, done)
+}
+
+/// The lock-step [`navigate`]: the navigations of `specs` after their exploration stages
+/// (`explored[i]`: what [`run_exploration`] or [`run_explorations_lockstep`] returned for
+/// episode `i`, None for agents without one), `width` of them at once, a finished one's
+/// slot taking the next episode; the records in the order of `specs`. `done(i)` is called
+/// when episode `i` ends.
+pub fn navigate_lockstep(
+    agent: &mut dyn BatchAgent,
+    specs: &[EpisodeSpec],
+    explored: Vec<Option<(ExplorationRecord, Experience)>>,
+    sensor: &dyn Sensor,
+    width: usize,
+    done: &mut dyn FnMut(usize),
+) -> Result<Vec<EpisodeRecord>, AgentError> {
+    if explored.len() != specs.len() {
+        return Err(AgentError::new(format!(
+            "{} explorations for {} episodes",
+            explored.len(),
+            specs.len()
+        )));
+    }
     let reward = NavigationReward::default();
     let mut records: Vec<Option<EpisodeRecord>> = vec![None; specs.len()];
+    let mut explored = explored.into_iter();
     // Slot k: the episode it plays and its record so far (None: free).
     let mut slots: Vec<Option<(usize, EpisodeRecord)>> = vec![None; width.max(1)];
     let mut views = vec![View::default(); slots.len()];
@@ -546,17 +572,25 @@ pub fn run_lockstep(
             while slot.is_none() && next < specs.len() {
                 let spec = &specs[next];
                 sensor.check(spec.scene)?;
-                let rec = EpisodeRecord::start(spec.start);
+                let (exploration, experience) = match explored.next().flatten() {
+                    Some((rec, exp)) => (Some(rec), Some(exp)),
+                    None => (None, None),
+                };
+                let rec = EpisodeRecord {
+                    exploration,
+                    ..EpisodeRecord::start(spec.start)
+                };
                 if spec.max_steps == 0 {
                     records[next] = Some(rec);
                     done(next);
                 } else {
+                    // The agent keeps what it needs of the exploration (its memory).
                     agent.begin(
                         k,
                         &EpisodeContext {
                             target: spec.target,
                             seed: spec.seed,
-                            experience: None,
+                            experience: experience.as_ref(),
                         },
                     )?;
                     *slot = Some((next, rec));
@@ -600,6 +634,74 @@ pub fn run_lockstep(
         .into_iter()
         .map(|r| r.expect("every episode ran"))
         .collect())
+}
+
+/// A phase of an evaluation played in lock-step, for [`PhaseTimes`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Phase {
+    /// The exploration stage: the explorer's batched steps and the room's views.
+    Explore,
+    /// Building each episode's memory from its exploration (S_f embeddings and
+    /// shortcuts, S_o's node scores, routes, poses).
+    Memory,
+    /// The per-step memory queries of the navigation: relocalisation and route hints,
+    /// S_o's check of the view, odometry and route planning.
+    Relocalise,
+    /// The navigation policy's batched forwards and action choices.
+    Policy,
+}
+
+impl Phase {
+    /// Every phase, in the order above.
+    pub const ALL: [Phase; 4] = [
+        Phase::Explore,
+        Phase::Memory,
+        Phase::Relocalise,
+        Phase::Policy,
+    ];
+
+    /// The phase's name in benchmarks.
+    pub fn name(self) -> &'static str {
+        match self {
+            Phase::Explore => "explore",
+            Phase::Memory => "memory",
+            Phase::Relocalise => "relocalise",
+            Phase::Policy => "policy",
+        }
+    }
+}
+
+/// Time spent per [`Phase`], summed over the threads that add to it (one shared copy for
+/// all the worker threads of an evaluation, so its sums are thread-seconds).
+#[derive(Debug, Default)]
+pub struct PhaseTimes {
+    nanos: [std::sync::atomic::AtomicU64; 4],
+}
+
+impl PhaseTimes {
+    /// Add `d` to `phase`.
+    pub fn add(&self, phase: Phase, d: std::time::Duration) {
+        let n = u64::try_from(d.as_nanos()).unwrap_or(u64::MAX);
+        self.nanos[phase as usize].fetch_add(n, std::sync::atomic::Ordering::Relaxed);
+    }
+
+    /// The seconds added to `phase` so far.
+    pub fn seconds(&self, phase: Phase) -> f64 {
+        self.nanos[phase as usize].load(std::sync::atomic::Ordering::Relaxed) as f64 * 1e-9
+    }
+
+    /// `f()`, its time added to `phase` when there are `times`.
+    pub fn timed<R>(times: Option<&PhaseTimes>, phase: Phase, f: impl FnOnce() -> R) -> R {
+        match times {
+            None => f(),
+            Some(t) => {
+                let t0 = std::time::Instant::now();
+                let r = f();
+                t.add(phase, t0.elapsed());
+                r
+            }
+        }
+    }
 }
 
 #[cfg(test)]

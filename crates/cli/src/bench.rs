@@ -289,17 +289,32 @@ pub(crate) fn peak_resident_bytes() -> Option<u64> {
     Some(kb * 1024)
 }
 
-/// `navmem bench eval`: the baseline played on the same episodes per episode (in parallel
-/// over the cores, batch-1 forwards) and in lock-step batches of each width: seconds,
-/// frames (actions) per second, and whether the figures equal the per-episode ones.
+/// `navmem bench eval`: each of `agents` (the baseline, the memory agents) played on the
+/// same episodes per episode (in parallel over the cores, batch-1 forwards) and in
+/// lock-step batches of each width: seconds, frames per second (navigation actions plus
+/// the exploration's steps), whether the figures equal the per-episode ones and, for the
+/// memory agents in lock-step, the thread-seconds of each phase.
 pub fn eval(
     settings: &navmem::Settings,
     split: navmem_task::Split,
     sample: Option<usize>,
+    agents: &[navmem::AgentKind],
     widths: &[usize],
     json_out: bool,
 ) -> Result<()> {
     use navmem::AgentKind;
+    use navmem_agent::{Phase, PhaseTimes, Player};
+    if let Some(k) = agents.iter().find(|k| {
+        !matches!(
+            k,
+            AgentKind::Baseline | AgentKind::Control | AgentKind::Memory | AgentKind::PoseMemory
+        )
+    }) {
+        anyhow::bail!(
+            "bench eval --agents {}: choose among baseline, control, memory, pose-memory (the agents with a lock-step path)",
+            k.name()
+        );
+    }
     let progress = !json_out;
     let t = Instant::now();
     let (eps, scenes) = navmem::evaluate::episodes_and_scenes(
@@ -315,53 +330,100 @@ pub fn eval(
         &navmem::evaluate::episode_scene_ids(&eps)?,
         progress,
     )?;
-    let agent = navmem::make_agent(settings, AgentKind::Baseline, Some(&bank), None, false)?;
     let setup_s = t.elapsed().as_secs_f64();
-    let mut rows = Vec::new();
-    let mut reference: Option<Vec<navmem_eval::EpisodeOutcome>> = None;
-    for &w in std::iter::once(&1).chain(widths.iter().filter(|&&w| w > 1)) {
-        let s = navmem::Settings {
-            eval_batch: w,
-            ..settings.clone()
-        };
-        let t = Instant::now();
-        let outs = navmem::evaluate::play_seed(&s, &agent, &bank, &scenes, &eps, 0, &|| {})?;
-        let secs = t.elapsed().as_secs_f64();
-        let frames: u64 = outs.iter().map(|o| o.path_length as u64).sum();
-        let differ = reference
-            .as_ref()
-            .map_or(0, |r| r.iter().zip(&outs).filter(|(a, b)| a != b).count());
-        let m = navmem_eval::Metrics::of(&outs);
-        rows.push(json!({
-            "batch": w, "seconds": secs, "frames": frames, "frames_per_s": frames as f64 / secs,
-            "success": m.success, "spl": m.spl, "episodes_differing_from_batch_1": differ,
-        }));
-        if reference.is_none() {
-            reference = Some(outs);
+    let threads = rayon::current_num_threads();
+    let mut per_agent = Vec::new();
+    for &kind in agents {
+        let agent = navmem::make_agent(settings, kind, Some(&bank), None, false)?;
+        let explore_steps = agent.exploration_steps() as u64;
+        let mut rows = Vec::new();
+        let mut reference: Option<Vec<navmem_eval::EpisodeOutcome>> = None;
+        for &w in std::iter::once(&1).chain(widths.iter().filter(|&&w| w > 1)) {
+            let s = navmem::Settings {
+                eval_batch: w,
+                ..settings.clone()
+            };
+            let times = std::sync::Arc::new(PhaseTimes::default());
+            let t = Instant::now();
+            let outs = navmem::evaluate::play_seed_timed(
+                &s,
+                &agent,
+                &bank,
+                &scenes,
+                &eps,
+                0,
+                Some(&times),
+                &|| {},
+            )?;
+            let secs = t.elapsed().as_secs_f64();
+            let nav: u64 = outs.iter().map(|o| o.path_length as u64).sum();
+            let frames = nav + explore_steps * outs.len() as u64;
+            let differ = reference
+                .as_ref()
+                .map_or(0, |r| r.iter().zip(&outs).filter(|(a, b)| a != b).count());
+            let m = navmem_eval::Metrics::of(&outs);
+            let mut row = json!({
+                "batch": w, "seconds": secs, "frames": frames, "navigation_frames": nav,
+                "frames_per_s": frames as f64 / secs,
+                "success": m.success, "spl": m.spl, "episodes_differing_from_batch_1": differ,
+            });
+            let phased: f64 = Phase::ALL.iter().map(|&p| times.seconds(p)).sum();
+            if phased > 0.0 {
+                let mut ph = serde_json::Map::new();
+                for p in Phase::ALL {
+                    ph.insert(p.name().into(), json!(times.seconds(p)));
+                }
+                ph.insert(
+                    "rest".into(),
+                    json!((secs * threads as f64 - phased).max(0.0)),
+                );
+                row["phase_thread_seconds"] = serde_json::Value::Object(ph);
+            }
+            rows.push(row);
+            if reference.is_none() {
+                reference = Some(outs);
+            }
         }
-    }
-    let base = rows[0]["seconds"].as_f64().unwrap_or(1.0);
-    for r in &mut rows {
-        r["speedup"] = json!(base / r["seconds"].as_f64().unwrap_or(base));
+        let base = rows[0]["seconds"].as_f64().unwrap_or(1.0);
+        for r in &mut rows {
+            r["speedup"] = json!(base / r["seconds"].as_f64().unwrap_or(base));
+        }
+        per_agent
+            .push(json!({"agent": kind.name(), "exploration_steps": explore_steps, "runs": rows}));
     }
     let v = json!({
-        "agent": "baseline", "split": split.name(), "episodes": eps.len(),
-        "threads": rayon::current_num_threads(), "setup_seconds": setup_s, "runs": rows,
+        "split": split.name(), "episodes": eps.len(), "threads": threads,
+        "setup_seconds": setup_s, "agents": per_agent,
     });
     if json_out {
         println!("{}", serde_json::to_string_pretty(&v)?);
-    } else {
+        return Ok(());
+    }
+    println!(
+        "{} {split} episodes (seed 0, {threads} threads; scenes and features loaded in {setup_s:.1} s):",
+        eps.len(),
+    );
+    let f = |r: &serde_json::Value, k: &str| r[k].as_f64().unwrap_or(0.0);
+    for a in &per_agent {
         println!(
-            "baseline on {} {split} episodes (seed 0, {} threads; scenes and features loaded in {setup_s:.1} s):",
-            eps.len(),
-            rayon::current_num_threads()
+            "{} (frames: navigation actions + {} exploration steps per episode):",
+            a["agent"].as_str().unwrap_or("?"),
+            a["exploration_steps"]
         );
-        for r in &rows {
+        for r in a["runs"].as_array().into_iter().flatten() {
+            let phases = r["phase_thread_seconds"]
+                .as_object()
+                .map_or(String::new(), |ph| {
+                    let parts: Vec<String> = ph
+                        .iter()
+                        .map(|(k, v)| format!("{k} {:.1}", v.as_f64().unwrap_or(0.0)))
+                        .collect();
+                    format!("; thread-s: {}", parts.join(", "))
+                });
             println!(
-                "  batch {:>4}: {:6.2} s, {:7.0} frames/s, {:.2}x; Success {:.1} SPL {:.2}; {} episodes differ from batch 1",
-                r["batch"], r["seconds"].as_f64().unwrap_or(0.0), r["frames_per_s"].as_f64().unwrap_or(0.0),
-                r["speedup"].as_f64().unwrap_or(0.0), r["success"].as_f64().unwrap_or(0.0),
-                r["spl"].as_f64().unwrap_or(0.0), r["episodes_differing_from_batch_1"]
+                "  batch {:>4}: {:6.2} s, {:7.0} frames/s, {:.2}x; Success {:.1} SPL {:.2}; {} episodes differ from batch 1{phases}",
+                r["batch"], f(r, "seconds"), f(r, "frames_per_s"), f(r, "speedup"),
+                f(r, "success"), f(r, "spl"), r["episodes_differing_from_batch_1"]
             );
         }
     }

@@ -48,7 +48,9 @@ pub(crate) struct Cli {
     #[arg(long, global = true, value_name = "N")]
     pub(crate) train_rooms: Option<usize>,
     /// Episodes an evaluation plays in lock-step, one batched policy forward per step for
-    /// all of them (the baseline; eval, report); 1 plays each episode on its own.
+    /// all of them (the baseline and control; the memory and pose-memory agents for their
+    /// exploration and navigation; the planner for its exploration; eval, report); 1 plays
+    /// each episode on its own.
     #[arg(long, global = true, default_value_t = navmem::settings::EVAL_BATCH, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=4096))]
     pub(crate) batch: usize,
     /// How the memory agents match the view to graph nodes: `sf` (the paper's S_f),
@@ -421,6 +423,10 @@ pub(crate) enum Command {
         /// `eval`: the lock-step widths compared with per-episode play (comma-separated).
         #[arg(long, value_delimiter = ',', default_value = "16,64,256")]
         widths: Vec<usize>,
+        /// `eval`: the agents timed (comma-separated; baseline, control, memory,
+        /// pose-memory).
+        #[arg(long, value_delimiter = ',', default_value = "baseline,memory")]
+        agents: Vec<AgentKind>,
         #[arg(long)]
         json: bool,
     },
@@ -452,7 +458,8 @@ pub(crate) enum BenchWhat {
     Memory,
     /// Loading a dataset's scenes and features as the trainers do (--dataset).
     Dataset,
-    /// Evaluation speed: frames/s of the baseline played per episode (--batch 1) and in
-    /// lock-step batches, on the same episodes, with the figures of each.
+    /// Evaluation speed: frames/s of each agent (--agents) played per episode (--batch 1)
+    /// and in lock-step batches, on the same episodes, with the figures of each and the
+    /// memory agents' time per phase.
     Eval,
 }

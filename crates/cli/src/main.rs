@@ -165,12 +165,20 @@ fn run(cli: Cli) -> Result<()> {
             split,
             sample,
             widths,
+            agents,
             json,
         } => match what {
             BenchWhat::Sim => bench::sim(json),
             BenchWhat::Memory => bench::memory(json),
             BenchWhat::Dataset => bench::dataset(s, split.unwrap_or(Split::Train), json),
-            BenchWhat::Eval => bench::eval(s, split.unwrap_or(Split::Test), sample, &widths, json),
+            BenchWhat::Eval => bench::eval(
+                s,
+                split.unwrap_or(Split::Test),
+                sample,
+                &agents,
+                &widths,
+                json,
+            ),
         },
         Command::Explore {
             scene,

@@ -1251,6 +1251,36 @@ fn memory_eval_compares_with_baseline_and_random_on_the_same_episodes() {
         assert_eq!(v["agent"], "pose-memory", "{v}");
         assert_eq!(v["overall"]["episodes"], 4, "{v}");
     }
+    // Lock-step (the default batch) and one by one give the same figures.
+    for agent in ["memory", "pose-memory"] {
+        let at = |batch: &str| {
+            json_of(&mut eval(&[
+                "--batch", batch, "eval", "--agent", agent, "--alone", "--json",
+            ]))
+        };
+        assert_eq!(at("1")["overall"], at("3")["overall"], "{agent}");
+    }
+    // Their speed per phase.
+    let v = json_of(navmem_in(test_cache()).args([
+        "bench",
+        "eval",
+        "--agents",
+        "memory,pose-memory",
+        "--sample",
+        "3",
+        "--widths",
+        "3",
+        "--json",
+    ]));
+    for a in v["agents"].as_array().unwrap() {
+        let runs = a["runs"].as_array().unwrap();
+        assert_eq!(runs.len(), 2, "{a}");
+        assert_eq!(runs[1]["episodes_differing_from_batch_1"], 0, "{a}");
+        let phases = runs[1]["phase_thread_seconds"].as_object().unwrap();
+        for p in ["explore", "memory", "relocalise", "policy"] {
+            assert!(phases[p].as_f64().unwrap() > 0.0, "{p} in {a}");
+        }
+    }
     let memory =
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../weights/memory.safetensors");
     fails_saying(

@@ -14,8 +14,9 @@ use serde::{Deserialize, Serialize};
 use std::sync::Mutex;
 
 use navmem_agent::{
-    exploration_of, navigate, run_episode, run_explorations_lockstep, run_lockstep, BatchAgent,
-    BatchExplorer, EpisodeRecord, EpisodeSpec, ExplorationPlayer, ExplorationStart, Player, Sensor,
+    exploration_of, navigate, navigate_lockstep, run_episode, run_explorations_lockstep,
+    run_lockstep, BatchAgent, BatchExplorer, EpisodeRecord, EpisodeSpec, ExplorationPlayer,
+    ExplorationStart, Phase, PhaseTimes, Player, Sensor,
 };
 use navmem_sim::{NavScene, RoomType};
 use navmem_task::Episode;
@@ -367,20 +368,101 @@ where
 {
     let steps = agent.exploration_steps();
     let err = |e: navmem_agent::AgentError| format!("{}: {e}", agent.name());
+    let explore = Chunks {
+        explorer,
+        sensor,
+        steps,
+        width,
+        times: None,
+    };
     par_groups(scenes, episodes, opts, |part| {
-        let (mut x, mut a) = (explorer.clone(), agent.clone());
-        let mut recs = Vec::with_capacity(part.len());
-        // `width` explorations at a time: their views are held until navigated.
-        for chunk in part.chunks(width.max(1)) {
-            let runs: Vec<_> = chunk.iter().map(exploration_of).collect();
-            let explored =
-                run_explorations_lockstep(&mut x, &runs, sensor, steps, width).map_err(err)?;
+        let mut a = agent.clone();
+        explore.play(part, &mut |chunk, explored| {
+            let mut recs = Vec::with_capacity(chunk.len());
             for (spec, e) in chunk.iter().zip(explored) {
                 recs.push(navigate(&mut a, spec, sensor, Some(e)).map_err(err)?);
                 done();
             }
+            Ok(recs)
+        })
+    })
+}
+
+/// One exploration's record and what the explorer saw.
+type Explored = (navmem_agent::ExplorationRecord, navmem_agent::Experience);
+
+/// The navigation of a chunk of episodes after their explorations: their records.
+type NavigateChunk<'n> =
+    dyn FnMut(&[EpisodeSpec], Vec<Explored>) -> Result<Vec<EpisodeRecord>, String> + 'n;
+
+/// A group's episodes explored `width` at a time in lock-step, each chunk then navigated
+/// by `navigate(chunk, explorations)` (the views are held until then).
+struct Chunks<'a, X> {
+    explorer: &'a X,
+    sensor: &'a dyn Sensor,
+    steps: usize,
+    width: usize,
+    times: Option<&'a PhaseTimes>,
+}
+
+impl<X: BatchExplorer + Clone> Chunks<'_, X> {
+    fn play(
+        &self,
+        part: &[EpisodeSpec],
+        navigate: &mut NavigateChunk,
+    ) -> Result<Vec<EpisodeRecord>, String> {
+        let mut x = self.explorer.clone();
+        let mut recs = Vec::with_capacity(part.len());
+        for chunk in part.chunks(self.width.max(1)) {
+            let runs: Vec<_> = chunk.iter().map(exploration_of).collect();
+            let explored = PhaseTimes::timed(self.times, Phase::Explore, || {
+                run_explorations_lockstep(&mut x, &runs, self.sensor, self.steps, self.width)
+            })
+            .map_err(|e| format!("{}: {e}", x.name()))?;
+            recs.extend(navigate(chunk, explored)?);
         }
         Ok(recs)
+    }
+}
+
+/// [`evaluate_explored_lockstep`] for an agent that also navigates many episodes at once
+/// (`batch()` makes one such agent per worker thread, e.g. a
+/// `navmem_mapnav::MemoryBatch`; `steps`: its exploration budget): per worker thread a
+/// contiguous group of the episodes, `width` at a time explored in lock-step and then
+/// navigated in lock-step ([`navigate_lockstep`]), each with the memory it built from its
+/// own exploration. The exploration's time is added to `times` ([`Phase::Explore`]; the
+/// agent adds its own phases). Each episode is seeded as in [`evaluate`], so the figures
+/// are [`evaluate`]'s up to the rounding of the batched products.
+#[allow(clippy::too_many_arguments)]
+pub fn evaluate_explored_batched<X>(
+    scenes: &BTreeMap<String, NavScene>,
+    episodes: &[Episode],
+    batch: &(dyn Fn() -> Box<dyn BatchAgent + Send> + Sync),
+    explorer: &X,
+    steps: usize,
+    sensor: &dyn Sensor,
+    opts: &EvalOptions,
+    width: usize,
+    times: Option<&PhaseTimes>,
+    done: &(dyn Fn() + Sync),
+) -> Result<Vec<(EpisodeOutcome, EpisodeRecord)>, String>
+where
+    X: BatchExplorer + Clone + Send + Sync,
+{
+    let explore = Chunks {
+        explorer,
+        sensor,
+        steps,
+        width,
+        times,
+    };
+    par_groups(scenes, episodes, opts, |part| {
+        let mut a = batch();
+        explore.play(part, &mut |chunk, explored| {
+            let explored = explored.into_iter().map(Some).collect();
+            navigate_lockstep(a.as_mut(), chunk, explored, sensor, width, &mut |_| done())
+                .map_err(|e| format!("{}: {e}", a.name()))
+        })
     })
 }
 

@@ -9,12 +9,14 @@
 
 #![warn(missing_docs)]
 
+pub mod batch;
 pub mod memory_env;
 #[macro_use]
 pub mod memory_nav;
 pub mod pose;
 pub mod pose_nav;
 
+pub use batch::{MemoryBatch, PoseMemoryBatch};
 pub use memory_env::{MemoryEnv, MemoryPool};
 pub use memory_nav::{EpisodeMemory, MemoryAgent, MemoryStage, MemoryTools, PlannerAgent};
 pub use pose_nav::{PoseMemoryAgent, PoseRule};

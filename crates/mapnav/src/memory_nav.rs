@@ -71,6 +71,33 @@ impl Similarity for PlaceSimilarity {
             .try_to_vec::<f32>()
             .expect("f32")
     }
+    /// The graph's n^2 / 2 pairs in a few batched head passes (one pass per row costs
+    /// ~0.5 ms of tensor set-up each, most of a graph's building).
+    fn score_later(&self, nodes: &[Vec<f32>], gap: usize) -> Vec<f32> {
+        const PAIRS: usize = 8192;
+        let (n, d) = (nodes.len(), PLACE_EMBED);
+        let pairs: Vec<(usize, usize)> = (0..n)
+            .flat_map(|i| (i + gap..n).map(move |j| (i, j)))
+            .collect();
+        let mut out = Vec::with_capacity(pairs.len());
+        for chunk in pairs.chunks(PAIRS) {
+            let m = chunk.len();
+            let (mut a, mut b) = (Vec::with_capacity(m * d), Vec::with_capacity(m * d));
+            for &(i, j) in chunk {
+                a.extend_from_slice(&nodes[i]);
+                b.extend_from_slice(&nodes[j]);
+            }
+            let a = Tensor::<2>::from_data(TensorData::new(a, [m, d]), &self.device);
+            let b = Tensor::<2>::from_data(TensorData::new(b, [m, d]), &self.device);
+            out.extend(
+                sigmoid(self.net.pair_logits(a, b))
+                    .into_data()
+                    .try_to_vec::<f32>()
+                    .expect("f32"),
+            );
+        }
+        out
+    }
 }
 
 /// The simulator's record of one exploration as a map memory, for the training
@@ -749,6 +776,23 @@ impl MemoryStage {
         target_scores(&self.tools.so, &view.features, view.features.len(), word)[0]
     }
 
+    /// S_o's probability that each view sees its own episode's target (`words[i]` for
+    /// `views[i]`), in one pass.
+    pub(crate) fn view_target_scores(&self, views: &[&View], words: &[&[f32]]) -> Vec<f32> {
+        let Some(first) = views.first() else {
+            return Vec::new();
+        };
+        let d = first.features.len();
+        let feats: Vec<f32> = views
+            .iter()
+            .flat_map(|v| v.features.iter().copied())
+            .collect();
+        let words: Vec<f32> = words.iter().flat_map(|w| w.iter().copied()).collect();
+        self.tools
+            .so
+            .score_pairs(&feats, d, &words, &Device::flex())
+    }
+
     /// The top-k relocalisation candidates of `view`, each with the next node of its
     /// route to the target.
     fn hints(&self, view: &View, k: usize, truth: Option<&GroundTruth>) -> Vec<Hint> {
@@ -805,6 +849,27 @@ impl MemoryStage {
     }
 }
 
+impl MemoryStage {
+    /// The memory of an exploration played on observations alone (`experience`) for
+    /// `target`, leaving this stage's own episode as it is: what a batch of episodes
+    /// builds per slot. An error where the tools' diagnostics would read the truth.
+    pub(crate) fn memory_for(
+        &self,
+        target: &str,
+        experience: &Experience,
+    ) -> Result<EpisodeMemory, AgentError> {
+        self.check_truth(None)?;
+        EpisodeMemory::build_with(
+            &self.tools,
+            &self.embeddings,
+            target,
+            experience,
+            None,
+            self.shortcuts,
+        )
+    }
+}
+
 /// Played on observations alone, the stage is an explorer: its trained exploration
 /// policy (the frontier diagnostic reads the truth and is refused).
 impl Explorer for MemoryStage {
@@ -854,6 +919,11 @@ impl MemoryAgent {
     /// Its memory stage (the exploration and the graph).
     pub fn stage(&self) -> &MemoryStage {
         &self.stage
+    }
+
+    /// Its navigation policy, its stage and the number of hints (for its batch).
+    pub(crate) fn parts(&self) -> (&PolicyAgent, &MemoryStage, usize) {
+        (&self.nav, &self.stage, self.k)
     }
 
     fn start(

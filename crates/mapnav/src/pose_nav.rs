@@ -15,7 +15,7 @@ use navmem_memory::Similarity;
 use navmem_rl::PolicyAgent;
 use serde::{Deserialize, Serialize};
 
-use crate::memory_nav::{MemoryStage, TargetChoice};
+use crate::memory_nav::{EpisodeMemory, MemoryStage, TargetChoice};
 use crate::pose::{Pose, PoseMap};
 
 /// When the pose-aware agent trusts its memory, and where it goes.
@@ -147,9 +147,9 @@ pub struct PoseStep {
 
 /// One episode's state of the pose-aware agent.
 #[derive(Debug, Clone)]
-struct PoseEpisode {
+pub(crate) struct PoseEpisode {
     map: PoseMap,
-    pose: Pose,
+    pub(crate) pose: Pose,
     /// The pose it walks to (None: searching with the policy).
     goal: Option<Pose>,
     /// The node it chose to walk to (None: the memory was not trusted).
@@ -159,10 +159,11 @@ struct PoseEpisode {
     /// Say Done at the goal (false: the search policy searches from there).
     done_at_goal: bool,
     /// Its last action, whose success the next observation reports.
-    last: Option<Action>,
-    word: Vec<f32>,
-    target: String,
-    seed: u64,
+    pub(crate) last: Option<Action>,
+    /// S_o's word for the target.
+    pub(crate) word: Vec<f32>,
+    pub(crate) target: String,
+    pub(crate) seed: u64,
 }
 
 /// The map memory with poses: explore, dead-reckon, walk to S_o's node, Done; a learned
@@ -211,6 +212,11 @@ impl PoseMemoryAgent {
         self.rule
     }
 
+    /// Its stage and its search policy (for its batch).
+    pub(crate) fn parts(&self) -> (&MemoryStage, &PolicyAgent) {
+        (&self.stage, &self.search)
+    }
+
     fn start(
         &mut self,
         ctx: &EpisodeContext,
@@ -219,98 +225,145 @@ impl PoseMemoryAgent {
         self.stage.begin(ctx, truth)?;
         self.search.begin_navigation(ctx.target, ctx.seed)?;
         self.trace.clear();
-        let word = self
-            .stage
-            .target_word(ctx.target)
-            .ok_or_else(|| AgentError::new(format!("S_o has no word for {}", ctx.target)))?
-            .to_vec();
-        let mem = self.stage.current();
-        let sf = &self.stage.tools().sf;
-        let emb = mem.graph.embeddings();
-        let map = PoseMap::build(&mem.actions, &mem.moved, &|i, j| sf.score(&emb[i], &emb[j]));
-        let chosen = if self.stage.tools().target == TargetChoice::Oracle {
-            // The diagnostic's target node (read from the truth), followed always.
-            Some((mem.target, 0.0, f32::INFINITY))
-        } else {
-            let least = self.rule.trust.min(self.rule.scout);
-            goal_with_evidence(&map, &mem.target_scores, self.rule.near, least)
-        };
-        let goal = chosen.map(|(n, _, _)| map.pose(n));
-        let goal_score = chosen.map_or(0.0, |(_, s, _)| s);
-        let done_at_goal = chosen.is_some_and(|(_, _, best)| best >= self.rule.trust);
-        self.episode = Some(PoseEpisode {
-            map,
-            pose: Pose::START,
-            goal,
-            goal_node: chosen.map(|(n, _, _)| n),
-            goal_score,
-            done_at_goal,
-            last: None,
-            word,
-            target: ctx.target.to_string(),
-            seed: ctx.seed,
-        });
+        self.episode = Some(PoseEpisode::new(
+            &self.stage,
+            self.stage.current(),
+            &self.rule,
+            ctx,
+        )?);
         Ok(())
     }
 
     fn step(&mut self, obs: &Observation, _truth: Option<&GroundTruth>) -> Action {
         let ep = self.episode.as_mut().expect("begin() was called");
-        if let Some(a) = ep.last.take() {
-            if a == Action::MoveAhead {
-                ep.map.record_move(ep.pose, obs.last_action_success);
-            }
-            ep.pose = ep.map.next_pose(ep.pose, a, obs.last_action_success);
-        }
         let score = self.stage.view_target_score(obs.view, &ep.word);
-        // The search policy's step on this view where it already took one (the check at
-        // the goal), so that it is not stepped twice on one view.
-        let mut searched: Option<Vec<f32>> = None;
-        let routed = match ep.goal {
-            None => None,
-            Some(_) if score >= self.rule.see => Some(Action::Done),
-            Some(goal) if ep.pose == goal => {
-                // Odometry says it is there: the view should look like the node's (half
-                // its score leaves room for rounding; a wrong frame shows another view).
-                // A scouted goal is where the search starts.
-                if !ep.done_at_goal || score < 0.5 * ep.goal_score {
-                    None
-                } else if self.rule.confirm <= 0.0 {
-                    Some(Action::Done)
-                } else {
-                    // The search policy has not acted yet (it starts fresh on this view).
-                    let p = self.search.probabilities(&obs.view.features);
-                    let confirmed = p[Action::Done.index()] >= self.rule.confirm;
-                    searched = Some(p);
-                    confirmed.then_some(Action::Done)
-                }
+        let (a, following) = match ep.route(obs, score, &self.rule) {
+            Routing::Act(a) => (a, true),
+            Routing::Confirm => {
+                // The search policy has not acted yet (it starts fresh on this view).
+                let p = self.search.probabilities(&obs.view.features);
+                ep.confirmed_or_search(&p, &self.rule)
+                    .map_or_else(|| (self.search.choose(&p), false), |a| (a, true))
             }
-            Some(goal) => ep.map.plan(ep.pose, goal).and_then(|p| p.first().copied()),
-        };
-        let a = match (routed, searched) {
-            (Some(a), _) => a,
-            (None, Some(p)) => {
-                // Not confirmed at the goal: the search policy goes on from this view.
-                ep.goal = None;
-                self.search.choose(&p)
-            }
-            (None, None) => {
+            Routing::Search { restart } => {
                 // The memory gave up here: search afresh from this view.
-                if ep.goal.take().is_some()
-                    && self.search.begin_navigation(&ep.target, ep.seed).is_err()
-                {
+                if restart && self.search.begin_navigation(&ep.target, ep.seed).is_err() {
                     return Action::Done;
                 }
                 let p = self.search.probabilities(&obs.view.features);
-                self.search.choose(&p)
+                (self.search.choose(&p), false)
             }
         };
         self.trace.push(PoseStep {
             pose: ep.pose,
             target_score: score,
-            following: routed.is_some(),
+            following,
         });
         ep.last = Some(a);
         a
+    }
+}
+
+/// What the pose-aware agent's memory says at one step.
+pub(crate) enum Routing {
+    /// Take this action (the route's next one, or Done).
+    Act(Action),
+    /// At the goal: the search policy's Done probability on this view decides
+    /// ([`PoseEpisode::confirmed_or_search`]).
+    Confirm,
+    /// The search policy acts; `restart`: it starts afresh (its state cleared) because
+    /// the memory has just given up.
+    Search {
+        /// Clear the search policy's state first.
+        restart: bool,
+    },
+}
+
+impl PoseEpisode {
+    /// The episode's state after exploring: the pose map by odometry, the goal chosen from
+    /// S_o's scores of the nodes of `mem` (built by `stage`) by `rule`.
+    pub(crate) fn new(
+        stage: &MemoryStage,
+        mem: &EpisodeMemory,
+        rule: &PoseRule,
+        ctx: &EpisodeContext,
+    ) -> Result<Self, AgentError> {
+        let word = stage
+            .target_word(ctx.target)
+            .ok_or_else(|| AgentError::new(format!("S_o has no word for {}", ctx.target)))?
+            .to_vec();
+        let sf = &stage.tools().sf;
+        let emb = mem.graph.embeddings();
+        let map = PoseMap::build(&mem.actions, &mem.moved, &|i, j| sf.score(&emb[i], &emb[j]));
+        let chosen = if stage.tools().target == TargetChoice::Oracle {
+            // The diagnostic's target node (read from the truth), followed always.
+            Some((mem.target, 0.0, f32::INFINITY))
+        } else {
+            let least = rule.trust.min(rule.scout);
+            goal_with_evidence(&map, &mem.target_scores, rule.near, least)
+        };
+        Ok(PoseEpisode {
+            goal: chosen.map(|(n, _, _)| map.pose(n)),
+            map,
+            pose: Pose::START,
+            goal_node: chosen.map(|(n, _, _)| n),
+            goal_score: chosen.map_or(0.0, |(_, s, _)| s),
+            done_at_goal: chosen.is_some_and(|(_, _, best)| best >= rule.trust),
+            last: None,
+            word,
+            target: ctx.target.to_string(),
+            seed: ctx.seed,
+        })
+    }
+
+    /// Odometry from the last action's success (`obs`), then what the memory says with
+    /// S_o's `score` of this view for the target.
+    pub(crate) fn route(&mut self, obs: &Observation, score: f32, rule: &PoseRule) -> Routing {
+        if let Some(a) = self.last.take() {
+            if a == Action::MoveAhead {
+                self.map.record_move(self.pose, obs.last_action_success);
+            }
+            self.pose = self.map.next_pose(self.pose, a, obs.last_action_success);
+        }
+        let plan =
+            |ep: &mut Self, goal: Pose| ep.map.plan(ep.pose, goal).and_then(|p| p.first().copied());
+        match self.goal {
+            None => Routing::Search { restart: false },
+            Some(_) if score >= rule.see => Routing::Act(Action::Done),
+            Some(goal) if self.pose == goal => {
+                // Odometry says it is there: the view should look like the node's (half
+                // its score leaves room for rounding; a wrong frame shows another view).
+                // A scouted goal is where the search starts.
+                if !self.done_at_goal || score < 0.5 * self.goal_score {
+                    self.give_up()
+                } else if rule.confirm <= 0.0 {
+                    Routing::Act(Action::Done)
+                } else {
+                    Routing::Confirm
+                }
+            }
+            Some(goal) => match plan(self, goal) {
+                Some(a) => Routing::Act(a),
+                None => self.give_up(),
+            },
+        }
+    }
+
+    /// The memory gives up: the search policy takes over, afresh.
+    fn give_up(&mut self) -> Routing {
+        self.goal = None;
+        Routing::Search { restart: true }
+    }
+
+    /// At the goal with the search policy's probabilities `p` on this view: Done where it
+    /// confirms, else None and the search goes on from here.
+    pub(crate) fn confirmed_or_search(&mut self, p: &[f32], rule: &PoseRule) -> Option<Action> {
+        if p[Action::Done.index()] >= rule.confirm {
+            Some(Action::Done)
+        } else {
+            self.goal = None;
+            None
+        }
     }
 }
 

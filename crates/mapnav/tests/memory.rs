@@ -642,3 +642,127 @@ fn random_relocalisation_draws_distinct_nodes_fixed_per_state_and_blind_to_the_v
         (0..g.len() as u32).map(|s| pick(s, &q0)).collect();
     assert!(draws.len() > 1);
 }
+
+/// The memory agents' lock-step batches (each slot with the memory of its own
+/// exploration) play every episode as the agents play it alone: the same actions, so the
+/// same records. Three rules of the pose-aware agent reach its three branches (walk and
+/// Done, the search policy's confirmation at the goal, scouting then searching afresh).
+#[test]
+fn memory_batches_play_each_episode_as_the_agent_alone() {
+    use navmem_agent::{
+        exploration_of, navigate_lockstep, run_explorations_lockstep, BatchAgent, EpisodeRecord,
+    };
+    use navmem_mapnav::{PoseMemoryAgent, PoseRule};
+    let (scenes, bank, tools, _) = setup(12);
+    let scene = &scenes[0].scene;
+    let words = embeddings();
+    let stage = MemoryStage::new(explorer(&bank), tools.clone(), words.clone());
+    let specs: Vec<EpisodeSpec> = (0..9u64)
+        .map(|i| {
+            let start = (i as u32 * 7) % scene.graph.len() as u32;
+            EpisodeSpec::new(scene, start, "Fridge", 10 + 3 * i as usize, 100 + i)
+        })
+        .collect();
+    // Per episode with `alone`, then 4 at a time with `batch`.
+    let check = |name: &str,
+                 alone: &mut dyn FnMut(&EpisodeSpec) -> EpisodeRecord,
+                 batch: &mut dyn BatchAgent| {
+        let want: Vec<EpisodeRecord> = specs.iter().map(&mut *alone).collect();
+        let mut ex = explorer(&bank).batch(4);
+        let runs: Vec<_> = specs.iter().map(exploration_of).collect();
+        let explored = run_explorations_lockstep(&mut ex, &runs, &bank, 12, 4).unwrap();
+        let explored = explored.into_iter().map(Some).collect();
+        let got = navigate_lockstep(batch, &specs, explored, &bank, 4, &mut |_| {}).unwrap();
+        for (i, (w, g)) in want.iter().zip(&got).enumerate() {
+            assert_eq!(w.actions, g.actions, "{name}: episode {i}'s actions");
+            assert_eq!(w, g, "{name}: episode {i}");
+        }
+        want.iter().map(|r| r.actions.len()).sum::<usize>()
+    };
+    // Greedy: a fresh policy's near-uniform actor turns every change of its hints into
+    // another argmax (sampled, few draws would notice).
+    let memory = MemoryAgent::new(
+        PolicyAgent::new(
+            "memory",
+            Policy::init(&policy(true, 3), 4, &Device::flex()),
+            Some(words.clone()),
+            ActionChoice::Greedy,
+        ),
+        stage.clone(),
+    );
+    let mut m = memory.clone();
+    check(
+        "memory",
+        &mut |s| run_episode(&mut m, s, &bank).unwrap(),
+        &mut memory.batch(4),
+    );
+    let search = PolicyAgent::new(
+        "search",
+        Policy::init(&policy(true, 0), 4, &Device::flex()),
+        Some(words.clone()),
+        ActionChoice::Sample,
+    );
+    let rules = [
+        PoseRule {
+            trust: 0.0,
+            scout: 0.0,
+            near: 1.0,
+            ..PoseRule::default()
+        },
+        PoseRule {
+            trust: 0.0,
+            scout: 0.0,
+            near: 1.0,
+            see: 2.0,
+            confirm: 0.3,
+        },
+        PoseRule {
+            trust: 3.0,
+            scout: 0.0,
+            near: 1.0,
+            see: 2.0,
+            ..PoseRule::default()
+        },
+    ];
+    let (mut followed, mut searched) = (0, 0);
+    for rule in rules {
+        let pose = PoseMemoryAgent::new(stage.clone(), search.clone(), rule);
+        let mut p = pose.clone();
+        let mut alone = |s: &EpisodeSpec| {
+            let r = run_episode(&mut p, s, &bank).unwrap();
+            followed += p.trace.iter().filter(|t| t.following).count();
+            searched += p.trace.iter().filter(|t| !t.following).count();
+            r
+        };
+        check(
+            &format!("pose-memory {rule:?}"),
+            &mut alone,
+            &mut pose.batch(4),
+        );
+    }
+    // Both the memory's routes and the search policy acted.
+    assert!(
+        followed > 0 && searched > 0,
+        "{followed} routed, {searched} searched"
+    );
+}
+
+/// S_f's batched pair scores of a graph's later pairs are its row-by-row scores, in the
+/// same order (the graph's shortcuts depend on it).
+#[test]
+fn s_f_scores_all_later_pairs_at_once_as_row_by_row() {
+    let sf = tools(1).sf;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+    let feats: Vec<f32> = (0..40 * FEAT).map(|_| rng.random()).collect();
+    let nodes = sf.embed(&feats);
+    for gap in [1, 3, 39, 40] {
+        let rows: Vec<f32> = (0..nodes.len())
+            .flat_map(|i| sf.score_all(&nodes[i], nodes.get(i + gap..).unwrap_or(&[])))
+            .collect();
+        let all = sf.score_later(&nodes, gap);
+        assert_eq!(all.len(), rows.len(), "gap {gap}");
+        for (k, (a, b)) in all.iter().zip(&rows).enumerate() {
+            assert!((a - b).abs() < 1e-5, "gap {gap}, pair {k}: {a} vs {b}");
+        }
+    }
+}

@@ -62,6 +62,14 @@ pub trait Similarity: Sync {
     fn score_all(&self, query: &[f32], nodes: &[Vec<f32>]) -> Vec<f32> {
         nodes.iter().map(|n| self.score(query, n)).collect()
     }
+
+    /// Scores of every pair (i, j) of `nodes` with j >= i + gap, in the order of i, then
+    /// of j (what [`MemoryGraph::build`] scores). Override to score them all in one pass.
+    fn score_later(&self, nodes: &[Vec<f32>], gap: usize) -> Vec<f32> {
+        (0..nodes.len())
+            .flat_map(|i| self.score_all(&nodes[i], nodes.get(i + gap..).unwrap_or(&[])))
+            .collect()
+    }
 }
 
 /// Cosine similarity mapped to [0, 1]: (1 + cos) / 2. A baseline S_f without learning.
@@ -154,13 +162,11 @@ impl MemoryGraph {
         // Score every pair at least min_gap apart (n^2 / 2 head evaluations).
         let mut candidates: Vec<(f32, usize, usize)> = Vec::new();
         let gap = rule.min_gap.max(1);
-        for i in 0..n {
-            let later = embeddings.get(i + gap..).unwrap_or(&[]);
-            for (k, s) in sim.score_all(&embeddings[i], later).into_iter().enumerate() {
-                let j = i + gap + k;
-                if s >= rule.threshold {
-                    candidates.push((s, i, j));
-                }
+        let scores = sim.score_later(&embeddings, gap);
+        let pairs = (0..n).flat_map(|i| (i + gap..n).map(move |j| (i, j)));
+        for ((i, j), s) in pairs.zip(scores) {
+            if s >= rule.threshold {
+                candidates.push((s, i, j));
             }
         }
         // Best first, so a per-node limit keeps each node's strongest matches.

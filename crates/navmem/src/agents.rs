@@ -7,8 +7,8 @@ use std::sync::Arc;
 
 use anyhow::{bail, Result};
 use navmem_agent::{
-    Action, AgentError, EpisodeContext, GroundTruth, Observation, OracleAgent, Player, Privileged,
-    RandomAgent,
+    Action, AgentError, BatchAgent, EpisodeContext, GroundTruth, Observation, OracleAgent,
+    PhaseTimes, Player, Privileged, RandomAgent,
 };
 use navmem_envs::SceneBank;
 use navmem_mapnav::{MemoryAgent, PlannerAgent, PoseMemoryAgent};
@@ -151,6 +151,26 @@ impl AnyAgent {
             AnyAgent::Memory(a) => a.stage().explorer(),
             AnyAgent::Planner(a) => a.stage().explorer(),
             AnyAgent::PoseMemory(a) => a.stage().explorer(),
+            _ => None,
+        }
+    }
+
+    /// Whether [`AnyAgent::memory_batch`] has a batch of this agent: the memory and
+    /// pose-memory agents played on observations alone.
+    pub fn navigates_in_batches(&self) -> bool {
+        matches!(self, AnyAgent::Memory(_) | AnyAgent::PoseMemory(_))
+    }
+
+    /// The memory agent in `width` navigation episodes at once, adding its phases' times
+    /// to `times` where given (None for the agents without such a batch).
+    pub fn memory_batch(
+        &self,
+        width: usize,
+        times: Option<Arc<PhaseTimes>>,
+    ) -> Option<Box<dyn BatchAgent + Send>> {
+        match self {
+            AnyAgent::Memory(m) => Some(Box::new(m.batch(width).timed(times))),
+            AnyAgent::PoseMemory(m) => Some(Box::new(m.batch(width).timed(times))),
             _ => None,
         }
     }

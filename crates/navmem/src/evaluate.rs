@@ -3,9 +3,11 @@
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use anyhow::{bail, Context, Result};
 
+use navmem_agent::{PhaseTimes, Player};
 use navmem_eval::{EpisodeOutcome, Report, SeedSummary};
 use navmem_sim::{NavScene, SceneId};
 use navmem_task::Split;
@@ -135,7 +137,8 @@ pub fn evaluate_agents(
 
 /// Every episode played once by `agent` with evaluation seed `seed`, in episode order,
 /// in lock-step batches of [`Settings::eval_batch`] where the agent can act so: a policy
-/// without memory for the whole episode, the memory agents for their exploration.
+/// without memory for the whole episode, the memory and pose-memory agents for their
+/// exploration and their navigation, the planner for its exploration.
 pub fn play_seed(
     settings: &Settings,
     agent: &agents::AnyAgent,
@@ -145,16 +148,54 @@ pub fn play_seed(
     seed: u64,
     done: &(dyn Fn() + Sync),
 ) -> Result<Vec<EpisodeOutcome>> {
+    play_seed_timed(settings, agent, sensor, scenes, episodes, seed, None, done)
+}
+
+/// [`play_seed`], adding the time of each phase of the lock-step memory agents to
+/// `times` (their exploration, memory building, relocalisation and policy; nothing for
+/// the agents played otherwise).
+#[allow(clippy::too_many_arguments)]
+pub fn play_seed_timed(
+    settings: &Settings,
+    agent: &agents::AnyAgent,
+    sensor: &dyn navmem_agent::Sensor,
+    scenes: &BTreeMap<String, NavScene>,
+    episodes: &[Episode],
+    seed: u64,
+    times: Option<&Arc<PhaseTimes>>,
+    done: &(dyn Fn() + Sync),
+) -> Result<Vec<EpisodeOutcome>> {
     let opts = navmem_eval::EvalOptions {
         seed,
         explore_from: settings.memory.explore_from,
     };
     let w = settings.eval_batch;
+    let t = times.map(Arc::as_ref);
     let played = match (agent, agent.exploration_policy()) {
         (agents::AnyAgent::Policy(p), _) if w > 1 => {
             navmem_eval::evaluate_lockstep(scenes, episodes, &p.batch(w), sensor, &opts, w, done)
         }
-        // The memory agents explore a batch of rooms at once, then navigate one by one.
+        // Explored and navigated in lock-step, each slot with its own memory.
+        (_, Some(ex)) if w > 1 && agent.navigates_in_batches() => {
+            let batch = || {
+                agent
+                    .memory_batch(w, times.cloned())
+                    .expect("an agent that navigates in batches")
+            };
+            navmem_eval::evaluate_explored_batched(
+                scenes,
+                episodes,
+                &batch,
+                &ex.batch(w),
+                agent.exploration_steps(),
+                sensor,
+                &opts,
+                w,
+                t,
+                done,
+            )
+        }
+        // The planner explores a batch of rooms at once, then navigates one by one.
         (_, Some(ex)) if w > 1 => navmem_eval::evaluate_explored_lockstep(
             scenes,
             episodes,

@@ -594,6 +594,23 @@ impl ObjectNet {
         }
         out
     }
+    /// Visibility probability of each state's own word (batched inference): state i's
+    /// `d` channels-last values `feats[i * d..]` with the word embedding `words[i * E..]`.
+    pub fn score_pairs(&self, feats: &[f32], d: usize, words: &[f32], device: &Device) -> Vec<f32> {
+        let e = self.input_dims().1;
+        let n = feats.len() / d;
+        assert_eq!(words.len(), n * e, "one word embedding per state");
+        if n == 0 {
+            return Vec::new();
+        }
+        sigmoid(self.logits(
+            rows(feats.to_vec(), n, d, device),
+            rows(words.to_vec(), n, e, device),
+        ))
+        .into_data()
+        .try_to_vec::<f32>()
+        .expect("f32")
+    }
     fn named(&self) -> BTreeMap<String, NamedTensor> {
         named_linears(&[
             ("image", &self.image),

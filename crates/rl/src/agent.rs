@@ -306,11 +306,7 @@ impl navmem_agent::BatchAgent for PolicyBatch {
     }
 
     fn begin(&mut self, slot: usize, ctx: &EpisodeContext) -> Result<(), AgentError> {
-        let target = target_vector(&self.name, self.embeddings.as_ref(), ctx.target)?;
-        let s = self.slot(slot)?;
-        s.reset(ctx.seed);
-        s.target = target;
-        Ok(())
+        self.begin_navigation(slot, ctx.target, ctx.seed)
     }
 
     fn act(&mut self, slots: &[usize], obs: &[Observation]) -> Vec<Action> {
@@ -347,29 +343,93 @@ impl PolicyBatch {
 
     /// One batched forward for the episodes in `slots`: their actions.
     fn step(&mut self, slots: &[usize], obs: &[Observation]) -> Vec<Action> {
+        let views: Vec<&[f32]> = obs.iter().map(|o| &o.view.features[..]).collect();
+        let probs = self.probabilities(slots, &views, &[]);
+        slots
+            .iter()
+            .zip(probs.chunks(NUM_ACTIONS))
+            .map(|(&k, p)| self.choose(k, p))
+            .collect()
+    }
+
+    /// Start a navigation episode to `target` in `slot`, seeded as [`PolicyAgent`] seeds
+    /// it; an error names a target word the embeddings do not have or a slot out of range.
+    pub fn begin_navigation(
+        &mut self,
+        slot: usize,
+        target: &str,
+        seed: u64,
+    ) -> Result<(), AgentError> {
+        let target = target_vector(&self.name, self.embeddings.as_ref(), target)?;
+        let s = self.slot(slot)?;
+        s.reset(seed);
+        s.target = target;
+        Ok(())
+    }
+
+    /// Hint maps the policy takes per step (0 for the baseline and the explorer).
+    pub fn num_hints(&self) -> usize {
+        self.policy.config.num_hints()
+    }
+
+    /// One batched forward step of the episodes in `slots` on their views `views[i]`
+    /// (channels-last) with the hint maps `hints[i]` (as many as the policy has hint
+    /// inputs; empty rows for a policy without them): the action probabilities, six per
+    /// slot in the order of `slots`. Each slot's LSTM state and previous action advance as
+    /// [`PolicyAgent::probabilities_with_hints`] advances its own.
+    pub fn probabilities(
+        &mut self,
+        slots: &[usize],
+        views: &[&[f32]],
+        hints: &[Vec<&[f32]>],
+    ) -> Vec<f32> {
         let cfg = &self.policy.config;
         let (b, hd, dev) = (slots.len(), cfg.hidden, &self.device);
+        let kh = cfg.num_hints();
         let per = cfg.positions() * cfg.channels();
         let mut feats = Vec::with_capacity(b * per);
+        let mut hint_rows = vec![Vec::with_capacity(b * per); kh];
         let (mut target, mut prev) = (Vec::new(), Vec::with_capacity(b * NUM_ACTIONS));
         let (mut h, mut c) = (Vec::with_capacity(b * hd), Vec::with_capacity(b * hd));
-        for (&k, o) in slots.iter().zip(obs) {
+        for (j, (&k, v)) in slots.iter().zip(views).enumerate() {
             assert_eq!(
-                o.view.features.len(),
+                v.len(),
                 per,
                 "{}: the policy takes views of {per} values (the caller checks the feature shape)",
                 self.name
             );
-            feats.extend_from_slice(&o.view.features);
+            feats.extend_from_slice(v);
+            if kh > 0 {
+                let hs = &hints[j];
+                assert_eq!(
+                    hs.len(),
+                    kh,
+                    "{}: the policy takes {kh} hint maps",
+                    self.name
+                );
+                for (rows, m) in hint_rows.iter_mut().zip(hs) {
+                    assert_eq!(
+                        m.len(),
+                        per,
+                        "{}: hint maps are shaped like views",
+                        self.name
+                    );
+                    rows.extend_from_slice(m);
+                }
+            }
             let s = &self.slots[k];
             target.extend_from_slice(&s.target);
             prev.extend_from_slice(&s.prev);
             h.extend_from_slice(&s.h);
             c.extend_from_slice(&s.c);
         }
+        let shape = [b * cfg.positions(), cfg.channels()];
         let input = PolicyInput {
-            features: tensor2(feats, [b * cfg.positions(), cfg.channels()], dev),
-            hints: Vec::new(),
+            features: tensor2(feats, shape, dev),
+            hints: hint_rows
+                .into_iter()
+                .map(|r| tensor2(r, shape, dev))
+                .collect(),
             target: cfg
                 .has_target()
                 .then(|| tensor2(target, [b, cfg.embed_dim], dev)),
@@ -383,18 +443,20 @@ impl PolicyBatch {
         let rows = |t: Tensor<2>| t.into_data().try_to_vec::<f32>().expect("f32");
         let (h, c) = (rows(out.h), rows(out.c));
         let probs = rows(softmax(out.logits, 1));
-        slots
-            .iter()
-            .enumerate()
-            .map(|(j, &k)| {
-                let s = &mut self.slots[k];
-                s.h.copy_from_slice(&h[j * hd..(j + 1) * hd]);
-                s.c.copy_from_slice(&c[j * hd..(j + 1) * hd]);
-                let p = &probs[j * NUM_ACTIONS..(j + 1) * NUM_ACTIONS];
-                s.prev.copy_from_slice(p);
-                choose(self.choice, &mut s.rng, p)
-            })
-            .collect()
+        for (j, &k) in slots.iter().enumerate() {
+            let s = &mut self.slots[k];
+            s.h.copy_from_slice(&h[j * hd..(j + 1) * hd]);
+            s.c.copy_from_slice(&c[j * hd..(j + 1) * hd]);
+            s.prev
+                .copy_from_slice(&probs[j * NUM_ACTIONS..(j + 1) * NUM_ACTIONS]);
+        }
+        probs
+    }
+
+    /// The action of the episode in `slot` from its probabilities: sampled with its own
+    /// stream, or the argmax.
+    pub fn choose(&mut self, slot: usize, probs: &[f32]) -> Action {
+        choose(self.choice, &mut self.slots[slot].rng, probs)
     }
 }
 

@@ -28,7 +28,7 @@ pub use a3c::A3cTrainer;
 pub use agent::{ActionChoice, PolicyAgent, PolicyBatch};
 pub use checkpoint::{Checkpoint, TrainState};
 pub use env::{EpisodeEnd, StepResult, TrainEnv};
-pub use policy::{HintConfig, Policy, PolicyConfig, PolicyInput};
+pub use policy::{HintConfig, Policy, PolicyConfig, PolicyInput, NUM_ACTIONS};
 pub use resume::ResumeState;
 
 /// Errors of training.
