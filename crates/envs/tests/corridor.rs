@@ -3,7 +3,7 @@
 mod common;
 use common::embeddings;
 
-use std::sync::Arc;
+use std::sync::{Arc, Mutex, MutexGuard};
 
 use burn::tensor::{Device, Tensor};
 use navmem_envs::{EnvScene, FeatureEnv};
@@ -11,6 +11,16 @@ use navmem_rl::policy::{tensor2, PolicyInput};
 use navmem_rl::{A2cConfig, A2cTrainer, Checkpoint, PolicyConfig};
 
 const FEAT: usize = 8;
+
+/// Held by the two training tests so that they never run beside each other: the A3C
+/// workers' interleaving depends on the machine's load, and with the A2C test's threads
+/// on the same two cores all five A3C runs collapsed once (0.00, 0.33, 0.13, 0.00, 0.00)
+/// where alone the first run passes.
+static TRAINING: Mutex<()> = Mutex::new(());
+
+fn training_alone() -> MutexGuard<'static, ()> {
+    TRAINING.lock().unwrap_or_else(|e| e.into_inner())
+}
 
 fn corridor() -> EnvScene {
     common::corridor([FEAT, 1, 1])
@@ -47,6 +57,7 @@ fn trainer(frames: u64) -> A2cTrainer<FeatureEnv> {
 
 #[test]
 fn slow_a2c_learns_the_corridor() {
+    let _alone = training_alone();
     let mut tr = trainer(
         std::env::var("CORRIDOR_FRAMES")
             .map(|v| v.parse().unwrap())
@@ -154,6 +165,7 @@ fn checkpoint_save_load_resume_round_trip() {
 
 #[test]
 fn slow_a3c_workers_learn_the_corridor() {
+    let _alone = training_alone();
     // SAVN's asynchronous mode: 2 worker threads with one episode each, one shared Adam.
     // The interleaving of the workers' updates depends on the machine's load, so a run is
     // not reproducible; about 1 run in 10 on a loaded machine collapses onto a policy that
