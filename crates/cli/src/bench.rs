@@ -1,6 +1,7 @@
 //! `navmem bench sim`: rendering frames/s on one core, graph steps/s, scene build times;
 //! `navmem bench memory`: the memory graph's cost against its size; `navmem bench
-//! dataset`: loading a dataset split as the trainers do.
+//! dataset`: loading a dataset split as the trainers do; `navmem bench acting`: one
+//! policy forward against the number of rows and the weights' packing.
 
 use std::time::Instant;
 
@@ -424,6 +425,107 @@ pub fn eval(
                 "  batch {:>4}: {:6.2} s, {:7.0} frames/s, {:.2}x; Success {:.1} SPL {:.2}; {} episodes differ from batch 1{phases}",
                 r["batch"], f(r, "seconds"), f(r, "frames_per_s"), f(r, "speedup"),
                 f(r, "success"), f(r, "spl"), r["episodes_differing_from_batch_1"]
+            );
+        }
+    }
+    Ok(())
+}
+
+/// `navmem bench acting`: the time of one acting forward (no autodiff, evaluation mode) of
+/// the default policy (32x7x7 features) and of SAVN's (512x7x7), against the number of
+/// rows (episodes acting together), with the LSTM weights as the trainers' rollouts and
+/// the agents use them: plain f32 (gemm on the row-major weights), the packed f32 copy of
+/// a rollout (2 to 32 rows) and the frozen f16 copy (1 row); with the largest difference
+/// of each packed variant's logits from the plain ones.
+pub fn acting(json_out: bool) -> Result<()> {
+    use navmem_rl::policy::{tensor2, PolicyInput};
+    use navmem_rl::{Policy, PolicyConfig, NUM_ACTIONS};
+    use rand::{Rng, SeedableRng};
+
+    let dev = navmem_nn::Device::flex();
+    let mut rows_out = Vec::new();
+    for (net, cfg) in [
+        ("default", PolicyConfig::default()),
+        ("savn", PolicyConfig::savn()),
+    ] {
+        let plain = Policy::init(&cfg, 1, &dev);
+        let f16 = plain.clone().with_f16_acting();
+        let few = plain.clone().with_few_row_acting(None);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        for rows in [1usize, 4, 16, 32, 64, 128] {
+            let p = cfg.positions();
+            let feats: Vec<f32> = (0..rows * p * cfg.channels())
+                .map(|_| rng.random::<f32>())
+                .collect();
+            let target: Vec<f32> = (0..rows * cfg.embed_dim).map(|_| rng.random()).collect();
+            let input = || PolicyInput {
+                features: tensor2(feats.clone(), [rows * p, cfg.channels()], &dev),
+                hints: vec![],
+                target: cfg
+                    .has_target()
+                    .then(|| tensor2(target.clone(), [rows, cfg.embed_dim], &dev)),
+                prev_action: tensor2(vec![0.0; rows * NUM_ACTIONS], [rows, NUM_ACTIONS], &dev),
+                keep: None,
+                masks: None,
+            };
+            let zeros = || tensor2(vec![0.0; rows * cfg.hidden], [rows, cfg.hidden], &dev);
+            let logits = |pol: &Policy| -> Vec<f32> {
+                let out = pol.forward(input(), zeros(), zeros());
+                out.logits
+                    .into_data()
+                    .try_to_vec::<f32>()
+                    .unwrap_or_default()
+            };
+            // Repeat for at least 0.3 s (after one warm-up forward).
+            let time = |pol: &Policy| -> f64 {
+                let _ = logits(pol);
+                let t = Instant::now();
+                let mut n = 0u32;
+                while n < 3 || t.elapsed().as_secs_f64() < 0.3 {
+                    std::hint::black_box(logits(pol));
+                    n += 1;
+                }
+                t.elapsed().as_secs_f64() * 1e3 / n as f64
+            };
+            let reference = logits(&plain);
+            let mut variants = vec![("f32", &plain)];
+            if rows == 1 {
+                variants.push(("f16 (frozen)", &f16));
+            }
+            if (2..=navmem_rl::packed::MAX_FEW_ROWS).contains(&rows) {
+                variants.push(("f32 packed (rollout)", &few));
+            }
+            for (weights, pol) in variants {
+                let ms = time(pol);
+                let diff = logits(pol)
+                    .iter()
+                    .zip(&reference)
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0f32, f32::max);
+                rows_out.push(json!({
+                    "net": net, "rows": rows, "weights": weights, "ms": ms,
+                    "frames_per_s": rows as f64 * 1e3 / ms, "max_logit_diff": diff,
+                }));
+            }
+        }
+    }
+    let report = json!({"threads": rayon::current_num_threads(), "forwards": rows_out});
+    if json_out {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        println!(
+            "navmem bench acting (one policy forward, no autodiff; {} threads)",
+            rayon::current_num_threads()
+        );
+        for r in &rows_out {
+            println!(
+                "  {:<8} {:>4} rows  {:<21} {:>8.3} ms  {:>8.0} frames/s  max logit diff {:.1e}",
+                r["net"].as_str().unwrap_or(""),
+                r["rows"].as_u64().unwrap_or(0),
+                r["weights"].as_str().unwrap_or(""),
+                r["ms"].as_f64().unwrap_or(0.0),
+                r["frames_per_s"].as_f64().unwrap_or(0.0),
+                r["max_logit_diff"].as_f64().unwrap_or(0.0)
             );
         }
     }

@@ -409,7 +409,7 @@ pub(crate) enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Benchmarks: `sim` (render frames/s per core, graph steps/s, scene builds), `memory` (memory-graph cost against its size) and `dataset` (with --dataset: load time per scene and peak memory of a split's scenes and features).
+    /// Benchmarks: `sim` (render frames/s per core, graph steps/s, scene builds), `memory` (memory-graph cost against its size), `dataset` (with --dataset: load time per scene and peak memory of a split's scenes and features), `eval` (lock-step against per-episode evaluation) and `acting` (one policy forward against its rows and weight packing).
     Bench {
         #[arg(value_enum)]
         what: BenchWhat,
@@ -462,4 +462,7 @@ pub(crate) enum BenchWhat {
     /// and in lock-step batches, on the same episodes, with the figures of each and the
     /// memory agents' time per phase.
     Eval,
+    /// One policy forward against the number of rows acting together, with plain f32,
+    /// a rollout's packed f32 and a frozen policy's f16 LSTM weights.
+    Acting,
 }

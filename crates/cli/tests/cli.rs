@@ -1606,3 +1606,29 @@ fn bad_values_are_named_errors_never_panics() {
     }
     println!("{} bad command lines, each a named error", cases.len());
 }
+
+#[test]
+fn bench_acting_times_each_packing_where_it_applies_and_they_agree() {
+    let v = json_of(navmem_in(test_cache()).args(["bench", "acting", "--json"]));
+    let rows = v["forwards"].as_array().unwrap();
+    for net in ["default", "savn"] {
+        let of = |n: u64, w: &str| {
+            rows.iter()
+                .filter(|r| r["net"] == net && r["rows"] == n && r["weights"] == w)
+                .count()
+        };
+        for n in [1, 4, 16, 32, 64, 128] {
+            assert_eq!(of(n, "f32"), 1, "{net} {n}");
+            assert_eq!(of(n, "f16 (frozen)"), usize::from(n == 1), "{net} {n}");
+            assert_eq!(
+                of(n, "f32 packed (rollout)"),
+                usize::from((2..=32).contains(&n)),
+                "{net} {n}"
+            );
+        }
+    }
+    for r in rows {
+        assert!(r["ms"].as_f64().unwrap() > 0.0, "{r}");
+        assert!(r["max_logit_diff"].as_f64().unwrap() < 1e-3, "{r}");
+    }
+}

@@ -465,6 +465,8 @@ pub struct A2cTrainer<E: TrainEnv> {
     /// rollout).
     #[doc(hidden)]
     pub replay_probe: Option<ReplayProbe>,
+    /// The rollout's packed input weights, kept to reuse their buffer next update.
+    few_rows: Option<crate::packed::PackedF32>,
 }
 
 /// Softmax probabilities to a sampled action index.
@@ -563,6 +565,7 @@ impl<E: TrainEnv> A2cTrainer<E> {
             c: vec![0.0; b * hd],
             starts: vec![true; b],
             replay_probe: None,
+            few_rows: None,
         })
     }
 
@@ -597,6 +600,13 @@ impl<E: TrainEnv> A2cTrainer<E> {
         // 1. Rollout with the inference copy of the policy (no autodiff).
         let t0 = Instant::now();
         let actor = self.policy.valid();
+        // With few episodes a packed copy of the LSTM's input weights multiplies faster
+        // than gemm does in place (docs/performance.md, "Rollout products").
+        let mut actor = if (2..=crate::packed::MAX_FEW_ROWS).contains(&b) {
+            actor.with_few_row_acting(self.few_rows.take())
+        } else {
+            actor
+        };
         let idev = Device::flex();
         let h0 = self.h.clone();
         let c0 = self.c.clone();
@@ -686,6 +696,7 @@ impl<E: TrainEnv> A2cTrainer<E> {
                 }
             }
         }
+        self.few_rows = actor.take_few_row_acting();
         // Hidden state for the next unroll (zeroed later through `keep` where a new
         // episode starts).
         self.h = h.into_data().try_to_vec::<f32>().expect("f32");

@@ -63,7 +63,11 @@ impl PolicyAgent {
         let hd = policy.config.hidden;
         // Clones (one per episode) keep the packed copies: pack once.
         let f32_acting = || std::env::var_os("NAVMEM_F32_ACTING").is_some_and(|v| v == "1");
-        let policy = if policy.acting.is_none() && !f32_acting() {
+        let frozen = matches!(
+            policy.acting.as_deref(),
+            Some(crate::policy::ActingLstm::F16 { .. })
+        );
+        let policy = if !frozen && !f32_acting() {
             policy.with_f16_acting()
         } else {
             policy

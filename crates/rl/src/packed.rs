@@ -1,4 +1,5 @@
-//! Batch-1 products for acting, with the weight matrix kept in f16.
+//! Products for acting with pre-packed weights: batch-1 products with the weight matrix
+//! kept in f16 ([`PackedF16`]), and products of a few rows in f32 ([`PackedF32`]).
 //!
 //! Why: one acting step of the SAVN policy multiplies one row by the LSTM's input and
 //! recurrent weights (3136 x 2048 and 512 x 2048: 30 MB in f32, far above a
@@ -123,6 +124,170 @@ unsafe fn panel_product_avx2(x: &[f32], panel: &[u16], acc: &mut [f32; PANEL]) {
     }
 }
 
+/// Output columns per panel of [`PackedF32`] (two 8-lane registers).
+pub const ROWS_PANEL: usize = 16;
+
+/// Rows of `x` multiplied together against one panel (12 accumulators, two weight
+/// registers and one broadcast: 15 of the 16 AVX2 registers).
+const ROW_BLOCK: usize = 6;
+
+/// The most rows [`PackedF32::matmul`] is meant for; from 64 rows on gemm's own packing
+/// of the weights is as fast (docs/performance.md, "Rollout products").
+pub const MAX_FEW_ROWS: usize = 32;
+
+/// A `[k, n]` f32 matrix (`x @ W` layout) packed in panels of [`ROWS_PANEL`] columns for
+/// products of a few rows: the batched acting steps of a trainer's rollout.
+///
+/// Why: with 16 rows gemm multiplies the row-major weights in place, broadcasting six
+/// columns' values of one row after the other, so it walks the 25.7 MB of the LSTM's
+/// input weights with an 8 KB stride and waits on memory (~20 GFLOP/s on one core). A
+/// panel here is one contiguous block that stays in L2 while every row block of `x` is
+/// multiplied with it. Each output is one fused multiply-add chain over k in order, on
+/// every path and at any thread count, so results do not depend on either.
+pub struct PackedF32 {
+    k: usize,
+    n: usize,
+    /// Panel p: rows 0..k of columns p * ROWS_PANEL.. (zero past n).
+    data: Vec<f32>,
+}
+
+impl std::fmt::Debug for PackedF32 {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "PackedF32 [{} x {}]", self.k, self.n)
+    }
+}
+
+impl PackedF32 {
+    /// Pack row-major `w` of `k` rows and `n` columns (the panels in parallel).
+    pub fn pack(w: &[f32], k: usize, n: usize) -> Self {
+        Self::pack_reusing(w, k, n, None)
+    }
+
+    /// The same, writing into the buffer of `old` (a previous packing): a rollout packs
+    /// 25 MB per update, and fresh pages cost a fault each on first touch.
+    pub fn pack_reusing(w: &[f32], k: usize, n: usize, old: Option<PackedF32>) -> Self {
+        use rayon::prelude::*;
+        assert_eq!(w.len(), k * n, "weights are not k x n");
+        let panels = n.div_ceil(ROWS_PANEL);
+        let mut data = old.map(|o| o.data).unwrap_or_default();
+        data.resize(panels * k * ROWS_PANEL, 0.0);
+        data.par_chunks_mut(k * ROWS_PANEL)
+            .enumerate()
+            .for_each(|(p, panel)| {
+                let c0 = p * ROWS_PANEL;
+                let width = ROWS_PANEL.min(n - c0);
+                for (r, dst) in panel.chunks_exact_mut(ROWS_PANEL).enumerate() {
+                    dst[..width].copy_from_slice(&w[r * n + c0..r * n + c0 + width]);
+                    dst[width..].fill(0.0);
+                }
+            });
+        PackedF32 { k, n, data }
+    }
+
+    /// Rows k of the packed matrix (the input length).
+    pub fn rows(&self) -> usize {
+        self.k
+    }
+    /// Columns n of the packed matrix (the output length).
+    pub fn cols(&self) -> usize {
+        self.n
+    }
+
+    /// `x @ W` for `m` rows `x` (row-major `[m, k]`) into `y` (row-major `[m, n]`,
+    /// overwritten); the panels are shared out over rayon's threads.
+    pub fn matmul(&self, x: &[f32], m: usize, y: &mut [f32]) {
+        use rayon::prelude::*;
+        assert_eq!(x.len(), m * self.k, "input is not m x k");
+        assert_eq!(y.len(), m * self.n, "output is not m x n");
+        let (k, n) = (self.k, self.n);
+        let block = k * ROWS_PANEL;
+        // Each panel's [m, ROWS_PANEL] outputs, then copied into their columns of y.
+        let mut out = vec![0f32; self.data.len() / k * m];
+        out.par_chunks_mut(m * ROWS_PANEL)
+            .zip(self.data.par_chunks(block))
+            .for_each(|(o, panel)| {
+                for r0 in (0..m).step_by(ROW_BLOCK) {
+                    let rows = ROW_BLOCK.min(m - r0);
+                    rows_product(
+                        &x[r0 * k..(r0 + rows) * k],
+                        k,
+                        panel,
+                        &mut o[r0 * ROWS_PANEL..(r0 + rows) * ROWS_PANEL],
+                    );
+                }
+            });
+        for (p, o) in out.chunks_exact(m * ROWS_PANEL).enumerate() {
+            let c0 = p * ROWS_PANEL;
+            let width = ROWS_PANEL.min(n - c0);
+            for r in 0..m {
+                y[r * n + c0..r * n + c0 + width]
+                    .copy_from_slice(&o[r * ROWS_PANEL..r * ROWS_PANEL + width]);
+            }
+        }
+    }
+}
+
+/// `out[r][j] = sum_kk x[r][kk] * panel[kk][j]` for the rows of `x` (at most
+/// [`ROW_BLOCK`], each `k` long), one fused multiply-add per term in the order of kk.
+fn rows_product(x: &[f32], k: usize, panel: &[f32], out: &mut [f32]) {
+    let rows = x.len() / k;
+    debug_assert!(rows <= ROW_BLOCK && out.len() == rows * ROWS_PANEL);
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+        // SAFETY: the features the functions enable were detected just above; the
+        // slices' lengths are checked by the callers' asserts and the debug_assert.
+        unsafe {
+            match rows {
+                1 => rows_product_avx2::<1>(x, k, panel, out),
+                2 => rows_product_avx2::<2>(x, k, panel, out),
+                3 => rows_product_avx2::<3>(x, k, panel, out),
+                4 => rows_product_avx2::<4>(x, k, panel, out),
+                5 => rows_product_avx2::<5>(x, k, panel, out),
+                _ => rows_product_avx2::<6>(x, k, panel, out),
+            }
+        }
+        return;
+    }
+    rows_product_portable(x, k, panel, out);
+}
+
+/// The same in plain Rust (`mul_add` rounds as the FMA instruction does).
+fn rows_product_portable(x: &[f32], k: usize, panel: &[f32], out: &mut [f32]) {
+    for (xr, o) in x.chunks_exact(k).zip(out.chunks_exact_mut(ROWS_PANEL)) {
+        let mut acc = [0f32; ROWS_PANEL];
+        for (kk, &xv) in xr.iter().enumerate() {
+            let w = &panel[kk * ROWS_PANEL..(kk + 1) * ROWS_PANEL];
+            for (a, &wv) in acc.iter_mut().zip(w) {
+                *a = xv.mul_add(wv, *a);
+            }
+        }
+        o.copy_from_slice(&acc);
+    }
+}
+
+/// `R` rows against one panel: two 8-lane accumulators per row.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn rows_product_avx2<const R: usize>(x: &[f32], k: usize, panel: &[f32], out: &mut [f32]) {
+    use std::arch::x86_64::*;
+    debug_assert!(x.len() == R * k && panel.len() == k * ROWS_PANEL);
+    let mut acc = [[_mm256_setzero_ps(); 2]; R];
+    let (xp, wp) = (x.as_ptr(), panel.as_ptr());
+    for kk in 0..k {
+        let w0 = _mm256_loadu_ps(wp.add(kk * ROWS_PANEL));
+        let w1 = _mm256_loadu_ps(wp.add(kk * ROWS_PANEL + 8));
+        for (r, acc_r) in acc.iter_mut().enumerate() {
+            let b = _mm256_set1_ps(*xp.add(r * k + kk));
+            acc_r[0] = _mm256_fmadd_ps(b, w0, acc_r[0]);
+            acc_r[1] = _mm256_fmadd_ps(b, w1, acc_r[1]);
+        }
+    }
+    for (r, acc_r) in acc.iter().enumerate() {
+        _mm256_storeu_ps(out.as_mut_ptr().add(r * ROWS_PANEL), acc_r[0]);
+        _mm256_storeu_ps(out.as_mut_ptr().add(r * ROWS_PANEL + 8), acc_r[1]);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -161,5 +326,32 @@ mod tests {
         assert_eq!(y, vec![w[0], w[1]]);
         packed.gemv(&[0.0, 1.0], &mut y);
         assert_eq!(y, vec![w[2], w[3]]);
+    }
+
+    #[test]
+    fn few_row_products_are_one_fma_chain_per_output() {
+        // n not a multiple of the panel, rows not a multiple of the row block.
+        let (k, n) = (53, 37);
+        let w: Vec<f32> = (0..k * n)
+            .map(|i| ((i * 7919) % 263) as f32 / 263.0 - 0.5)
+            .collect();
+        let packed = PackedF32::pack(&w, k, n);
+        for m in [1, 2, 6, 7, 16, 32] {
+            let x: Vec<f32> = (0..m * k)
+                .map(|i| ((i * 31) % 23) as f32 / 7.0 - 1.5)
+                .collect();
+            let mut y = vec![f32::NAN; m * n];
+            packed.matmul(&x, m, &mut y);
+            for r in 0..m {
+                for c in 0..n {
+                    let want = (0..k).fold(0f32, |a, kk| x[r * k + kk].mul_add(w[kk * n + c], a));
+                    assert_eq!(
+                        y[r * n + c].to_bits(),
+                        want.to_bits(),
+                        "m {m} row {r} col {c}"
+                    );
+                }
+            }
+        }
     }
 }

@@ -35,7 +35,7 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::packed::PackedF16;
+use crate::packed::{PackedF16, PackedF32};
 
 /// Number of actions (SAVN's order).
 pub const NUM_ACTIONS: usize = 6;
@@ -209,19 +209,36 @@ pub struct Policy {
     /// The architecture (not a parameter).
     #[module(skip)]
     pub config: PolicyConfig,
-    /// f16 copies of the LSTM weights for batch-1 acting steps; only frozen policies
-    /// (evaluated agents) have them, see [`Policy::with_f16_acting`].
+    /// Packed copies of the LSTM weights for acting: f16 for the batch-1 steps of frozen
+    /// policies (evaluated agents, [`Policy::with_f16_acting`]), f32 for a trainer's
+    /// rollout ([`Policy::with_few_row_acting`]).
     #[module(skip)]
     pub acting: Option<std::sync::Arc<ActingLstm>>,
 }
 
-/// The LSTM weights packed in f16 for one-row products (see [`crate::packed`]).
+/// Packed copies of the LSTM weights for acting (see [`crate::packed`]).
 #[derive(Debug)]
-pub struct ActingLstm {
-    /// Input-to-hidden weights, packed.
-    pub w_ih: PackedF16,
-    /// Hidden-to-hidden weights, packed.
-    pub w_hh: PackedF16,
+pub enum ActingLstm {
+    /// f16 copies for the one-row steps of a frozen policy ([`Policy::with_f16_acting`]).
+    F16 {
+        /// Input-to-hidden weights.
+        w_ih: PackedF16,
+        /// Hidden-to-hidden weights.
+        w_hh: PackedF16,
+    },
+    /// f32 copies for steps of a few rows, a trainer's rollout
+    /// ([`Policy::with_few_row_acting`]).
+    FewRows {
+        /// Input-to-hidden weights.
+        w_ih: PackedF32,
+    },
+}
+
+/// One packed weight matrix a product can use.
+#[derive(Clone, Copy)]
+enum Packed<'a> {
+    F16(&'a PackedF16),
+    F32(&'a PackedF32),
 }
 
 /// Inputs of one forward pass over N = T x B frames, time-major (row `t * B + b`).
@@ -532,11 +549,46 @@ impl Policy {
                 n,
             )
         };
-        self.acting = Some(std::sync::Arc::new(ActingLstm {
+        self.acting = Some(std::sync::Arc::new(ActingLstm::F16 {
             w_ih: pack(&self.w_ih),
             w_hh: pack(&self.w_hh),
         }));
         self
+    }
+
+    /// This policy with a packed f32 copy of the LSTM's input weights for forwards of 2 to
+    /// [`crate::packed::MAX_FEW_ROWS`] rows outside autodiff: a trainer's batched acting
+    /// steps (its rollout). The results equal the plain product's up to the order of the
+    /// sums (one FMA chain per output, [`PackedF32`]). The copy is not updated by
+    /// training: pack a fresh one for each rollout. The recurrent weights are left to
+    /// gemm, which multiplies their 4 MB as fast at 16 rows (docs/performance.md).
+    /// `reuse`: a copy taken back from an earlier rollout ([`Policy::take_few_row_acting`])
+    /// whose buffer is written over.
+    pub fn with_few_row_acting(mut self, reuse: Option<PackedF32>) -> Self {
+        let t = self.w_ih.val();
+        let [k, n] = t.dims();
+        let data = t.into_data();
+        let w = data.as_slice::<f32>().expect("f32 weights");
+        self.acting = Some(std::sync::Arc::new(ActingLstm::FewRows {
+            w_ih: PackedF32::pack_reusing(w, k, n, reuse),
+        }));
+        self
+    }
+
+    /// The packed copy of [`Policy::with_few_row_acting`], if this policy holds the only
+    /// reference to it.
+    pub fn take_few_row_acting(&mut self) -> Option<PackedF32> {
+        match std::sync::Arc::try_unwrap(self.acting.take()?) {
+            Ok(ActingLstm::FewRows { w_ih }) => Some(w_ih),
+            Ok(other) => {
+                self.acting = Some(std::sync::Arc::new(other));
+                None
+            }
+            Err(shared) => {
+                self.acting = Some(shared);
+                None
+            }
+        }
     }
 
     /// A tiny stand-in (to move the real policy through the optimiser by value).
@@ -609,10 +661,18 @@ impl Policy {
         let xin = fused.reshape([n, p * fc]);
 
         // LSTM: one input projection for all T steps, one fused-gate matmul per step.
-        let acting = self.acting.as_deref();
-        let xp = (product(xin, &self.w_ih, acting.map(|a| &a.w_ih))
-            + self.lstm_b.val().unsqueeze_dim(0))
-        .reshape([t_len, b, 4 * hd]);
+        let (p_ih, p_hh) = match self.acting.as_deref() {
+            Some(ActingLstm::F16 { w_ih, w_hh }) => {
+                (Some(Packed::F16(w_ih)), Some(Packed::F16(w_hh)))
+            }
+            Some(ActingLstm::FewRows { w_ih }) => (Some(Packed::F32(w_ih)), None),
+            None => (None, None),
+        };
+        let xp = (product(xin, &self.w_ih, p_ih) + self.lstm_b.val().unsqueeze_dim(0)).reshape([
+            t_len,
+            b,
+            4 * hd,
+        ]);
         let keep = x.keep.map(|k| k.reshape([t_len, b, 1]));
         let (mut h, mut c) = (h0, c0);
         let mut hs = Vec::with_capacity(t_len);
@@ -626,7 +686,7 @@ impl Policy {
                 .clone()
                 .slice([t..t + 1, 0..b, 0..4 * hd])
                 .reshape([b, 4 * hd])
-                + product(h, &self.w_hh, acting.map(|a| &a.w_hh));
+                + product(h, &self.w_hh, p_hh);
             let ifo = sigmoid(g.clone());
             let i_g = ifo.clone().slice([0..b, 0..hd]);
             let f_g = ifo.clone().slice([0..b, hd..2 * hd]);
@@ -785,17 +845,15 @@ impl Policy {
 }
 
 /// Convert one state's CHW features (f16 cache order) to channels-last rows, appending.
+/// The f16 values are widened as one slice (F16C, eight at a time, where the CPU has it)
+/// before the transpose: widening them one by one was most of a rollout step's
+/// environment time with SAVN's 512 x 7 x 7 features.
 pub fn chw_to_hwc(src: &[half::f16], c: usize, p: usize, out: &mut Vec<f32>) {
+    use half::slice::HalfFloatSliceExt;
     debug_assert_eq!(src.len(), c * p);
-    let start = out.len();
-    out.resize(start + c * p, 0.0);
-    let dst = &mut out[start..];
-    for ch in 0..c {
-        let row = &src[ch * p..(ch + 1) * p];
-        for (pos, v) in row.iter().enumerate() {
-            dst[pos * c + ch] = v.to_f32();
-        }
-    }
+    let mut wide = vec![0f32; c * p];
+    src.convert_to_f32_slice(&mut wide);
+    chw_to_hwc_f32(&wide, c, p, out);
 }
 
 /// Same for f32 sources.
@@ -836,16 +894,26 @@ fn matmul_rows(x: Tensor<2>, w: Tensor<2>) -> Tensor<2> {
     a + b
 }
 
-/// `x @ w`: with the f16 copy `packed` of `w` for one row outside autodiff (a frozen
-/// policy's acting step), else [`matmul_rows`].
-fn product(x: Tensor<2>, w: &Param<Tensor<2>>, packed: Option<&PackedF16>) -> Tensor<2> {
+/// `x @ w`: outside autodiff with the packed copy of `w` where it is made for the number
+/// of rows (the f16 one for one row: a frozen policy's acting step; the f32 one for 2 to
+/// [`crate::packed::MAX_FEW_ROWS`] rows: a trainer's rollout), else [`matmul_rows`].
+fn product(x: Tensor<2>, w: &Param<Tensor<2>>, packed: Option<Packed<'_>>) -> Tensor<2> {
+    let m = x.dims()[0];
+    let host = |x: Tensor<2>| x.into_data().try_to_vec::<f32>().expect("f32");
     match packed {
-        Some(pk) if x.dims()[0] == 1 && !x.is_autodiff() => {
+        Some(Packed::F16(pk)) if m == 1 && !x.is_autodiff() => {
             let dev = x.device();
-            let xs = x.into_data().try_to_vec::<f32>().expect("f32");
             let mut y = vec![0.0; pk.cols()];
-            pk.gemv(&xs, &mut y);
+            pk.gemv(&host(x), &mut y);
             Tensor::from_data(TensorData::new(y, [1, pk.cols()]), &dev)
+        }
+        Some(Packed::F32(pk))
+            if (2..=crate::packed::MAX_FEW_ROWS).contains(&m) && !x.is_autodiff() =>
+        {
+            let dev = x.device();
+            let mut y = vec![0.0; m * pk.cols()];
+            pk.matmul(&host(x), m, &mut y);
+            Tensor::from_data(TensorData::new(y, [m, pk.cols()]), &dev)
         }
         _ => matmul_rows(x, w.val()),
     }
@@ -963,6 +1031,33 @@ mod tests {
         }
         for (a, b) in all.iter().zip(&steps) {
             assert!((a - b).abs() < 1e-5, "{a} vs {b}");
+        }
+    }
+
+    #[test]
+    fn few_row_acting_equals_the_plain_forward_up_to_the_order_of_sums() {
+        let dev = Device::flex();
+        let cfg = small();
+        let pol = Policy::init(&cfg, 9, &dev);
+        let packed = pol.clone().with_few_row_acting(None);
+        let run = |p: &Policy, n: usize| -> Vec<f32> {
+            let z = || Tensor::<2>::zeros([n, cfg.hidden], &dev);
+            let o = p.forward(input(&cfg, n, &dev), z(), z());
+            let mut v: Vec<f32> = o.logits.into_data().try_to_vec().unwrap();
+            v.extend(o.c.into_data().try_to_vec::<f32>().unwrap());
+            v
+        };
+        for n in [2, 5, crate::packed::MAX_FEW_ROWS] {
+            for (a, b) in run(&pol, n).iter().zip(&run(&packed, n)) {
+                assert!(
+                    (a - b).abs() <= 1e-5 * a.abs().max(1.0),
+                    "{n} rows: {a} vs {b}"
+                );
+            }
+        }
+        // One row and more than MAX_FEW_ROWS rows take the plain product.
+        for n in [1, crate::packed::MAX_FEW_ROWS + 1] {
+            assert_eq!(run(&pol, n), run(&packed, n), "{n} rows");
         }
     }
 
