@@ -560,8 +560,8 @@ impl Policy {
     /// [`crate::packed::MAX_FEW_ROWS`] rows outside autodiff: a trainer's batched acting
     /// steps (its rollout). The results equal the plain product's up to the order of the
     /// sums (one FMA chain per output, [`PackedF32`]). The copy is not updated by
-    /// training: pack a fresh one for each rollout. The recurrent weights are left to
-    /// gemm, which multiplies their 4 MB as fast at 16 rows (docs/performance.md).
+    /// training: pack a fresh one for each rollout. The recurrent weights (4 MB, a sixth
+    /// of the input weights' work) stay with gemm; packing them is not measured.
     /// `reuse`: a copy taken back from an earlier rollout ([`Policy::take_few_row_acting`])
     /// whose buffer is written over.
     pub fn with_few_row_acting(mut self, reuse: Option<PackedF32>) -> Self {
