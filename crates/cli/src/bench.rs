@@ -477,7 +477,7 @@ pub fn acting(json_out: bool) -> Result<()> {
                     .unwrap_or_default()
             };
             // Repeat for at least 0.3 s (after one warm-up forward).
-            let time = |pol: &Policy| -> f64 {
+            let time_once = |pol: &Policy| -> f64 {
                 let _ = logits(pol);
                 let t = Instant::now();
                 let mut n = 0u32;
@@ -495,8 +495,16 @@ pub fn acting(json_out: bool) -> Result<()> {
             if (2..=navmem_rl::packed::MAX_FEW_ROWS).contains(&rows) {
                 variants.push(("f32 packed (rollout)", &few));
             }
-            for (weights, pol) in variants {
-                let ms = time(pol);
+            // Each variant timed twice, the variants alternating (A B A B), and the
+            // faster of its two kept: the machine's speed drifts within a run (the first
+            // configurations measured were the slowest when every variant was timed once).
+            let mut ms = vec![f64::INFINITY; variants.len()];
+            for _ in 0..2 {
+                for (m, (_, pol)) in ms.iter_mut().zip(&variants) {
+                    *m = m.min(time_once(pol));
+                }
+            }
+            for ((weights, pol), ms) in variants.into_iter().zip(ms) {
                 let diff = logits(pol)
                     .iter()
                     .zip(&reference)
