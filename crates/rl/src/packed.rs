@@ -131,8 +131,8 @@ pub const ROWS_PANEL: usize = 16;
 /// registers and one broadcast: 15 of the 16 AVX2 registers).
 const ROW_BLOCK: usize = 6;
 
-/// The most rows [`PackedF32::matmul`] is meant for; from 64 rows on gemm's own packing
-/// of the weights is as fast (docs/performance.md, "Rollout products").
+/// The most rows [`PackedF32::matmul`] is used for: at 32 rows it already gains little
+/// for SAVN's policy (`navmem bench acting`), and above that it is not measured.
 pub const MAX_FEW_ROWS: usize = 32;
 
 /// A `[k, n]` f32 matrix (`x @ W` layout) packed in panels of [`ROWS_PANEL`] columns for
@@ -140,7 +140,7 @@ pub const MAX_FEW_ROWS: usize = 32;
 ///
 /// Why: with 16 rows gemm multiplies the row-major weights in place, broadcasting six
 /// columns' values of one row after the other, so it walks the 25.7 MB of the LSTM's
-/// input weights with an 8 KB stride and waits on memory (~20 GFLOP/s on one core). A
+/// input weights with an 8 KB stride and waits on memory (docs/performance.md). A
 /// panel here is one contiguous block that stays in L2 while every row block of `x` is
 /// multiplied with it. Each output is one fused multiply-add chain over k in order, on
 /// every path and at any thread count, so results do not depend on either.
@@ -158,14 +158,10 @@ impl std::fmt::Debug for PackedF32 {
 }
 
 impl PackedF32 {
-    /// Pack row-major `w` of `k` rows and `n` columns (the panels in parallel).
-    pub fn pack(w: &[f32], k: usize, n: usize) -> Self {
-        Self::pack_reusing(w, k, n, None)
-    }
-
-    /// The same, writing into the buffer of `old` (a previous packing): a rollout packs
-    /// 25 MB per update, and fresh pages cost a fault each on first touch.
-    pub fn pack_reusing(w: &[f32], k: usize, n: usize, old: Option<PackedF32>) -> Self {
+    /// Pack row-major `w` of `k` rows and `n` columns (the panels in parallel), into the
+    /// buffer of `old` (a previous packing) if given: a rollout packs 25 MB per update,
+    /// and fresh pages cost a fault each on first touch.
+    pub fn pack(w: &[f32], k: usize, n: usize, old: Option<PackedF32>) -> Self {
         use rayon::prelude::*;
         assert_eq!(w.len(), k * n, "weights are not k x n");
         let panels = n.div_ceil(ROWS_PANEL);
@@ -184,10 +180,6 @@ impl PackedF32 {
         PackedF32 { k, n, data }
     }
 
-    /// Rows k of the packed matrix (the input length).
-    pub fn rows(&self) -> usize {
-        self.k
-    }
     /// Columns n of the packed matrix (the output length).
     pub fn cols(&self) -> usize {
         self.n
@@ -335,7 +327,7 @@ mod tests {
         let w: Vec<f32> = (0..k * n)
             .map(|i| ((i * 7919) % 263) as f32 / 263.0 - 0.5)
             .collect();
-        let packed = PackedF32::pack(&w, k, n);
+        let packed = PackedF32::pack(&w, k, n, None);
         for m in [1, 2, 6, 7, 16, 32] {
             let x: Vec<f32> = (0..m * k)
                 .map(|i| ((i * 31) % 23) as f32 / 7.0 - 1.5)

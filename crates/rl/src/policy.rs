@@ -570,7 +570,7 @@ impl Policy {
         let data = t.into_data();
         let w = data.as_slice::<f32>().expect("f32 weights");
         self.acting = Some(std::sync::Arc::new(ActingLstm::FewRows {
-            w_ih: PackedF32::pack_reusing(w, k, n, reuse),
+            w_ih: PackedF32::pack(w, k, n, reuse),
         }));
         self
     }
