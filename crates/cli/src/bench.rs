@@ -539,3 +539,138 @@ pub fn acting(json_out: bool) -> Result<()> {
     }
     Ok(())
 }
+
+/// `navmem bench lstm`: forward and backward (autodiff, f32) of SAVN's LSTM (input 3136,
+/// hidden 512) over the batched trainer's 20 x 16 unroll and SAVN's A3C worker's 30 x 1:
+/// the input product `x @ W_ih` with both gradients (for scale), the recurrence as burn
+/// tensor operations (`navmem_rl::lstm::steps`) and as one operation
+/// (`navmem_rl::lstm::unroll`, what the trainers run), with the largest differences of
+/// the two recurrences' hidden states and gradients.
+pub fn lstm(json_out: bool) -> Result<()> {
+    use burn::tensor::{Device, Tensor, TensorData};
+    use navmem_rl::lstm;
+    use rand::{Rng, SeedableRng};
+
+    let dev = Device::flex().autodiff();
+    let (hd, k) = (512usize, 3136usize);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+    let mut host = |shape: [usize; 2], s: f32| -> TensorData {
+        let v: Vec<f32> = (0..shape[0] * shape[1])
+            .map(|_| rng.random_range(-s..s))
+            .collect();
+        TensorData::new(v, shape)
+    };
+    let leaf = |d: &TensorData| Tensor::<2>::from_data(d.clone(), &dev).require_grad();
+    let (w_ih, w_hh) = (host([k, 4 * hd], 0.02), host([hd, 4 * hd], 0.04));
+    let vec = |t: Tensor<2>| t.into_data().try_to_vec::<f32>().unwrap_or_default();
+    let max_diff = |a: &[f32], b: &[f32]| {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0f32, f32::max)
+    };
+    let mut rows_out = Vec::new();
+    for (unroll, t_len, b) in [("a2c 20 x 16", 20usize, 16usize), ("a3c 30 x 1", 30, 1)] {
+        let n = t_len * b;
+        let (xin, xp, r_xp, r_h) = (
+            host([n, k], 1.0),
+            host([n, 4 * hd], 2.0),
+            host([n, 4 * hd], 1.0),
+            host([n, hd], 1.0),
+        );
+        let zeros = || Tensor::<2>::zeros([b, hd], &dev);
+        // One forward and backward: (forward ms, backward ms, hidden states, gradients).
+        let run = |variant: &str| -> (f64, f64, Vec<f32>, Vec<Vec<f32>>) {
+            let t0 = Instant::now();
+            if variant == "input product" {
+                let (x, w) = (leaf(&xin), leaf(&w_ih));
+                let y = x.clone().matmul(w.clone());
+                let loss = (y * Tensor::from_data(r_xp.clone(), &dev)).sum();
+                let t1 = Instant::now();
+                let g = loss.backward();
+                let t2 = Instant::now();
+                let grads = [x.grad(&g), w.grad(&g)].map(|g| g.map(vec).unwrap_or_default());
+                return (ms(t1 - t0), ms(t2 - t1), Vec::new(), grads.to_vec());
+            }
+            let (x, w) = (leaf(&xp), leaf(&w_hh));
+            let hs = if variant == "recurrence, tensor ops" {
+                let x3 = x.clone().reshape([t_len, b, 4 * hd]);
+                let w = w.clone();
+                lstm::steps(x3, None, zeros(), zeros(), move |h| h.matmul(w.clone())).0
+            } else {
+                let keep = Tensor::<2>::ones([n, 1], &dev);
+                lstm::unroll(x.clone(), w.clone(), zeros(), zeros(), keep).0
+            };
+            let loss = (hs.clone() * Tensor::from_data(r_h.clone(), &dev)).sum();
+            let t1 = Instant::now();
+            let g = loss.backward();
+            let t2 = Instant::now();
+            let grads = [x.grad(&g), w.grad(&g)].map(|g| g.map(vec).unwrap_or_default());
+            (ms(t1 - t0), ms(t2 - t1), vec(hs), grads.to_vec())
+        };
+        let variants = [
+            "input product",
+            "recurrence, tensor ops",
+            "recurrence, one op",
+        ];
+        // One warm-up each, then three rounds with the variants alternating; each keeps
+        // its fastest forward and backward (the machine's speed drifts within a run).
+        let mut best = [(f64::INFINITY, f64::INFINITY); 3];
+        let mut last = Vec::new();
+        for round in 0..4 {
+            last.clear();
+            for (i, v) in variants.iter().enumerate() {
+                let (f, bw, hs, g) = run(v);
+                if round > 0 {
+                    best[i] = (best[i].0.min(f), best[i].1.min(bw));
+                }
+                last.push((hs, g));
+            }
+        }
+        let (ops, one) = (&last[1], &last[2]);
+        let hs_diff = max_diff(&ops.0, &one.0);
+        let grad_diff = max_diff(&ops.1[0], &one.1[0]).max(max_diff(&ops.1[1], &one.1[1]));
+        for (v, (f, bw)) in variants.iter().zip(best) {
+            rows_out.push(json!({
+                "unroll": unroll, "t": t_len, "batch": b, "part": v,
+                "forward_ms": f, "backward_ms": bw, "total_ms": f + bw,
+            }));
+        }
+        rows_out.push(json!({
+            "unroll": unroll, "t": t_len, "batch": b, "part": "difference",
+            "max_hidden_diff": hs_diff, "max_grad_diff": grad_diff,
+        }));
+    }
+    let report = json!({"threads": rayon::current_num_threads(), "rows": rows_out});
+    if json_out {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+        return Ok(());
+    }
+    println!(
+        "navmem bench lstm (SAVN's LSTM, 3136 -> 512, forward + backward, f32; {} threads)",
+        rayon::current_num_threads()
+    );
+    for r in &rows_out {
+        let unroll = r["unroll"].as_str().unwrap_or("");
+        if r["part"] == "difference" {
+            println!(
+                "  {unroll:<12} tensor ops vs one op: hidden states differ by {:.1e}, gradients by {:.1e}",
+                r["max_hidden_diff"].as_f64().unwrap_or(0.0),
+                r["max_grad_diff"].as_f64().unwrap_or(0.0)
+            );
+        } else {
+            println!(
+                "  {unroll:<12} {:<23} forward {:>7.1} ms  backward {:>7.1} ms  total {:>7.1} ms",
+                r["part"].as_str().unwrap_or(""),
+                r["forward_ms"].as_f64().unwrap_or(0.0),
+                r["backward_ms"].as_f64().unwrap_or(0.0),
+                r["total_ms"].as_f64().unwrap_or(0.0)
+            );
+        }
+    }
+    Ok(())
+}
+
+fn ms(d: std::time::Duration) -> f64 {
+    d.as_secs_f64() * 1e3
+}

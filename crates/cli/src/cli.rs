@@ -409,7 +409,7 @@ pub(crate) enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Benchmarks: `sim` (render frames/s per core, graph steps/s, scene builds), `memory` (memory-graph cost against its size), `dataset` (with --dataset: load time per scene and peak memory of a split's scenes and features), `eval` (lock-step against per-episode evaluation) and `acting` (one policy forward against its rows and weight packing).
+    /// Benchmarks: `sim` (render frames/s per core, graph steps/s, scene builds), `memory` (memory-graph cost against its size), `dataset` (with --dataset: load time per scene and peak memory of a split's scenes and features), `eval` (lock-step against per-episode evaluation) `acting` (one policy forward against its rows and weight packing) and `lstm` (the LSTM's forward and backward over a training unroll, two ways).
     Bench {
         #[arg(value_enum)]
         what: BenchWhat,
@@ -465,4 +465,7 @@ pub(crate) enum BenchWhat {
     /// One policy forward against the number of rows acting together, with plain f32,
     /// a rollout's packed f32 and a frozen policy's f16 LSTM weights.
     Acting,
+    /// Forward and backward of SAVN's LSTM over the trainers' unrolls: the input product,
+    /// and the recurrence as tensor operations and as one differentiable operation.
+    Lstm,
 }

@@ -171,6 +171,7 @@ fn run(cli: Cli) -> Result<()> {
             BenchWhat::Sim => bench::sim(json),
             BenchWhat::Memory => bench::memory(json),
             BenchWhat::Acting => bench::acting(json),
+            BenchWhat::Lstm => bench::lstm(json),
             BenchWhat::Dataset => bench::dataset(s, split.unwrap_or(Split::Train), json),
             BenchWhat::Eval => bench::eval(
                 s,

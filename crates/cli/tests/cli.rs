@@ -1608,6 +1608,33 @@ fn bad_values_are_named_errors_never_panics() {
 }
 
 #[test]
+fn bench_lstm_times_both_recurrences_and_they_agree() {
+    let v = json_of(navmem_in(test_cache()).args(["bench", "lstm", "--json"]));
+    let rows = v["rows"].as_array().unwrap();
+    for unroll in ["a2c 20 x 16", "a3c 30 x 1"] {
+        for part in [
+            "input product",
+            "recurrence, tensor ops",
+            "recurrence, one op",
+        ] {
+            let r: Vec<_> = rows
+                .iter()
+                .filter(|r| r["unroll"] == unroll && r["part"] == part)
+                .collect();
+            assert_eq!(r.len(), 1, "{unroll} {part}");
+            assert!(r[0]["forward_ms"].as_f64().unwrap() > 0.0, "{}", r[0]);
+            assert!(r[0]["backward_ms"].as_f64().unwrap() > 0.0, "{}", r[0]);
+        }
+        let d = rows
+            .iter()
+            .find(|r| r["unroll"] == unroll && r["part"] == "difference")
+            .unwrap();
+        assert!(d["max_hidden_diff"].as_f64().unwrap() < 1e-5, "{d}");
+        assert!(d["max_grad_diff"].as_f64().unwrap() < 1e-4, "{d}");
+    }
+}
+
+#[test]
 fn bench_acting_times_each_packing_where_it_applies_and_they_agree() {
     let v = json_of(navmem_in(test_cache()).args(["bench", "acting", "--json"]));
     let rows = v["forwards"].as_array().unwrap();

@@ -465,8 +465,8 @@ pub struct A2cTrainer<E: TrainEnv> {
     /// rollout).
     #[doc(hidden)]
     pub replay_probe: Option<ReplayProbe>,
-    /// The rollout's packed input weights, kept to reuse their buffer next update.
-    few_rows: Option<crate::packed::PackedF32>,
+    /// The rollout's packed LSTM weights, kept to reuse their buffers next update.
+    few_rows: Option<crate::policy::FewRowLstm>,
 }
 
 /// Softmax probabilities to a sampled action index.

@@ -1,7 +1,8 @@
 //! # navmem-rl
 //!
 //! SAVN's navigation policy and how it learns, readable top to bottom: the A3C LSTM
-//! policy with optional target and hint branches ([`policy`], f16 acting in [`packed`]),
+//! policy with optional target and hint branches ([`policy`], f16 acting in [`packed`],
+//! the LSTM over an unroll as one differentiable operation in [`lstm`]),
 //! the synchronous batched advantage actor-critic trainer ([`a2c`]) and SAVN's
 //! asynchronous A3C ([`a3c`]) over any [`env::TrainEnv`], the fused Adam ([`optim`]),
 //! atomic safetensors checkpoints ([`checkpoint`]), the one on-disk training loop
@@ -15,6 +16,7 @@ pub mod a3c;
 pub mod agent;
 pub mod checkpoint;
 pub mod env;
+pub mod lstm;
 pub mod optim;
 pub mod packed;
 pub mod policy;

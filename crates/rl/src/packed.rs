@@ -54,6 +54,7 @@ impl PackedF16 {
     pub fn rows(&self) -> usize {
         self.k
     }
+
     /// Columns n of the packed matrix (the output length).
     pub fn cols(&self) -> usize {
         self.n
@@ -178,6 +179,11 @@ impl PackedF32 {
                 }
             });
         PackedF32 { k, n, data }
+    }
+
+    /// Rows k of the packed matrix (the input length).
+    pub fn rows(&self) -> usize {
+        self.k
     }
 
     /// Columns n of the packed matrix (the output length).

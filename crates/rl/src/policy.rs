@@ -27,7 +27,7 @@
 use std::collections::BTreeMap;
 
 use burn::module::{Module, Param, ParamId};
-use burn::tensor::activation::{relu, sigmoid, tanh};
+use burn::tensor::activation::relu;
 use burn::tensor::{Device, Tensor, TensorData};
 use navmem_nn::compact::to_named;
 use navmem_nn::weights::{NamedTensor, WeightMap};
@@ -228,10 +228,16 @@ pub enum ActingLstm {
     },
     /// f32 copies for steps of a few rows, a trainer's rollout
     /// ([`Policy::with_few_row_acting`]).
-    FewRows {
-        /// Input-to-hidden weights.
-        w_ih: PackedF32,
-    },
+    FewRows(FewRowLstm),
+}
+
+/// The LSTM weights packed for products of a few rows ([`Policy::with_few_row_acting`]).
+#[derive(Debug)]
+pub struct FewRowLstm {
+    /// Input-to-hidden weights.
+    pub w_ih: PackedF32,
+    /// Hidden-to-hidden weights.
+    pub w_hh: PackedF32,
 }
 
 /// One packed weight matrix a product can use.
@@ -556,30 +562,38 @@ impl Policy {
         self
     }
 
-    /// This policy with a packed f32 copy of the LSTM's input weights for forwards of 2 to
+    /// This policy with packed f32 copies of the LSTM's weights for forwards of 2 to
     /// [`crate::packed::MAX_FEW_ROWS`] rows outside autodiff: a trainer's batched acting
-    /// steps (its rollout). The results equal the plain product's up to the order of the
-    /// sums (one FMA chain per output, [`PackedF32`]). The copy is not updated by
-    /// training: pack a fresh one for each rollout. The recurrent weights (4 MB, a sixth
-    /// of the input weights' work) stay with gemm; packing them is not measured.
-    /// `reuse`: a copy taken back from an earlier rollout ([`Policy::take_few_row_acting`])
-    /// whose buffer is written over.
-    pub fn with_few_row_acting(mut self, reuse: Option<PackedF32>) -> Self {
-        let t = self.w_ih.val();
-        let [k, n] = t.dims();
-        let data = t.into_data();
-        let w = data.as_slice::<f32>().expect("f32 weights");
-        self.acting = Some(std::sync::Arc::new(ActingLstm::FewRows {
-            w_ih: PackedF32::pack(w, k, n, reuse),
-        }));
+    /// steps (its rollout). The input product multiplies by the packed `W_ih` and the
+    /// steps run as [`crate::lstm::unroll_prepacked`] with the packed `W_hh`, whose
+    /// products are those of the training pass's [`crate::lstm::unroll`]. The results
+    /// equal the plain forward's up to the order of the sums (one FMA chain per output,
+    /// [`PackedF32`]). The copies are not updated by training: pack fresh ones for each
+    /// rollout. `reuse`: copies taken back from an earlier rollout
+    /// ([`Policy::take_few_row_acting`]) whose buffers are written over.
+    pub fn with_few_row_acting(mut self, reuse: Option<FewRowLstm>) -> Self {
+        let (old_ih, old_hh) = match reuse {
+            Some(FewRowLstm { w_ih, w_hh }) => (Some(w_ih), Some(w_hh)),
+            None => (None, None),
+        };
+        let pack = |p: &Param<Tensor<2>>, old| {
+            let t = p.val();
+            let [k, n] = t.dims();
+            let data = t.into_data();
+            PackedF32::pack(data.as_slice::<f32>().expect("f32 weights"), k, n, old)
+        };
+        self.acting = Some(std::sync::Arc::new(ActingLstm::FewRows(FewRowLstm {
+            w_ih: pack(&self.w_ih, old_ih),
+            w_hh: pack(&self.w_hh, old_hh),
+        })));
         self
     }
 
-    /// The packed copy of [`Policy::with_few_row_acting`], if this policy holds the only
-    /// reference to it.
-    pub fn take_few_row_acting(&mut self) -> Option<PackedF32> {
+    /// The packed copies of [`Policy::with_few_row_acting`], if this policy holds the only
+    /// reference to them.
+    pub fn take_few_row_acting(&mut self) -> Option<FewRowLstm> {
         match std::sync::Arc::try_unwrap(self.acting.take()?) {
-            Ok(ActingLstm::FewRows { w_ih }) => Some(w_ih),
+            Ok(ActingLstm::FewRows(w)) => Some(w),
             Ok(other) => {
                 self.acting = Some(std::sync::Arc::new(other));
                 None
@@ -665,41 +679,27 @@ impl Policy {
             Some(ActingLstm::F16 { w_ih, w_hh }) => {
                 (Some(Packed::F16(w_ih)), Some(Packed::F16(w_hh)))
             }
-            Some(ActingLstm::FewRows { w_ih }) => (Some(Packed::F32(w_ih)), None),
+            Some(ActingLstm::FewRows(w)) => {
+                (Some(Packed::F32(&w.w_ih)), Some(Packed::F32(&w.w_hh)))
+            }
             None => (None, None),
         };
-        let xp = (product(xin, &self.w_ih, p_ih) + self.lstm_b.val().unsqueeze_dim(0)).reshape([
-            t_len,
-            b,
-            4 * hd,
-        ]);
-        let keep = x.keep.map(|k| k.reshape([t_len, b, 1]));
-        let (mut h, mut c) = (h0, c0);
-        let mut hs = Vec::with_capacity(t_len);
-        for t in 0..t_len {
-            if let Some(k) = &keep {
-                let kt: Tensor<2> = k.clone().slice([t..t + 1, 0..b, 0..1]).reshape([b, 1]);
-                h = h * kt.clone();
-                c = c * kt;
+        let xp = product(xin, &self.w_ih, p_ih) + self.lstm_b.val().unsqueeze_dim(0);
+        let (hall, h, c) = match p_hh {
+            // Training: the T steps as one differentiable operation (crate::lstm).
+            _ if xp.is_autodiff() => {
+                let keep = x.keep.unwrap_or_else(|| Tensor::ones([n, 1], &xp.device()));
+                crate::lstm::unroll(xp, self.w_hh.val(), h0, c0, keep)
             }
-            let g: Tensor<2> = xp
-                .clone()
-                .slice([t..t + 1, 0..b, 0..4 * hd])
-                .reshape([b, 4 * hd])
-                + product(h, &self.w_hh, p_hh);
-            let ifo = sigmoid(g.clone());
-            let i_g = ifo.clone().slice([0..b, 0..hd]);
-            let f_g = ifo.clone().slice([0..b, hd..2 * hd]);
-            let o_g = ifo.slice([0..b, 3 * hd..4 * hd]);
-            let g_g = tanh(g.slice([0..b, 2 * hd..3 * hd]));
-            c = f_g * c + i_g * g_g;
-            h = o_g * tanh(c.clone());
-            hs.push(h.clone());
-        }
-        let hall = if hs.len() == 1 {
-            hs.pop().unwrap()
-        } else {
-            Tensor::cat(hs, 0)
+            Some(Packed::F32(w_hh)) if (2..=crate::packed::MAX_FEW_ROWS).contains(&b) => {
+                let keep = x
+                    .keep
+                    .map(|k| k.into_data().try_into_vec::<f32>().expect("f32"));
+                crate::lstm::unroll_prepacked(xp, w_hh, h0, c0, keep.as_deref())
+            }
+            _ => crate::lstm::steps(xp.reshape([t_len, b, 4 * hd]), x.keep, h0, c0, |h| {
+                product(h, &self.w_hh, p_hh)
+            }),
         };
         let logits = hall.clone().matmul(self.actor_w.val()) + self.actor_b.val().unsqueeze_dim(0);
         let values: Tensor<1> =
