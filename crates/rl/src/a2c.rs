@@ -21,7 +21,7 @@ use std::time::Instant;
 use burn::module::{Module, ModuleVisitor, Param, ParamId};
 use burn::optim::{GradientsParams, ModuleOptimizer};
 use burn::tensor::activation::{log_softmax, softmax};
-use burn::tensor::{Device, Int, Tensor, TensorData};
+use burn::tensor::{DType, Device, Int, Tensor, TensorData};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -328,59 +328,66 @@ pub fn loss_tensor(
 // Global gradient-norm clipping (burn's built-in clipping is per tensor).
 // ---------------------------------------------------------------------------------------
 
-struct GradNorm<'a> {
-    grads: &'a GradientsParams,
-    sq: Vec<Tensor<1>>,
-}
+/// Elements per rayon task of the passes over the gradients.
+const GRAD_CHUNK: usize = 1 << 15;
 
-impl ModuleVisitor for GradNorm<'_> {
-    fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
-        if let Some(g) = self.grads.get::<D>(param.id) {
-            self.sq.push(g.powi_scalar(2).sum());
-        }
-    }
-}
-
-struct GradScale<'a> {
+/// Runs `f` on the host buffer of each f32 gradient of the visited module. A gradient is
+/// taken out of the map and put back, so burn flex hands its buffer over without a copy
+/// (a backward's gradients are held uniquely); one pass over each instead of the
+/// tensor operations' temporaries (a squared copy for the norm, a scaled one for the
+/// clipping: ~20 ms of an update of SAVN's 7.5M parameters on 2 cores).
+struct HostGrads<'a, F: FnMut(&mut [f32])> {
     grads: &'a mut GradientsParams,
-    scale: f32,
-    ids: Vec<ParamId>,
+    f: F,
 }
 
-impl ModuleVisitor for GradScale<'_> {
+impl<F: FnMut(&mut [f32])> ModuleVisitor for HostGrads<'_, F> {
     fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
-        if let Some(g) = self.grads.remove::<D>(param.id) {
-            self.grads.register(param.id, g.mul_scalar(self.scale));
-            self.ids.push(param.id);
-        }
+        let Some(g) = self.grads.remove::<D>(param.id) else {
+            return;
+        };
+        let (dev, dtype) = (g.device(), g.dtype());
+        // Non-f32 gradients go through f32 values and back to their own type.
+        let mut data = g.into_data().convert_dtype(DType::F32);
+        (self.f)(data.as_mut_slice::<f32>().expect("converted to f32"));
+        let data = data.convert_dtype(dtype);
+        self.grads
+            .register(param.id, Tensor::<D>::from_data(data, &dev));
     }
 }
 
-/// The global L2 norm of all gradients of `module`.
-pub fn grad_norm<M: Module>(module: &M, grads: &GradientsParams) -> f32 {
-    let mut v = GradNorm {
+/// The global L2 norm of all gradients of `module`. Summed in f64 over fixed chunks in
+/// order, so it does not depend on the number of threads.
+pub fn grad_norm<M: Module>(module: &M, grads: &mut GradientsParams) -> f32 {
+    use rayon::prelude::*;
+    let mut sq = 0f64;
+    module.visit(&mut HostGrads {
         grads,
-        sq: Vec::new(),
-    };
-    module.visit(&mut v);
-    if v.sq.is_empty() {
-        return 0.0;
-    }
-    Tensor::cat(v.sq, 0).sum().into_scalar::<f32>().sqrt()
+        f: |g: &mut [f32]| {
+            let parts: Vec<f64> = g
+                .par_chunks(GRAD_CHUNK)
+                .map(|c| c.iter().map(|&v| f64::from(v) * f64::from(v)).sum::<f64>())
+                .collect();
+            sq += parts.iter().sum::<f64>();
+        },
+    });
+    sq.sqrt() as f32
 }
 
 /// Scale all gradients so that their global norm is at most `max_norm` (torch's
 /// `clip_grad_norm_`); returns the norm before clipping.
 pub fn clip_grad_norm<M: Module>(module: &M, grads: &mut GradientsParams, max_norm: f32) -> f32 {
+    use rayon::prelude::*;
     let norm = grad_norm(module, grads);
     let coef = max_norm / (norm + 1e-6);
     if norm.is_finite() && coef < 1.0 {
-        let mut v = GradScale {
+        module.visit(&mut HostGrads {
             grads,
-            scale: coef,
-            ids: Vec::new(),
-        };
-        module.visit(&mut v);
+            f: |g: &mut [f32]| {
+                g.par_chunks_mut(GRAD_CHUNK)
+                    .for_each(|c| c.iter_mut().for_each(|v| *v *= coef))
+            },
+        });
     }
     norm
 }
@@ -611,11 +618,16 @@ impl<E: TrainEnv> A2cTrainer<E> {
         let h0 = self.h.clone();
         let c0 = self.c.clone();
         let kh = pc.num_hints();
+        let rows = b * pc.positions();
+        // The features of all T + 1 observations are written once, straight into the
+        // rollout's buffers (sized up front, so they are not copied as they grow); each
+        // step's input tensor copies its slice.
+        let step_len = rows * pc.channels();
         let mut ro = Rollout {
-            hints: vec![Vec::new(); kh],
+            feats: Vec::with_capacity((t_len + 1) * step_len),
+            hints: vec![Vec::with_capacity((t_len + 1) * step_len); kh],
             ..Default::default()
         };
-        let rows = b * pc.positions();
         let (mut h, mut c) = (
             tensor2(h0.clone(), [b, hd], &idev),
             tensor2(c0.clone(), [b, hd], &idev),
@@ -625,22 +637,20 @@ impl<E: TrainEnv> A2cTrainer<E> {
             *p = ReplayProbe::default();
         }
         for t in 0..=t_len {
-            let (mut f, mut tg, mut pv) = (Vec::new(), Vec::new(), Vec::new());
-            self.env.observe(&mut f, &mut tg, &mut pv);
-            let mut hv = vec![Vec::new(); kh];
-            self.env.observe_hints(&mut hv);
+            let start = ro.feats.len();
+            let (mut tg, mut pv) = (Vec::new(), Vec::new());
+            self.env.observe(&mut ro.feats, &mut tg, &mut pv);
+            self.env.observe_hints(&mut ro.hints);
             let keep: Vec<f32> = self
                 .starts
                 .iter()
                 .map(|&s| if s { 0.0 } else { 1.0 })
                 .collect();
             let masks = (t < t_len).then(|| HostMasks::draw(&pc, b, &mut self.rng));
+            let step = |v: &[f32]| tensor2(v[start..].to_vec(), [rows, pc.channels()], &idev);
             let input = PolicyInput {
-                features: tensor2(f.clone(), [rows, pc.channels()], &idev),
-                hints: hv
-                    .iter()
-                    .map(|v| tensor2(v.clone(), [rows, pc.channels()], &idev))
-                    .collect(),
+                features: step(&ro.feats),
+                hints: ro.hints.iter().map(|v| step(v)).collect(),
                 target: pc
                     .has_target()
                     .then(|| tensor2(tg.clone(), [b, pc.embed_dim], &idev)),
@@ -651,6 +661,11 @@ impl<E: TrainEnv> A2cTrainer<E> {
             let out = actor.forward(input, h.clone(), c.clone());
             let values: Vec<f32> = out.values.into_data().try_to_vec::<f32>().expect("f32");
             if t == t_len {
+                // The bootstrap observation is not trained on.
+                ro.feats.truncate(start);
+                for v in &mut ro.hints {
+                    v.truncate(start);
+                }
                 bootstrap = values;
                 break;
             }
@@ -674,10 +689,6 @@ impl<E: TrainEnv> A2cTrainer<E> {
                 .map(|p| sample(p, &mut self.rng))
                 .collect();
             let res = self.env.step(&actions, &probs);
-            ro.feats.extend(f);
-            for (k, v) in hv.into_iter().enumerate() {
-                ro.hints[k].extend(v);
-            }
             ro.target.extend(tg);
             ro.prev.extend(pv);
             ro.keep.extend(keep);
@@ -1025,7 +1036,7 @@ mod tests {
         let mut grads = GradientsParams::from_grads(loss.backward(), &pol);
         let before = clip_grad_norm(&pol, &mut grads, 100.0);
         assert!((before - 2000.0).abs() < 1e-2, "{before}");
-        let after = grad_norm(&pol, &grads);
+        let after = grad_norm(&pol, &mut grads);
         assert!((after - 100.0).abs() < 1e-2, "{after}");
     }
 
