@@ -607,8 +607,14 @@ mod tests {
 
     #[test]
     fn unroll_and_its_gradients_equal_the_step_by_step_tensor_ops() {
+        // 3 rows take the packed recurrent product, more than MAX_FEW_ROWS gemm's.
+        for b in [3, MAX_FEW_ROWS + 1] {
+            gradients_equal_the_tensor_ops(5, b, 8);
+        }
+    }
+
+    fn gradients_equal_the_tensor_ops(t_len: usize, b: usize, hd: usize) {
         let dev = Device::flex().autodiff();
-        let (t_len, b, hd) = (5, 3, 8);
         let n = t_len * b;
         let u = |shape: [usize; 2], s: f32| {
             Tensor::<2>::random(shape, Distribution::Uniform(-s as f64, s as f64), &dev)
