@@ -26,13 +26,17 @@ pub struct ReportOptions {
     pub progress: bool,
 }
 
-/// Best validation row of a run's metrics (frames, score).
+/// The validation whose checkpoint the run kept as its best (frames, score): the first
+/// of equal best scores, as the run keeps a new best only when the score improves.
 fn best_val(run: &Path) -> Option<(u64, f64)> {
     let rows = navmem_rl::run::read_metrics(run).ok()?;
     rows.iter()
         .filter(|r| r["kind"] == "val")
         .filter_map(|r| Some((r["frames"].as_u64()?, r["score"].as_f64()?)))
-        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .fold(None, |best: Option<(u64, f64)>, v| match best {
+            Some(b) if b.1 >= v.1 => Some(b),
+            _ => Some(v),
+        })
 }
 
 pub fn report(settings: &Settings, o: &ReportOptions) -> Result<serde_json::Value> {
@@ -522,5 +526,23 @@ impl StageTimes {
             .filter_map(|s| s["peak_resident_bytes"].as_u64())
             .max()
             .unwrap_or(0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_best_validation_is_the_first_of_equal_best_scores() {
+        let dir = std::env::temp_dir().join(format!("navmem-best-val-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let rows = [(100, 20.0), (200, 33.5), (300, 30.0), (400, 33.5)]
+            .map(|(f, s)| format!("{{\"kind\":\"val\",\"frames\":{f},\"score\":{s}}}\n"))
+            .concat();
+        std::fs::write(dir.join(navmem_rl::run::METRICS_FILE), rows).unwrap();
+        let best = best_val(&dir);
+        std::fs::remove_dir_all(&dir).unwrap();
+        assert_eq!(best, Some((200, 33.5)));
     }
 }
