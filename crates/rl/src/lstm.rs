@@ -190,12 +190,11 @@ fn parallelism(m: usize, k: usize, n: usize) -> gemm::Parallelism {
     }
 }
 
-/// `dst = alpha dst + a b` for row-major `a` (`[m, k]`, or `[k, m]` read transposed when
-/// `a_t`) and `b` (`[k, n]`, or `[n, k]` read transposed when `b_t`), `dst` `[m, n]`.
+/// `dst = a b` for row-major `a` (`[m, k]`, or `[k, m]` read transposed when `a_t`) and
+/// `b` (`[k, n]`, or `[n, k]` read transposed when `b_t`), `dst` `[m, n]`.
 #[allow(clippy::too_many_arguments)]
 fn matmul_into(
     dst: &mut [f32],
-    accumulate: bool,
     a: &[f32],
     a_t: bool,
     b: &[f32],
@@ -225,7 +224,7 @@ fn matmul_into(
             dst.as_mut_ptr(),
             1,
             n as isize,
-            accumulate,
+            false,
             a.as_ptr(),
             a_cs,
             a_rs,
@@ -271,9 +270,7 @@ impl<'a> Recurrent<'a> {
         match self {
             Recurrent::Packed(p) => p.matmul(x, x.len() / p.rows(), y),
             Recurrent::Prepacked(p) => p.matmul(x, x.len() / p.rows(), y),
-            Recurrent::Gemm { w, k, n } => {
-                matmul_into(y, false, x, false, w, false, x.len() / k, *k, *n)
-            }
+            Recurrent::Gemm { w, k, n } => matmul_into(y, x, false, w, false, x.len() / k, *k, *n),
         }
     }
 }
@@ -466,7 +463,7 @@ fn backward_host(s: &Saved, d_out: &[f32], want_w_hh: bool) -> Grads {
             }
         }
         let mut dw = vec![0.0f32; hd * g4];
-        matmul_into(&mut dw, false, &h_in, true, &d_pre, false, hd, n, g4);
+        matmul_into(&mut dw, &h_in, true, &d_pre, false, hd, n, g4);
         dw
     });
     Grads {
