@@ -352,7 +352,7 @@ impl<F: FnMut(&mut [f32])> ModuleVisitor for HostGrads<'_, F> {
         (self.f)(data.as_mut_slice::<f32>().expect("converted to f32"));
         let data = data.convert_dtype(dtype);
         self.grads
-            .register(param.id, Tensor::<D>::from_data(data, &dev));
+            .register(param.id, Tensor::<D>::from_data(data, (&dev, dtype)));
     }
 }
 
@@ -607,8 +607,8 @@ impl<E: TrainEnv> A2cTrainer<E> {
         // 1. Rollout with the inference copy of the policy (no autodiff).
         let t0 = Instant::now();
         let actor = self.policy.valid();
-        // With few episodes a packed copy of the LSTM's input weights multiplies faster
-        // than gemm does in place (docs/performance.md, "Rollout products").
+        // With few episodes packed copies of the LSTM's weights multiply faster than gemm
+        // does in place (docs/performance.md, "Rollout products").
         let mut actor = if (2..=crate::packed::MAX_FEW_ROWS).contains(&b) {
             actor.with_few_row_acting(self.few_rows.take())
         } else {
@@ -625,7 +625,9 @@ impl<E: TrainEnv> A2cTrainer<E> {
         let step_len = rows * pc.channels();
         let mut ro = Rollout {
             feats: Vec::with_capacity((t_len + 1) * step_len),
-            hints: vec![Vec::with_capacity((t_len + 1) * step_len); kh],
+            hints: (0..kh)
+                .map(|_| Vec::with_capacity((t_len + 1) * step_len))
+                .collect(),
             ..Default::default()
         };
         let (mut h, mut c) = (

@@ -405,7 +405,7 @@ fn backward_host(s: &Saved, d_out: &[f32], want_w_hh: bool) -> Grads {
     let transposed = Recurrent::new(&w_hh_t, g4, hd, b);
     for t in (0..n / b).rev() {
         let rows = t * b..(t + 1) * b;
-        // The cell state entering the step, after the reset.
+        // The cell state entering the step, before the reset (applied below as k * cp).
         let c_prev: &[f32] = if t == 0 {
             &s.c0
         } else {
@@ -620,10 +620,10 @@ mod tests {
         let w_hh = u([hd, 4 * hd], 0.5).require_grad();
         let h0 = u([b, hd], 1.0).require_grad();
         let c0 = u([b, hd], 1.0).require_grad();
-        // Episode starts inside the unroll: rows 4 and 10 reset.
+        // Episode starts inside the unroll: a row of step 1 and one of step 3 reset.
         let mut kv = vec![1.0f32; n];
-        kv[4] = 0.0;
-        kv[10] = 0.0;
+        kv[b + 1] = 0.0;
+        kv[3 * b + b / 2] = 0.0;
         let keep = Tensor::<2>::from_data(TensorData::new(kv, [n, 1]), &dev);
         // Weights on every output, so each one's gradient path is checked.
         let r_h = u([n, hd], 1.0);
