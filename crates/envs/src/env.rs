@@ -19,7 +19,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use navmem_rl::env::{EpisodeEnd, StepResult, TrainEnv};
-use navmem_rl::policy::{chw_to_hwc, NUM_ACTIONS};
+use navmem_rl::policy::{chw_to_hwc, chw_to_hwc_into, NUM_ACTIONS};
 use navmem_rl::TrainError;
 
 /// One scene with its features and the distances to each of its reachable targets.
@@ -121,7 +121,25 @@ impl EnvScene {
 
     /// Append state `s`'s features as channels-last f32 rows `[H * W, C]`.
     pub fn features_hwc(&self, s: StateId, out: &mut Vec<f32>) {
-        hwc_row(&self.features, self.row[s as usize], out);
+        let start = out.len();
+        out.resize(start + self.features.per_state(), 0.0);
+        self.features_hwc_into(s, &mut out[start..]);
+    }
+
+    /// [`Self::features_hwc`] into `dst` (overwritten; one state's values long).
+    pub fn features_hwc_into(&self, s: StateId, dst: &mut [f32]) {
+        let [c, h, w]: [usize; 3] = self.features.header.shape[..]
+            .try_into()
+            .expect("C x H x W features (checked by the environments)");
+        let per = c * h * w;
+        assert_eq!(
+            dst.len(),
+            per,
+            "{}: one state's features are {per} values",
+            self.scene.name
+        );
+        let r = self.row[s as usize] as usize;
+        chw_to_hwc_into(&self.features.raw()[r * per..(r + 1) * per], c, h * w, dst);
     }
 
     /// Append state `s`'s features as stored, C x H x W (f32).
@@ -177,6 +195,33 @@ fn hwc_row(features: &SceneFeatures, r: u32, out: &mut Vec<f32>) {
     let per = c * h * w;
     let r = r as usize;
     chw_to_hwc(&features.raw()[r * per..(r + 1) * per], c, h * w, out);
+}
+
+/// [`append_features_hwc`] for slots given as (scene index, state).
+fn observe_slots(
+    scenes: &[EnvScene],
+    slots: impl Iterator<Item = (usize, StateId)>,
+    out: &mut Vec<f32>,
+) {
+    let views: Vec<(&EnvScene, StateId)> = slots.map(|(sc, s)| (&scenes[sc], s)).collect();
+    append_features_hwc(&views, out);
+}
+
+/// Append the channels-last features of each `(scene, state)` (all with features of one
+/// shape), one state after the other, converted in parallel: one observation of a batch
+/// of SAVN's 512 x 7 x 7 features is 16 transposes of 100 KB each.
+pub fn append_features_hwc(views: &[(&EnvScene, StateId)], out: &mut Vec<f32>) {
+    use rayon::prelude::*;
+    let Some((first, _)) = views.first() else {
+        return;
+    };
+    let per = first.features.per_state();
+    let start = out.len();
+    out.resize(start + views.len() * per, 0.0);
+    out[start..]
+        .par_chunks_mut(per)
+        .zip(views.par_iter())
+        .for_each(|(dst, (es, s))| es.features_hwc_into(*s, dst));
 }
 
 /// One running episode.
@@ -392,9 +437,13 @@ impl TrainEnv for FeatureEnv {
     /// Append the current observation of every slot: features `[B * H * W, C]`
     /// channels-last, target embeddings `[B, E]`, previous action probabilities `[B, 6]`.
     fn observe(&self, feats: &mut Vec<f32>, target: &mut Vec<f32>, prev: &mut Vec<f32>) {
+        observe_slots(
+            &self.scenes,
+            self.slots.iter().map(|s| (s.scene, s.state)),
+            feats,
+        );
         for s in &self.slots {
             let sc = &self.scenes[s.scene];
-            sc.features_hwc(s.state, feats);
             target.extend_from_slice(
                 self.embeddings
                     .get(&sc.targets[s.target].0)
@@ -605,8 +654,12 @@ impl TrainEnv for ExploreEnv {
         Ok(())
     }
     fn observe(&self, feats: &mut Vec<f32>, _target: &mut Vec<f32>, prev: &mut Vec<f32>) {
+        observe_slots(
+            &self.scenes,
+            self.slots.iter().map(|s| (s.scene, s.state)),
+            feats,
+        );
         for s in &self.slots {
-            self.scenes[s.scene].features_hwc(s.state, feats);
             prev.extend_from_slice(&s.prev);
         }
     }

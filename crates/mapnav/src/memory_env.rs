@@ -314,12 +314,17 @@ impl TrainEnv for MemoryEnv {
         self.k
     }
     fn observe_hints(&mut self, out: &mut [Vec<f32>]) {
-        for i in 0..self.nav.num_envs() {
-            let states = self.hint_states(i);
-            let es = &self.nav.scenes()[self.nav.slot(i).0];
-            for (j, &s) in states.iter().enumerate() {
-                es.features_hwc(s, &mut out[j]);
-            }
+        let states: Vec<_> = (0..self.nav.num_envs())
+            .map(|i| self.hint_states(i))
+            .collect();
+        let scenes = self.nav.scenes();
+        for (j, hint) in out.iter_mut().enumerate() {
+            let views: Vec<_> = states
+                .iter()
+                .enumerate()
+                .map(|(i, st)| (&scenes[self.nav.slot(i).0], st[j]))
+                .collect();
+            navmem_envs::env::append_features_hwc(&views, hint);
         }
     }
 }

@@ -9,7 +9,10 @@
 //!   the same inputs and dropout masks from the unroll's first hidden state: the gradient is
 //!   the one SAVN's graph would give, except that the previous-action input is a constant
 //!   (SAVN back-propagates through the previous step's softmax; that link is tiny and would
-//!   forbid the fused input projection).
+//!   forbid the fused input projection). The LSTM's forward (its input product and the
+//!   recurrence) is not computed twice: the training pass takes it from the acting steps
+//!   ([`crate::lstm::LstmTrace`]), as SAVN's single pass would have it, and computes only
+//!   the convolutions and heads again to build the graph.
 //! - Episodes longer than T are cut into truncated-BPTT pieces (the hidden state carries
 //!   over, detached); SAVN's 50-step unroll covers a whole 30-step episode. Set `unroll =
 //!   30` for the same.
@@ -28,6 +31,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::checkpoint::{Checkpoint, TrainState};
 use crate::env::TrainEnv;
+use crate::lstm::LstmTrace;
 use crate::policy::{tensor2, HostMasks, Policy, PolicyConfig, PolicyInput, NUM_ACTIONS};
 use crate::resume::ResumeState;
 use crate::TrainError;
@@ -435,6 +439,8 @@ struct Rollout {
     rewards: Vec<f32>,
     dones: Vec<bool>,
     values: Vec<f32>,
+    /// The acting steps' LSTM forward, if every step kept it.
+    lstm: Option<LstmTrace>,
 }
 
 /// Test hook, not an API: what [`A2cTrainer::replay_probe`] records of the last update,
@@ -624,6 +630,7 @@ impl<E: TrainEnv> A2cTrainer<E> {
         // step's input tensor copies its slice.
         let step_len = rows * pc.channels();
         let mut ro = Rollout {
+            lstm: Some(LstmTrace::with_capacity(t_len * b, hd)),
             feats: Vec::with_capacity((t_len + 1) * step_len),
             hints: (0..kh)
                 .map(|_| Vec::with_capacity((t_len + 1) * step_len))
@@ -660,7 +667,7 @@ impl<E: TrainEnv> A2cTrainer<E> {
                 keep: Some(tensor2(keep.clone(), [b, 1], &idev)),
                 masks: masks.as_ref().map(|m| m.to_device(&pc, b, &idev)),
             };
-            let out = actor.forward(input, h.clone(), c.clone());
+            let (out, trace) = actor.forward_traced(input, h.clone(), c.clone());
             let values: Vec<f32> = out.values.into_data().try_to_vec::<f32>().expect("f32");
             if t == t_len {
                 // The bootstrap observation is not trained on.
@@ -673,6 +680,14 @@ impl<E: TrainEnv> A2cTrainer<E> {
             }
             h = out.h;
             c = out.c;
+            // The training pass replays the LSTM's forward if every step kept it.
+            ro.lstm = match (ro.lstm.take(), trace) {
+                (Some(mut all), Some(step)) => {
+                    all.extend(&step);
+                    Some(all)
+                }
+                _ => None,
+            };
             if let Some(p) = &mut self.replay_probe {
                 p.acting_logits.extend(
                     out.logits
@@ -746,9 +761,11 @@ impl<E: TrainEnv> A2cTrainer<E> {
             keep: Some(tensor2(ro.keep, [n, 1], dev)),
             masks: Some(ro.masks.to_device(&pc, n, dev)),
         };
-        let out = self
-            .policy
-            .forward(input, tensor2(h0, [b, hd], dev), tensor2(c0, [b, hd], dev));
+        let (h0, c0) = (tensor2(h0, [b, hd], dev), tensor2(c0, [b, hd], dev));
+        let out = match &ro.lstm {
+            Some(trace) => self.policy.forward_replaying(input, h0, c0, trace),
+            None => self.policy.forward(input, h0, c0),
+        };
         if let Some(p) = &mut self.replay_probe {
             let host = |t: Tensor<2>| t.into_data().try_to_vec::<f32>().expect("f32");
             p.acting_values = ro.values.clone();

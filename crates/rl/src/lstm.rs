@@ -14,6 +14,10 @@
 //!
 //! The operation is a burn backend extension: [`LstmBackend`] for the flex backend (the
 //! forward alone) and for `Autodiff<Flex>` (the forward, keeping what the backward needs).
+//! Two more operations let a trainer's training pass skip the forward its rollout already
+//! ran ([`LstmTrace`]): the input product with its value known ([`matmul_known`]) and
+//! the unroll with its states known ([`unroll_known`]); their backwards are the usual
+//! ones, and debug builds check the known values against a fresh computation.
 
 use std::sync::Arc;
 
@@ -46,6 +50,72 @@ pub trait LstmBackend: Backend {
         c0: FloatTensor<Self>,
         keep: FloatTensor<Self>,
     ) -> FloatTensor<Self>;
+
+    /// `x @ w` (`[M, K] x [K, N]`) whose value `y` (`[M, N]`) is already known: returns
+    /// `y`; the gradients of `x` and `w` are those of the product, `y` is a constant.
+    /// Debug builds check `y` against the product.
+    fn matmul_known(
+        x: FloatTensor<Self>,
+        w: FloatTensor<Self>,
+        y: FloatTensor<Self>,
+    ) -> FloatTensor<Self>;
+
+    /// [`LstmBackend::lstm_unroll`] whose forward already ran on these inputs: `gates`
+    /// (`[T B, 4H]`, the activations), `states` (its output, `[2 T B, H]`) and `tanh_c`
+    /// (`[T B, H]`) are what it computed. Returns `states`; the gradients are those of
+    /// `lstm_unroll`, the three are constants. Debug builds check them against a forward.
+    #[allow(clippy::too_many_arguments)]
+    fn lstm_unroll_known(
+        xp: FloatTensor<Self>,
+        w_hh: FloatTensor<Self>,
+        h0: FloatTensor<Self>,
+        c0: FloatTensor<Self>,
+        keep: FloatTensor<Self>,
+        gates: FloatTensor<Self>,
+        states: FloatTensor<Self>,
+        tanh_c: FloatTensor<Self>,
+    ) -> FloatTensor<Self>;
+}
+
+/// What acting steps computed of the LSTM, time-major (row `t B + b`), kept so that a
+/// training pass over the same frames (the same weights, inputs, dropout masks and
+/// starting state: a trainer's rollout replayed) takes it instead of computing it again
+/// ([`crate::Policy::forward_replaying`]): the input product, the largest product of
+/// the forward, and the whole recurrence.
+#[derive(Debug, Clone, Default)]
+pub struct LstmTrace {
+    /// `x @ W_ih` without the bias, `[N, 4H]`.
+    pub input_products: Vec<f32>,
+    /// Gate activations `[N, 4H]`: sigmoid(i), sigmoid(f), tanh(g), sigmoid(o).
+    pub gates: Vec<f32>,
+    /// Hidden states `[N, H]`.
+    pub hidden: Vec<f32>,
+    /// Cell states `[N, H]`.
+    pub cells: Vec<f32>,
+    /// tanh of the cell states `[N, H]`.
+    pub tanh_cells: Vec<f32>,
+}
+
+impl LstmTrace {
+    /// An empty trace with room for `n` rows of `hd` hidden units.
+    pub fn with_capacity(n: usize, hd: usize) -> Self {
+        LstmTrace {
+            input_products: Vec::with_capacity(n * 4 * hd),
+            gates: Vec::with_capacity(n * 4 * hd),
+            hidden: Vec::with_capacity(n * hd),
+            cells: Vec::with_capacity(n * hd),
+            tanh_cells: Vec::with_capacity(n * hd),
+        }
+    }
+
+    /// Append the rows of `later` (the next steps).
+    pub fn extend(&mut self, later: &LstmTrace) {
+        self.input_products.extend_from_slice(&later.input_products);
+        self.gates.extend_from_slice(&later.gates);
+        self.hidden.extend_from_slice(&later.hidden);
+        self.cells.extend_from_slice(&later.cells);
+        self.tanh_cells.extend_from_slice(&later.tanh_cells);
+    }
 }
 
 /// The LSTM's steps as burn tensor operations: `xp` `[T, B, 4H]` (the input projections
@@ -113,17 +183,68 @@ pub fn unroll(
     (hs, h, c)
 }
 
+/// `x @ w` with its value `y` already known ([`LstmBackend::matmul_known`]).
+pub fn matmul_known(x: Tensor<2>, w: Tensor<2>, y: Tensor<2>) -> Tensor<2> {
+    Tensor::<2>::from_dispatch(<Dispatch as LstmBackend>::matmul_known(
+        x.into_dispatch(),
+        w.into_dispatch(),
+        y.into_dispatch(),
+    ))
+}
+
+/// [`unroll`] with its forward taken from `trace` (whose hidden states, cells and gates
+/// are those of these inputs, [`LstmBackend::lstm_unroll_known`]); `trace`'s input
+/// products are not used here.
+pub fn unroll_known(
+    xp: Tensor<2>,
+    w_hh: Tensor<2>,
+    h0: Tensor<2>,
+    c0: Tensor<2>,
+    keep: Tensor<2>,
+    trace: &LstmTrace,
+) -> (Tensor<2>, Tensor<2>, Tensor<2>) {
+    let n = xp.dims()[0];
+    let [b, hd] = h0.dims();
+    assert!(
+        trace.hidden.len() == n * hd && trace.cells.len() == n * hd,
+        "the trace's states are not [{n}, {hd}]"
+    );
+    let dev = xp.device();
+    let t = |v: Vec<f32>, rows: usize, cols: usize| {
+        Tensor::<2>::from_data(TensorData::new(v, [rows, cols]), &dev).into_dispatch()
+    };
+    let mut states = Vec::with_capacity(2 * n * hd);
+    states.extend_from_slice(&trace.hidden);
+    states.extend_from_slice(&trace.cells);
+    let out = Tensor::<2>::from_dispatch(<Dispatch as LstmBackend>::lstm_unroll_known(
+        xp.into_dispatch(),
+        w_hh.into_dispatch(),
+        h0.into_dispatch(),
+        c0.into_dispatch(),
+        keep.into_dispatch(),
+        t(trace.gates.clone(), n, 4 * hd),
+        t(states, 2 * n, hd),
+        t(trace.tanh_cells.clone(), n, hd),
+    ));
+    let hs = out.clone().slice([0..n, 0..hd]);
+    let h = out.clone().slice([n - b..n, 0..hd]);
+    let c = out.slice([2 * n - b..2 * n, 0..hd]);
+    (hs, h, c)
+}
+
 /// The same unroll outside autodiff with recurrent weights packed by the caller (a
 /// trainer's rollout packs them once for its T one-step forwards): `xp` `[T B, 4H]`,
-/// `w_hh` packed from `[H, 4H]`, `keep` `[T B]` or `None`. Returns what [`unroll`] does.
-/// The products are those of [`unroll`] for up to [`MAX_FEW_ROWS`] rows, so both give
-/// the same states for the same inputs.
+/// `w_hh` packed from `[H, 4H]`, `keep` `[T B]` or `None`. Returns what [`unroll`] does,
+/// and appends the states and gates to `trace` if given (its input products are the
+/// caller's). The products are those of [`unroll`] for up to [`MAX_FEW_ROWS`] rows, so
+/// both give the same states for the same inputs.
 pub fn unroll_prepacked(
     xp: Tensor<2>,
     w_hh: &PackedF32,
     h0: Tensor<2>,
     c0: Tensor<2>,
     keep: Option<&[f32]>,
+    trace: Option<&mut LstmTrace>,
 ) -> (Tensor<2>, Tensor<2>, Tensor<2>) {
     assert!(!xp.is_autodiff(), "a prepacked unroll has no gradient");
     let dev = xp.device();
@@ -143,7 +264,7 @@ pub fn unroll_prepacked(
             &ones
         }
     };
-    let (mut out, _, _) = forward_host(
+    let (mut out, gates, tanh_c) = forward_host(
         &vec(xp),
         &Recurrent::Prepacked(w_hh),
         &vec(h0),
@@ -152,6 +273,12 @@ pub fn unroll_prepacked(
         b,
         hd,
     );
+    if let Some(tr) = trace {
+        tr.gates.extend_from_slice(&gates);
+        tr.hidden.extend_from_slice(&out[..n * hd]);
+        tr.cells.extend_from_slice(&out[n * hd..]);
+        tr.tanh_cells.extend_from_slice(&tanh_c);
+    }
     let c_last = out[(2 * n - b) * hd..].to_vec();
     let h_last = out[(n - b) * hd..n * hd].to_vec();
     out.truncate(n * hd);
@@ -308,11 +435,11 @@ struct Saved {
     /// `[T B]`.
     keep: Arc<Vec<f32>>,
     /// Gate activations `[T B, 4H]`: sigmoid(i), sigmoid(f), tanh(g), sigmoid(o).
-    gates: Arc<Vec<f32>>,
+    gates: FlexTensor,
     /// The operation's output `[2 T B, H]`: hidden states, then cell states.
     out: FlexTensor,
     /// tanh of the cell states `[T B, H]`.
-    tanh_c: Arc<Vec<f32>>,
+    tanh_c: FlexTensor,
     b: usize,
     hd: usize,
 }
@@ -396,6 +523,7 @@ fn backward_host(s: &Saved, d_out: &[f32], want_w_hh: bool) -> Grads {
     let (d_hs, d_cs) = d_out.split_at(n * hd);
     let out = host(&s.out);
     let (hs, cs) = out.split_at(n * hd);
+    let (gates, tanh_c) = (host(&s.gates), host(&s.tanh_c));
     let mut d_pre = vec![0.0f32; n * g4];
     // The gradients of the (kept) state entering step t, carried back to step t - 1.
     let mut dh_next = vec![0.0f32; b * hd];
@@ -419,8 +547,8 @@ fn backward_host(s: &Saved, d_out: &[f32], want_w_hh: bool) -> Grads {
             .for_each(|(r, ((dp, dc_carry), dh_carry))| {
                 let row = rows.start + r;
                 let k = s.keep[row];
-                let a = &s.gates[row * g4..(row + 1) * g4];
-                let tc = &s.tanh_c[row * hd..(row + 1) * hd];
+                let a = &gates[row * g4..(row + 1) * g4];
+                let tc = &tanh_c[row * hd..(row + 1) * hd];
                 let dh_o = &d_hs[row * hd..(row + 1) * hd];
                 let dc_o = &d_cs[row * hd..(row + 1) * hd];
                 let cp = &c_prev[r * hd..(r + 1) * hd];
@@ -500,6 +628,129 @@ impl LstmBackend for Flex {
         );
         flex(out, [2 * n, hd])
     }
+
+    fn matmul_known(x: FlexTensor, w: FlexTensor, y: FlexTensor) -> FlexTensor {
+        debug_check_product(&x, &w, &y);
+        y
+    }
+
+    fn lstm_unroll_known(
+        xp: FlexTensor,
+        w_hh: FlexTensor,
+        h0: FlexTensor,
+        c0: FlexTensor,
+        keep: FlexTensor,
+        gates: FlexTensor,
+        states: FlexTensor,
+        tanh_c: FlexTensor,
+    ) -> FlexTensor {
+        debug_check_unroll(&xp, &w_hh, &h0, &c0, &keep, &gates, &states, &tanh_c);
+        states
+    }
+}
+
+/// `[rows, cols]` of a 2-D flex tensor.
+fn dims2(t: &FlexTensor) -> (usize, usize) {
+    let s = t.layout().shape();
+    assert_eq!(s.num_dims(), 2, "expected a 2-D tensor");
+    (s[0], s[1])
+}
+
+/// The first element where `got` and `want` differ by more than the rounding of
+/// differently ordered f32 sums (non-finite values match non-finite ones: weights that
+/// went non-finite are the trainer's to report).
+fn near(got: &[f32], want: &[f32]) -> Option<(usize, f32, f32)> {
+    assert_eq!(got.len(), want.len(), "lengths differ");
+    got.iter()
+        .zip(want)
+        .enumerate()
+        .find(|(_, (g, w))| match (g.is_finite(), w.is_finite()) {
+            (true, true) => (*g - *w).abs() > 1e-3 * (1.0 + w.abs()),
+            (a, b) => a != b,
+        })
+        .map(|(i, (g, w))| (i, *g, *w))
+}
+
+/// In debug builds: panics unless `y` is `x @ w` (a known value that is not what it
+/// stands for would give silently wrong gradients).
+fn debug_check_product(x: &FlexTensor, w: &FlexTensor, y: &FlexTensor) {
+    if !cfg!(debug_assertions) {
+        return;
+    }
+    let ((m, k), (k2, n)) = (dims2(x), dims2(w));
+    assert_eq!(k, k2, "x and w do not multiply");
+    assert_eq!(dims2(y), (m, n), "the known product has the wrong shape");
+    let mut want = vec![0.0f32; m * n];
+    matmul_into(&mut want, &host(x), false, &host(w), false, m, k, n);
+    if let Some((i, g, e)) = near(&host(y), &want) {
+        panic!("the known product is not x @ w: element {i} is {g}, the product gives {e}");
+    }
+}
+
+/// In debug builds: panics unless `gates`, `states` and `tanh_c` are what
+/// [`LstmBackend::lstm_unroll`] computes from the inputs.
+#[allow(clippy::too_many_arguments)]
+fn debug_check_unroll(
+    xp: &FlexTensor,
+    w_hh: &FlexTensor,
+    h0: &FlexTensor,
+    c0: &FlexTensor,
+    keep: &FlexTensor,
+    gates: &FlexTensor,
+    states: &FlexTensor,
+    tanh_c: &FlexTensor,
+) {
+    if !cfg!(debug_assertions) {
+        return;
+    }
+    let (_, b, hd) = shapes(xp, h0);
+    let w = host(w_hh);
+    let (out, g, tc) = forward_host(
+        &host(xp),
+        &Recurrent::new(&w, hd, 4 * hd, b),
+        &host(h0),
+        &host(c0),
+        &host(keep),
+        b,
+        hd,
+    );
+    for (name, got, want) in [
+        ("states", host(states), out),
+        ("gates", host(gates), g),
+        ("tanh of the cells", host(tanh_c), tc),
+    ] {
+        if let Some((i, gv, e)) = near(&got, &want) {
+            panic!("the known LSTM {name} are not the unroll's: element {i} is {gv}, the unroll gives {e}");
+        }
+    }
+}
+
+/// What the backward of [`LstmBackend::matmul_known`] needs: `x` and `w`.
+#[derive(Debug)]
+struct MatmulKnownBackward;
+
+impl Backward<Flex, 2> for MatmulKnownBackward {
+    type State = (FlexTensor, FlexTensor);
+
+    fn backward(self, ops: Ops<Self::State, 2>, grads: &mut Gradients, _: &mut Checkpointer) {
+        let [n_x, n_w] = ops.parents;
+        let g = grads.consume::<Flex>(&ops.node);
+        let (x, w) = &ops.state;
+        let ((m, k), (_, n)) = (dims2(x), dims2(w));
+        let g = host(&g);
+        if let Some(node) = n_x {
+            // dx = g w^T
+            let mut dx = vec![0.0f32; m * k];
+            matmul_into(&mut dx, &g, false, &host(w), true, m, n, k);
+            grads.register::<Flex>(node.id, flex(dx, [m, k]));
+        }
+        if let Some(node) = n_w {
+            // dw = x^T g
+            let mut dw = vec![0.0f32; k * n];
+            matmul_into(&mut dw, &host(x), true, &g, false, k, m, n);
+            grads.register::<Flex>(node.id, flex(dw, [k, n]));
+        }
+    }
 }
 
 #[derive(Debug)]
@@ -565,9 +816,73 @@ impl<C: CheckpointStrategy> LstmBackend for Autodiff<Flex, C> {
                     h0: Arc::new(h0v),
                     c0: Arc::new(c0v),
                     keep: Arc::new(keepv),
-                    gates: Arc::new(gates),
+                    gates: flex(gates, [n, 4 * hd]),
                     out: out.clone(),
-                    tanh_c: Arc::new(tanh_c),
+                    tanh_c: flex(tanh_c, [n, hd]),
+                    b,
+                    hd,
+                };
+                prep.finish(saved, out)
+            }
+            OpsKind::UnTracked(prep) => prep.finish(out),
+        }
+    }
+
+    fn matmul_known(
+        x: FloatTensor<Self>,
+        w: FloatTensor<Self>,
+        y: FloatTensor<Self>,
+    ) -> FloatTensor<Self> {
+        debug_check_product(x.primitive(), w.primitive(), y.primitive());
+        let y = y.primitive().clone();
+        match MatmulKnownBackward
+            .prepare::<C>([x.node(), w.node()])
+            .compute_bound()
+            .stateful()
+        {
+            OpsKind::Tracked(prep) => {
+                prep.finish((x.primitive().clone(), w.primitive().clone()), y)
+            }
+            OpsKind::UnTracked(prep) => prep.finish(y),
+        }
+    }
+
+    fn lstm_unroll_known(
+        xp: FloatTensor<Self>,
+        w_hh: FloatTensor<Self>,
+        h0: FloatTensor<Self>,
+        c0: FloatTensor<Self>,
+        keep: FloatTensor<Self>,
+        gates: FloatTensor<Self>,
+        states: FloatTensor<Self>,
+        tanh_c: FloatTensor<Self>,
+    ) -> FloatTensor<Self> {
+        debug_check_unroll(
+            xp.primitive(),
+            w_hh.primitive(),
+            h0.primitive(),
+            c0.primitive(),
+            keep.primitive(),
+            gates.primitive(),
+            states.primitive(),
+            tanh_c.primitive(),
+        );
+        let (_, b, hd) = shapes(xp.primitive(), h0.primitive());
+        let out = states.primitive().clone();
+        match LstmUnrollBackward
+            .prepare::<C>([xp.node(), w_hh.node(), h0.node(), c0.node()])
+            .compute_bound()
+            .stateful()
+        {
+            OpsKind::Tracked(prep) => {
+                let saved = Saved {
+                    w_hh: w_hh.primitive().clone(),
+                    h0: Arc::new(host(h0.primitive()).into_owned()),
+                    c0: Arc::new(host(c0.primitive()).into_owned()),
+                    keep: Arc::new(host(keep.primitive()).into_owned()),
+                    gates: gates.primitive().clone(),
+                    out: out.clone(),
+                    tanh_c: tanh_c.primitive().clone(),
                     b,
                     hd,
                 };
@@ -691,7 +1006,7 @@ mod tests {
         for t in 0..t_len {
             let rows = t * b..(t + 1) * b;
             let x = xp.clone().slice([rows.clone(), 0..4 * hd]);
-            let (s, h1, c1) = unroll_prepacked(x, &packed, hp, cp, Some(&kv[rows]));
+            let (s, h1, c1) = unroll_prepacked(x, &packed, hp, cp, Some(&kv[rows]), None);
             hs_p.extend(host(s));
             (hp, cp) = (h1, c1);
         }

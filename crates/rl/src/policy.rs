@@ -35,6 +35,7 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
+use crate::lstm::LstmTrace;
 use crate::packed::{PackedF16, PackedF32};
 
 /// Number of actions (SAVN's order).
@@ -240,6 +241,17 @@ pub struct FewRowLstm {
     pub w_hh: PackedF32,
 }
 
+/// How [`Policy::forward_lstm`] runs the LSTM.
+#[derive(Clone, Copy)]
+enum LstmRun<'a> {
+    /// Compute it.
+    Compute,
+    /// Compute it and return its trace (few-row acting only).
+    Trace,
+    /// Take its forward from a trace.
+    Replay(&'a LstmTrace),
+}
+
 /// One packed weight matrix a product can use.
 #[derive(Clone, Copy)]
 enum Packed<'a> {
@@ -290,14 +302,17 @@ impl HostMasks {
     pub fn draw(cfg: &PolicyConfig, n: usize, rng: &mut ChaCha8Rng) -> Self {
         let keep = 1.0 - cfg.dropout;
         let scale = 1.0 / keep;
+        // Each element keeps its unit when `rng.random::<f32>() < keep`; the f32 is the top
+        // 24 bits of one u32 of the stream, so the u32s are drawn in one block (the same
+        // stream, several times faster than one at a time) and compared without branches.
+        let mut bits = Vec::new();
         let mut gen = |len: usize| -> Vec<f32> {
-            (0..len)
-                .map(|_| {
-                    if rng.random::<f32>() < keep {
-                        scale
-                    } else {
-                        0.0
-                    }
+            bits.resize(len, 0u32);
+            rng.fill(&mut bits[..]);
+            bits.iter()
+                .map(|&u| {
+                    let uniform = (u >> 8) as f32 * (1.0 / (1u32 << 24) as f32);
+                    f32::from(u8::from(uniform < keep)) * scale
                 })
                 .collect()
         };
@@ -622,6 +637,45 @@ impl Policy {
 
     /// Forward over N = T x B frames (time-major) from the state `(h0, c0)` of `[B, hidden]`.
     pub fn forward(&self, x: PolicyInput, h0: Tensor<2>, c0: Tensor<2>) -> PolicyOutput {
+        self.forward_lstm(x, h0, c0, LstmRun::Compute).0
+    }
+
+    /// [`Policy::forward`], also returning what it computed of the LSTM when it ran on the
+    /// packed copies of [`Policy::with_few_row_acting`] (2 to
+    /// [`crate::packed::MAX_FEW_ROWS`] rows, no autodiff): a rollout's acting step keeps
+    /// it for the training pass over the same frames ([`Policy::forward_replaying`]).
+    pub fn forward_traced(
+        &self,
+        x: PolicyInput,
+        h0: Tensor<2>,
+        c0: Tensor<2>,
+    ) -> (PolicyOutput, Option<LstmTrace>) {
+        self.forward_lstm(x, h0, c0, LstmRun::Trace)
+    }
+
+    /// [`Policy::forward`] on frames whose LSTM forward `trace` already holds (acting
+    /// steps of [`Policy::forward_traced`] with these weights, inputs, dropout masks and
+    /// starting state, appended in time order): the image and fusion layers and the heads
+    /// are computed, the LSTM's input product and recurrence are taken from the trace, and
+    /// the gradients are those of [`Policy::forward`]. Debug builds check the trace
+    /// against a fresh computation.
+    pub fn forward_replaying(
+        &self,
+        x: PolicyInput,
+        h0: Tensor<2>,
+        c0: Tensor<2>,
+        trace: &LstmTrace,
+    ) -> PolicyOutput {
+        self.forward_lstm(x, h0, c0, LstmRun::Replay(trace)).0
+    }
+
+    fn forward_lstm(
+        &self,
+        x: PolicyInput,
+        h0: Tensor<2>,
+        c0: Tensor<2>,
+        run: LstmRun<'_>,
+    ) -> (PolicyOutput, Option<LstmTrace>) {
         let cfg = &self.config;
         let [b, hd] = h0.dims();
         let n = x.prev_action.dims()[0];
@@ -684,32 +738,67 @@ impl Policy {
             }
             None => (None, None),
         };
-        let xp = product(xin, &self.w_ih, p_ih) + self.lstm_b.val().unsqueeze_dim(0);
-        let (hall, h, c) = match p_hh {
+        let bias = self.lstm_b.val().unsqueeze_dim(0);
+        let few_rows = (2..=crate::packed::MAX_FEW_ROWS).contains(&b) && !xin.is_autodiff();
+        let mut trace = None;
+        let (hall, h, c) = match (run, p_hh) {
+            (LstmRun::Replay(tr), _) => {
+                let known = tensor2(tr.input_products.clone(), [n, 4 * hd], &xin.device());
+                let xp = crate::lstm::matmul_known(xin, self.w_ih.val(), known) + bias;
+                let keep = x.keep.unwrap_or_else(|| Tensor::ones([n, 1], &xp.device()));
+                crate::lstm::unroll_known(xp, self.w_hh.val(), h0, c0, keep, tr)
+            }
             // Training: the T steps as one differentiable operation (crate::lstm).
-            _ if xp.is_autodiff() => {
+            _ if xin.is_autodiff() => {
+                let xp = product(xin, &self.w_ih, p_ih) + bias;
                 let keep = x.keep.unwrap_or_else(|| Tensor::ones([n, 1], &xp.device()));
                 crate::lstm::unroll(xp, self.w_hh.val(), h0, c0, keep)
             }
-            Some(Packed::F32(w_hh)) if (2..=crate::packed::MAX_FEW_ROWS).contains(&b) => {
+            (run, Some(Packed::F32(w_hh))) if few_rows => {
+                let xprod = product(xin, &self.w_ih, p_ih);
                 let keep = x
                     .keep
                     .map(|k| k.into_data().try_into_vec::<f32>().expect("f32"));
-                crate::lstm::unroll_prepacked(xp, w_hh, h0, c0, keep.as_deref())
+                if matches!(run, LstmRun::Trace) {
+                    let mut tr = LstmTrace::with_capacity(n, hd);
+                    tr.input_products = xprod
+                        .clone()
+                        .into_data()
+                        .try_into_vec::<f32>()
+                        .expect("f32");
+                    let out = crate::lstm::unroll_prepacked(
+                        xprod + bias,
+                        w_hh,
+                        h0,
+                        c0,
+                        keep.as_deref(),
+                        Some(&mut tr),
+                    );
+                    trace = Some(tr);
+                    out
+                } else {
+                    crate::lstm::unroll_prepacked(xprod + bias, w_hh, h0, c0, keep.as_deref(), None)
+                }
             }
-            _ => crate::lstm::steps(xp.reshape([t_len, b, 4 * hd]), x.keep, h0, c0, |h| {
-                product(h, &self.w_hh, p_hh)
-            }),
+            _ => {
+                let xp = product(xin, &self.w_ih, p_ih) + bias;
+                crate::lstm::steps(xp.reshape([t_len, b, 4 * hd]), x.keep, h0, c0, |h| {
+                    product(h, &self.w_hh, p_hh)
+                })
+            }
         };
         let logits = hall.clone().matmul(self.actor_w.val()) + self.actor_b.val().unsqueeze_dim(0);
         let values: Tensor<1> =
             (hall.matmul(self.critic_w.val()) + self.critic_b.val().unsqueeze_dim(0)).reshape([n]);
-        PolicyOutput {
-            logits,
-            values,
-            h,
-            c,
-        }
+        (
+            PolicyOutput {
+                logits,
+                values,
+                h,
+                c,
+            },
+            trace,
+        )
     }
 
     /// The parameters by name (burn layout `[in, out]`), for checkpoints.
@@ -856,14 +945,34 @@ pub fn chw_to_hwc(src: &[half::f16], c: usize, p: usize, out: &mut Vec<f32>) {
     chw_to_hwc_f32(&wide, c, p, out);
 }
 
+/// [`chw_to_hwc`] into `dst` (`c * p` values, overwritten).
+pub fn chw_to_hwc_into(src: &[half::f16], c: usize, p: usize, dst: &mut [f32]) {
+    use half::slice::HalfFloatSliceExt;
+    debug_assert_eq!(src.len(), c * p);
+    let mut wide = vec![0f32; c * p];
+    src.convert_to_f32_slice(&mut wide);
+    transpose_into(&wide, c, p, dst);
+}
+
 /// Same for f32 sources.
 pub fn chw_to_hwc_f32(src: &[f32], c: usize, p: usize, out: &mut Vec<f32>) {
     let start = out.len();
     out.resize(start + c * p, 0.0);
-    let dst = &mut out[start..];
-    for ch in 0..c {
+    transpose_into(src, c, p, &mut out[start..]);
+}
+
+/// Row-major `[c, p]` to row-major `[p, c]`, eight source rows at a time, so that each
+/// position's eight values are written together.
+fn transpose_into(src: &[f32], c: usize, p: usize, dst: &mut [f32]) {
+    assert!(src.len() == c * p && dst.len() == c * p);
+    for c0 in (0..c).step_by(8) {
+        let width = 8.min(c - c0);
+        let rows = &src[c0 * p..(c0 + width) * p];
         for pos in 0..p {
-            dst[pos * c + ch] = src[ch * p + pos];
+            let d = &mut dst[pos * c + c0..pos * c + c0 + width];
+            for (j, v) in d.iter_mut().enumerate() {
+                *v = rows[j * p + pos];
+            }
         }
     }
 }
@@ -1061,6 +1170,177 @@ mod tests {
         }
     }
 
+    /// Host inputs of `n` frames with a hint, dropout masks and an episode start (row
+    /// `reset`), and a way to make tensors of rows `r0..r1` of them on a device.
+    struct Frames {
+        cfg: PolicyConfig,
+        feats: Vec<f32>,
+        hint: Vec<f32>,
+        target: Vec<f32>,
+        prev: Vec<f32>,
+        keep: Vec<f32>,
+        masks: HostMasks,
+    }
+
+    impl Frames {
+        fn new(cfg: &PolicyConfig, n: usize, reset: usize) -> Self {
+            use rand::SeedableRng;
+            let mut rng = ChaCha8Rng::seed_from_u64(7);
+            let mut gen = |len: usize| -> Vec<f32> { (0..len).map(|_| rng.random()).collect() };
+            let (p, c) = (cfg.positions(), cfg.channels());
+            let feats = gen(n * p * c);
+            let hint = gen(n * p * c);
+            let target = gen(n * cfg.embed_dim);
+            let prev = gen(n * NUM_ACTIONS);
+            let mut keep = vec![1.0; n];
+            keep[reset] = 0.0;
+            let masks = HostMasks::draw(cfg, n, &mut ChaCha8Rng::seed_from_u64(8));
+            Frames {
+                cfg: cfg.clone(),
+                feats,
+                hint,
+                target,
+                prev,
+                keep,
+                masks,
+            }
+        }
+
+        fn input(&self, r0: usize, r1: usize, dev: &Device) -> PolicyInput {
+            let cfg = &self.cfg;
+            let (p, c, e) = (cfg.positions(), cfg.channels(), cfg.embed_dim);
+            let (ic, fc) = (cfg.image_channels, cfg.fused_channels);
+            let rows = |v: &[f32], per: usize| v[r0 * per..r1 * per].to_vec();
+            let n = r1 - r0;
+            PolicyInput {
+                features: tensor2(rows(&self.feats, p * c), [n * p, c], dev),
+                hints: vec![tensor2(rows(&self.hint, p * c), [n * p, c], dev)],
+                target: Some(tensor2(rows(&self.target, e), [n, e], dev)),
+                prev_action: tensor2(rows(&self.prev, NUM_ACTIONS), [n, NUM_ACTIONS], dev),
+                keep: Some(tensor2(rows(&self.keep, 1), [n, 1], dev)),
+                masks: Some(DropoutMasks {
+                    image: tensor2(rows(&self.masks.image, p * ic), [n * p, ic], dev),
+                    hints: vec![tensor2(
+                        rows(&self.masks.hints[0], p * ic),
+                        [n * p, ic],
+                        dev,
+                    )],
+                    fused: tensor2(rows(&self.masks.fused, p * fc), [n * p, fc], dev),
+                }),
+            }
+        }
+    }
+
+    #[test]
+    fn replaying_traced_acting_steps_gives_the_full_forwards_outputs_and_gradients() {
+        let cfg = PolicyConfig {
+            hints: Some(HintConfig {
+                count: 1,
+                shared: false,
+            }),
+            dropout: 0.5,
+            ..small()
+        };
+        let (t_len, b) = (4, 3);
+        let n = t_len * b;
+        // An episode starts at frame 1 of step 2.
+        let frames = Frames::new(&cfg, n, 2 * b + 1);
+        let dev = Device::flex().autodiff();
+        let pol = Policy::init(&cfg, 11, &dev);
+        let h0v: Vec<f32> = (0..b * 8).map(|i| (i as f32 * 0.37).sin()).collect();
+        let c0v: Vec<f32> = (0..b * 8).map(|i| (i as f32 * 0.11).cos()).collect();
+        let h0 = || tensor2(h0v.clone(), [b, 8], &dev);
+        let c0 = || tensor2(c0v.clone(), [b, 8], &dev);
+
+        // Acting: T steps of B rows on the packed copies, each keeping its trace.
+        let idev = Device::flex();
+        let actor = pol.valid().with_few_row_acting(None);
+        let host = |t: Tensor<2>| t.into_data().try_to_vec::<f32>().unwrap();
+        let (mut h, mut c) = (
+            tensor2(h0v.clone(), [b, 8], &idev),
+            tensor2(c0v.clone(), [b, 8], &idev),
+        );
+        let mut trace = LstmTrace::default();
+        for t in 0..t_len {
+            let (out, tr) = actor.forward_traced(frames.input(t * b, (t + 1) * b, &idev), h, c);
+            trace.extend(&tr.expect("few-row acting keeps its trace"));
+            (h, c) = (out.h, out.c);
+        }
+        assert_eq!(trace.hidden.len(), n * 8);
+
+        // The same frames in one training pass: computed, and replayed from the trace.
+        let weights = tensor2(
+            (0..n * 6).map(|i| (i as f32 * 0.7).sin()).collect(),
+            [n, 6],
+            &dev,
+        );
+        let loss = |o: PolicyOutput| {
+            (o.logits.clone() * weights.clone()).sum() + o.values.clone().sum() + (o.h * o.c).sum()
+        };
+        let full = pol.forward(frames.input(0, n, &dev), h0(), c0());
+        let replay = pol.forward_replaying(frames.input(0, n, &dev), h0(), c0(), &trace);
+        for (a, e) in host(replay.logits.clone())
+            .iter()
+            .zip(&host(full.logits.clone()))
+        {
+            assert!((a - e).abs() <= 1e-5, "logits {a} vs {e}");
+        }
+        let (g_full, g_replay) = (loss(full).backward(), loss(replay).backward());
+        let params: Vec<(&str, Tensor<2>)> = vec![
+            ("conv1", pol.conv1_w.val()),
+            ("hint", pol.hint_w[0].val()),
+            ("glove", pol.glove_w.as_ref().unwrap().val()),
+            ("point", pol.point_w.val()),
+            ("w_ih", pol.w_ih.val()),
+            ("w_hh", pol.w_hh.val()),
+            ("actor", pol.actor_w.val()),
+        ];
+        for (name, p) in params {
+            let (a, e) = (p.grad(&g_replay).unwrap(), p.grad(&g_full).unwrap());
+            let scale: f32 = e.clone().abs().max().into_scalar();
+            let d: f32 = (a - e).abs().max().into_scalar();
+            assert!(
+                scale > 0.0,
+                "{name}: no gradient, the check would be vacuous"
+            );
+            assert!(
+                d <= 1e-4 * scale.max(1.0),
+                "{name}: gradients differ by {d} (scale {scale})"
+            );
+        }
+        let (a, e) = (
+            pol.lstm_b.val().grad(&g_replay).unwrap(),
+            pol.lstm_b.val().grad(&g_full).unwrap(),
+        );
+        let d: f32 = (a - e).abs().max().into_scalar();
+        assert!(d <= 1e-4, "the LSTM bias's gradients differ by {d}");
+    }
+
+    #[cfg(debug_assertions)]
+    #[test]
+    #[should_panic(expected = "the known product is not x @ w")]
+    fn a_trace_of_other_frames_is_refused_in_debug_builds() {
+        let cfg = small();
+        let (t_len, b) = (2, 3);
+        let dev = Device::flex().autodiff();
+        let pol = Policy::init(&cfg, 12, &dev);
+        let idev = Device::flex();
+        let actor = pol.valid().with_few_row_acting(None);
+        let z = |d: &Device| Tensor::<2>::zeros([b, 8], d);
+        let mut trace = LstmTrace::default();
+        let (mut h, mut c) = (z(&idev), z(&idev));
+        for t in 0..t_len {
+            let (out, tr) = actor.forward_traced(input(&cfg, b, &idev), h, c);
+            assert!(t < t_len);
+            trace.extend(&tr.unwrap());
+            (h, c) = (out.h, out.c);
+        }
+        // Other features than the acting steps saw.
+        let mut x = input(&cfg, t_len * b, &dev);
+        x.features = x.features.mul_scalar(2.0);
+        pol.forward_replaying(x, z(&dev), z(&dev), &trace);
+    }
+
     #[test]
     fn a_frozen_policy_acts_like_the_f32_one_and_keeps_batches_on_f32() {
         let dev = Device::flex();
@@ -1171,5 +1451,52 @@ mod tests {
         let mut out2 = Vec::new();
         chw_to_hwc(&h, 2, 3, &mut out2);
         assert_eq!(out, out2);
+        // Channels in blocks of eight and a partial last block.
+        let (c, p) = (19, 5);
+        let src: Vec<f32> = (0..c * p).map(|v| v as f32).collect();
+        let mut out = vec![-1.0];
+        chw_to_hwc_f32(&src, c, p, &mut out);
+        for pos in 0..p {
+            for ch in 0..c {
+                assert_eq!(out[1 + pos * c + ch], src[ch * p + pos], "{pos} {ch}");
+            }
+        }
+    }
+
+    #[test]
+    fn dropout_masks_are_those_of_one_uniform_draw_per_unit() {
+        use rand::SeedableRng;
+        let cfg = PolicyConfig {
+            hints: Some(HintConfig {
+                count: 2,
+                shared: true,
+            }),
+            dropout: 0.3,
+            ..small()
+        };
+        let n = 5;
+        let masks = HostMasks::draw(&cfg, n, &mut ChaCha8Rng::seed_from_u64(3));
+        // The same stream drawn one f32 at a time, in the same order.
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let keep = 1.0 - cfg.dropout;
+        let mut one = |len: usize| -> Vec<f32> {
+            (0..len)
+                .map(|_| {
+                    if rng.random::<f32>() < keep {
+                        1.0 / keep
+                    } else {
+                        0.0
+                    }
+                })
+                .collect()
+        };
+        let p = cfg.positions();
+        assert_eq!(masks.image, one(n * p * cfg.image_channels));
+        for h in &masks.hints {
+            assert_eq!(*h, one(n * p * cfg.image_channels));
+        }
+        assert_eq!(masks.fused, one(n * p * cfg.fused_channels));
+        let kept = masks.image.iter().filter(|&&v| v > 0.0).count();
+        assert!(kept > 0 && kept < masks.image.len());
     }
 }
