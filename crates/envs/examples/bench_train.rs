@@ -6,8 +6,7 @@
 //! With a3c = 1: the asynchronous trainer with B workers, one batch-1 episode each, T-step
 //! unrolls (SAVN's per-worker mode; the torch script's `--mode a3c` uses T = 30).
 //!
-//! Compare with ../shared/bench/savn_torch_bench.py (torch 2.15 here: ~870 frames/s for
-//! the update alone at 2 threads, acting ~2 ms).
+//! Compare with ../shared/bench/savn_torch_bench.py (tools/bench_vs_torch.sh runs both).
 
 use std::sync::Arc;
 use std::time::Instant;
@@ -142,13 +141,25 @@ fn main() {
     };
     let mut tot: Vec<f64> = stats.iter().map(|(t, _)| *t).collect();
     tot.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    let (pack, envt) = (med(&|s| s.t_rollout_pack), med(&|s| s.t_rollout_env));
     let (ro, fw, bw, op) = (
         med(&|s| s.t_rollout),
         med(&|s| s.t_forward),
         med(&|s| s.t_backward),
         med(&|s| s.t_optim),
     );
-    let upd = fw + bw + op;
+    let trainer_update = fw + bw + op;
+    // The update as the torch script times it: the training pass computing its whole
+    // forward (no rollout to take the LSTM's from), then backward and optimiser.
+    tr.reuse_rollout_lstm = false;
+    let mut alone: Vec<f64> = (0..updates)
+        .map(|_| {
+            let s = tr.update().unwrap();
+            s.t_forward + s.t_backward + s.t_optim
+        })
+        .collect();
+    alone.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    let upd = alone[alone.len() / 2] * 1e3;
     println!(
         "navmem bench_train: SAVN network ({} params), T={t_len} x B={b}, {threads} threads",
         {
@@ -167,7 +178,14 @@ fn main() {
         t_len + 1
     );
     println!(
-        "update alone (forward + backward + optimiser, what the torch script times): {upd:.1} ms, {:.0} frames/s",
+        "  in the rollout: packing the acting weights {pack:.1} ms | environment (observations + steps) {envt:.1} ms | the rest (forwards, sampling) {:.1} ms",
+        ro - pack - envt
+    );
+    println!(
+        "  the trainer's update (the LSTM's forward taken from the rollout): {trainer_update:.1} ms"
+    );
+    println!(
+        "update alone (whole forward + backward + optimiser, what the torch script times; {updates} more updates): {upd:.1} ms, {:.0} frames/s",
         (t_len * b) as f64 * 1e3 / upd
     );
 

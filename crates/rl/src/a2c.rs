@@ -417,6 +417,10 @@ pub struct UpdateStats {
     pub found_sum: f64,
     /// Seconds: rollout (acting + env), training forward, backward, optimiser.
     pub t_rollout: f64,
+    /// Seconds of the rollout spent packing the acting copies of the weights.
+    pub t_rollout_pack: f64,
+    /// Seconds of the rollout spent in the environment: observations and steps.
+    pub t_rollout_env: f64,
     /// Seconds of the training forward pass.
     pub t_forward: f64,
     /// Seconds of the backward pass.
@@ -456,6 +460,7 @@ pub struct ReplayProbe {
 
 /// The batched A2C trainer: policy on the autodiff device, B episodes, hidden states.
 /// Generic over the environment (navigation, exploration, the memory environment).
+/// Making one sets the process's allocator to keep freed blocks ([`crate::heap`]).
 pub struct A2cTrainer<E: TrainEnv> {
     /// The training settings.
     pub cfg: A2cConfig,
@@ -480,6 +485,10 @@ pub struct A2cTrainer<E: TrainEnv> {
     pub replay_probe: Option<ReplayProbe>,
     /// The rollout's packed LSTM weights, kept to reuse their buffers next update.
     few_rows: Option<crate::policy::FewRowLstm>,
+    /// Whether the training pass takes the LSTM's forward from the rollout (the default;
+    /// same gradients) or computes it again, as an update without a rollout must (set off
+    /// to time the whole forward, `bench_train`'s "update alone").
+    pub reuse_rollout_lstm: bool,
 }
 
 /// Softmax probabilities to a sampled action index.
@@ -561,6 +570,7 @@ impl<E: TrainEnv> A2cTrainer<E> {
             )));
         }
         env.set_step_limit(cfg.step_limit);
+        crate::heap::reuse_freed_blocks();
         let optim = cfg.optimizer();
         let b = cfg.num_envs;
         let hd = cfg.policy.hidden;
@@ -579,6 +589,7 @@ impl<E: TrainEnv> A2cTrainer<E> {
             starts: vec![true; b],
             replay_probe: None,
             few_rows: None,
+            reuse_rollout_lstm: true,
         })
     }
 
@@ -613,6 +624,7 @@ impl<E: TrainEnv> A2cTrainer<E> {
         // 1. Rollout with the inference copy of the policy (no autodiff).
         let t0 = Instant::now();
         let actor = self.policy.valid();
+        let t_pack = Instant::now();
         // With few episodes packed copies of the LSTM's weights multiply faster than gemm
         // does in place (docs/performance.md, "Rollout products").
         let mut actor = if (2..=crate::packed::MAX_FEW_ROWS).contains(&b) {
@@ -620,23 +632,25 @@ impl<E: TrainEnv> A2cTrainer<E> {
         } else {
             actor
         };
+        st.t_rollout_pack = t_pack.elapsed().as_secs_f64();
         let idev = Device::flex();
         let h0 = self.h.clone();
         let c0 = self.c.clone();
         let kh = pc.num_hints();
         let rows = b * pc.positions();
-        // The features of all T + 1 observations are written once, straight into the
-        // rollout's buffers (sized up front, so they are not copied as they grow); each
-        // step's input tensor copies its slice.
+        // The features of the T observations trained on are written once, straight into
+        // the rollout's buffers (sized up front, so they are not copied as they grow), the
+        // bootstrap observation into its own; each step's input tensor copies its slice.
         let step_len = rows * pc.channels();
         let mut ro = Rollout {
             lstm: Some(LstmTrace::with_capacity(t_len * b, hd)),
-            feats: Vec::with_capacity((t_len + 1) * step_len),
+            feats: Vec::with_capacity(t_len * step_len),
             hints: (0..kh)
-                .map(|_| Vec::with_capacity((t_len + 1) * step_len))
+                .map(|_| Vec::with_capacity(t_len * step_len))
                 .collect(),
             ..Default::default()
         };
+        let (mut boot_feats, mut boot_hints) = (Vec::new(), vec![Vec::new(); kh]);
         let (mut h, mut c) = (
             tensor2(h0.clone(), [b, hd], &idev),
             tensor2(c0.clone(), [b, hd], &idev),
@@ -646,10 +660,17 @@ impl<E: TrainEnv> A2cTrainer<E> {
             *p = ReplayProbe::default();
         }
         for t in 0..=t_len {
-            let start = ro.feats.len();
+            let (feats, hints) = if t < t_len {
+                (&mut ro.feats, &mut ro.hints)
+            } else {
+                (&mut boot_feats, &mut boot_hints)
+            };
+            let start = feats.len();
             let (mut tg, mut pv) = (Vec::new(), Vec::new());
-            self.env.observe(&mut ro.feats, &mut tg, &mut pv);
-            self.env.observe_hints(&mut ro.hints);
+            let t_env = Instant::now();
+            self.env.observe(feats, &mut tg, &mut pv);
+            self.env.observe_hints(hints);
+            st.t_rollout_env += t_env.elapsed().as_secs_f64();
             let keep: Vec<f32> = self
                 .starts
                 .iter()
@@ -658,8 +679,8 @@ impl<E: TrainEnv> A2cTrainer<E> {
             let masks = (t < t_len).then(|| HostMasks::draw(&pc, b, &mut self.rng));
             let step = |v: &[f32]| tensor2(v[start..].to_vec(), [rows, pc.channels()], &idev);
             let input = PolicyInput {
-                features: step(&ro.feats),
-                hints: ro.hints.iter().map(|v| step(v)).collect(),
+                features: step(feats),
+                hints: hints.iter().map(|v| step(v)).collect(),
                 target: pc
                     .has_target()
                     .then(|| tensor2(tg.clone(), [b, pc.embed_dim], &idev)),
@@ -671,10 +692,6 @@ impl<E: TrainEnv> A2cTrainer<E> {
             let values: Vec<f32> = out.values.into_data().try_to_vec::<f32>().expect("f32");
             if t == t_len {
                 // The bootstrap observation is not trained on.
-                ro.feats.truncate(start);
-                for v in &mut ro.hints {
-                    v.truncate(start);
-                }
                 bootstrap = values;
                 break;
             }
@@ -705,7 +722,9 @@ impl<E: TrainEnv> A2cTrainer<E> {
                 .chunks(NUM_ACTIONS)
                 .map(|p| sample(p, &mut self.rng))
                 .collect();
+            let t_env = Instant::now();
             let res = self.env.step(&actions, &probs);
+            st.t_rollout_env += t_env.elapsed().as_secs_f64();
             ro.target.extend(tg);
             ro.prev.extend(pv);
             ro.keep.extend(keep);
@@ -763,8 +782,10 @@ impl<E: TrainEnv> A2cTrainer<E> {
         };
         let (h0, c0) = (tensor2(h0, [b, hd], dev), tensor2(c0, [b, hd], dev));
         let out = match &ro.lstm {
-            Some(trace) => self.policy.forward_replaying(input, h0, c0, trace),
-            None => self.policy.forward(input, h0, c0),
+            Some(trace) if self.reuse_rollout_lstm => {
+                self.policy.forward_replaying(input, h0, c0, trace)
+            }
+            _ => self.policy.forward(input, h0, c0),
         };
         if let Some(p) = &mut self.replay_probe {
             let host = |t: Tensor<2>| t.into_data().try_to_vec::<f32>().expect("f32");

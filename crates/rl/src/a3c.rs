@@ -201,6 +201,8 @@ fn add(sum: &mut UpdateStats, st: &UpdateStats, t_optim: f64) {
     sum.loss = st.loss;
     sum.grad_norm = st.grad_norm;
     sum.t_rollout += st.t_rollout;
+    sum.t_rollout_pack += st.t_rollout_pack;
+    sum.t_rollout_env += st.t_rollout_env;
     sum.t_forward += st.t_forward;
     sum.t_backward += st.t_backward;
     sum.t_optim += st.t_optim + t_optim;

@@ -16,6 +16,7 @@ pub mod a3c;
 pub mod agent;
 pub mod checkpoint;
 pub mod env;
+pub mod heap;
 pub mod lstm;
 pub mod optim;
 pub mod packed;
