@@ -165,17 +165,26 @@ impl PackedF32 {
     pub fn pack(w: &[f32], k: usize, n: usize, old: Option<PackedF32>) -> Self {
         use rayon::prelude::*;
         assert_eq!(w.len(), k * n, "weights are not k x n");
+        // Panels in groups of eight per task: a task reads each source row's eight panels
+        // as one 512-byte run, where a task per panel would walk all k rows (one page
+        // each for the LSTM's weights) for 64 bytes of every row.
+        const GROUP: usize = 8;
         let panels = n.div_ceil(ROWS_PANEL);
         let mut data = old.map(|o| o.data).unwrap_or_default();
         data.resize(panels * k * ROWS_PANEL, 0.0);
-        data.par_chunks_mut(k * ROWS_PANEL)
+        let block = k * ROWS_PANEL;
+        data.par_chunks_mut(GROUP * block)
             .enumerate()
-            .for_each(|(p, panel)| {
-                let c0 = p * ROWS_PANEL;
-                let width = ROWS_PANEL.min(n - c0);
-                for (r, dst) in panel.chunks_exact_mut(ROWS_PANEL).enumerate() {
-                    dst[..width].copy_from_slice(&w[r * n + c0..r * n + c0 + width]);
-                    dst[width..].fill(0.0);
+            .for_each(|(group, panels)| {
+                for r in 0..k {
+                    let row = &w[r * n..(r + 1) * n];
+                    for (g, panel) in panels.chunks_exact_mut(block).enumerate() {
+                        let c0 = (group * GROUP + g) * ROWS_PANEL;
+                        let width = ROWS_PANEL.min(n - c0);
+                        let dst = &mut panel[r * ROWS_PANEL..(r + 1) * ROWS_PANEL];
+                        dst[..width].copy_from_slice(&row[c0..c0 + width]);
+                        dst[width..].fill(0.0);
+                    }
                 }
             });
         PackedF32 { k, n, data }
@@ -328,12 +337,21 @@ mod tests {
 
     #[test]
     fn few_row_products_are_one_fma_chain_per_output() {
-        // n not a multiple of the panel, rows not a multiple of the row block.
-        let (k, n) = (53, 37);
+        // n not a multiple of the panel (and, at 149, more panels than a packing group),
+        // rows not a multiple of the row block.
+        for n in [37, 149] {
+            few_row_products_for(53, n);
+        }
+    }
+
+    fn few_row_products_for(k: usize, n: usize) {
         let w: Vec<f32> = (0..k * n)
             .map(|i| ((i * 7919) % 263) as f32 / 263.0 - 0.5)
             .collect();
         let packed = PackedF32::pack(&w, k, n, None);
+        // Packed into the buffer of another matrix's packing: the same.
+        let other = PackedF32::pack(&vec![7.0; 5 * 300], 5, 300, None);
+        assert_eq!(PackedF32::pack(&w, k, n, Some(other)).data, packed.data);
         for m in [1, 2, 6, 7, 16, 32] {
             let x: Vec<f32> = (0..m * k)
                 .map(|i| ((i * 31) % 23) as f32 / 7.0 - 1.5)
