@@ -7,9 +7,9 @@
 //! raised as such blocks are freed) straight from the kernel, gives it back when freed,
 //! and trims the heap's free top, so the next update's buffers are fresh pages again,
 //! each one a page fault on first touch: ~20,000 faults per update of the SAVN network,
-//! ~15% of its time (`navmem bench` / docs/performance.md, "Page faults"). With the
+//! ~15% of its time (`bench_train`; docs/performance.md, "Page faults"). With the
 //! threshold at its largest (32 MiB) and trimming off, freed blocks stay in the heap and
-//! are reused: ~50 faults per update.
+//! are reused: ~25 faults per update.
 
 use std::sync::Once;
 
