@@ -188,6 +188,16 @@ fn main() {
         "update alone (whole forward + backward + optimiser, what the torch script times; {updates} more updates): {upd:.1} ms, {:.0} frames/s",
         (t_len * b) as f64 * 1e3 / upd
     );
+    let flops = (t_len * b) as f64 * trained_frame_flops(&tr.cfg.policy);
+    let peak = fma_peak_gflops();
+    println!(
+        "  {:.1} MFLOP per trained frame: update alone {:.0} GFLOP/s, full trainer {:.0} GFLOP/s of trained frames; an FMA loop ran {peak:.0} GFLOP/s on {threads} thread(s) just after: {:.0}% and {:.0}% of it",
+        flops / (t_len * b) as f64 / 1e6,
+        flops / upd / 1e6,
+        flops / (tot[tot.len() / 2] * 1e9),
+        100.0 * flops / upd / 1e6 / peak,
+        100.0 * flops / (tot[tot.len() / 2] * 1e9) / peak,
+    );
 
     // Acting latency: batch 1, inference device, features given channels-last f32; with
     // f32 weights (what the trainer acts with) and frozen with f16 LSTM weights (what the
@@ -242,6 +252,67 @@ impl burn::module::ModuleVisitor for RandomGrads {
         );
         self.0.register(p.id, g);
     }
+}
+
+/// Multiply-add FLOPs of one trained frame: the forward's products (image conv, fusion
+/// conv, the LSTM's input and recurrent products, the heads) once, and twice again in the
+/// backward (the gradients of weights and inputs; none for the features), as in the
+/// torch script's count.
+fn trained_frame_flops(pc: &PolicyConfig) -> f64 {
+    let p = pc.positions() as f64;
+    let (c, ic, fc) = (
+        pc.channels() as f64,
+        pc.image_channels as f64,
+        pc.fused_channels as f64,
+    );
+    let g4 = 4.0 * pc.hidden as f64;
+    let conv1 = p * c * ic;
+    let rest = p * pc.fusion_in() as f64 * fc
+        + pc.lstm_in() as f64 * g4
+        + pc.hidden as f64 * g4
+        + pc.hidden as f64 * 7.0
+        + pc.embed_dim as f64 * pc.target_channels as f64;
+    // 2 FLOP a multiply-add; the backward has one product per weight (conv1 included) and
+    // one per input (not conv1's, whose input is the features).
+    2.0 * (conv1 + rest) + 2.0 * (conv1 + 2.0 * rest)
+}
+
+/// f32 GFLOP/s of independent fused multiply-adds on every rayon thread for ~0.2 s (the
+/// machine's arithmetic peak as this sitting gives it; 0 where AVX2 + FMA are missing).
+fn fma_peak_gflops() -> f64 {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+        #[target_feature(enable = "avx2,fma")]
+        unsafe fn spin(iters: u64) -> f32 {
+            use std::arch::x86_64::*;
+            let mut a = [_mm256_set1_ps(1.0); 12];
+            let (m, d) = (_mm256_set1_ps(0.999_999), _mm256_set1_ps(1e-7));
+            for _ in 0..iters {
+                for acc in a.iter_mut() {
+                    *acc = _mm256_fmadd_ps(*acc, m, d);
+                }
+            }
+            let mut out = [0f32; 8];
+            let s = a
+                .iter()
+                .fold(_mm256_setzero_ps(), |s, v| _mm256_add_ps(s, *v));
+            _mm256_storeu_ps(out.as_mut_ptr(), s);
+            out.iter().sum()
+        }
+        let threads = rayon::current_num_threads();
+        let iters = 100_000_000u64;
+        let t0 = Instant::now();
+        let sink: f32 = rayon::broadcast(|_| {
+            // SAFETY: the features were detected just above.
+            unsafe { spin(iters) }
+        })
+        .iter()
+        .sum();
+        let secs = t0.elapsed().as_secs_f64();
+        assert!(sink.is_finite());
+        return (threads as f64 * iters as f64 * 12.0 * 8.0 * 2.0) / secs / 1e9;
+    }
+    0.0
 }
 
 /// The optimiser step alone on the SAVN network: burn's AMSGrad against navmem's fused
