@@ -89,7 +89,11 @@ fn the_training_pass_reproduces_the_rollouts_logits_and_values() {
     let mut tr = A2cTrainer::warm_start(cfg.clone(), env(&cfg, 11), pol).unwrap();
     tr.replay_probe = Some(ReplayProbe::default());
     let n = cfg.unroll * cfg.num_envs;
-    for update in 0..3 {
+    // Updates 0-2 take the LSTM's forward from the rollout (what is checked then is the
+    // heads; in debug builds the known-value operations also recompute the product and
+    // states and panic on a mismatch); updates 3-5 compute the whole forward again.
+    for update in 0..6 {
+        tr.reuse_rollout_lstm = update < 3;
         tr.update().unwrap();
         let p = tr.replay_probe.as_ref().unwrap();
         assert_eq!(p.acting_logits.len(), n * NUM_ACTIONS, "update {update}");

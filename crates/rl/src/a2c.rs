@@ -9,10 +9,12 @@
 //!   the same inputs and dropout masks from the unroll's first hidden state: the gradient is
 //!   the one SAVN's graph would give, except that the previous-action input is a constant
 //!   (SAVN back-propagates through the previous step's softmax; that link is tiny and would
-//!   forbid the fused input projection). The LSTM's forward (its input product and the
-//!   recurrence) is not computed twice: the training pass takes it from the acting steps
+//!   forbid the fused input projection). With 2 to 32 episodes (the rollout's packed
+//!   acting path) the LSTM's forward (its input product and the recurrence) is not
+//!   computed twice: the training pass takes it from the acting steps
 //!   ([`crate::lstm::LstmTrace`]), as SAVN's single pass would have it, and computes only
-//!   the convolutions and heads again to build the graph.
+//!   the convolutions and heads again to build the graph. A3C's batch-1 workers and more
+//!   than 32 episodes compute it again.
 //! - Episodes longer than T are cut into truncated-BPTT pieces (the hidden state carries
 //!   over, detached); SAVN's 50-step unroll covers a whole 30-step episode. Set `unroll =
 //!   30` for the same.
@@ -643,7 +645,10 @@ impl<E: TrainEnv> A2cTrainer<E> {
         // bootstrap observation into its own; each step's input tensor copies its slice.
         let step_len = rows * pc.channels();
         let mut ro = Rollout {
-            lstm: Some(LstmTrace::with_capacity(t_len * b, hd)),
+            // Only the packed acting path keeps a trace.
+            lstm: (2..=crate::packed::MAX_FEW_ROWS)
+                .contains(&b)
+                .then(|| LstmTrace::with_capacity(t_len * b, hd)),
             feats: Vec::with_capacity(t_len * step_len),
             hints: (0..kh)
                 .map(|_| Vec::with_capacity(t_len * step_len))
@@ -688,7 +693,11 @@ impl<E: TrainEnv> A2cTrainer<E> {
                 keep: Some(tensor2(keep.clone(), [b, 1], &idev)),
                 masks: masks.as_ref().map(|m| m.to_device(&pc, b, &idev)),
             };
-            let (out, trace) = actor.forward_traced(input, h.clone(), c.clone());
+            let (out, trace) = if t < t_len {
+                actor.forward_traced(input, h.clone(), c.clone())
+            } else {
+                (actor.forward(input, h.clone(), c.clone()), None)
+            };
             let values: Vec<f32> = out.values.into_data().try_to_vec::<f32>().expect("f32");
             if t == t_len {
                 // The bootstrap observation is not trained on.

@@ -17,17 +17,25 @@ use std::sync::Once;
 const MMAP_THRESHOLD: i32 = 32 * 1024 * 1024;
 
 /// Serve allocations up to 32 MiB from the heap and keep freed memory there (glibc only;
-/// elsewhere nothing). Once per process; the process keeps its peak heap for its lifetime,
-/// as a training process does anyway.
+/// elsewhere nothing). Once per process, for the whole process (every thread's arena):
+/// it keeps its peak heap for its lifetime, also for what it does after training (an
+/// evaluation in the same process), as a training process does anyway. Where glibc
+/// refuses the setting (a `glibc.malloc.hugetlb` tunable lowers the largest threshold)
+/// it says so in the log and the allocator stays as it was.
 pub fn reuse_freed_blocks() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
         #[cfg(all(target_os = "linux", target_env = "gnu"))]
-        // SAFETY: mallopt only changes the allocator's parameters; it is called before
-        // the trainer allocates its buffers and is thread-safe in glibc.
-        unsafe {
-            libc::mallopt(libc::M_MMAP_THRESHOLD, MMAP_THRESHOLD);
-            libc::mallopt(libc::M_TRIM_THRESHOLD, i32::MAX);
+        {
+            // SAFETY: mallopt only changes the allocator's parameters, under its own lock;
+            // blocks allocated before keep working either way.
+            let ok = unsafe {
+                libc::mallopt(libc::M_MMAP_THRESHOLD, MMAP_THRESHOLD) == 1
+                    && libc::mallopt(libc::M_TRIM_THRESHOLD, i32::MAX) == 1
+            };
+            if !ok {
+                tracing::info!("glibc refused the allocator setting for training (mallopt)");
+            }
         }
     });
 }

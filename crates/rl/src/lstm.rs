@@ -235,8 +235,8 @@ pub fn unroll_known(
 /// The same unroll outside autodiff with recurrent weights packed by the caller (a
 /// trainer's rollout packs them once for its T one-step forwards): `xp` `[T B, 4H]`,
 /// `w_hh` packed from `[H, 4H]`, `keep` `[T B]` or `None`. Returns what [`unroll`] does,
-/// and appends the states and gates to `trace` if given (its input products are the
-/// caller's). The products are those of [`unroll`] for up to [`MAX_FEW_ROWS`] rows, so
+/// and appends the gates, states and tanh of the cells to `trace` if given (its input
+/// products are the caller's). The products are those of [`unroll`] for up to [`MAX_FEW_ROWS`] rows, so
 /// both give the same states for the same inputs.
 pub fn unroll_prepacked(
     xp: Tensor<2>,
