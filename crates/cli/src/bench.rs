@@ -492,7 +492,7 @@ pub fn acting(json_out: bool) -> Result<()> {
             if rows == 1 {
                 variants.push(("f16 (frozen)", &f16));
             }
-            if (2..=navmem_rl::packed::MAX_FEW_ROWS).contains(&rows) {
+            if navmem_rl::packed::is_few_rows(rows) {
                 variants.push(("f32 packed (rollout)", &few));
             }
             // Each variant timed twice, the variants alternating (A B A B), and the

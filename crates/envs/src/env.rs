@@ -19,7 +19,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use navmem_rl::env::{EpisodeEnd, StepResult, TrainEnv};
-use navmem_rl::policy::{chw_to_hwc, chw_to_hwc_into, NUM_ACTIONS};
+use navmem_rl::policy::{chw_to_hwc_into, NUM_ACTIONS};
 use navmem_rl::TrainError;
 
 /// One scene with its features and the distances to each of its reachable targets.
@@ -121,25 +121,19 @@ impl EnvScene {
 
     /// Append state `s`'s features as channels-last f32 rows `[H * W, C]`.
     pub fn features_hwc(&self, s: StateId, out: &mut Vec<f32>) {
-        let start = out.len();
-        out.resize(start + self.features.per_state(), 0.0);
-        self.features_hwc_into(s, &mut out[start..]);
+        hwc_row(&self.features, self.row[s as usize], out);
     }
 
     /// [`Self::features_hwc`] into `dst` (overwritten; one state's values long).
     pub fn features_hwc_into(&self, s: StateId, dst: &mut [f32]) {
-        let [c, h, w]: [usize; 3] = self.features.header.shape[..]
-            .try_into()
-            .expect("C x H x W features (checked by the environments)");
-        let per = c * h * w;
         assert_eq!(
             dst.len(),
-            per,
-            "{}: one state's features are {per} values",
-            self.scene.name
+            self.features.per_state(),
+            "{}: one state's features are {} values",
+            self.scene.name,
+            self.features.per_state()
         );
-        let r = self.row[s as usize] as usize;
-        chw_to_hwc_into(&self.features.raw()[r * per..(r + 1) * per], c, h * w, dst);
+        hwc_row_into(&self.features, self.row[s as usize], dst);
     }
 
     /// Append state `s`'s features as stored, C x H x W (f32).
@@ -189,12 +183,19 @@ fn feature_rows(scene: &NavScene, features: &SceneFeatures) -> Result<Vec<u32>, 
 
 /// Append feature row `r` as channels-last f32 `[H * W, C]`.
 fn hwc_row(features: &SceneFeatures, r: u32, out: &mut Vec<f32>) {
+    let start = out.len();
+    out.resize(start + features.per_state(), 0.0);
+    hwc_row_into(features, r, &mut out[start..]);
+}
+
+/// Feature row `r` as channels-last f32 into `dst` (one state's values long).
+fn hwc_row_into(features: &SceneFeatures, r: u32, dst: &mut [f32]) {
     let [c, h, w]: [usize; 3] = features.header.shape[..]
         .try_into()
         .expect("C x H x W features (checked by the environments)");
     let per = c * h * w;
     let r = r as usize;
-    chw_to_hwc(&features.raw()[r * per..(r + 1) * per], c, h * w, out);
+    chw_to_hwc_into(&features.raw()[r * per..(r + 1) * per], c, h * w, dst);
 }
 
 /// [`append_features_hwc`] for slots given as (scene index, state).

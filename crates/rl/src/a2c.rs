@@ -629,7 +629,7 @@ impl<E: TrainEnv> A2cTrainer<E> {
         let t_pack = Instant::now();
         // With few episodes packed copies of the LSTM's weights multiply faster than gemm
         // does in place (docs/performance.md, "Rollout products").
-        let mut actor = if (2..=crate::packed::MAX_FEW_ROWS).contains(&b) {
+        let mut actor = if crate::packed::is_few_rows(b) {
             actor.with_few_row_acting(self.few_rows.take())
         } else {
             actor
@@ -646,9 +646,7 @@ impl<E: TrainEnv> A2cTrainer<E> {
         let step_len = rows * pc.channels();
         let mut ro = Rollout {
             // Only the packed acting path keeps a trace.
-            lstm: (2..=crate::packed::MAX_FEW_ROWS)
-                .contains(&b)
-                .then(|| LstmTrace::with_capacity(t_len * b, hd)),
+            lstm: crate::packed::is_few_rows(b).then(|| LstmTrace::with_capacity(t_len * b, hd)),
             feats: Vec::with_capacity(t_len * step_len),
             hints: (0..kh)
                 .map(|_| Vec::with_capacity(t_len * step_len))

@@ -136,6 +136,12 @@ const ROW_BLOCK: usize = 6;
 /// for SAVN's policy (`navmem bench acting`), and above that it is not measured.
 pub const MAX_FEW_ROWS: usize = 32;
 
+/// Whether `m` rows take the [`PackedF32`] product (2 to [`MAX_FEW_ROWS`]; one row takes
+/// the batch-1 paths).
+pub fn is_few_rows(m: usize) -> bool {
+    (2..=MAX_FEW_ROWS).contains(&m)
+}
+
 /// A `[k, n]` f32 matrix (`x @ W` layout) packed in panels of [`ROWS_PANEL`] columns for
 /// products of a few rows: the batched acting steps of a trainer's rollout.
 ///

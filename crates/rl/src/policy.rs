@@ -739,7 +739,7 @@ impl Policy {
             None => (None, None),
         };
         let bias = self.lstm_b.val().unsqueeze_dim(0);
-        let few_rows = (2..=crate::packed::MAX_FEW_ROWS).contains(&b) && !xin.is_autodiff();
+        let few_rows = crate::packed::is_few_rows(b) && !xin.is_autodiff();
         let mut trace = None;
         let (hall, h, c) = match (run, p_hh) {
             (LstmRun::Replay(tr), _) => {
@@ -759,26 +759,16 @@ impl Policy {
                 let keep = x
                     .keep
                     .map(|k| k.into_data().try_into_vec::<f32>().expect("f32"));
-                if matches!(run, LstmRun::Trace) {
-                    let mut tr = LstmTrace::with_capacity(n, hd);
-                    tr.input_products = xprod
+                trace = matches!(run, LstmRun::Trace).then(|| LstmTrace {
+                    input_products: xprod
                         .clone()
                         .into_data()
                         .try_into_vec::<f32>()
-                        .expect("f32");
-                    let out = crate::lstm::unroll_prepacked(
-                        xprod + bias,
-                        w_hh,
-                        h0,
-                        c0,
-                        keep.as_deref(),
-                        Some(&mut tr),
-                    );
-                    trace = Some(tr);
-                    out
-                } else {
-                    crate::lstm::unroll_prepacked(xprod + bias, w_hh, h0, c0, keep.as_deref(), None)
-                }
+                        .expect("f32"),
+                    ..LstmTrace::with_capacity(n, hd)
+                });
+                let (xp, keep) = (xprod + bias, keep.as_deref());
+                crate::lstm::unroll_prepacked(xp, w_hh, h0, c0, keep, trace.as_mut())
             }
             _ => {
                 let xp = product(xin, &self.w_ih, p_ih) + bias;
@@ -938,11 +928,9 @@ impl Policy {
 /// before the transpose: widening them one by one was most of a rollout step's
 /// environment time with SAVN's 512 x 7 x 7 features.
 pub fn chw_to_hwc(src: &[half::f16], c: usize, p: usize, out: &mut Vec<f32>) {
-    use half::slice::HalfFloatSliceExt;
-    debug_assert_eq!(src.len(), c * p);
-    let mut wide = vec![0f32; c * p];
-    src.convert_to_f32_slice(&mut wide);
-    chw_to_hwc_f32(&wide, c, p, out);
+    let start = out.len();
+    out.resize(start + c * p, 0.0);
+    chw_to_hwc_into(src, c, p, &mut out[start..]);
 }
 
 /// [`chw_to_hwc`] into `dst` (`c * p` values, overwritten).
@@ -1016,9 +1004,7 @@ fn product(x: Tensor<2>, w: &Param<Tensor<2>>, packed: Option<Packed<'_>>) -> Te
             pk.gemv(&host(x), &mut y);
             Tensor::from_data(TensorData::new(y, [1, pk.cols()]), &dev)
         }
-        Some(Packed::F32(pk))
-            if (2..=crate::packed::MAX_FEW_ROWS).contains(&m) && !x.is_autodiff() =>
-        {
+        Some(Packed::F32(pk)) if crate::packed::is_few_rows(m) && !x.is_autodiff() => {
             let dev = x.device();
             let mut y = vec![0.0; m * pk.cols()];
             pk.matmul(&host(x), m, &mut y);
