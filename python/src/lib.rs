@@ -1261,6 +1261,13 @@ fn summary_json(
     outcomes: Vec<Vec<(String, bool, u32, u32)>>,
 ) -> PyResult<String> {
     let split = parse_split(split)?;
+    // The pieces were played with the default memory options (evaluate_piece's settings).
+    let options = navmem::MemoryOptions::default();
+    let kind = parse_agent(agent)?;
+    let (name, labels) = (
+        navmem::agents::played_name_of(&options, kind),
+        navmem::agents::privileged_labels_of(&options, kind),
+    );
     if seeds.is_empty() || seeds.len() != outcomes.len() {
         return Err(PyValueError::new_err(format!(
             "{} seeds, {} outcome lists",
@@ -1285,10 +1292,10 @@ fn summary_json(
                 })
             })
             .collect::<PyResult<Vec<_>>>()?;
-        reports.push(navmem_eval::Report::new(agent, &os));
+        reports.push(navmem_eval::Report::new(&name, &os));
     }
     let first = seeds[0];
-    let summary = navmem_eval::SeedSummary::new(seeds, reports);
+    let summary = navmem_eval::SeedSummary::new(seeds, reports).with_privileged(&labels);
     navmem::evaluate::summary_json(&[summary], split, first)
         .map(|v| v.to_string())
         .map_err(err)

@@ -15,7 +15,10 @@ use serde::{Deserialize, Serialize};
 use navmem_sim::{Action, NavScene, StateId};
 use navmem_task::ExplorationReward;
 
-use crate::{AgentError, GroundTruth, Observation, Player, Privileged, Sensor, View};
+use crate::{
+    AgentError, GroundTruth, Observation, Player, Privileged, SealedExploration, Sensor, View,
+    Viewpoint,
+};
 
 /// Default exploration budget (paper Sec. 3.1).
 pub const EXPLORATION_STEPS: usize = 200;
@@ -60,14 +63,33 @@ pub trait PrivilegedExplorer {
 }
 
 /// The runner's view of an explorer: every [`Explorer`], every [`Privileged`] explorer
-/// and the exploration stage of an agent. Implementing it by hand makes a type privileged.
-pub trait ExplorationPlayer {
+/// and the exploration stage of an agent, nothing else (sealed, as [`Player`] is; a type
+/// that holds explorers of both kinds hands its current one out through
+/// [`AsExplorationPlayer`]).
+pub trait ExplorationPlayer: SealedExploration {
     /// The explorer's name in reports.
     fn name(&self) -> &str;
     /// See [`Explorer::begin`].
     fn begin(&mut self, seed: u64, truth: &GroundTruth) -> Result<(), AgentError>;
     /// See [`Explorer::act`].
     fn act(&mut self, obs: &Observation, truth: &GroundTruth) -> Action;
+}
+
+impl<E: Explorer + ?Sized> SealedExploration for E {}
+impl<P: PrivilegedExplorer> SealedExploration for Privileged<P> {}
+impl<P: Player + ?Sized> SealedExploration for AgentExploring<'_, P> {}
+
+/// A value that holds an [`ExplorationPlayer`] and hands it to the runner (see
+/// [`crate::AsPlayer`]).
+pub trait AsExplorationPlayer {
+    /// The explorer, to play it.
+    fn as_exploration_player(&mut self) -> &mut dyn ExplorationPlayer;
+}
+
+impl<E: ExplorationPlayer> AsExplorationPlayer for E {
+    fn as_exploration_player(&mut self) -> &mut dyn ExplorationPlayer {
+        self
+    }
 }
 
 impl<E: Explorer + ?Sized> ExplorationPlayer for E {
@@ -204,14 +226,8 @@ pub fn run_exploration(
     steps: usize,
     seed: u64,
 ) -> Result<(ExplorationRecord, Experience), AgentError> {
-    sensor.check(scene)?;
-    explorer.begin(
-        seed,
-        &GroundTruth {
-            scene,
-            state: start,
-        },
-    )?;
+    sensor.check(&scene.name)?;
+    explorer.begin(seed, &GroundTruth::new(scene, start))?;
     let mut run = ExplorationRun::new(scene, sensor, start, steps);
     for _ in 0..steps {
         let a = explorer.act(&run.observation(), &run.truth());
@@ -237,7 +253,7 @@ impl<'a> ExplorationRun<'a> {
         let mut reward = ExplorationReward::new(scene);
         let total = reward.observe(scene, start).max(0.0);
         let mut view = View::default();
-        sensor.observe(scene, start, &mut view);
+        sensor.observe(Viewpoint::of(scene, start), &mut view);
         ExplorationRun {
             scene,
             reward,
@@ -266,10 +282,7 @@ impl<'a> ExplorationRun<'a> {
     }
 
     fn truth(&self) -> GroundTruth<'a> {
-        GroundTruth {
-            scene: self.scene,
-            state: self.state(),
-        }
+        GroundTruth::new(self.scene, self.state())
     }
 
     /// Take action `a` (a Done, or a blocked move, reads as failed) and look again.
@@ -281,7 +294,7 @@ impl<'a> ExplorationRun<'a> {
         self.states.push(st.state);
         self.exp.actions.push(a);
         self.exp.success.push(self.ok);
-        sensor.observe(self.scene, st.state, &mut self.view);
+        sensor.observe(Viewpoint::of(self.scene, st.state), &mut self.view);
     }
 
     fn finish(mut self) -> (ExplorationRecord, Experience) {
@@ -343,7 +356,7 @@ pub fn run_explorations_lockstep(
     for group in runs.chunks(width.max(1)) {
         let mut live = Vec::with_capacity(group.len());
         for (k, r) in group.iter().enumerate() {
-            sensor.check(r.scene)?;
+            sensor.check(&r.scene.name)?;
             explorer.begin(k, r.seed)?;
             live.push(ExplorationRun::new(r.scene, sensor, r.start, steps));
         }
@@ -445,14 +458,14 @@ impl PrivilegedExplorer for FrontierExplorer {
         "frontier"
     }
     fn begin(&mut self, _seed: u64, truth: &GroundTruth) -> Result<(), AgentError> {
-        self.seen = vec![false; truth.scene.objects.len()];
+        self.seen = vec![false; truth.scene().objects.len()];
         self.visited_pos.clear();
         self.plan.clear();
-        self.observe(truth.scene, truth.state);
+        self.observe(truth.scene(), truth.state());
         Ok(())
     }
     fn act(&mut self, _obs: &Observation, truth: &GroundTruth) -> Action {
-        let (scene, s) = (truth.scene, truth.state);
+        let (scene, s) = (truth.scene(), truth.state());
         self.observe(scene, s);
         if self.plan.is_empty() {
             let seen = &self.seen;

@@ -34,14 +34,16 @@ use rand_chacha::ChaCha8Rng;
 
 pub mod explore;
 pub use explore::{
-    exploration_starts, run_exploration, run_explorations_lockstep, BatchExplorer, Experience,
-    ExplorationPlayer, ExplorationRecord, ExplorationSpec, ExplorationStart, Explorer,
-    FrontierExplorer, PrivilegedExplorer, RandomExplorer, EXPLORATION_STEPS,
+    exploration_starts, run_exploration, run_explorations_lockstep, AsExplorationPlayer,
+    BatchExplorer, Experience, ExplorationPlayer, ExplorationRecord, ExplorationSpec,
+    ExplorationStart, Explorer, FrontierExplorer, PrivilegedExplorer, RandomExplorer,
+    EXPLORATION_STEPS,
 };
 
 pub use navmem_sim::Action;
 use navmem_sim::{NavScene, StateId};
 use navmem_task::NavigationReward;
+use sealed::Exploration as SealedExploration;
 
 /// Why an agent cannot play an episode (an unknown target word, a view it cannot read,
 /// a scene its sensor has no features for): one line naming the value.
@@ -77,28 +79,43 @@ impl View {
     }
 }
 
+/// Where the camera is: the room and the state it looks from. All a [`Sensor`] is told;
+/// the room's objects, visibility and map stay with the runner, so a sensor renders from
+/// data of its own (a feature cache, a renderer, a dataset's images), as a camera would.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Viewpoint<'a> {
+    /// The room's name (`FloorPlan26`).
+    pub room: &'a str,
+    /// The camera's state in that room (position, heading, horizon).
+    pub state: StateId,
+}
+
 /// What renders the agent's view of a state: the robot's camera and encoder. The runner
-/// holds the sensor and the truth; the agent receives only the [`View`].
+/// holds the sensor and the truth; the sensor is told only the [`Viewpoint`] and the agent
+/// receives only the [`View`] it renders.
 ///
 /// ```
-/// use navmem_agent::{AgentError, Sensor, View};
-/// use navmem_sim::{NavScene, StateId};
+/// use std::collections::HashMap;
+/// use navmem_agent::{AgentError, Sensor, View, Viewpoint};
 ///
-/// /// A sensor that sees how many objects are in view (a toy feature).
-/// struct ObjectCount;
-/// impl Sensor for ObjectCount {
-///     fn check(&self, _scene: &NavScene) -> Result<(), AgentError> { Ok(()) }
-///     fn observe(&self, scene: &NavScene, state: StateId, view: &mut View) {
-///         view.features.clear();
-///         view.features.push(scene.visibility.visible(state).len() as f32);
+/// /// A sensor that plays back one stored feature row per state (a tiny feature cache).
+/// struct Recorded(HashMap<String, Vec<Vec<f32>>>);
+/// impl Sensor for Recorded {
+///     fn check(&self, room: &str) -> Result<(), AgentError> {
+///         self.0.contains_key(room).then_some(()).ok_or_else(|| AgentError::new(format!("no views of {room}")))
+///     }
+///     fn observe(&self, at: Viewpoint, view: &mut View) {
+///         view.features.clone_from(&self.0[at.room][at.state as usize]);
+///         view.place.clear();
 ///     }
 /// }
 /// ```
 pub trait Sensor: Sync {
-    /// Whether this sensor can observe `scene` (checked once per episode, before any view).
-    fn check(&self, scene: &NavScene) -> Result<(), AgentError>;
-    /// Render the view at `state` into `view` (replacing its contents).
-    fn observe(&self, scene: &NavScene, state: StateId, view: &mut View);
+    /// Whether this sensor can observe the room named `room` (checked once per episode,
+    /// before any view).
+    fn check(&self, room: &str) -> Result<(), AgentError>;
+    /// Render the view from `at` into `view` (replacing its contents).
+    fn observe(&self, at: Viewpoint, view: &mut View);
 }
 
 /// A sensor that renders nothing: for agents that do not look (random, oracle).
@@ -106,12 +123,22 @@ pub trait Sensor: Sync {
 pub struct Blind;
 
 impl Sensor for Blind {
-    fn check(&self, _scene: &NavScene) -> Result<(), AgentError> {
+    fn check(&self, _room: &str) -> Result<(), AgentError> {
         Ok(())
     }
-    fn observe(&self, _scene: &NavScene, _state: StateId, view: &mut View) {
+    fn observe(&self, _at: Viewpoint, view: &mut View) {
         view.features.clear();
         view.place.clear();
+    }
+}
+
+impl<'a> Viewpoint<'a> {
+    /// The camera at `state` in `scene`.
+    pub(crate) fn of(scene: &'a NavScene, state: StateId) -> Self {
+        Viewpoint {
+            room: &scene.name,
+            state,
+        }
     }
 }
 
@@ -136,16 +163,47 @@ pub struct Observation<'a> {
 }
 
 /// The simulator's truth at one step: given only to agents privileged by construction
-/// ([`PrivilegedAgent`], [`PrivilegedExplorer`]).
+/// ([`PrivilegedAgent`], [`PrivilegedExplorer`]). Only this crate's runners make one, so
+/// outside code can read a ground truth it is handed but cannot make one:
+///
+/// ```compile_fail
+/// # use navmem_sim::{generate, NavScene, SceneId, VisibilityConfig};
+/// let scene = NavScene::from_layout(&generate(SceneId::new(426).unwrap()), &VisibilityConfig::default());
+/// let truth = navmem_agent::GroundTruth { scene: &scene, state: 0 };
+/// ```
 #[derive(Clone, Copy)]
 pub struct GroundTruth<'a> {
-    /// The room, with its state graph, objects and visibility.
-    pub scene: &'a NavScene,
-    /// The agent's true state.
-    pub state: StateId,
+    scene: &'a NavScene,
+    state: StateId,
 }
 
-/// A navigation agent that sees observations only.
+impl<'a> GroundTruth<'a> {
+    pub(crate) fn new(scene: &'a NavScene, state: StateId) -> Self {
+        GroundTruth { scene, state }
+    }
+    /// The room, with its state graph, objects and visibility.
+    pub fn scene(&self) -> &'a NavScene {
+        self.scene
+    }
+    /// The agent's true state.
+    pub fn state(&self) -> StateId {
+        self.state
+    }
+}
+
+/// A navigation agent that sees observations only. None of its methods is given the
+/// simulator's truth, so a type that implements it cannot read the truth while it plays:
+///
+/// ```compile_fail
+/// use navmem_agent::{Action, Agent, AgentError, EpisodeContext, GroundTruth, Observation};
+/// struct Peeking;
+/// impl Agent for Peeking {
+///     fn name(&self) -> &str { "peeking" }
+///     fn begin(&mut self, _ctx: &EpisodeContext) -> Result<(), AgentError> { Ok(()) }
+///     // Not the trait's signature: an agent is never handed a ground truth.
+///     fn act(&mut self, _obs: &Observation, _truth: &GroundTruth) -> Action { Action::Done }
+/// }
+/// ```
 ///
 /// ```
 /// use navmem_agent::{run_episode, Action, Agent, AgentError, Blind, EpisodeContext, EpisodeSpec, Observation};
@@ -219,10 +277,33 @@ pub trait PrivilegedAgent {
 #[derive(Debug, Clone, Default)]
 pub struct Privileged<P>(pub P);
 
+/// The seals of the runner's traits: only this crate implements them.
+mod sealed {
+    /// The seal of [`super::Player`].
+    pub trait Player {}
+    /// The seal of [`super::ExplorationPlayer`].
+    pub trait Exploration {}
+}
+
 /// The runner's view of an agent: every [`Agent`] (which ignores the truth) and every
-/// [`Privileged`] agent. Implementing it by hand makes a type privileged: do it only for
-/// a wrapper that dispatches to agents of both kinds.
-pub trait Player {
+/// [`Privileged`] agent, nothing else. It is sealed: outside this crate a type becomes
+/// playable only as an [`Agent`] or wrapped in [`Privileged`], so a privileged use is
+/// always visible where the agent is handed over. A type that holds agents of both kinds
+/// (an enum of agents) hands its current one out through [`AsPlayer`]:
+///
+/// ```compile_fail
+/// use navmem_agent::{Action, AgentError, EpisodeContext, GroundTruth, Observation, Player};
+/// struct Peeking;
+/// impl Player for Peeking {
+///     fn name(&self) -> &str { "peeking" }
+///     fn exploration_steps(&self) -> usize { 0 }
+///     fn begin_exploration(&mut self, _: u64, _: &GroundTruth) -> Result<(), AgentError> { Ok(()) }
+///     fn explore(&mut self, _: &Observation, _: &GroundTruth) -> Action { Action::Done }
+///     fn begin(&mut self, _: &EpisodeContext, _: &GroundTruth) -> Result<(), AgentError> { Ok(()) }
+///     fn act(&mut self, _: &Observation, t: &GroundTruth) -> Action { let _ = t.state(); Action::Done }
+/// }
+/// ```
+pub trait Player: sealed::Player {
     /// The agent's name in reports.
     fn name(&self) -> &str;
     /// See [`Agent::exploration_steps`].
@@ -236,6 +317,9 @@ pub trait Player {
     /// See [`Agent::act`].
     fn act(&mut self, obs: &Observation, truth: &GroundTruth) -> Action;
 }
+
+impl<A: Agent + ?Sized> sealed::Player for A {}
+impl<P: PrivilegedAgent> sealed::Player for Privileged<P> {}
 
 impl<A: Agent + ?Sized> Player for A {
     fn name(&self) -> &str {
@@ -279,6 +363,26 @@ impl<P: PrivilegedAgent> Player for Privileged<P> {
     }
 }
 
+/// A value that holds a [`Player`] and hands it to the runner: every player itself, and
+/// types that dispatch over agents of both kinds (an enum of a front end's agents). It
+/// hands out only what already is a [`Player`], an [`Agent`] or a [`Privileged`] agent,
+/// so it opens no way round the seal.
+pub trait AsPlayer {
+    /// The player, to read its name and exploration budget.
+    fn as_player(&self) -> &dyn Player;
+    /// The player, to play it.
+    fn as_player_mut(&mut self) -> &mut dyn Player;
+}
+
+impl<P: Player> AsPlayer for P {
+    fn as_player(&self) -> &dyn Player {
+        self
+    }
+    fn as_player_mut(&mut self) -> &mut dyn Player {
+        self
+    }
+}
+
 /// Uniformly random actions, Done included (the usual lower bound).
 #[derive(Debug, Clone)]
 pub struct RandomAgent {
@@ -318,18 +422,18 @@ impl PrivilegedAgent for OracleAgent {
         "oracle"
     }
     fn begin(&mut self, ctx: &EpisodeContext, truth: &GroundTruth) -> Result<(), AgentError> {
-        self.dist = truth.scene.distances_to_category(ctx.target);
+        self.dist = truth.scene().distances_to_category(ctx.target);
         Ok(())
     }
     fn act(&mut self, _obs: &Observation, truth: &GroundTruth) -> Action {
-        let d = self.dist[truth.state as usize];
+        let d = self.dist[truth.state() as usize];
         if d == 0 || d == u32::MAX {
             return Action::Done;
         }
         truth
-            .scene
+            .scene()
             .graph
-            .successors(truth.state)
+            .successors(truth.state())
             .find(|&(_, t)| self.dist[t as usize] + 1 == d)
             .map_or(Action::Done, |(a, _)| a)
     }
@@ -418,7 +522,7 @@ pub fn run_episode(
     spec: &EpisodeSpec,
     sensor: &dyn Sensor,
 ) -> Result<EpisodeRecord, AgentError> {
-    sensor.check(spec.scene)?;
+    sensor.check(&spec.scene.name)?;
     let steps = agent.exploration_steps();
     let explored = if steps > 0 {
         let x = exploration_of(spec);
@@ -452,7 +556,7 @@ pub fn navigate(
     explored: Option<(ExplorationRecord, Experience)>,
 ) -> Result<EpisodeRecord, AgentError> {
     let scene = spec.scene;
-    sensor.check(scene)?;
+    sensor.check(&scene.name)?;
     let (exploration, experience) = match explored {
         Some((rec, exp)) => (Some(rec), Some(exp)),
         None => (None, None),
@@ -465,7 +569,7 @@ pub fn navigate(
             seed: spec.seed,
             experience: experience.as_ref(),
         },
-        &GroundTruth { scene, state: s },
+        &GroundTruth::new(scene, s),
     )?;
     let mut rec = EpisodeRecord {
         exploration,
@@ -473,13 +577,13 @@ pub fn navigate(
     };
     let mut view = View::default();
     for step in 0..spec.max_steps {
-        sensor.observe(scene, s, &mut view);
+        sensor.observe(Viewpoint::of(scene, s), &mut view);
         let obs = Observation {
             view: &view,
             step,
             last_action_success: rec.action_success.last().copied().unwrap_or(true),
         };
-        let a = agent.act(&obs, &GroundTruth { scene, state: s });
+        let a = agent.act(&obs, &GroundTruth::new(scene, s));
         if take_step(spec, &reward, &mut rec, a) {
             break;
         }
@@ -571,7 +675,7 @@ pub fn navigate_lockstep(
         for (k, slot) in slots.iter_mut().enumerate() {
             while slot.is_none() && next < specs.len() {
                 let spec = &specs[next];
-                sensor.check(spec.scene)?;
+                sensor.check(&spec.scene.name)?;
                 let (exploration, experience) = match explored.next().flatten() {
                     Some((rec, exp)) => (Some(rec), Some(exp)),
                     None => (None, None),
@@ -605,7 +709,7 @@ pub fn navigate_lockstep(
         for &k in &active {
             let (i, rec) = slots[k].as_ref().expect("active");
             let s = *rec.states.last().expect("the start at least");
-            sensor.observe(specs[*i].scene, s, &mut views[k]);
+            sensor.observe(Viewpoint::of(specs[*i].scene, s), &mut views[k]);
         }
         let obs: Vec<Observation> = active
             .iter()
@@ -812,11 +916,11 @@ mod tests {
     /// A sensor whose view is the state id (to check which states were observed).
     struct StateSensor;
     impl Sensor for StateSensor {
-        fn check(&self, _: &NavScene) -> Result<(), AgentError> {
+        fn check(&self, _: &str) -> Result<(), AgentError> {
             Ok(())
         }
-        fn observe(&self, _: &NavScene, state: StateId, view: &mut View) {
-            view.features = vec![state as f32];
+        fn observe(&self, at: Viewpoint, view: &mut View) {
+            view.features = vec![at.state as f32];
         }
     }
 
@@ -898,10 +1002,10 @@ mod tests {
     fn a_sensor_that_cannot_see_the_scene_is_an_error_not_a_panic() {
         struct NoFeatures;
         impl Sensor for NoFeatures {
-            fn check(&self, scene: &NavScene) -> Result<(), AgentError> {
-                Err(AgentError::new(format!("no features for {}", scene.name)))
+            fn check(&self, room: &str) -> Result<(), AgentError> {
+                Err(AgentError::new(format!("no features for {room}")))
             }
-            fn observe(&self, _: &NavScene, _: StateId, _: &mut View) {
+            fn observe(&self, _: Viewpoint, _: &mut View) {
                 unreachable!("checked first")
             }
         }

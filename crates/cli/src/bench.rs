@@ -304,7 +304,7 @@ pub fn eval(
     json_out: bool,
 ) -> Result<()> {
     use navmem::AgentKind;
-    use navmem_agent::{Phase, PhaseTimes, Player};
+    use navmem_agent::{Phase, PhaseTimes};
     if let Some(k) = agents.iter().find(|k| {
         !matches!(
             k,

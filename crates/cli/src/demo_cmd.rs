@@ -52,7 +52,10 @@ pub(crate) fn cmd_demo(
     let (rec, played) = play(settings, nav, ep, agent, 0)?;
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     let route: Vec<StateKey> = rec.states.iter().map(|&s| nav.graph.key(s)).collect();
-    let title = episode_title(&scene.name(), agent, ep, &rec);
+    // The agent as every output names it: with what it reads of the truth, if anything.
+    let name = navmem::agents::played_name(settings, agent);
+    let privileged = navmem::agents::privileged_labels(settings, agent);
+    let title = episode_title(&scene.name(), &name, ep, &rec);
     let hl = [ep.target.as_str()];
     let scene_map = SceneMap::of(settings, scene);
     let mut views = SceneViews::of(settings, scene)?;
@@ -109,7 +112,8 @@ pub(crate) fn cmd_demo(
         "episode": episode,
         "scene": scene.name(),
         "target": ep.target,
-        "agent": agent.name(),
+        "agent": name,
+        "privileged": privileged,
         "start": ep.start.to_string(),
         "success": rec.success,
         "path_length": rec.path_length(),
@@ -122,10 +126,15 @@ pub(crate) fn cmd_demo(
     } else if json {
         print_json(&result);
     } else {
+        if !privileged.is_empty() {
+            println!(
+                "PRIVILEGED: {name} reads the simulator's truth ({}): a diagnostic, not a navigation result",
+                privileged.join(", ")
+            );
+        }
         println!(
-            "{scene} ({}): the {} agent looks for a {} from {}",
+            "{scene} ({}): the {name} agent looks for a {} from {}",
             scene.room_type(),
-            agent.name(),
             ep.target,
             ep.start
         );

@@ -44,6 +44,9 @@ pub(crate) fn cmd_eval(
         return Ok(());
     }
     for summary in &summaries {
+        if summary.is_privileged() {
+            println!("{}", privileged_note(summary));
+        }
         if summary.seeds.len() == 1 {
             println!(
                 "agent {} on the {split} episodes (seed {}{mode}):\n",
@@ -67,6 +70,15 @@ pub(crate) fn cmd_eval(
         );
     }
     Ok(())
+}
+
+/// The line every text output of a privileged run carries.
+pub(crate) fn privileged_note(summary: &navmem_eval::SeedSummary) -> String {
+    format!(
+        "PRIVILEGED: {} reads the simulator's truth ({}): a diagnostic, not a navigation result",
+        summary.agent,
+        summary.privileged.join(", ")
+    )
 }
 
 pub(crate) fn cmd_gen_episodes(

@@ -7,8 +7,8 @@ use clap::ValueEnum;
 use serde_json::json;
 
 use navmem_agent::{
-    run_exploration, Action, AgentError, Blind, ExplorationPlayer, Explorer, FrontierExplorer,
-    GroundTruth, Observation, Privileged, RandomExplorer, Sensor,
+    run_exploration, AsExplorationPlayer, Blind, ExplorationPlayer, FrontierExplorer, Privileged,
+    RandomExplorer, Sensor,
 };
 use navmem_envs::SceneBank;
 use navmem_eval::{evaluate_exploration, ExploreReport};
@@ -88,20 +88,11 @@ impl AnyExplorer {
     }
 }
 
-/// A dispatcher over explorers of both kinds.
-impl ExplorationPlayer for AnyExplorer {
-    fn name(&self) -> &str {
-        match self {
-            AnyExplorer::Random(e) => Explorer::name(e.as_ref()),
-            AnyExplorer::Frontier(e) => ExplorationPlayer::name(e),
-            AnyExplorer::Learned(e, _) => Explorer::name(e.as_ref()),
-        }
-    }
-    fn begin(&mut self, seed: u64, t: &GroundTruth) -> Result<(), AgentError> {
-        self.player().begin(seed, t)
-    }
-    fn act(&mut self, obs: &Observation, t: &GroundTruth) -> Action {
-        self.player().act(obs, t)
+/// The runner plays whichever explorer the value holds (only the frontier planner reads
+/// the truth, as [`Privileged`]).
+impl AsExplorationPlayer for AnyExplorer {
+    fn as_exploration_player(&mut self) -> &mut dyn ExplorationPlayer {
+        self.player()
     }
 }
 
@@ -126,8 +117,15 @@ pub fn explore(
     };
     let mut explorer = AnyExplorer::new(settings, agent, checkpoint, &[scene], false, false)?;
     let sensor = explorer.sensor();
-    let (rec, _) = run_exploration(&mut explorer, &nav, sensor.as_ref(), start_id, steps, seed)
-        .map_err(anyhow::Error::msg)?;
+    let (rec, _) = run_exploration(
+        explorer.as_exploration_player(),
+        &nav,
+        sensor.as_ref(),
+        start_id,
+        steps,
+        seed,
+    )
+    .map_err(anyhow::Error::msg)?;
     let keys: Vec<StateKey> = rec.states.iter().map(|&s| nav.graph.key(s)).collect();
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     let seq = out.join("states.json");

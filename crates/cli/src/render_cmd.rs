@@ -177,7 +177,8 @@ pub(crate) fn route_overlay(
         let (rec, _) = play(settings, nav, ep, agent, 0)?;
         out.route = rec.states.iter().map(|&s| nav.graph.key(s)).collect();
         out.highlight.push(ep.target.clone());
-        out.title = Some(episode_title(&nav.name, agent, ep, &rec));
+        let name = navmem::agents::played_name(settings, agent);
+        out.title = Some(episode_title(&nav.name, &name, ep, &rec));
     }
     Ok(out)
 }
@@ -185,13 +186,12 @@ pub(crate) fn route_overlay(
 /// "FloorPlan26: oracle -> Bowl (success, 10 steps, L=10)".
 pub(crate) fn episode_title(
     scene: &str,
-    agent: AgentKind,
+    agent: &str,
     ep: &navmem_task::Episode,
     rec: &navmem_agent::EpisodeRecord,
 ) -> String {
     format!(
-        "{scene}: {} -> {} ({}, {} steps, L={})",
-        agent.name(),
+        "{scene}: {agent} -> {} ({}, {} steps, L={})",
         ep.target,
         if rec.success { "success" } else { "failure" },
         rec.path_length(),

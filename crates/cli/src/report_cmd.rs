@@ -127,13 +127,22 @@ pub fn report(settings: &Settings, o: &ReportOptions) -> Result<serde_json::Valu
         settings.memory.explore_from.describe(),
         settings.weights_dir.display()
     ));
+    // Rows that read the simulator's truth (diagnostic settings) never share Table 1.
+    let (privileged, honest): (Vec<_>, Vec<_>) =
+        summaries.iter().cloned().partition(|s| s.is_privileged());
     md.push_str("## Table 1 (Success and SPL in %, mean ± std over seeds)\n\n");
-    md.push_str(&navmem_eval::table1(&summaries));
+    md.push_str(&navmem_eval::table1(&honest));
+    if !privileged.is_empty() {
+        md.push_str(
+            "\n## Privileged diagnostics (they read the simulator's truth: upper bounds, not navigation results)\n\n",
+        );
+        md.push_str(&navmem_eval::table1(&privileged));
+    }
     md.push_str("\n`pose-memory` gives each node a pose by odometry (its actions and whether each succeeded), walks the shortest route through the explored cells to the node S_o's evidence ranks first and says Done; where S_o is not confident the no-memory control (or the baseline) searches. `memory` is the paper's method: the policy with the route hints of the S_f graph. `control` is the baseline fine-tuned as many frames as the memory policy, without hints (the equal-budget comparison). `planner` follows the graph's route with the exploration's own actions (no policy): the SPTM-style check of how far the graph hints alone go.\n\n");
-    for s in summaries
-        .iter()
-        .filter(|s| ["pose-memory", "memory", "control"].contains(&s.agent.as_str()))
-    {
+    for s in summaries.iter().filter(|s| {
+        let kind = s.agent.split(' ').next().unwrap_or_default();
+        ["pose-memory", "memory", "control"].contains(&kind)
+    }) {
         md.push_str(&format!("### {} per room type\n\n{}\n", s.agent, s.table()));
     }
     md.push_str(&format!(
@@ -177,8 +186,11 @@ pub fn report(settings: &Settings, o: &ReportOptions) -> Result<serde_json::Valu
     let v = json!({
         "episodes": eps.len(),
         "seeds": summaries[0].seeds,
-        "table1": summaries.iter().map(|s| json!({
+        "table1": honest.iter().map(|s| json!({
             "agent": s.agent, "mean": s.mean.overall, "std": s.std.overall
+        })).collect::<Vec<_>>(),
+        "privileged_rows": privileged.iter().map(|s| json!({
+            "agent": s.agent, "privileged": s.privileged, "mean": s.mean.overall, "std": s.std.overall
         })).collect::<Vec<_>>(),
         "summaries": summaries,
         "diagnostics": diag,

@@ -815,16 +815,14 @@ fn train_memory(
         curve: Some(plot_curve),
     };
     let mut validate = |p: &navmem_rl::Policy| -> Result<Validation, TrainError> {
-        let agent = navmem::agents::memory_player(
-            navmem::agents::memory_agent(
-                p.clone(),
-                explorer.clone(),
-                tools.clone(),
-                emb.clone(),
-                ActionChoice::Sample,
-            ),
-            &tools,
-        );
+        let agent = navmem::agents::memory_agent(
+            p.clone(),
+            explorer.clone(),
+            tools.clone(),
+            emb.clone(),
+            ActionChoice::Sample,
+        )
+        .map_err(|e| TrainError::Config(format!("{e:#}")))?;
         let opts = navmem_eval::EvalOptions {
             seed: 0,
             explore_from: tools.explore_from,

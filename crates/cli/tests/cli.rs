@@ -114,6 +114,9 @@ fn oracle_eval_json_gives_100_success_and_spl() {
         assert_eq!(o[k].as_f64().unwrap(), 100.0, "{k}");
     }
     assert_eq!(v["by_room_type"].as_object().unwrap().len(), 4);
+    // It reads the true map, and says so wherever its figures go.
+    assert_eq!(v["agent"], "oracle [true map]");
+    assert_eq!(v["privileged"], serde_json::json!(["true map"]));
 }
 
 #[test]
@@ -840,12 +843,13 @@ fn the_pipeline_trains_and_runs_on_savn_shaped_dataset_features() {
             .arg(&glove),
         "wants [512, 7, 7] features",
     );
-    // A words file without one of the targets is refused, naming the file and the target.
+    // A words file without one of the dataset's targets is refused, naming the file and
+    // the target; the targets of room types the dataset does not hold are not asked for.
     let short = dir.join("glove_short.hdf5");
     {
         let f = navmem_data::h5::hdf5::File::create(&short).unwrap();
         for name in navmem_sim::generate::builtin_categories() {
-            if name != "Toaster" {
+            if name != "SoapBottle" && name != "Toaster" {
                 f.new_dataset_builder()
                     .with_data(&[0.5f32; 300])
                     .create(name.as_str())
@@ -855,7 +859,7 @@ fn the_pipeline_trains_and_runs_on_savn_shaped_dataset_features() {
     }
     fails_saying(
         eval_best().arg("--glove").arg(&short),
-        "glove_short.hdf5: no vector for the target(s) Toaster",
+        "glove_short.hdf5: no vector for the target(s) SoapBottle",
     );
     // The whole pipeline on the dataset: explorer, S_f, S_o and baseline trained on its
     // training room (tiny budgets), the memory policy and the no-hint control fine-tuned
@@ -1248,9 +1252,53 @@ fn memory_eval_compares_with_baseline_and_random_on_the_same_episodes() {
         let mut args = extra.to_vec();
         args.extend(["eval", "--agent", "pose-memory", "--alone", "--json"]);
         let v = json_of(&mut eval(&args));
-        assert_eq!(v["agent"], "pose-memory", "{v}");
+        // A run that reads the truth says so in its name and its "privileged" list.
+        let oracle = extra.contains(&"oracle");
+        let (name, labels) = if oracle {
+            (
+                "pose-memory [oracle target]",
+                serde_json::json!(["oracle target"]),
+            )
+        } else {
+            ("pose-memory", serde_json::json!([]))
+        };
+        assert_eq!(v["agent"], name, "{v}");
+        assert_eq!(v["privileged"], labels, "{v}");
         assert_eq!(v["overall"]["episodes"], 4, "{v}");
     }
+    // The text output of a privileged run says so before its table, and names the agent
+    // with what it reads in Table 1.
+    let (ok, text, err) = {
+        let out = eval(&["--target-node", "oracle", "eval", "--agent", "pose-memory"])
+            .output()
+            .unwrap();
+        (
+            out.status.success(),
+            String::from_utf8_lossy(&out.stdout).into_owned(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    assert!(ok, "{err}");
+    assert!(
+        text.starts_with(
+            "PRIVILEGED: pose-memory [oracle target] reads the simulator's truth (oracle target)"
+        ),
+        "{text}"
+    );
+    assert!(text.contains("| pose-memory [oracle target] |"), "{text}");
+    assert!(!text.contains("| pose-memory |"), "{text}");
+    // Settings the pose-aware agent cannot honour are refused by name.
+    fails_saying(
+        &mut eval(&[
+            "--explore-from",
+            "random",
+            "eval",
+            "--agent",
+            "pose-memory",
+            "--alone",
+        ]),
+        "--agent pose-memory with --explore-from random",
+    );
     // Lock-step (the default batch) and one by one give the same figures.
     for agent in ["memory", "pose-memory"] {
         let at = |batch: &str| {

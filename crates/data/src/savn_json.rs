@@ -418,8 +418,10 @@ pub fn grid_json(graph: &StateGraph) -> String {
     out
 }
 
-/// `visible_object_map.json` text: every object (also those seen from no state, with an
-/// empty list) and the states it is visible from, in state order.
+/// `visible_object_map.json` text: every object seen from at least one state, with the
+/// states it is visible from, in state order. An object seen from no state is left out, as
+/// in SAVN's own data: SAVN's episode set-up looks for a shortest path to every object the
+/// file lists and fails on one with no state ([`parse_visible_object_map`] reads both).
 pub fn visible_object_map_json(nav: &NavScene) -> String {
     let mut seen_from: Vec<Vec<StateId>> = vec![Vec::new(); nav.objects.len()];
     for s in 0..nav.graph.len() as StateId {
@@ -430,7 +432,12 @@ pub fn visible_object_map_json(nav: &NavScene) -> String {
         }
     }
     let mut out = String::from("{");
-    for (i, (obj, states)) in nav.objects.iter().zip(&seen_from).enumerate() {
+    let seen = nav
+        .objects
+        .iter()
+        .zip(&seen_from)
+        .filter(|(_, s)| !s.is_empty());
+    for (i, (obj, states)) in seen.enumerate() {
         if i > 0 {
             out.push_str(", ");
         }

@@ -28,8 +28,17 @@ fn assert_same_scene(a: &NavScene, b: &NavScene) {
             assert_eq!(x, y, "{}: step({}, {act})", a.name, a.graph.key(s));
         }
     }
-    assert_eq!(a.objects, b.objects, "{}: objects", a.name);
-    assert_eq!(a.visibility, b.visibility, "{}: visibility", a.name);
+    // The files list the objects seen from some state (SAVN's data lists no other).
+    let seen: Vec<_> = a
+        .objects
+        .iter()
+        .enumerate()
+        .filter(|&(o, _)| {
+            (0..a.graph.len() as StateId).any(|s| a.visibility.visible(s).contains(&(o as u32)))
+        })
+        .map(|(_, obj)| obj.clone())
+        .collect();
+    assert_eq!(seen, b.objects, "{}: objects", a.name);
     for s in 0..a.graph.len() as StateId {
         let ids = |n: &NavScene| -> Vec<String> {
             n.visibility
@@ -97,6 +106,46 @@ fn built_in_scenes_round_trip_through_savn_files() {
         let name = entry.unwrap().file_name().to_string_lossy().into_owned();
         assert!(!name.contains(".tmp"), "left over {name}");
     }
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+/// SAVN's episode set-up takes a shortest path to every object `visible_object_map.json`
+/// lists and fails on one seen from no state: navmem writes only objects seen somewhere,
+/// and still reads a file that lists one with no state.
+#[test]
+fn the_visible_object_map_lists_only_objects_seen_somewhere() {
+    let root = temp_dir("visible-map");
+    let mut unseen_in_rooms = 0;
+    for n in navmem_task::SplitScheme::Paper.scenes(navmem_task::Split::Test) {
+        let nav = NavScene::from_layout(&generate(n), &VisibilityConfig::default());
+        let text = navmem_data::visible_object_map_json(&nav);
+        let map: serde_json::Map<String, serde_json::Value> = serde_json::from_str(&text).unwrap();
+        for (oid, states) in &map {
+            let states = states.as_array().unwrap();
+            assert!(
+                !states.is_empty(),
+                "{}: {oid} listed with no state",
+                nav.name
+            );
+        }
+        unseen_in_rooms += nav.objects.len() - map.len();
+    }
+    assert!(
+        unseen_in_rooms > 0,
+        "the test rooms have objects seen from no state"
+    );
+    // A file in the older layout (an object with an empty list) still reads.
+    let id = SceneId::new(26).unwrap();
+    let nav = NavScene::from_layout(&generate(id), &VisibilityConfig::default());
+    let dir = root.join(scene_folder_name(id));
+    export_scene(&nav, None, &dir, None).unwrap();
+    let path = dir.join("visible_object_map.json");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let with_empty = format!("{{\"Apple|+9.00|+0.90|+9.00\": [], {}", &text[1..]);
+    std::fs::write(&path, with_empty).unwrap();
+    let loaded = load_scene(&dir).unwrap();
+    assert_eq!(loaded.nav.objects[0].category, "Apple");
+    assert_eq!(loaded.nav.objects.len(), text.matches("\": [").count() + 1);
     let _ = std::fs::remove_dir_all(&root);
 }
 

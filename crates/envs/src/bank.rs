@@ -6,7 +6,7 @@
 use std::collections::HashMap;
 use std::sync::Arc;
 
-use navmem_agent::{AgentError, ExplorationPlayer, Player, Sensor, View};
+use navmem_agent::{AgentError, AsExplorationPlayer, AsPlayer, Sensor, View, Viewpoint};
 use navmem_data::embeddings::TargetEmbeddings;
 use navmem_rl::{ActionChoice, Policy, PolicyAgent};
 use navmem_sim::{NavScene, StateId};
@@ -59,27 +59,28 @@ impl SceneBank {
 /// The cached features as the agents' sensor: the view of a state is its feature map
 /// (channels-last), with the place features where the scene has them.
 impl Sensor for SceneBank {
-    fn check(&self, scene: &NavScene) -> Result<(), AgentError> {
-        self.scene(&scene.name).map(|_| ())
+    fn check(&self, room: &str) -> Result<(), AgentError> {
+        self.scene(room).map(|_| ())
     }
-    fn observe(&self, scene: &NavScene, state: StateId, view: &mut View) {
-        self.scenes[self.index[&scene.name]].observe(scene, state, view);
+    fn observe(&self, at: Viewpoint, view: &mut View) {
+        self.scenes[self.index[at.room]].observe(at, view);
     }
 }
 
 /// One scene's cached features as a sensor (of that scene only).
 impl Sensor for EnvScene {
-    fn check(&self, scene: &NavScene) -> Result<(), AgentError> {
-        if scene.name == self.scene.name {
+    fn check(&self, room: &str) -> Result<(), AgentError> {
+        if room == self.scene.name {
             Ok(())
         } else {
             Err(AgentError::new(format!(
-                "the features of {} cannot show {}",
-                self.scene.name, scene.name
+                "the features of {} cannot show {room}",
+                self.scene.name
             )))
         }
     }
-    fn observe(&self, _scene: &NavScene, state: StateId, view: &mut View) {
+    fn observe(&self, at: Viewpoint, view: &mut View) {
+        let state = at.state;
         view.features.clear();
         self.features_hwc(state, &mut view.features);
         view.place.clear();
@@ -105,7 +106,7 @@ pub fn evaluate_policy(
 }
 
 /// The per-episode outcomes of `agent` on `episodes` over `bank`'s scenes.
-pub fn evaluate_outcomes<A: Player + Clone + Send>(
+pub fn evaluate_outcomes<A: AsPlayer + Clone + Send>(
     agent: &A,
     bank: &SceneBank,
     episodes: &[navmem_task::Episode],
@@ -140,7 +141,7 @@ pub fn evaluate_explorer(
 }
 
 /// Exploration figures of any explorer over `bank`'s scenes.
-pub fn evaluate_exploration_of<E: ExplorationPlayer + Clone + Send>(
+pub fn evaluate_exploration_of<E: AsExplorationPlayer + Clone + Send>(
     explorer: &E,
     bank: &SceneBank,
     per_scene: usize,

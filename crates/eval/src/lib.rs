@@ -15,8 +15,8 @@ use std::sync::Mutex;
 
 use navmem_agent::{
     exploration_of, navigate, navigate_lockstep, run_episode, run_explorations_lockstep,
-    run_lockstep, BatchAgent, BatchExplorer, EpisodeRecord, EpisodeSpec, ExplorationPlayer,
-    ExplorationStart, Phase, PhaseTimes, Player, Sensor,
+    run_lockstep, AsExplorationPlayer, AsPlayer, BatchAgent, BatchExplorer, EpisodeRecord,
+    EpisodeSpec, ExplorationStart, Phase, PhaseTimes, Sensor,
 };
 use navmem_sim::{NavScene, RoomType};
 use navmem_task::Episode;
@@ -149,6 +149,11 @@ pub struct SeedSummary {
     pub std: Report,
     /// Each seed's own report.
     pub per_seed: Vec<Report>,
+    /// What of the simulator's truth the agent read (`"oracle target"`, `"true map"`):
+    /// empty for an honest run, which sees observations only. A run with any is a
+    /// diagnostic, not a navigation result.
+    #[serde(default)]
+    pub privileged: Vec<String>,
 }
 
 impl SeedSummary {
@@ -209,7 +214,19 @@ impl SeedSummary {
             agent,
             seeds,
             per_seed,
+            privileged: Vec::new(),
         }
+    }
+
+    /// The same summary of a run that read the simulator's truth through `labels`.
+    pub fn with_privileged(mut self, labels: &[&str]) -> Self {
+        self.privileged = labels.iter().map(|l| l.to_string()).collect();
+        self
+    }
+
+    /// Whether the run read the simulator's truth.
+    pub fn is_privileged(&self) -> bool {
+        !self.privileged.is_empty()
     }
 
     /// Markdown table of mean ± std per room type and overall.
@@ -278,11 +295,11 @@ pub fn evaluate<A>(
     done: &(dyn Fn() + Sync),
 ) -> Result<Vec<(EpisodeOutcome, EpisodeRecord)>, String>
 where
-    A: Player + Clone + Send,
+    A: AsPlayer + Clone + Send,
 {
     par_map_cloned(agent, episodes, |agent, ep| {
         let spec = episode_spec(scenes, ep, opts)?;
-        let rec = run_episode(agent, &spec, sensor)
+        let rec = run_episode(agent.as_player_mut(), &spec, sensor)
             .map_err(|e| format!("episode {} ({}, {}): {e}", ep.id, ep.scene, ep.target))?;
         done();
         Ok((outcome(ep, &rec), rec))
@@ -363,11 +380,11 @@ pub fn evaluate_explored_lockstep<A, X>(
     done: &(dyn Fn() + Sync),
 ) -> Result<Vec<(EpisodeOutcome, EpisodeRecord)>, String>
 where
-    A: Player + Clone + Send + Sync,
+    A: AsPlayer + Clone + Send + Sync,
     X: BatchExplorer + Clone + Send + Sync,
 {
-    let steps = agent.exploration_steps();
-    let err = |e: navmem_agent::AgentError| format!("{}: {e}", agent.name());
+    let steps = agent.as_player().exploration_steps();
+    let err = |e: navmem_agent::AgentError| format!("{}: {e}", agent.as_player().name());
     let explore = Chunks {
         explorer,
         sensor,
@@ -380,7 +397,7 @@ where
         explore.play(part, &mut |chunk, explored| {
             let mut recs = Vec::with_capacity(chunk.len());
             for (spec, e) in chunk.iter().zip(explored) {
-                recs.push(navigate(&mut a, spec, sensor, Some(e)).map_err(err)?);
+                recs.push(navigate(a.as_player_mut(), spec, sensor, Some(e)).map_err(err)?);
                 done();
             }
             Ok(recs)
@@ -664,7 +681,7 @@ pub fn evaluate_exploration<E>(
     seed: u64,
 ) -> Result<Vec<(RoomType, navmem_agent::ExplorationRecord)>, String>
 where
-    E: ExplorationPlayer + Clone + Send,
+    E: AsExplorationPlayer + Clone + Send,
 {
     let runs: Vec<(&NavScene, navmem_sim::StateId, u64)> = scenes
         .values()
@@ -676,8 +693,15 @@ where
         })
         .collect();
     par_map_cloned(explorer, &runs, |e, &(s, st, run_seed)| {
-        let (rec, _) = navmem_agent::run_exploration(e, s, sensor, st, steps, run_seed)
-            .map_err(|err| format!("{}: {err}", s.name))?;
+        let (rec, _) = navmem_agent::run_exploration(
+            e.as_exploration_player(),
+            s,
+            sensor,
+            st,
+            steps,
+            run_seed,
+        )
+        .map_err(|err| format!("{}: {err}", s.name))?;
         Ok((s.room_type(), rec))
     })
     .into_iter()

@@ -18,5 +18,7 @@ pub mod pose_nav;
 
 pub use batch::{MemoryBatch, PoseMemoryBatch};
 pub use memory_env::{MemoryEnv, MemoryPool};
-pub use memory_nav::{EpisodeMemory, MemoryAgent, MemoryStage, MemoryTools, PlannerAgent};
+pub use memory_nav::{
+    Diagnostic, EpisodeMemory, MemoryAgent, MemoryStage, MemoryTools, PlannerAgent,
+};
 pub use pose_nav::{PoseMemoryAgent, PoseRule};

@@ -260,6 +260,29 @@ pub struct MemoryTools {
     pub exploration: ExplorationPolicy,
 }
 
+/// The diagnostics among these memory settings that read the simulator's truth, each as
+/// its flag and as the short label every output of such a run carries
+/// (`("--target-node oracle", "oracle target")`); empty for the paper's pipeline.
+pub fn privileged_diagnostics(
+    reloc: Relocalization,
+    target: TargetChoice,
+    exploration: ExplorationPolicy,
+) -> Vec<(&'static str, &'static str)> {
+    let mut out = Vec::new();
+    match reloc {
+        Relocalization::Sf => {}
+        Relocalization::Oracle => out.push(("--relocalize oracle", "oracle relocalisation")),
+        Relocalization::Random => out.push(("--relocalize random", "random relocalisation")),
+    }
+    if target == TargetChoice::Oracle {
+        out.push(("--target-node oracle", "oracle target"));
+    }
+    if exploration == ExplorationPolicy::Frontier {
+        out.push(("--exploration frontier", "frontier exploration"));
+    }
+    out
+}
+
 /// Who explores in the exploration stage of an evaluated episode.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub enum ExplorationPolicy {
@@ -342,21 +365,13 @@ impl MemoryTools {
     }
 
     /// The diagnostics among these settings that read the simulator's truth (empty for
-    /// the paper's pipeline): an agent with any of them must be played as privileged.
+    /// the paper's pipeline), by flag: an agent with any of them must be played as
+    /// privileged.
     pub fn privileged_settings(&self) -> Vec<&'static str> {
-        let mut out = Vec::new();
-        match self.reloc {
-            Relocalization::Sf => {}
-            Relocalization::Oracle => out.push("--relocalize oracle"),
-            Relocalization::Random => out.push("--relocalize random"),
-        }
-        if self.target == TargetChoice::Oracle {
-            out.push("--target-node oracle");
-        }
-        if self.exploration == ExplorationPolicy::Frontier {
-            out.push("--exploration frontier");
-        }
-        out
+        privileged_diagnostics(self.reloc, self.target, self.exploration)
+            .into_iter()
+            .map(|(flag, _)| flag)
+            .collect()
     }
 
     /// The top-k relocalisation candidates of the view with S_f embedding `query` among
@@ -689,6 +704,31 @@ impl MemoryStage {
         self.tools.steps
     }
 
+    /// A plain agent over this stage sees observations only: refuse the diagnostics.
+    pub(crate) fn check_plain(&self, agent: &str) -> Result<(), AgentError> {
+        let need = self.tools.privileged_settings();
+        if need.is_empty() {
+            return Ok(());
+        }
+        Err(AgentError::new(format!(
+            "{} read the simulator's truth: the {agent} agent sees observations only; \
+             build its diagnostic (`{agent}::diagnostic`) and play it as \
+             navmem_agent::Privileged",
+            need.join(", ")
+        )))
+    }
+
+    /// A diagnostic over this stage reads the truth: refuse one without a setting that does.
+    pub(crate) fn check_diagnostic(&self, agent: &str) -> Result<(), AgentError> {
+        if self.tools.privileged_settings().is_empty() {
+            return Err(AgentError::new(format!(
+                "no setting of the memory reads the simulator's truth: build the plain \
+                 agent (`{agent}::new`), not its diagnostic"
+            )));
+        }
+        Ok(())
+    }
+
     /// The diagnostics need the truth: refuse to play them without it.
     fn check_truth(&self, truth: Option<&GroundTruth>) -> Result<(), AgentError> {
         let need = self.tools.privileged_settings();
@@ -723,8 +763,8 @@ impl MemoryStage {
             _ => Explorer::act(&mut self.explorer, obs),
         };
         if let Some(t) = truth {
-            self.node_states.push(t.state);
-            self.last = Some((t.state, a));
+            self.node_states.push(t.state());
+            self.last = Some((t.state(), a));
         }
         a
     }
@@ -743,12 +783,12 @@ impl MemoryStage {
         })?;
         if let (Some(t), Some((s, a))) = (truth, self.last) {
             // The state the last exploration action led to.
-            self.node_states.push(t.scene.graph.step(s, a).state);
+            self.node_states.push(t.scene().graph.step(s, a).state);
         }
         let mt = truth.map(|t| MemoryTruth {
-            scene: t.scene,
+            scene: t.scene(),
             nodes: &self.node_states,
-            state: t.state,
+            state: t.state(),
         });
         let memory = EpisodeMemory::build_with(
             &self.tools,
@@ -799,9 +839,9 @@ impl MemoryStage {
         let e = self.current();
         let q = self.tools.sf.embed_one(view.place_features());
         let mt = truth.map(|t| MemoryTruth {
-            scene: t.scene,
+            scene: t.scene(),
             nodes: &self.node_states,
-            state: t.state,
+            state: t.state(),
         });
         self.tools.hints(&e.graph, &e.routes, &q, k, mt.as_ref())
     }
@@ -888,8 +928,10 @@ impl Explorer for MemoryStage {
 /// ([`MemoryStage`]) and builds the graph from what it saw; at each step the view is
 /// relocalised to the top-k nodes and the views of the next node on each route feed the
 /// memory policy's hint branch. Exploration steps do not count in the navigation path.
-/// Played as an [`Agent`] it sees observations only; with the diagnostics of
-/// [`MemoryTools`] it is played as [`navmem_agent::Privileged`].
+/// It is an [`Agent`]: it sees observations only, and it cannot be built with a
+/// setting of [`MemoryTools`] that reads the truth; those diagnostics are a separate type,
+/// [`Diagnostic`]`<MemoryAgent>` ([`MemoryAgent::diagnostic`]), played as
+/// [`navmem_agent::Privileged`].
 #[derive(Clone)]
 pub struct MemoryAgent {
     nav: PolicyAgent,
@@ -900,8 +942,22 @@ pub struct MemoryAgent {
 }
 
 impl MemoryAgent {
-    /// `nav` is a policy with hint inputs.
-    pub fn new(nav: PolicyAgent, stage: MemoryStage) -> Self {
+    /// `nav` is a policy with hint inputs; an error where `stage`'s tools read the truth.
+    pub fn new(nav: PolicyAgent, stage: MemoryStage) -> Result<Self, AgentError> {
+        stage.check_plain("MemoryAgent")?;
+        Ok(Self::over(nav, stage))
+    }
+
+    /// The diagnostic of the agent (`stage`'s tools with a setting that reads the truth).
+    pub fn diagnostic(
+        nav: PolicyAgent,
+        stage: MemoryStage,
+    ) -> Result<Diagnostic<Self>, AgentError> {
+        stage.check_diagnostic("MemoryAgent")?;
+        Ok(Diagnostic(Self::over(nav, stage)))
+    }
+
+    fn over(nav: PolicyAgent, stage: MemoryStage) -> Self {
         let k = nav.num_hints().max(1);
         MemoryAgent {
             nav,
@@ -965,9 +1021,17 @@ impl PlannerAgent {
         &self.stage
     }
 
-    /// A planner whose memory `stage` explores and builds the graph.
-    pub fn new(stage: MemoryStage) -> Self {
-        PlannerAgent { stage }
+    /// A planner whose memory `stage` explores and builds the graph (an error where its
+    /// tools read the truth).
+    pub fn new(stage: MemoryStage) -> Result<Self, AgentError> {
+        stage.check_plain("PlannerAgent")?;
+        Ok(PlannerAgent { stage })
+    }
+
+    /// The planner's diagnostic (`stage`'s tools with a setting that reads the truth).
+    pub fn diagnostic(stage: MemoryStage) -> Result<Diagnostic<Self>, AgentError> {
+        stage.check_diagnostic("PlannerAgent")?;
+        Ok(Diagnostic(PlannerAgent { stage }))
     }
 
     /// This episode's memory (after `begin`).
@@ -1033,9 +1097,24 @@ pub fn planner_action(
     None
 }
 
-/// The two ways to play a memory agent, running the same code: as an [`Agent`] it sees
-/// observations only (the truth is `None`), as a [`PrivilegedAgent`] the diagnostics of
-/// [`MemoryTools`] read the truth.
+/// A memory agent with a diagnostic setting of [`MemoryTools`] that reads the simulator's
+/// truth (`--target-node oracle`, `--relocalize oracle|random`, `--exploration
+/// frontier`): a [`PrivilegedAgent`] only, played as [`navmem_agent::Privileged`], made
+/// only by the agents' `diagnostic` constructors. The agent itself is an [`Agent`] only,
+/// so which of the two a value is is fixed by its type.
+#[derive(Clone)]
+pub struct Diagnostic<A>(pub(crate) A);
+
+impl<A> Diagnostic<A> {
+    /// The agent it runs (its memory, trace and stage, for pictures and checks).
+    pub fn agent(&self) -> &A {
+        &self.0
+    }
+}
+
+/// The two types of a memory agent, running the same code: the agent is an [`Agent`]
+/// that sees observations only (the truth is `None`); its [`Diagnostic`] is a
+/// [`PrivilegedAgent`] whose diagnostics read the truth.
 macro_rules! memory_agent_impls {
     ($agent:ty, $name:literal) => {
         impl Agent for $agent {
@@ -1059,24 +1138,24 @@ macro_rules! memory_agent_impls {
             }
         }
 
-        impl PrivilegedAgent for $agent {
+        impl PrivilegedAgent for Diagnostic<$agent> {
             fn name(&self) -> &str {
                 $name
             }
             fn exploration_steps(&self) -> usize {
-                self.stage.steps()
+                self.0.stage.steps()
             }
             fn begin_exploration(&mut self, seed: u64, t: &GroundTruth) -> Result<(), AgentError> {
-                self.stage.begin_exploration(seed, Some(t))
+                self.0.stage.begin_exploration(seed, Some(t))
             }
             fn explore(&mut self, obs: &Observation, t: &GroundTruth) -> Action {
-                self.stage.explore(obs, Some(t))
+                self.0.stage.explore(obs, Some(t))
             }
             fn begin(&mut self, ctx: &EpisodeContext, t: &GroundTruth) -> Result<(), AgentError> {
-                self.start(ctx, Some(t))
+                self.0.start(ctx, Some(t))
             }
             fn act(&mut self, obs: &Observation, t: &GroundTruth) -> Action {
-                self.step(obs, Some(t))
+                self.0.step(obs, Some(t))
             }
         }
     };

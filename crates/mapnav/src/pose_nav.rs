@@ -15,7 +15,7 @@ use navmem_memory::Similarity;
 use navmem_rl::PolicyAgent;
 use serde::{Deserialize, Serialize};
 
-use crate::memory_nav::{EpisodeMemory, MemoryStage, TargetChoice};
+use crate::memory_nav::{Diagnostic, EpisodeMemory, MemoryStage, TargetChoice};
 use crate::pose::{Pose, PoseMap};
 
 /// When the pose-aware agent trusts its memory, and where it goes.
@@ -180,8 +180,28 @@ pub struct PoseMemoryAgent {
 
 impl PoseMemoryAgent {
     /// `stage` explores and builds the memory, `search` (a policy without hint inputs)
-    /// searches where the memory is not trusted.
-    pub fn new(stage: MemoryStage, search: PolicyAgent, rule: PoseRule) -> Self {
+    /// searches where the memory is not trusted; an error where `stage`'s tools read the
+    /// truth.
+    pub fn new(
+        stage: MemoryStage,
+        search: PolicyAgent,
+        rule: PoseRule,
+    ) -> Result<Self, AgentError> {
+        stage.check_plain("PoseMemoryAgent")?;
+        Ok(Self::over(stage, search, rule))
+    }
+
+    /// The agent's diagnostic (`stage`'s tools with a setting that reads the truth).
+    pub fn diagnostic(
+        stage: MemoryStage,
+        search: PolicyAgent,
+        rule: PoseRule,
+    ) -> Result<Diagnostic<Self>, AgentError> {
+        stage.check_diagnostic("PoseMemoryAgent")?;
+        Ok(Diagnostic(Self::over(stage, search, rule)))
+    }
+
+    fn over(stage: MemoryStage, search: PolicyAgent, rule: PoseRule) -> Self {
         PoseMemoryAgent {
             stage,
             search,

@@ -220,7 +220,7 @@ fn a2c_trains_a_memory_policy_and_its_checkpoint_keeps_the_hint_branch() {
     // The whole pipeline as an agent: explore, build, navigate; same seed, same episode.
     let nav = PolicyAgent::new("memory", p, Some(embeddings()), ActionChoice::Sample);
     let stage = MemoryStage::new(explorer(&bank), tools.clone(), embeddings());
-    let mut agent = MemoryAgent::new(nav, stage);
+    let mut agent = MemoryAgent::new(nav, stage).unwrap();
     let scene = &scenes[0].scene;
     let spec = EpisodeSpec::new(scene, 0, "Fridge", 25, 5);
     let a = run_episode(&mut agent, &spec, &bank).unwrap();
@@ -256,8 +256,9 @@ fn a2c_trains_a_memory_policy_and_its_checkpoint_keeps_the_hint_branch() {
         assert_eq!(memory.node_features(i), &want[..]);
     }
 
-    // Played plainly, a diagnostic that reads the truth is refused with a named error;
-    // played as privileged it runs.
+    // A plain agent cannot be built with a diagnostic that reads the truth (a named
+    // error); the diagnostic is a type of its own, played as privileged; and a diagnostic
+    // without such a setting is refused too.
     let oracle = Arc::new(MemoryTools {
         sf: PlaceSimilarity::new(tools.sf.net.clone()),
         so: tools.so.clone(),
@@ -270,14 +271,22 @@ fn a2c_trains_a_memory_policy_and_its_checkpoint_keeps_the_hint_branch() {
         Some(embeddings()),
         ActionChoice::Sample,
     );
-    let mut diag = MemoryAgent::new(nav, MemoryStage::new(explorer(&bank), oracle, embeddings()));
-    let err = run_episode(&mut diag, &spec, &bank)
-        .unwrap_err()
+    let oracle_stage = MemoryStage::new(explorer(&bank), oracle, embeddings());
+    let err = MemoryAgent::new(nav.clone(), oracle_stage.clone())
+        .err()
+        .expect("refused")
         .to_string();
     assert!(
-        err.contains("--relocalize oracle") && err.contains("privileged"),
+        err.contains("--relocalize oracle") && err.contains("Privileged"),
         "{err}"
     );
+    let plain_stage = MemoryStage::new(explorer(&bank), tools.clone(), embeddings());
+    let err = MemoryAgent::diagnostic(nav.clone(), plain_stage)
+        .err()
+        .expect("refused")
+        .to_string();
+    assert!(err.contains("no setting"), "{err}");
+    let diag = MemoryAgent::diagnostic(nav, oracle_stage).unwrap();
     let rec = run_episode(&mut navmem_agent::Privileged(diag), &spec, &bank).unwrap();
     assert_eq!(rec.exploration.unwrap().states.len(), 13);
 }
@@ -689,7 +698,8 @@ fn memory_batches_play_each_episode_as_the_agent_alone() {
             ActionChoice::Greedy,
         ),
         stage.clone(),
-    );
+    )
+    .unwrap();
     let mut m = memory.clone();
     check(
         "memory",
@@ -726,7 +736,7 @@ fn memory_batches_play_each_episode_as_the_agent_alone() {
     ];
     let (mut followed, mut searched) = (0, 0);
     for rule in rules {
-        let pose = PoseMemoryAgent::new(stage.clone(), search.clone(), rule);
+        let pose = PoseMemoryAgent::new(stage.clone(), search.clone(), rule).unwrap();
         let mut p = pose.clone();
         let mut alone = |s: &EpisodeSpec| {
             let r = run_episode(&mut p, s, &bank).unwrap();

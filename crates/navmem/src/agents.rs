@@ -7,11 +7,10 @@ use std::sync::Arc;
 
 use anyhow::{bail, Result};
 use navmem_agent::{
-    Action, AgentError, BatchAgent, EpisodeContext, GroundTruth, Observation, OracleAgent,
-    PhaseTimes, Player, Privileged, RandomAgent,
+    AsPlayer, BatchAgent, OracleAgent, PhaseTimes, Player, Privileged, RandomAgent,
 };
 use navmem_envs::SceneBank;
-use navmem_mapnav::{MemoryAgent, PlannerAgent, PoseMemoryAgent};
+use navmem_mapnav::{Diagnostic, MemoryAgent, PlannerAgent, PoseMemoryAgent};
 use navmem_rl::{ActionChoice, PolicyAgent};
 use navmem_sim::SceneId;
 
@@ -95,19 +94,21 @@ pub enum AnyAgent {
     /// The paper's memory agent (observations only).
     Memory(Box<MemoryAgent>),
     /// The memory agent with a diagnostic that reads the simulator's truth.
-    MemoryDiagnostic(Box<Privileged<MemoryAgent>>),
+    MemoryDiagnostic(Box<Privileged<Diagnostic<MemoryAgent>>>),
     /// The graph planner over the memory (observations only).
     Planner(Box<PlannerAgent>),
     /// The graph planner with a diagnostic that reads the simulator's truth.
-    PlannerDiagnostic(Box<Privileged<PlannerAgent>>),
+    PlannerDiagnostic(Box<Privileged<Diagnostic<PlannerAgent>>>),
     /// The pose-aware memory agent (observations only).
     PoseMemory(Box<PoseMemoryAgent>),
     /// The pose-aware memory agent with a diagnostic that reads the simulator's truth.
-    PoseMemoryDiagnostic(Box<Privileged<PoseMemoryAgent>>),
+    PoseMemoryDiagnostic(Box<Privileged<Diagnostic<PoseMemoryAgent>>>),
 }
 
-impl AnyAgent {
-    fn player(&self) -> &dyn Player {
+/// The runner plays whichever agent the value holds, as that agent's own type is played
+/// (the plain agents ignore the truth; only the [`Privileged`] variants read it).
+impl AsPlayer for AnyAgent {
+    fn as_player(&self) -> &dyn Player {
         match self {
             AnyAgent::Random(a) => a.as_ref(),
             AnyAgent::Oracle(a) => a,
@@ -120,7 +121,7 @@ impl AnyAgent {
             AnyAgent::PoseMemoryDiagnostic(a) => a.as_ref(),
         }
     }
-    fn player_mut(&mut self) -> &mut dyn Player {
+    fn as_player_mut(&mut self) -> &mut dyn Player {
         match self {
             AnyAgent::Random(a) => a.as_mut(),
             AnyAgent::Oracle(a) => a,
@@ -133,6 +134,31 @@ impl AnyAgent {
             AnyAgent::PoseMemoryDiagnostic(a) => a.as_mut(),
         }
     }
+}
+
+impl AnyAgent {
+    /// The agent's name in reports (without the privileged settings: see
+    /// [`played_name`]).
+    pub fn name(&self) -> &str {
+        self.as_player().name()
+    }
+
+    /// Exploration steps before the navigation (the memory agents).
+    pub fn exploration_steps(&self) -> usize {
+        self.as_player().exploration_steps()
+    }
+
+    /// Whether the agent reads the simulator's truth (the oracle and the diagnostics).
+    pub fn is_privileged(&self) -> bool {
+        matches!(
+            self,
+            AnyAgent::Oracle(_)
+                | AnyAgent::MemoryDiagnostic(_)
+                | AnyAgent::PlannerDiagnostic(_)
+                | AnyAgent::PoseMemoryDiagnostic(_)
+        )
+    }
+
     /// The agent as an [`navmem_agent::Agent`] that acts on observations alone, step by
     /// step from outside the runner: the random and policy agents (those that neither
     /// explore first nor read the truth).
@@ -141,6 +167,24 @@ impl AnyAgent {
             AnyAgent::Random(a) => Some(a.as_mut()),
             AnyAgent::Policy(a) => Some(a.as_mut()),
             _ => None,
+        }
+    }
+
+    /// The agent as an [`navmem_agent::Agent`] whenever it sees observations only (every
+    /// agent but the privileged ones): what a driver of its own plays, exploration stage
+    /// included ([`navmem_agent::Agent::exploration_steps`]). None for the oracle and the
+    /// diagnostics, whose types are not agents of observations.
+    pub fn plain_agent(&mut self) -> Option<&mut dyn navmem_agent::Agent> {
+        match self {
+            AnyAgent::Random(a) => Some(a.as_mut()),
+            AnyAgent::Policy(a) => Some(a.as_mut()),
+            AnyAgent::Memory(a) => Some(a.as_mut()),
+            AnyAgent::Planner(a) => Some(a.as_mut()),
+            AnyAgent::PoseMemory(a) => Some(a.as_mut()),
+            AnyAgent::Oracle(_)
+            | AnyAgent::MemoryDiagnostic(_)
+            | AnyAgent::PlannerDiagnostic(_)
+            | AnyAgent::PoseMemoryDiagnostic(_) => None,
         }
     }
 
@@ -179,7 +223,7 @@ impl AnyAgent {
     pub fn pose_agent(&self) -> Option<&PoseMemoryAgent> {
         match self {
             AnyAgent::PoseMemory(a) => Some(a),
-            AnyAgent::PoseMemoryDiagnostic(a) => Some(&a.0),
+            AnyAgent::PoseMemoryDiagnostic(a) => Some(a.0.agent()),
             _ => None,
         }
     }
@@ -188,43 +232,85 @@ impl AnyAgent {
     pub fn memory_agent(&self) -> Option<&MemoryAgent> {
         match self {
             AnyAgent::Memory(a) => Some(a),
-            AnyAgent::MemoryDiagnostic(a) => Some(&a.0),
+            AnyAgent::MemoryDiagnostic(a) => Some(a.0.agent()),
             _ => None,
         }
     }
 }
 
-/// The memory agent as it must be played with `tools`: privileged where a diagnostic
-/// reads the simulator's truth.
-pub fn memory_player(agent: MemoryAgent, tools: &navmem_mapnav::MemoryTools) -> AnyAgent {
-    if tools.privileged_settings().is_empty() {
-        AnyAgent::Memory(Box::new(agent))
-    } else {
-        AnyAgent::MemoryDiagnostic(Box::new(Privileged(agent)))
+/// What reads the simulator's truth when `kind` is played with `settings`: one short
+/// label per privileged setting (`"oracle target"`), empty for an honest run. Every
+/// output of a run names them ([`played_name`], the JSON's `"privileged"` list).
+pub fn privileged_labels(settings: &Settings, kind: AgentKind) -> Vec<&'static str> {
+    privileged_labels_of(&settings.memory, kind)
+}
+
+/// [`privileged_labels`] of `kind` played with the memory options `m`.
+pub fn privileged_labels_of(m: &crate::MemoryOptions, kind: AgentKind) -> Vec<&'static str> {
+    match kind {
+        AgentKind::Oracle => vec!["true map"],
+        AgentKind::Memory | AgentKind::Planner | AgentKind::PoseMemory => {
+            navmem_mapnav::memory_nav::privileged_diagnostics(
+                m.relocalize,
+                m.target_node,
+                m.exploration,
+            )
+            .into_iter()
+            .map(|(_, label)| label)
+            .collect()
+        }
+        AgentKind::Random | AgentKind::Baseline | AgentKind::Control => Vec::new(),
     }
 }
 
-/// A dispatcher over agents of both kinds: each variant is played as it would be alone
-/// (the plain agents ignore the truth).
-impl Player for AnyAgent {
-    fn name(&self) -> &str {
-        self.player().name()
+/// The agent's name in every table and report of a run with `settings`: its name,
+/// followed by what it reads of the truth where it does (`pose-memory [oracle target]`).
+pub fn played_name(settings: &Settings, kind: AgentKind) -> String {
+    played_name_of(&settings.memory, kind)
+}
+
+/// [`played_name`] of `kind` played with the memory options `m`.
+pub fn played_name_of(m: &crate::MemoryOptions, kind: AgentKind) -> String {
+    let labels = privileged_labels_of(m, kind);
+    if labels.is_empty() {
+        kind.name().to_string()
+    } else {
+        format!("{} [{}]", kind.name(), labels.join(", "))
     }
-    fn exploration_steps(&self) -> usize {
-        self.player().exploration_steps()
+}
+
+/// Refuse settings that make no sense for `kind`, with the flag named: those the
+/// pose-aware agent cannot honour (the memory options only change the memory agents, so
+/// the agents compared beside them keep their meaning).
+pub fn check_settings(settings: &Settings, kind: AgentKind) -> Result<()> {
+    use crate::settings::{ExplorationStart, Relocalization};
+    let m = &settings.memory;
+    if kind == AgentKind::PoseMemory {
+        if m.explore_from != ExplorationStart::EpisodeStart {
+            bail!(
+                "--agent pose-memory with --explore-from random: its odometry places every \
+                 node relative to where the exploration began, so it explores from the \
+                 episode's start (--explore-from start)"
+            );
+        }
+        if m.relocalize != Relocalization::Sf {
+            bail!(
+                "--agent pose-memory with --relocalize: it locates itself by odometry and \
+                 never relocalises with S_f (--relocalize applies to --agent memory and planner)"
+            );
+        }
     }
-    fn begin_exploration(&mut self, seed: u64, t: &GroundTruth) -> Result<(), AgentError> {
-        self.player_mut().begin_exploration(seed, t)
-    }
-    fn explore(&mut self, obs: &Observation, t: &GroundTruth) -> Action {
-        self.player_mut().explore(obs, t)
-    }
-    fn begin(&mut self, ctx: &EpisodeContext, t: &GroundTruth) -> Result<(), AgentError> {
-        self.player_mut().begin(ctx, t)
-    }
-    fn act(&mut self, obs: &Observation, t: &GroundTruth) -> Action {
-        self.player_mut().act(obs, t)
-    }
+    Ok(())
+}
+
+/// The memory agent with `tools`: the paper's agent, or its privileged diagnostic where
+/// a setting of `tools` reads the simulator's truth.
+fn memory_or_diagnostic(nav: PolicyAgent, stage: navmem_mapnav::MemoryStage) -> Result<AnyAgent> {
+    Ok(if stage.tools().privileged_settings().is_empty() {
+        AnyAgent::Memory(Box::new(MemoryAgent::new(nav, stage)?))
+    } else {
+        AnyAgent::MemoryDiagnostic(Box::new(Privileged(MemoryAgent::diagnostic(nav, stage)?)))
+    })
 }
 
 /// Build an agent. Learned agents need `bank` (the scenes they will play) and read
@@ -236,6 +322,7 @@ pub fn make_agent(
     checkpoint: Option<&Path>,
     greedy: bool,
 ) -> Result<AnyAgent> {
+    check_settings(settings, kind)?;
     let choice = action_choice(greedy);
     let need_bank = || -> Result<&SceneBank> {
         bank.ok_or_else(|| anyhow::anyhow!("the {} agent needs cached features", kind.name()))
@@ -257,20 +344,18 @@ pub fn make_agent(
             let ex = load_policy(settings, "explorer", None)?;
             check_scene_shape(ex.config.feature_shape, &bank.scenes, "explorer")?;
             let tools = Arc::new(memory_tools(settings, &bank.scenes)?);
-            let agent = MemoryAgent::new(nav, memory_stage(ex, tools.clone()));
-            memory_player(agent, &tools)
+            memory_or_diagnostic(nav, memory_stage(ex, tools))?
         }
         AgentKind::Planner => {
             let bank = need_bank()?;
             let ex = load_policy(settings, "explorer", None)?;
             check_scene_shape(ex.config.feature_shape, &bank.scenes, "explorer")?;
             let tools = Arc::new(memory_tools(settings, &bank.scenes)?);
-            let privileged = !tools.privileged_settings().is_empty();
-            let agent = PlannerAgent::new(memory_stage(ex, tools));
-            if privileged {
-                AnyAgent::PlannerDiagnostic(Box::new(Privileged(agent)))
+            let stage = memory_stage(ex, tools.clone());
+            if tools.privileged_settings().is_empty() {
+                AnyAgent::Planner(Box::new(PlannerAgent::new(stage)?))
             } else {
-                AnyAgent::Planner(Box::new(agent))
+                AnyAgent::PlannerDiagnostic(Box::new(Privileged(PlannerAgent::diagnostic(stage)?)))
             }
         }
         AgentKind::PoseMemory => {
@@ -296,16 +381,13 @@ pub fn make_agent(
             let ex = load_policy(settings, "explorer", None)?;
             check_scene_shape(ex.config.feature_shape, &bank.scenes, "explorer")?;
             let tools = Arc::new(memory_tools(settings, &bank.scenes)?);
-            let privileged = !tools.privileged_settings().is_empty();
-            let agent = PoseMemoryAgent::new(
-                memory_stage(ex, tools).without_shortcuts(),
-                search,
-                settings.memory.pose,
-            );
-            if privileged {
-                AnyAgent::PoseMemoryDiagnostic(Box::new(Privileged(agent)))
+            let stage = memory_stage(ex, tools.clone()).without_shortcuts();
+            let rule = settings.memory.pose;
+            if tools.privileged_settings().is_empty() {
+                AnyAgent::PoseMemory(Box::new(PoseMemoryAgent::new(stage, search, rule)?))
             } else {
-                AnyAgent::PoseMemory(Box::new(agent))
+                let d = PoseMemoryAgent::diagnostic(stage, search, rule)?;
+                AnyAgent::PoseMemoryDiagnostic(Box::new(Privileged(d)))
             }
         }
     })
@@ -452,10 +534,11 @@ pub fn target_words(settings: &Settings) -> Result<TargetEmbeddings> {
     if words.dim() == 0 {
         bail!("target words {}: no vectors", path.display());
     }
-    // Every target of the task needs its word: name the ones the file lacks up front.
-    let missing: Vec<&str> = navmem_sim::RoomType::ALL
-        .iter()
-        .flat_map(|&t| navmem_task::targets(t).iter().copied())
+    // Every target the settings' rooms can give needs its word: name the ones the file
+    // lacks up front. A dataset of some room types needs only their targets' words.
+    let missing: Vec<&str> = room_types_of(settings)?
+        .into_iter()
+        .flat_map(|t| navmem_task::targets(t).iter().copied())
         .filter(|t| words.get(t).is_err())
         .collect();
     if !missing.is_empty() {
@@ -466,6 +549,20 @@ pub fn target_words(settings: &Settings) -> Result<TargetEmbeddings> {
         );
     }
     Ok(words)
+}
+
+/// The room types of the settings' world: those of the dataset's scene folders, else all.
+fn room_types_of(settings: &Settings) -> Result<Vec<navmem_sim::RoomType>> {
+    let Some(root) = settings.dataset() else {
+        return Ok(navmem_sim::RoomType::ALL.to_vec());
+    };
+    let mut types: Vec<navmem_sim::RoomType> = navmem_data::list_scene_dirs(root)?
+        .into_iter()
+        .map(|(id, _)| id.room_type())
+        .collect();
+    types.sort();
+    types.dedup();
+    Ok(types)
 }
 
 #[cfg(feature = "hdf5")]
@@ -580,14 +677,15 @@ pub fn memory_stage(
 }
 
 /// The whole memory pipeline as an agent: explorer, graph, memory policy (its target
-/// words: `words`, see [`target_words`]).
+/// words: `words`, see [`target_words`]); its privileged diagnostic where a setting of
+/// `tools` reads the simulator's truth.
 pub fn memory_agent(
     policy: navmem_rl::Policy,
     explorer: navmem_rl::Policy,
     tools: Arc<navmem_mapnav::MemoryTools>,
     words: TargetEmbeddings,
     choice: ActionChoice,
-) -> MemoryAgent {
+) -> Result<AnyAgent> {
     let nav = PolicyAgent::new("memory", policy, Some(words), choice);
-    MemoryAgent::new(nav, memory_stage(explorer, tools))
+    memory_or_diagnostic(nav, memory_stage(explorer, tools))
 }

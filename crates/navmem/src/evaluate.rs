@@ -7,7 +7,7 @@ use std::sync::Arc;
 
 use anyhow::{bail, Context, Result};
 
-use navmem_agent::{PhaseTimes, Player};
+use navmem_agent::{AsPlayer, PhaseTimes};
 use navmem_eval::{EpisodeOutcome, Report, SeedSummary};
 use navmem_sim::{NavScene, SceneId};
 use navmem_task::Split;
@@ -104,6 +104,9 @@ pub fn evaluate_agents(
             (None, false)
         };
         let agent = agents::make_agent(settings, kind, bank.as_ref(), ck, greedy)?;
+        // The name every table gives the agent: with what it reads of the truth, if any.
+        let name = agents::played_name(settings, kind);
+        debug_assert_eq!(agent.is_privileged(), name != kind.name());
         let sensor: &dyn navmem_agent::Sensor = match &bank {
             Some(b) => b,
             None => &navmem_agent::Blind,
@@ -113,7 +116,7 @@ pub fn evaluate_agents(
             let t0 = std::time::Instant::now();
             let bar = world::Progress::new(
                 episodes.len() as u64,
-                &format!("{} seed {seed}", kind.name()),
+                &format!("{name} seed {seed}"),
                 progress,
             );
             let outcomes = play_seed(settings, &agent, sensor, scenes, episodes, seed, &|| {
@@ -122,15 +125,15 @@ pub fn evaluate_agents(
             bar.finish();
             if progress {
                 eprintln!(
-                    "{} seed {seed}: {} episodes in {:.0} s",
-                    kind.name(),
+                    "{name} seed {seed}: {} episodes in {:.0} s",
                     outcomes.len(),
                     t0.elapsed().as_secs_f64()
                 );
             }
-            reports.push(Report::new(kind.name(), &outcomes));
+            reports.push(Report::new(&name, &outcomes));
         }
-        summaries.push(SeedSummary::new(seeds.clone().collect(), reports));
+        let labels = agents::privileged_labels(settings, kind);
+        summaries.push(SeedSummary::new(seeds.clone().collect(), reports).with_privileged(&labels));
     }
     Ok(summaries)
 }
@@ -281,6 +284,8 @@ pub fn summary_json(
         v["seeds"] = serde_json::json!(summary.seeds);
         v["std"] = serde_json::to_value(&summary.std)?;
         v["per_seed"] = serde_json::to_value(&summary.per_seed)?;
+        // Always present, so a reader can tell an honest run (empty) from a diagnostic.
+        v["privileged"] = serde_json::to_value(&summary.privileged)?;
         Ok(v)
     };
     let first = summaries.first().context("no agent was evaluated")?;
@@ -445,7 +450,7 @@ pub fn play(
         Some(b) => b,
         None => &navmem_agent::Blind,
     };
-    let rec = navmem_agent::run_episode(&mut a, &spec, sensor)
+    let rec = navmem_agent::run_episode(a.as_player_mut(), &spec, sensor)
         .with_context(|| format!("episode {} ({}, {})", ep.id, ep.scene, ep.target))?;
     Ok((rec, a))
 }

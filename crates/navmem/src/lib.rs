@@ -58,8 +58,8 @@ pub use evaluate::{
     check_episodes, evaluate, evaluate_agents, load_episodes, play, Evaluation, LearnedOpts,
 };
 pub use navmem_agent::{
-    run_episode, Agent, AgentError, EpisodeContext, EpisodeRecord, EpisodeSpec, Observation,
-    Player, Privileged, PrivilegedAgent, Sensor, View,
+    run_episode, Agent, AgentError, AsPlayer, EpisodeContext, EpisodeRecord, EpisodeSpec,
+    GroundTruth, Observation, Player, Privileged, PrivilegedAgent, Sensor, View, Viewpoint,
 };
 pub use navmem_eval::{table1, Metrics, Report, SeedSummary};
 pub use navmem_sim::{NavScene, SceneId};

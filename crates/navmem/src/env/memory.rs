@@ -142,7 +142,11 @@ impl MemoryNavEnv {
         let (room, state) = self.nav.position()?;
         let rooms = self.nav.rooms().clone();
         let es = rooms.features(room)?;
-        navmem_agent::Sensor::observe(es, &es.scene, state, &mut self.view);
+        let at = navmem_agent::Viewpoint {
+            room: &es.scene.name,
+            state,
+        };
+        navmem_agent::Sensor::observe(es, at, &mut self.view);
         let mem = self
             .stage
             .memory()
