@@ -80,7 +80,11 @@ pub fn sim(json_out: bool) -> Result<()> {
     if json_out {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
-        println!("navmem bench sim (single-threaded rendering; scenes {ids:?})");
+        let names: Vec<String> = ids.iter().map(|id| id.name()).collect();
+        println!(
+            "navmem bench sim (single-threaded rendering; scenes {})",
+            names.join(", ")
+        );
         for r in &results {
             println!(
                 "  render {:>7} {:<20} {:>9.0} frames/s on one core",
@@ -200,6 +204,12 @@ pub fn memory(json_out: bool) -> Result<()> {
                 r["shortcuts"].as_u64().unwrap_or(0),
                 r["reverse_dijkstra_ms"].as_f64().unwrap_or(0.0),
                 r["step_us"].as_f64().unwrap_or(0.0)
+            );
+        }
+        if rows.iter().any(|r| r["build_ms"].is_null()) {
+            println!(
+                "(-: not built with shortcuts; a graph of 20,000 nodes would score 2e8 pairs, so \
+                 its per-step figures are of the temporal edges alone, 0 shortcuts)"
             );
         }
     }

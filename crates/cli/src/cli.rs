@@ -215,13 +215,13 @@ pub(crate) enum Command {
         /// Learned agents: take the most probable action instead of sampling (SAVN samples).
         #[arg(long)]
         greedy: bool,
-        /// --agent memory / planner: skip the baseline and random rows of Table 1.
+        /// --agent memory / planner / pose-memory: skip the baseline and random rows of Table 1.
         #[arg(long)]
         alone: bool,
         #[arg(long)]
         json: bool,
     },
-    /// Evaluate memory, baseline, random and the planner on the test episodes and write OUT/report.md (Table 1, per room type, memory diagnostics, learning curves, the demo's pictures) and report.json.
+    /// Evaluate pose-memory, memory, baseline, the control (where the weights have one), random and the planner on the test episodes and write OUT/report.md (Table 1, privileged rows apart, per room type, memory diagnostics, learning curves, the demo's pictures) and report.json.
     Report {
         #[arg(long, default_value = "report")]
         out: PathBuf,

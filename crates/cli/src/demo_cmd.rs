@@ -69,6 +69,17 @@ pub(crate) fn cmd_demo(
     );
     let views_file = out.join("start_and_end.png");
     if let (Some(first), Some(last)) = start_end {
+        // Captions say which is which (a start facing a wall reads as a blank picture).
+        let last_action = rec.actions.last().map_or("no action", |a| a.name());
+        let first = navmem_viz::caption(&first, &[format!("start: {}", route[0])]);
+        let last = navmem_viz::caption(
+            &last,
+            &[format!(
+                "end after {} actions ({last_action}): {}",
+                rec.path_length(),
+                if rec.success { "success" } else { "failure" }
+            )],
+        );
         navmem_viz::save_png(&navmem_viz::hstack(&[first, last]), &views_file)
             .map_err(anyhow::Error::msg)?;
         pictures.push(views_file.display().to_string());

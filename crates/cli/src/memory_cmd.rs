@@ -111,12 +111,12 @@ pub fn run(
         return Ok(());
     }
     println!(
-        "memory diagnostics on {} {split} episodes: {} explores {steps} steps, S_f shortcuts (threshold {}, min gap {}, per node {:?}), S_o target node\n",
+        "memory diagnostics on {} {split} episodes: {} explores {steps} steps, S_f shortcuts (threshold {}, min gap {}, {}), S_o target node\n",
         d.episodes,
         settings.memory.exploration.describe(),
         rule.threshold,
         rule.min_gap,
-        rule.per_node
+        rule.per_node.map_or("any number per node".to_string(), |k| format!("at most {k} per node"))
     );
     print!("{}", table(&d));
     Ok(())

@@ -118,6 +118,9 @@ pub(crate) fn cmd_eval_rooms(
     }
     if let Some(p) = plot {
         draw(&infos, &summaries, split, p)?;
+        if !json_out {
+            println!("plot: {}", p.display());
+        }
     }
     if json_out {
         let rows: Vec<serde_json::Value> = infos

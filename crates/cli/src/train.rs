@@ -595,7 +595,12 @@ fn train_baseline(
     };
     let opts = RunOptions {
         out: out.clone(),
-        label: "baseline".into(),
+        // A warm start of the baseline without hints is the equal-budget control's recipe.
+        label: if init_from.is_some() {
+            "control (fine-tuned baseline)".into()
+        } else {
+            "baseline".into()
+        },
         log_every_updates: 10,
         score_name: "val success %".into(),
         train_figure: "success",

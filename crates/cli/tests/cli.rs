@@ -1707,3 +1707,102 @@ fn bench_acting_times_each_packing_where_it_applies_and_they_agree() {
         assert!(r["max_logit_diff"].as_f64().unwrap() < 1e-3, "{r}");
     }
 }
+
+/// What a user reads: the text output of the commands of docs/cli.md, run on small
+/// inputs, has no Rust debug text (`SceneId { ..`, `Some(..)`) and no terminal escape
+/// codes when it goes to a pipe, with the logs on; a missing file's error names its cause
+/// once.
+#[test]
+fn text_output_has_no_debug_text_or_escape_codes() {
+    let dir = tempdir_for("text-output");
+    let d = |name: &str| dir.join(name).to_str().unwrap().to_string();
+    let runs: Vec<Vec<String>> = [
+        vec!["scenes"],
+        vec!["bench", "sim"],
+        vec!["eval-memory", "--episodes", "2"],
+        vec![
+            "eval", "--agent", "random", "--split", "val", "--sample", "5",
+        ],
+        vec!["eval", "--agent", "baseline", "--sample", "3", "--alone"],
+        vec!["render", "FloorPlan28", "-o", &d("view.png")],
+        vec!["birdview", "FloorPlan426", "-o", &d("map.png")],
+        vec![
+            "explore",
+            "FloorPlan426",
+            "--agent",
+            "random",
+            "-o",
+            &d("explore"),
+        ],
+        vec!["demo", "--out", &d("demo")],
+    ]
+    .into_iter()
+    .map(|r| r.into_iter().map(str::to_string).collect())
+    .collect();
+    for args in &runs {
+        let out = navmem_in(test_cache())
+            .args(args)
+            .env("NAVMEM_LOG", "info")
+            .output()
+            .expect("navmem runs");
+        let (stdout, stderr) = (
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr),
+        );
+        assert!(out.status.success(), "{args:?}: {stderr}");
+        for (what, text) in [("stdout", &stdout), ("stderr", &stderr)] {
+            for bad in ["{ ", "Some(", "None)", "\u{1b}["] {
+                assert!(
+                    !text.contains(bad),
+                    "{args:?} {what} holds {bad:?}:\n{text}"
+                );
+            }
+        }
+    }
+    // A missing file: the cause once, on one line.
+    for args in [
+        vec![
+            "eval",
+            "--agent",
+            "random",
+            "--episodes",
+            "/no/such/episodes.json",
+        ],
+        vec![
+            "eval",
+            "--agent",
+            "baseline",
+            "--sample",
+            "2",
+            "--checkpoint",
+            "/no/such.safetensors",
+        ],
+    ] {
+        let out = navmem_in(test_cache()).args(&args).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success());
+        assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
+        assert!(err.matches("os error 2").count() <= 1, "{args:?}: {err}");
+    }
+    let out = navmem_in(test_cache())
+        .args(["features", "--scenes", "FloorPlan26"])
+        .env("NAVMEM_ENCODER_WEIGHTS", "/no/such/encoder.safetensors")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(
+        err.matches("/no/such/encoder.safetensors").count(),
+        1,
+        "{err}"
+    );
+    assert_eq!(err.matches("os error 2").count(), 1, "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A fresh scratch folder of this test process.
+fn tempdir_for(tag: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("navmem-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}

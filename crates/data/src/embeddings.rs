@@ -11,12 +11,12 @@ pub const BUILTIN_GLOVE_50D: &str = include_str!("../assets/glove/glove.6B.50d.n
 #[derive(Debug, thiserror::Error)]
 pub enum EmbeddingError {
     /// An embedding file could not be read.
-    #[error("cannot read embedding file {path}: {source}")]
+    #[error("cannot read embedding file {path}: {cause}")]
     Io {
         /// The file.
         path: String,
-        /// The I/O error.
-        source: std::io::Error,
+        /// The I/O error (in the message, so not also the error's source).
+        cause: std::io::Error,
     },
     /// A line of a GloVe text is not a word and its finite values, or the text is empty.
     #[error("{path}, line {line}: {reason}")]
@@ -92,7 +92,7 @@ impl WordVectors {
     pub fn load_glove_text(path: &Path) -> Result<Self, EmbeddingError> {
         let text = std::fs::read_to_string(path).map_err(|source| EmbeddingError::Io {
             path: path.display().to_string(),
-            source,
+            cause: source,
         })?;
         Self::parse_glove_text(&text, &path.display().to_string())
     }

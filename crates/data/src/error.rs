@@ -16,30 +16,30 @@ pub enum DataError {
     },
 
     /// A file exists but could not be read.
-    #[error("cannot read {}: {source}", path.display())]
+    #[error("cannot read {}: {cause}", path.display())]
     Read {
         /// The file.
         path: PathBuf,
-        /// The I/O error.
-        source: std::io::Error,
+        /// The I/O error (in the message, so not also the error's source).
+        cause: std::io::Error,
     },
 
     /// A file could not be written.
-    #[error("cannot write {}: {source}", path.display())]
+    #[error("cannot write {}: {cause}", path.display())]
     Write {
         /// The file.
         path: PathBuf,
-        /// The I/O error.
-        source: std::io::Error,
+        /// The I/O error (in the message, so not also the error's source).
+        cause: std::io::Error,
     },
 
     /// A file is not valid JSON.
-    #[error("{}: malformed JSON: {source}", path.display())]
+    #[error("{}: malformed JSON: {cause}", path.display())]
     Json {
         /// The file.
         path: PathBuf,
-        /// The parser's error, with its line and column.
-        source: serde_json::Error,
+        /// The parser's error, with its line and column (in the message).
+        cause: serde_json::Error,
     },
 
     /// Valid JSON that is not what SAVN writes (wrong top-level type, missing field, ...).

@@ -225,7 +225,7 @@ pub fn write_per_state<T: H5Type>(
     }
     std::fs::rename(&tmp, path).map_err(|source| DataError::Write {
         path: path.to_path_buf(),
-        source,
+        cause: source,
     })
 }
 

@@ -97,7 +97,7 @@ fn read_text(path: &Path, hint: &str) -> Result<String> {
         } else {
             DataError::Read {
                 path: path.to_path_buf(),
-                source,
+                cause: source,
             }
         }
     })
@@ -194,7 +194,7 @@ pub fn list_scene_dirs(root: &Path) -> Result<Vec<(SceneId, PathBuf)>> {
         } else {
             DataError::Read {
                 path: root.to_path_buf(),
-                source,
+                cause: source,
             }
         }
     })?;
@@ -231,7 +231,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let tmp = temp_path(path);
     let werr = |p: &Path, source| DataError::Write {
         path: p.to_path_buf(),
-        source,
+        cause: source,
     };
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| werr(dir, e))?;
@@ -282,7 +282,7 @@ pub fn export_scene(
     }
     std::fs::create_dir_all(dir).map_err(|source| DataError::Write {
         path: dir.to_path_buf(),
-        source,
+        cause: source,
     })?;
     write_atomic(&dir.join(GRAPH_FILE), graph_json(&nav.graph).as_bytes())?;
     write_atomic(&dir.join(GRID_FILE), grid_json(&nav.graph).as_bytes())?;

@@ -25,7 +25,7 @@ fn format_err(path: &Path, what: impl Into<String>) -> DataError {
 fn json_err(path: &Path, source: serde_json::Error) -> DataError {
     DataError::Json {
         path: path.to_path_buf(),
-        source,
+        cause: source,
     }
 }
 

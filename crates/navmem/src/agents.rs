@@ -31,7 +31,7 @@ pub enum AgentKind {
     Baseline,
     /// The equal-budget no-memory control: the baseline fine-tuned as many frames, at the same learning rate, as the memory policy, without hints (default checkpoint weights/baseline_control.safetensors).
     Control,
-    /// The paper's method: the explorer explores 200 steps, the map memory is built, the memory policy navigates with its hints (default checkpoint weights/memory.safetensors).
+    /// The paper's method: the explorer explores 200 steps, the map memory is built, the memory policy navigates with its hints (default checkpoint weights/memory_start.safetensors; with --explore-from random weights/memory.safetensors).
     Memory,
     /// The map memory with a classical SPTM-style planner instead of the policy: relocalise, follow the route, replay the exploration's actions.
     Planner,
@@ -608,7 +608,10 @@ pub fn load_policy(
     name: &str,
     checkpoint: Option<&Path>,
 ) -> Result<navmem_rl::Policy> {
-    let path = checkpoint.map_or_else(|| settings.checkpoint(name), Path::to_path_buf);
+    let path = checkpoint.map_or_else(
+        || settings.checkpoint(name),
+        |c| settings.resolve_weights(c),
+    );
     if !path.exists() {
         bail!(
             "no {name} checkpoint at {} (train one with `navmem train {name}` and pass --checkpoint OUT/best.safetensors)",

@@ -35,12 +35,13 @@ pub fn load_encoder(
             let w = weights.unwrap_or(&settings.encoder_weights);
             Box::new(
                 CompactEncoder::load(w, &device)
-                    .with_context(|| format!("the default encoder's weights {}", w.display()))?,
+                    // The error names the file already.
+                    .context("the default encoder's weights")?,
             )
         }
         EncoderKind::Resnet18 => {
             let w = weights.context("--encoder resnet18 needs --weights FILE (torchvision ResNet-18, .pth or .safetensors)")?;
-            Box::new(ResNetEncoder::load(w, (224, 224), &device)?)
+            Box::new(ResNetEncoder::load(w, (224, 224), &device).context("--weights")?)
         }
     })
 }

@@ -120,6 +120,23 @@ impl Settings {
         }
     }
 
+    /// A weights file a user names (`--checkpoint`): the path as given where it exists;
+    /// else a relative name of a shipped file (`weights/baseline_generated.safetensors` or
+    /// `baseline_generated.safetensors`) found in the weights folder, so the commands of
+    /// the docs run outside the checkout; else the path as given (its error names it).
+    pub fn resolve_weights(&self, file: &Path) -> PathBuf {
+        if file.exists() || file.is_absolute() {
+            return file.to_path_buf();
+        }
+        let inner = file.strip_prefix("weights").unwrap_or(file);
+        let shipped = self.weights_dir.join(inner);
+        if shipped.exists() {
+            shipped
+        } else {
+            file.to_path_buf()
+        }
+    }
+
     /// Use `dir` for the default checkpoints (it must be a folder).
     pub fn with_weights_dir(mut self, dir: impl Into<PathBuf>) -> Result<Self> {
         let dir = dir.into();

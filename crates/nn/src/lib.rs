@@ -34,7 +34,7 @@ pub use weights::WeightMap;
 pub enum NnError {
     /// A file could not be read (or written).
     #[error("{0}: {1}")]
-    Io(PathBuf, #[source] std::io::Error),
+    Io(PathBuf, std::io::Error),
     /// A file's contents are not in the expected format.
     #[error("{0}: {1}")]
     Format(PathBuf, String),

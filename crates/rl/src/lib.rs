@@ -39,7 +39,7 @@ pub use resume::ResumeState;
 pub enum TrainError {
     /// A file could not be read or written.
     #[error("{0}: {1}")]
-    Io(PathBuf, #[source] std::io::Error),
+    Io(PathBuf, std::io::Error),
     /// A training setting is invalid.
     #[error("bad training config: {0}")]
     Config(String),

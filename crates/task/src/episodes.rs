@@ -102,33 +102,33 @@ pub struct EpisodeSet {
 #[derive(Debug, thiserror::Error)]
 pub enum EpisodeError {
     /// The file could not be read.
-    #[error("cannot read episode file {path}: {source}")]
+    #[error("cannot read episode file {path}: {cause}")]
     Io {
         /// The file.
         path: String,
-        /// The I/O error.
-        source: std::io::Error,
+        /// The I/O error (in the message, so not also the error's source).
+        cause: std::io::Error,
     },
     /// The file is not the JSON of an episode set.
-    #[error("episode file {path} is not a valid episode set: {source}")]
+    #[error("episode file {path} is not a valid episode set: {cause}")]
     Parse {
         /// The file.
         path: String,
-        /// The parser's error.
-        source: serde_json::Error,
+        /// The parser's error (in the message).
+        cause: serde_json::Error,
     },
 }
 
 impl EpisodeSet {
     /// Read an episode set from its JSON file.
     pub fn load(path: &Path) -> Result<Self, EpisodeError> {
-        let text = std::fs::read_to_string(path).map_err(|source| EpisodeError::Io {
+        let text = std::fs::read_to_string(path).map_err(|cause| EpisodeError::Io {
             path: path.display().to_string(),
-            source,
+            cause,
         })?;
-        serde_json::from_str(&text).map_err(|source| EpisodeError::Parse {
+        serde_json::from_str(&text).map_err(|cause| EpisodeError::Parse {
             path: path.display().to_string(),
-            source,
+            cause,
         })
     }
 

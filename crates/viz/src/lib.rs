@@ -114,24 +114,40 @@ pub fn draw_text(img: &mut RgbImage, x: i32, y: i32, text: &str, color: Rgb<u8>,
     }
 }
 
+/// `text` in lines of at most `max_chars` characters (the bitmap font is 8 px wide),
+/// broken at spaces; a word longer than a line is broken inside.
+pub fn wrap_text(text: &str, max_chars: usize) -> Vec<String> {
+    let max = max_chars.max(1);
+    let mut lines = Vec::new();
+    let mut cur = String::new();
+    for word in text.split(' ') {
+        let mut word: Vec<char> = word.chars().collect();
+        while word.len() > max {
+            if !cur.is_empty() {
+                lines.push(std::mem::take(&mut cur));
+            }
+            lines.push(word.drain(..max).collect());
+        }
+        let word: String = word.into_iter().collect();
+        if !cur.is_empty() && cur.chars().count() + 1 + word.chars().count() > max {
+            lines.push(std::mem::take(&mut cur));
+        }
+        if !cur.is_empty() {
+            cur.push(' ');
+        }
+        cur.push_str(&word);
+    }
+    if !cur.is_empty() || lines.is_empty() {
+        lines.push(cur);
+    }
+    lines
+}
+
 /// The image with a white strip of text lines below it, wrapped at word boundaries to the
 /// image width (8 px per character).
 pub fn caption(img: &RgbImage, lines: &[String]) -> RgbImage {
     let per_line = ((img.width().saturating_sub(8)) / 8).max(8) as usize;
-    let mut wrapped = Vec::new();
-    for l in lines {
-        let mut cur = String::new();
-        for word in l.split(' ') {
-            if !cur.is_empty() && cur.len() + 1 + word.len() > per_line {
-                wrapped.push(std::mem::take(&mut cur));
-            }
-            if !cur.is_empty() {
-                cur.push(' ');
-            }
-            cur.push_str(word);
-        }
-        wrapped.push(cur);
-    }
+    let wrapped: Vec<String> = lines.iter().flat_map(|l| wrap_text(l, per_line)).collect();
     let h = img.height() + 6 + 11 * wrapped.len() as u32;
     let mut out = RgbImage::from_pixel(img.width(), h, Rgb([255, 255, 255]));
     image::imageops::overlay(&mut out, img, 0, 0);
@@ -144,6 +160,97 @@ pub fn caption(img: &RgbImage, lines: &[String]) -> RgbImage {
             Rgb([0, 0, 0]),
             1,
         );
+    }
+    out
+}
+
+/// The narrowest map canvas (a small room is centred on it): titles wrap to it in a few
+/// lines and labels near a wall still fit.
+pub const MIN_MAP_WIDTH: u32 = 400;
+
+/// Height of one line of map text (8 px glyphs, 2 px apart).
+const LINE_H: i32 = 10;
+
+/// A map's canvas: the title band on top (wrapped to the width), the room centred below.
+struct MapCanvas {
+    width: u32,
+    height: u32,
+    title: Vec<String>,
+    /// Pixel of the room's left and top edges.
+    left: f32,
+    top: f32,
+}
+
+impl MapCanvas {
+    /// A canvas for `content_w` x `content_h` pixels of room with a blank `margin` around
+    /// them, titled `title`.
+    fn new(content_w: f32, content_h: f32, margin: f32, title: &str) -> Self {
+        let width = ((content_w + 2.0 * margin).ceil() as u32).max(MIN_MAP_WIDTH);
+        let title = wrap_text(title, (width as usize - 12) / 8);
+        let band = 6 + LINE_H * title.len() as i32;
+        MapCanvas {
+            width,
+            height: (band as f32 + content_h + 2.0 * margin).ceil() as u32,
+            title,
+            left: ((width as f32 - content_w) * 0.5).floor(),
+            top: band as f32 + margin,
+        }
+    }
+
+    fn image(&self) -> RgbImage {
+        RgbImage::from_pixel(self.width, self.height, Rgb([255, 255, 255]))
+    }
+
+    fn draw_title(&self, img: &mut RgbImage) {
+        for (i, line) in self.title.iter().enumerate() {
+            draw_text(img, 6, 4 + LINE_H * i as i32, line, Rgb([0, 0, 0]), 1);
+        }
+    }
+}
+
+/// Where each label goes: near its anchor (the label centred on it, or its top edge at
+/// `below` pixels under it), moved up or down a line or more where it would cover an
+/// earlier one, and always inside the `width` x `height` canvas below `top`. Returns each
+/// label's top-left corner; labels are 8 px per character and [`LINE_H`] high.
+fn place_labels(
+    labels: &[(&str, i32, i32)],
+    below: i32,
+    width: u32,
+    height: u32,
+    top: i32,
+) -> Vec<(i32, i32)> {
+    let (w, h) = (width as i32, height as i32);
+    let mut taken: Vec<(i32, i32, i32)> = Vec::new();
+    let clash = |taken: &[(i32, i32, i32)], x: i32, y: i32, lw: i32| -> i32 {
+        taken
+            .iter()
+            .map(|&(tx, ty, tw)| {
+                let dx = (x + lw).min(tx + tw) - x.max(tx);
+                let dy = (y + LINE_H).min(ty + LINE_H) - y.max(ty);
+                dx.max(0) * dy.max(0)
+            })
+            .sum()
+    };
+    let mut out = Vec::with_capacity(labels.len());
+    for &(text, cx, cy) in labels {
+        let lw = 8 * text.chars().count() as i32;
+        let x = (cx - lw / 2).clamp(2, (w - lw - 2).max(2));
+        let y0 = if below >= 0 {
+            cy + below
+        } else {
+            cy - LINE_H / 2
+        };
+        let fit = |y: i32| y.clamp(top, (h - LINE_H - 1).max(top));
+        // Nearest free line first: 0, +1, -1, +2, -2, ... lines away.
+        let candidates = (0..14).map(|k| {
+            let step = (k + 1) / 2 * LINE_H;
+            fit(if k % 2 == 1 { y0 + step } else { y0 - step })
+        });
+        let y = candidates
+            .min_by_key(|&y| clash(&taken, x, y, lw))
+            .unwrap_or_else(|| fit(y0));
+        taken.push((x, y, lw));
+        out.push((x, y));
     }
     out
 }
@@ -177,8 +284,10 @@ pub struct MapTransform {
     pub z1: f32,
     /// Scale in pixels per metre.
     pub px_per_m: f32,
-    /// Blank border in pixels around the room (a 16-pixel title strip is added above).
-    pub margin: f32,
+    /// Pixel of the room's left edge (a small room is centred on the canvas).
+    pub left: f32,
+    /// Pixel of the room's top edge (below the title band and a blank margin).
+    pub top: f32,
 }
 
 impl MapTransform {
@@ -186,8 +295,8 @@ impl MapTransform {
     pub fn px(&self, x: f32, z: f32) -> (f32, f32) {
         // Image y grows downwards; draw +z upwards like a map.
         (
-            self.margin + (x - self.x0) * self.px_per_m,
-            self.margin + 16.0 + (self.z1 - z) * self.px_per_m,
+            self.left + (x - self.x0) * self.px_per_m,
+            self.top + (self.z1 - z) * self.px_per_m,
         )
     }
 }
@@ -195,18 +304,36 @@ impl MapTransform {
 /// A top-down map of a room: floor, walls, furniture footprints coloured by category,
 /// objects labelled, reachable positions, an optional path.
 pub fn birdview(layout: &Layout, overlay: &BirdviewOverlay) -> (RgbImage, MapTransform) {
+    let (img, t, _) = birdview_with_labels(layout, overlay);
+    (img, t)
+}
+
+/// [`birdview`], with the canvas's title lines and each label's text and top-left corner.
+fn birdview_with_labels(
+    layout: &Layout,
+    overlay: &BirdviewOverlay,
+) -> (RgbImage, MapTransform, MapText) {
     let b = layout.footprint.bounds();
     let px_per_m = 110.0;
     let margin = 24.0;
-    let w = ((b.x1 - b.x0) * px_per_m + 2.0 * margin) as u32;
-    let h = ((b.z1 - b.z0) * px_per_m + 2.0 * margin + 16.0) as u32;
+    let title = overlay
+        .title
+        .clone()
+        .unwrap_or_else(|| format!("{} ({})", layout.scene.name(), layout.scene.room_type()));
+    let canvas = MapCanvas::new(
+        (b.x1 - b.x0) * px_per_m,
+        (b.z1 - b.z0) * px_per_m,
+        margin,
+        &title,
+    );
     let t = MapTransform {
         x0: b.x0,
         z1: b.z1,
         px_per_m,
-        margin,
+        left: canvas.left,
+        top: canvas.top,
     };
-    let mut img = RgbImage::from_pixel(w, h, Rgb([255, 255, 255]));
+    let mut img = canvas.image();
     let fill = |img: &mut RgbImage, x0: f32, z0: f32, x1: f32, z1: f32, c: Rgb<u8>| {
         let (ax, ay) = t.px(x0, z1);
         let (bx, by) = t.px(x1, z0);
@@ -327,46 +454,70 @@ pub fn birdview(layout: &Layout, overlay: &BirdviewOverlay) -> (RgbImage, MapTra
             Rgb([200, 20, 20]),
         );
     }
-    // Labels: furniture and the room type's targets; a label that would cover an earlier
-    // one moves down a line.
+    // Labels: furniture and the room type's targets, each centred on its object and
+    // moved a line or more where it would cover another (place_labels).
     let targets = navmem_task::targets(layout.scene.room_type());
-    let mut taken: Vec<(i32, i32, i32)> = Vec::new();
-    for o in &layout.objects {
-        let is_target = targets.contains(&o.category.as_str());
-        if !(o.blocks || is_target) {
-            continue;
-        }
-        let bb = o.bounds();
-        let (x, y) = t.px((bb.min[0] + bb.max[0]) * 0.5, (bb.min[2] + bb.max[2]) * 0.5);
-        let name = &o.category;
-        let lx = x as i32 - (name.len() as i32 * 4);
-        let color = if overlay.highlight.contains(&name.as_str()) {
-            Rgb([220, 0, 0])
-        } else if is_target {
-            Rgb([0, 0, 0])
-        } else {
-            Rgb([90, 90, 90])
-        };
-        let width = name.len() as i32 * 8;
-        let mut ly = y as i32 - 4;
-        for _ in 0..6 {
-            let clash = taken
-                .iter()
-                .any(|&(tx, ty, tw)| (ly - ty).abs() < 10 && lx < tx + tw && tx < lx + width);
-            if !clash {
-                break;
+    let labelled: Vec<(&str, i32, i32, Rgb<u8>)> = layout
+        .objects
+        .iter()
+        .filter_map(|o| {
+            let name = o.category.as_str();
+            let is_target = targets.contains(&name);
+            if !(o.blocks || is_target) {
+                return None;
             }
-            ly += 10;
-        }
-        taken.push((lx, ly, width));
-        draw_label(&mut img, lx, ly, name, color);
+            let bb = o.bounds();
+            let (x, y) = t.px((bb.min[0] + bb.max[0]) * 0.5, (bb.min[2] + bb.max[2]) * 0.5);
+            let color = if overlay.highlight.contains(&name) {
+                Rgb([220, 0, 0])
+            } else if is_target {
+                Rgb([0, 0, 0])
+            } else {
+                Rgb([90, 90, 90])
+            };
+            Some((name, x as i32, y as i32, color))
+        })
+        .collect();
+    let text = draw_labels(&mut img, &canvas, &labelled, -1);
+    (img, t, text)
+}
+
+/// The text of a map: the title's lines and every label with its top-left corner (what
+/// the layout test checks).
+#[cfg_attr(not(test), allow(dead_code))]
+struct MapText {
+    title: Vec<String>,
+    labels: Vec<(String, i32, i32)>,
+}
+
+/// Draw the labels (text, anchor x, y, colour) where [`place_labels`] puts them, and the
+/// title; `below` as there.
+fn draw_labels(
+    img: &mut RgbImage,
+    canvas: &MapCanvas,
+    labels: &[(&str, i32, i32, Rgb<u8>)],
+    below: i32,
+) -> MapText {
+    let anchors: Vec<(&str, i32, i32)> = labels.iter().map(|&(n, x, y, _)| (n, x, y)).collect();
+    let at = place_labels(
+        &anchors,
+        below,
+        canvas.width,
+        canvas.height,
+        canvas.top as i32 - 20,
+    );
+    for (&(name, _, _, color), &(x, y)) in labels.iter().zip(&at) {
+        draw_label(img, x, y, name, color);
     }
-    let title = overlay
-        .title
-        .clone()
-        .unwrap_or_else(|| format!("{} ({})", layout.scene.name(), layout.scene.room_type()));
-    draw_text(&mut img, 6, 4, &title, Rgb([0, 0, 0]), 1);
-    (img, t)
+    canvas.draw_title(img);
+    MapText {
+        title: canvas.title.clone(),
+        labels: labels
+            .iter()
+            .zip(&at)
+            .map(|(&(n, ..), &(x, y))| (n.to_string(), x, y))
+            .collect(),
+    }
 }
 
 /// What to draw of a memory graph on a bird's-eye map (the paper's Fig. 2).
@@ -497,15 +648,15 @@ pub fn positions_birdview(
     };
     let px_per_m = 110.0;
     let margin = 24.0;
+    let canvas = MapCanvas::new((x1 - x0) * px_per_m, (z1 - z0) * px_per_m, margin, title);
     let t = MapTransform {
         x0,
         z1,
         px_per_m,
-        margin,
+        left: canvas.left,
+        top: canvas.top,
     };
-    let w = ((x1 - x0) * px_per_m + 2.0 * margin) as u32;
-    let h = ((z1 - z0) * px_per_m + 2.0 * margin + 16.0) as u32;
-    let mut img = RgbImage::from_pixel(w, h, Rgb([255, 255, 255]));
+    let mut img = canvas.image();
     for p in positions {
         let (x, y) = t.px(p.x(), p.z());
         draw_filled_rect_mut(
@@ -525,38 +676,102 @@ pub fn positions_birdview(
         );
         draw_line_segment_mut(&mut img, a, b, Rgb([220, 30, 30]));
     }
-    let mut taken: Vec<(i32, i32, i32)> = Vec::new();
-    for (cat, x, z) in objects {
-        let (px, py) = t.px(*x, *z);
-        draw_filled_circle_mut(&mut img, (px as i32, py as i32), 3, Rgb([60, 60, 60]));
-        let width = cat.len() as i32 * 8;
-        let lx = px as i32 - width / 2;
-        let mut ly = py as i32 + 4;
-        for _ in 0..6 {
-            if !taken
-                .iter()
-                .any(|&(tx, ty, tw)| (ly - ty).abs() < 10 && lx < tx + tw && tx < lx + width)
-            {
-                break;
-            }
-            ly += 10;
-        }
-        taken.push((lx, ly, width));
-        let c = if highlight.contains(&cat.as_str()) {
-            Rgb([220, 0, 0])
-        } else {
-            Rgb([0, 0, 0])
-        };
-        draw_label(&mut img, lx, ly, cat, c);
-    }
-    draw_text(&mut img, 6, 4, title, Rgb([0, 0, 0]), 1);
+    // Each object a dot, its label just below it.
+    let labelled: Vec<(&str, i32, i32, Rgb<u8>)> = objects
+        .iter()
+        .map(|(cat, x, z)| {
+            let (px, py) = t.px(*x, *z);
+            draw_filled_circle_mut(&mut img, (px as i32, py as i32), 3, Rgb([60, 60, 60]));
+            let c = if highlight.contains(&cat.as_str()) {
+                Rgb([220, 0, 0])
+            } else {
+                Rgb([0, 0, 0])
+            };
+            (cat.as_str(), px as i32, py as i32, c)
+        })
+        .collect();
+    draw_labels(&mut img, &canvas, &labelled, 4);
     (img, t)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use navmem_sim::{generate, GridPos, SceneId};
+    use navmem_sim::{generate, GridPos, RoomType, SceneId};
+
+    /// Every map's title and labels lie inside its canvas, the labels below the title and
+    /// none covering another: all named rooms and some generated ones, with the longest
+    /// titles the commands give (the demo's episode title, an exploration's figures).
+    #[test]
+    fn map_titles_and_labels_fit_their_canvas_and_do_not_overlap() {
+        let mut ids: Vec<SceneId> = (1..=30)
+            .flat_map(|i| [i, 200 + i, 300 + i, 400 + i])
+            .filter_map(SceneId::new)
+            .collect();
+        for t in RoomType::ALL {
+            ids.extend((1..=3).filter_map(|i| SceneId::generated(t, i)));
+        }
+        assert_eq!(ids.len(), 132);
+        let titles = [
+            None,
+            Some(
+                "FloorPlan426: pose-memory [oracle target] -> SoapBottle (success, 11 steps, L=6)"
+                    .to_string(),
+            ),
+            Some(
+                "Gen-LivingRoom-00003 learned explorer: 11 of 19 objects, 26 positions, 200 steps"
+                    .to_string(),
+            ),
+        ];
+        for id in ids {
+            let layout = generate(id);
+            for title in &titles {
+                let overlay = BirdviewOverlay {
+                    title: title.clone(),
+                    ..Default::default()
+                };
+                let (img, t, text) = birdview_with_labels(&layout, &overlay);
+                let (w, h) = (img.width() as i32, img.height() as i32);
+                assert!(img.width() >= MIN_MAP_WIDTH);
+                let band = 6 + LINE_H * text.title.len() as i32;
+                assert!(
+                    band + 20 <= t.top as i32,
+                    "{id}: the room starts below the title"
+                );
+                for line in &text.title {
+                    assert!(
+                        6 + 8 * line.chars().count() as i32 <= w,
+                        "{id}: title line {line:?}"
+                    );
+                }
+                let joined = text.title.join(" ");
+                let want = title
+                    .clone()
+                    .unwrap_or_else(|| format!("{} ({})", id.name(), id.room_type()));
+                assert_eq!(joined, want, "{id}: the whole title is drawn");
+                for (i, (name, x, y)) in text.labels.iter().enumerate() {
+                    let lw = 8 * name.len() as i32;
+                    assert!(*x >= 0 && x + lw <= w, "{id}: label {name} at x {x} of {w}");
+                    assert!(*y >= band && y + LINE_H <= h, "{id}: label {name} at y {y}");
+                    for (other, ox, oy) in &text.labels[..i] {
+                        let ow = 8 * other.len() as i32;
+                        let apart = x + lw <= *ox
+                            || ox + ow <= *x
+                            || y + LINE_H <= *oy
+                            || oy + LINE_H <= *y;
+                        assert!(apart, "{id}: label {name} covers {other}");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn text_wraps_at_spaces_and_breaks_long_words() {
+        assert_eq!(wrap_text("ab cd ef", 5), ["ab cd", "ef"]);
+        assert_eq!(wrap_text("abcdefgh", 3), ["abc", "def", "gh"]);
+        assert_eq!(wrap_text("", 4), [""]);
+    }
 
     #[test]
     fn graph_overlay_and_gif_are_drawn_and_written() {

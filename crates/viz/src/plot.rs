@@ -68,19 +68,45 @@ fn tick_step(span: f64) -> f64 {
     }
 }
 
+/// A tick's label with as many decimals as the step needs, so neighbours differ.
 fn fmt_tick(v: f64, step: f64) -> String {
     let a = v.abs();
+    let decimals = |unit: f64| (-(step / unit).log10().floor()).clamp(0.0, 6.0) as usize;
     if a >= 1e6 {
-        format!("{:.1}M", v / 1e6)
+        format!("{:.*}M", decimals(1e6).max(1), v / 1e6)
     } else if a >= 1e4 {
-        format!("{:.0}k", v / 1e3)
-    } else if step >= 1.0 {
-        format!("{v:.0}")
-    } else if step >= 0.1 {
-        format!("{v:.1}")
+        format!("{:.*}k", decimals(1e3), v / 1e3)
     } else {
-        format!("{v:.2}")
+        format!("{:.*}", decimals(1.0), v)
     }
+}
+
+/// The ticks of an axis from `lo` to `hi`: round values and their labels, no label twice.
+fn ticks(lo: f64, hi: f64) -> Vec<(f64, String)> {
+    let step = tick_step(hi - lo);
+    let mut out: Vec<(f64, String)> = Vec::new();
+    let mut v = (lo / step).ceil() * step;
+    while v <= hi + 1e-9 * step.max(1.0) {
+        // -0 prints as "-0": the tick at zero reads "0".
+        let label = fmt_tick(if v.abs() < step * 1e-9 { 0.0 } else { v }, step);
+        if out.last().is_none_or(|(_, l)| *l != label) {
+            out.push((v, label));
+        }
+        v += step;
+    }
+    out
+}
+
+/// The range an axis shows for data from `lo` to `hi`: padded by 5%, and a single value
+/// (a short run's one validation, a flat line) widened so its ticks are distinct.
+fn axis_range(lo: f64, hi: f64) -> (f64, f64) {
+    let span = hi - lo;
+    let pad = if span > 1e-9 * lo.abs().max(hi.abs()).max(1.0) {
+        span * 0.05
+    } else {
+        (0.05 * lo.abs()).max(0.5)
+    };
+    (lo - pad, hi + pad)
 }
 
 /// Draw one panel.
@@ -96,17 +122,17 @@ pub fn draw_chart(chart: &Chart) -> RgbImage {
         y0 = y0.min(y);
         y1 = y1.max(y);
     }
-    if x0 > x1 {
+    let empty = x0 > x1;
+    if empty {
         (x0, x1, y0, y1) = (0.0, 1.0, 0.0, 1.0);
     }
     if let Some((a, b)) = chart.y_range {
         (y0, y1) = (a, b);
     } else {
-        let pad = ((y1 - y0) * 0.05).max(1e-6);
-        (y0, y1) = (y0 - pad, y1 + pad);
+        (y0, y1) = axis_range(y0, y1);
     }
-    if x1 - x0 < 1e-12 {
-        x1 = x0 + 1.0;
+    if x1 - x0 < 1e-12 * x0.abs().max(1.0) {
+        (x0, x1) = axis_range(x0, x1);
     }
     let (pw, ph) = (W as i32 - LEFT - RIGHT, H as i32 - TOP - BOTTOM);
     let px = |x: f64| LEFT as f32 + ((x - x0) / (x1 - x0)) as f32 * pw as f32;
@@ -114,22 +140,20 @@ pub fn draw_chart(chart: &Chart) -> RgbImage {
 
     // Grid and ticks.
     for (lo, hi, vertical) in [(x0, x1, true), (y0, y1, false)] {
-        let step = tick_step(hi - lo);
-        let mut v = (lo / step).ceil() * step;
-        while v <= hi + 1e-9 {
-            let label = fmt_tick(v, step);
+        for (v, label) in ticks(lo, hi) {
+            let lw = 8 * label.len() as i32;
             if vertical {
                 let x = px(v);
                 draw_line_segment_mut(&mut img, (x, TOP as f32), (x, (TOP + ph) as f32), grey);
-                let lx = x as i32 - 4 * label.len() as i32;
+                // Kept inside the panel: the last tick's label sits at the right edge.
+                let lx = (x as i32 - lw / 2).clamp(0, W as i32 - lw);
                 draw_text(&mut img, lx, TOP + ph + 6, &label, black, 1);
             } else {
                 let y = py(v);
                 draw_line_segment_mut(&mut img, (LEFT as f32, y), ((LEFT + pw) as f32, y), grey);
-                let lx = LEFT - 6 - 8 * label.len() as i32;
+                let lx = (LEFT - 6 - lw).max(0);
                 draw_text(&mut img, lx, y as i32 - 4, &label, black, 1);
             }
-            v += step;
         }
     }
     // Axes box.
@@ -166,8 +190,31 @@ pub fn draw_chart(chart: &Chart) -> RgbImage {
             }
         }
     }
-    // Title, x label, legend.
-    draw_text(&mut img, LEFT, 8, &chart.title, black, 1);
+    if empty {
+        let note = "no data yet (a run this short logs none)";
+        let nx = LEFT + (pw - 8 * note.len() as i32).max(0) / 2;
+        draw_text(
+            &mut img,
+            nx,
+            TOP + ph / 2 - 4,
+            note,
+            Rgb([120, 120, 120]),
+            1,
+        );
+    }
+    // Title (wrapped to the panel), x label, legend.
+    for (i, line) in crate::wrap_text(&chart.title, (W as usize - 8) / 8)
+        .iter()
+        .take(2)
+        .enumerate()
+    {
+        let x = if 8 * line.len() as i32 <= W as i32 - LEFT {
+            LEFT
+        } else {
+            4
+        };
+        draw_text(&mut img, x, 4 + 10 * i as i32, line, black, 1);
+    }
     let xl = &chart.x_label;
     draw_text(
         &mut img,
@@ -269,6 +316,21 @@ pub fn learning_curve(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn tick_labels_differ_even_for_a_flat_or_single_point_series() {
+        for (lo, hi) in [(10.0, 10.0), (3200.0, 3200.0), (0.0, 0.0), (99.99, 100.01)] {
+            let (a, b) = axis_range(lo, hi);
+            let t = ticks(a, b);
+            assert!(t.len() >= 2, "{lo}..{hi}: {t:?}");
+            let mut labels: Vec<&String> = t.iter().map(|(_, l)| l).collect();
+            labels.dedup();
+            assert_eq!(labels.len(), t.len(), "{lo}..{hi}: {t:?}");
+        }
+        assert_eq!(fmt_tick(3200.0, 50.0), "3200");
+        assert_eq!(fmt_tick(0.4, 0.2), "0.4");
+        assert_eq!(fmt_tick(1.5e6, 5e5), "1.5M");
+    }
 
     #[test]
     fn ticks_are_round_numbers() {
