@@ -1806,3 +1806,59 @@ fn tempdir_for(tag: &str) -> std::path::PathBuf {
     std::fs::create_dir_all(&d).unwrap();
     d
 }
+
+/// The docs' `--checkpoint weights/NAME` runs outside the checkout: a relative name that
+/// is not there is found in the weights folder; a name found nowhere is refused by name.
+#[test]
+fn shipped_checkpoint_names_resolve_against_the_weights_folder() {
+    let elsewhere = tempdir_for("elsewhere");
+    let run = |ck: &str| {
+        navmem_in(test_cache())
+            .current_dir(&elsewhere)
+            .args([
+                "eval",
+                "--agent",
+                "baseline",
+                "--sample",
+                "2",
+                "--json",
+                "--checkpoint",
+                ck,
+            ])
+            .output()
+            .unwrap()
+    };
+    for ck in [
+        "weights/baseline_generated.safetensors",
+        "baseline_generated.safetensors",
+    ] {
+        let out = run(ck);
+        assert!(
+            out.status.success(),
+            "{ck}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    let out = run("weights/no_such.safetensors");
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("weights/no_such.safetensors"));
+    let _ = std::fs::remove_dir_all(&elsewhere);
+}
+
+/// README's library example is the example program the tests build.
+#[test]
+fn the_readme_library_example_is_the_example_program() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let readme = std::fs::read_to_string(root.join("README.md")).unwrap();
+    let example = std::fs::read_to_string(root.join("crates/navmem/examples/table1.rs")).unwrap();
+    let start = readme
+        .find("// crates/navmem/examples/table1.rs")
+        .expect("README shows the example");
+    let shown = &readme[start..];
+    let shown = &shown[shown.find('\n').unwrap() + 1..shown.find("```").unwrap()];
+    let program = &example[example.find("fn main()").unwrap()..];
+    assert_eq!(
+        shown, program,
+        "README.md's library example differs from examples/table1.rs"
+    );
+}
