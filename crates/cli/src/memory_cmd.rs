@@ -8,7 +8,7 @@ use std::sync::Arc;
 use anyhow::Result;
 use serde_json::json;
 
-use navmem_mapnav::memory_nav::{check_episode, MemoryCheck, MemoryDiagnostics};
+use navmem_mapnav::{check_episode, MemoryCheck, MemoryDiagnostics};
 use navmem_memory::ShortcutRule;
 use navmem_task::Split;
 

@@ -73,7 +73,7 @@ pub fn report(settings: &Settings, o: &ReportOptions) -> Result<serde_json::Valu
         o.progress,
     )?;
     let diag_eps = sample_episodes(&eps, 200);
-    let diag = navmem_mapnav::memory_nav::MemoryDiagnostics::of(&crate::memory_cmd::diagnose(
+    let diag = navmem_mapnav::MemoryDiagnostics::of(&crate::memory_cmd::diagnose(
         settings,
         &diag_eps,
         &navmem_memory::ShortcutRule::default(),

@@ -14,8 +14,8 @@ use navmem_agent::{
 };
 use navmem_rl::PolicyBatch;
 
-use crate::memory_nav::{hint_nodes, EpisodeMemory, MemoryAgent, MemoryStage};
 use crate::pose_nav::{PoseEpisode, PoseMemoryAgent, PoseRule, Routing};
+use crate::{hint_nodes, EpisodeMemory, MemoryAgent, MemoryStage};
 
 /// The episode state of slot `k` (begun before it acts: the runner's rule).
 fn begun<T>(slots: &[Option<T>], k: usize) -> &T {

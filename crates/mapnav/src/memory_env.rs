@@ -21,7 +21,7 @@ use rand_chacha::ChaCha8Rng;
 use navmem_envs::{EnvScene, FeatureEnv};
 use navmem_rl::{PolicyAgent, StepResult, TrainEnv, TrainError};
 
-use crate::memory_nav::{view_embedding, ExplorationMap, MemoryTools};
+use crate::{view_embedding, ExplorationMap, MemoryTools};
 
 /// One pooled exploration with the route of every target of its room.
 pub struct PooledMap {
@@ -211,7 +211,7 @@ impl MemoryEnv {
         let scene = self.nav.slot(i).0;
         let m = self.rng.random_range(0..self.pool.maps[scene].len());
         self.slot_map[i] = m;
-        if self.tools.explore_from == crate::memory_nav::ExplorationStart::EpisodeStart {
+        if self.tools.explore_from == navmem_agent::ExplorationStart::EpisodeStart {
             let start = self.pool.maps[scene][m].map.nodes[0];
             self.nav.restart_at(i, start);
         }

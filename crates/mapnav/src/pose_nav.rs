@@ -15,8 +15,8 @@ use navmem_memory::Similarity;
 use navmem_rl::PolicyAgent;
 use serde::{Deserialize, Serialize};
 
-use crate::memory_nav::{Diagnostic, EpisodeMemory, MemoryStage, TargetChoice};
 use crate::pose::{Pose, PoseMap};
+use crate::{Diagnostic, EpisodeMemory, MemoryStage, TargetChoice};
 
 /// When the pose-aware agent trusts its memory, and where it goes.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -314,7 +314,9 @@ impl PoseEpisode {
             .to_vec();
         let sf = &stage.tools().sf;
         let emb = mem.graph.embeddings();
-        let map = PoseMap::build(&mem.actions, &mem.moved, &|i, j| sf.score(&emb[i], &emb[j]));
+        let map = PoseMap::build(&mem.actions, &mem.action_success, &|i, j| {
+            sf.score(&emb[i], &emb[j])
+        });
         let chosen = if stage.tools().target == TargetChoice::Oracle {
             // The diagnostic's target node (read from the truth), followed always.
             Some((mem.target, 0.0, f32::INFINITY))

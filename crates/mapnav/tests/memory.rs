@@ -8,7 +8,7 @@ use navmem_agent::{run_episode, EpisodeSpec};
 use navmem_data::embeddings::TargetEmbeddings;
 use navmem_data::features::SceneFeatures;
 use navmem_envs::{EnvScene, FeatureEnv, SceneBank};
-use navmem_mapnav::memory_nav::{planner_action, view_embedding, ExplorationMap, PlaceSimilarity};
+use navmem_mapnav::{planner_action, view_embedding, ExplorationMap, PlaceSimilarity};
 use navmem_mapnav::{MemoryAgent, MemoryEnv, MemoryPool, MemoryStage, MemoryTools};
 use navmem_memory::{hints, ShortcutRule, Similarity};
 use navmem_nn::similarity::{ObjectNet, PlaceNet};
@@ -247,7 +247,7 @@ fn a2c_trains_a_memory_policy_and_its_checkpoint_keeps_the_hint_branch() {
     );
     let memory = agent.memory().unwrap();
     assert_eq!(memory.graph.edges(), map.graph.edges());
-    assert_eq!(memory.moved, map.moved());
+    assert_eq!(memory.action_success, map.moved());
     let word = embeddings().get("Fridge").unwrap().to_vec();
     assert_eq!(memory.target, map.target_node(&scenes[0], &tools.so, &word));
     for (i, &s) in walk.states.iter().enumerate() {
@@ -262,7 +262,7 @@ fn a2c_trains_a_memory_policy_and_its_checkpoint_keeps_the_hint_branch() {
     let oracle = Arc::new(MemoryTools {
         sf: PlaceSimilarity::new(tools.sf.net.clone()),
         so: tools.so.clone(),
-        reloc: navmem_mapnav::memory_nav::Relocalization::Oracle,
+        reloc: navmem_mapnav::Relocalization::Oracle,
         ..self::tools(12)
     });
     let nav = PolicyAgent::new(
@@ -440,7 +440,7 @@ fn a_hint_branch_added_to_a_baseline_changes_nothing_until_trained() {
 
 #[test]
 fn oracle_relocalisation_returns_the_truly_nearest_nodes() {
-    use navmem_mapnav::memory_nav::Relocalization;
+    use navmem_mapnav::Relocalization;
     let es = env_scene();
     let g = &es.scene.graph;
     let [s0, s1, s2, s3] = east_walk(g);
@@ -485,7 +485,7 @@ fn oracle_relocalisation_returns_the_truly_nearest_nodes() {
 
 #[test]
 fn oracle_target_node_is_the_explored_node_nearest_to_a_view_of_the_target() {
-    use navmem_mapnav::memory_nav::TargetChoice;
+    use navmem_mapnav::TargetChoice;
     let es = env_scene();
     let g = &es.scene.graph;
     let [s0, s1, s2, s3] = east_walk(g);
@@ -524,7 +524,7 @@ fn oracle_target_node_is_the_explored_node_nearest_to_a_view_of_the_target() {
 
 #[test]
 fn episodes_start_where_their_graph_was_explored_when_asked() {
-    use navmem_mapnav::memory_nav::ExplorationStart;
+    use navmem_agent::ExplorationStart;
     let (scenes, _, tools, pool) = setup(20);
     let tools = Arc::new(MemoryTools {
         sf: PlaceSimilarity::new(tools.sf.net.clone()),
@@ -612,7 +612,7 @@ fn place_features_feed_s_f_and_the_graph_while_s_o_keeps_the_features() {
 
 #[test]
 fn random_relocalisation_draws_distinct_nodes_fixed_per_state_and_blind_to_the_view() {
-    use navmem_mapnav::memory_nav::Relocalization;
+    use navmem_mapnav::Relocalization;
     let es = env_scene();
     let g = &es.scene.graph;
     let walk = east_walk(g);

@@ -250,14 +250,10 @@ pub fn privileged_labels_of(m: &crate::MemoryOptions, kind: AgentKind) -> Vec<&'
     match kind {
         AgentKind::Oracle => vec!["true map"],
         AgentKind::Memory | AgentKind::Planner | AgentKind::PoseMemory => {
-            navmem_mapnav::memory_nav::privileged_diagnostics(
-                m.relocalize,
-                m.target_node,
-                m.exploration,
-            )
-            .into_iter()
-            .map(|(_, label)| label)
-            .collect()
+            navmem_mapnav::privileged_diagnostics(m.relocalize, m.target_node, m.exploration)
+                .into_iter()
+                .map(|(_, label)| label)
+                .collect()
         }
         AgentKind::Random | AgentKind::Baseline | AgentKind::Control => Vec::new(),
     }
@@ -652,7 +648,7 @@ pub fn memory_tools(
     let (sf_path, so_path) = (settings.checkpoint("sf"), settings.checkpoint("so"));
     let m = &settings.memory;
     let tools = navmem_mapnav::MemoryTools {
-        sf: navmem_mapnav::memory_nav::PlaceSimilarity::new(
+        sf: navmem_mapnav::PlaceSimilarity::new(
             PlaceNet::load(&sf_path, &dev).with_context(|| format!("S_f {}", sf_path.display()))?,
         ),
         so: ObjectNet::load(&so_path, &dev)

@@ -7,8 +7,8 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Result};
 
 pub use navmem_agent::ExplorationStart;
-pub use navmem_mapnav::memory_nav::{ExplorationPolicy, Relocalization, TargetChoice};
 pub use navmem_mapnav::PoseRule;
+pub use navmem_mapnav::{ExplorationPolicy, Relocalization, TargetChoice};
 
 /// How the memory agents run: the paper's pipeline by default; the other values are
 /// diagnostics and controls (those that read the simulator's truth make the agent

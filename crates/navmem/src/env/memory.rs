@@ -12,7 +12,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use navmem_agent::{run_exploration, View};
-use navmem_mapnav::memory_nav::hint_nodes;
+use navmem_mapnav::hint_nodes;
 use navmem_mapnav::{EpisodeMemory, MemoryStage};
 use navmem_rl::policy::hwc_to_chw;
 use navmem_sim::Action;
