@@ -13,10 +13,10 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use navmem::agents::{make_observation_agent, AnyAgent};
+use navmem::agents::{Action, EpisodeContext, Observation, View};
 use navmem::env::{self, MemoryNavEnv, NavEnv, Observe, SplitRooms};
+use navmem::world::SceneId;
 use navmem::{AgentKind, Evaluation, Settings, Split};
-use navmem_agent::{Action, EpisodeContext, Observation, View};
-use navmem_sim::SceneId;
 
 /// The thread pool of this process. Rayon's global pool does not survive a fork (its
 /// threads stay in the parent, and a forked child that uses it waits forever), and
@@ -196,7 +196,7 @@ impl Rooms {
     }
 }
 
-fn episode_dict<'py>(py: Python<'py>, ep: &navmem_task::Episode) -> PyResult<Bound<'py, PyDict>> {
+fn episode_dict<'py>(py: Python<'py>, ep: &navmem::task::Episode) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("id", ep.id)?;
     d.set_item("scene", &ep.scene)?;
@@ -646,7 +646,7 @@ impl VecNavCore {
 /// How an [`AgentCore`] acts: on the view alone, or on the view and the memory's hints.
 enum Acting {
     Observer(AnyAgent),
-    Memory(Box<navmem_rl::PolicyAgent>),
+    Memory(Box<navmem::train::PolicyAgent>),
 }
 
 /// A trained (or random) agent acting on observations from Python: "random",
@@ -691,7 +691,7 @@ fn hwc_view(
     }
     let src: Vec<f32> = a.iter().copied().collect();
     out.clear();
-    navmem_rl::policy::chw_to_hwc_f32(&src, c, h * w, out);
+    navmem::train::policy::chw_to_hwc_f32(&src, c, h * w, out);
     Ok(())
 }
 
@@ -844,8 +844,8 @@ impl AgentCore {
 /// `memory=True` (`env.unwrapped.memory`).
 #[pyclass(module = "navmem._native")]
 struct MemoryGraph {
-    tools: Arc<navmem_mapnav::MemoryTools>,
-    memory: Box<navmem_mapnav::EpisodeMemory>,
+    tools: Arc<navmem::memory::MemoryTools>,
+    memory: Box<navmem::memory::EpisodeMemory>,
     shape: [usize; 3],
     target: String,
     view: View,
@@ -890,7 +890,7 @@ impl MemoryGraph {
             .into_iter()
             .map(action)
             .collect::<PyResult<Vec<_>>>()?;
-        let exp = navmem_agent::Experience {
+        let exp = navmem::agents::Experience {
             views,
             actions,
             success,
@@ -899,7 +899,7 @@ impl MemoryGraph {
         let (tools, memory) = run(py, || -> anyhow::Result<_> {
             let tools = Arc::new(navmem::agents::memory_tools(&s, &[])?);
             let words = navmem::agents::builtin_embeddings();
-            let m = navmem_mapnav::EpisodeMemory::build(&tools, &words, &target, &exp, None)
+            let m = navmem::memory::EpisodeMemory::build(&tools, &words, &target, &exp, None)
                 .map_err(|e| anyhow::anyhow!("{e}"))?;
             Ok((tools, m))
         })
@@ -948,8 +948,8 @@ impl MemoryGraph {
             .into_iter()
             .map(|(a, b, k)| {
                 let kind = match k {
-                    navmem_memory::EdgeKind::Temporal => "temporal",
-                    navmem_memory::EdgeKind::Shortcut => "shortcut",
+                    navmem::memory::EdgeKind::Temporal => "temporal",
+                    navmem::memory::EdgeKind::Shortcut => "shortcut",
                 };
                 (a.min(b), a.max(b), kind)
             })
@@ -970,7 +970,7 @@ impl MemoryGraph {
         }
         let [c, h, w] = self.shape;
         let mut chw = Vec::with_capacity(c * h * w);
-        navmem_rl::policy::hwc_to_chw(self.memory.node_features(i), c, h * w, &mut chw);
+        navmem::train::policy::hwc_to_chw(self.memory.node_features(i), c, h * w, &mut chw);
         let a = ArrayD::from_shape_vec(IxDyn(&[c, h, w]), chw)
             .map_err(|e| PyValueError::new_err(e.to_string()))?;
         Ok(a.into_pyarray(py).into_any())
@@ -1055,7 +1055,7 @@ impl MemoryGraph {
 struct ExplorerCore {
     // Boxed: the policy's buffers are 64-byte aligned, more than Python's allocator gives
     // a pyclass, so it must not live inline in the Python object.
-    policy: Box<navmem_rl::PolicyAgent>,
+    policy: Box<navmem::train::PolicyAgent>,
     view: View,
 }
 
@@ -1076,7 +1076,7 @@ impl ExplorerCore {
         })
         .map_err(err)?;
         Ok(ExplorerCore {
-            policy: Box::new(navmem_rl::PolicyAgent::new(
+            policy: Box::new(navmem::train::PolicyAgent::new(
                 "explorer", policy, None, choice,
             )),
             view: View::default(),
@@ -1085,7 +1085,7 @@ impl ExplorerCore {
 
     /// Start exploring a new room, the randomness seeded by `seed`.
     fn reset(&mut self, seed: u64) -> PyResult<()> {
-        navmem_agent::Explorer::begin(self.policy.as_mut(), seed)
+        navmem::agents::Explorer::begin(self.policy.as_mut(), seed)
             .map_err(|e| PyValueError::new_err(e.to_string()))
     }
 
@@ -1108,7 +1108,7 @@ impl ExplorerCore {
         let view = &self.view;
         let policy = &mut self.policy;
         let a = run(py, || {
-            navmem_agent::Explorer::act(
+            navmem::agents::Explorer::act(
                 policy.as_mut(),
                 &Observation {
                     view,
@@ -1164,8 +1164,8 @@ fn evaluation(
 
 fn explore_from(settings: &mut Settings, from: &str) -> PyResult<()> {
     settings.memory.explore_from = match from {
-        "start" => navmem_agent::ExplorationStart::EpisodeStart,
-        "random" => navmem_agent::ExplorationStart::Random,
+        "start" => navmem::agents::ExplorationStart::EpisodeStart,
+        "random" => navmem::agents::ExplorationStart::Random,
         _ => {
             return Err(PyValueError::new_err(format!(
                 "explore_from {from:?}: expected \"start\" or \"random\""
@@ -1178,7 +1178,7 @@ fn explore_from(settings: &mut Settings, from: &str) -> PyResult<()> {
 /// Table 1's figures of `agent` on the split's shipped episodes, as the JSON of `navmem
 /// eval --json` (a string; `navmem.evaluate` parses it).
 #[pyfunction]
-#[pyo3(signature = (agent, split="test", seeds=1, seed=0, sample=None, episodes=None, checkpoint=None, greedy=false, alone=false, explore_from="start", home=None, cache_dir=None, dataset=None, features=navmem_data::RESNET18_FEATURES_FILE))]
+#[pyo3(signature = (agent, split="test", seeds=1, seed=0, sample=None, episodes=None, checkpoint=None, greedy=false, alone=false, explore_from="start", home=None, cache_dir=None, dataset=None, features=navmem::data::RESNET18_FEATURES_FILE))]
 #[allow(clippy::too_many_arguments)]
 fn evaluate_json(
     py: Python<'_>,
@@ -1280,11 +1280,11 @@ fn summary_json(
         let os = per_seed
             .iter()
             .map(|(rt, success, l, p)| {
-                let room_type = navmem_sim::RoomType::ALL
+                let room_type = navmem::world::RoomType::ALL
                     .into_iter()
                     .find(|r| r.name() == rt)
                     .ok_or_else(|| PyValueError::new_err(format!("room type {rt:?}")))?;
-                Ok(navmem_eval::EpisodeOutcome {
+                Ok(navmem::evaluate::EpisodeOutcome {
                     room_type,
                     success: *success,
                     optimal_length: *l,
@@ -1292,10 +1292,10 @@ fn summary_json(
                 })
             })
             .collect::<PyResult<Vec<_>>>()?;
-        reports.push(navmem_eval::Report::new(&name, &os));
+        reports.push(navmem::evaluate::Report::new(&name, &os));
     }
     let first = seeds[0];
-    let summary = navmem_eval::SeedSummary::new(seeds, reports).with_privileged(&labels);
+    let summary = navmem::evaluate::SeedSummary::new(seeds, reports).with_privileged(&labels);
     navmem::evaluate::summary_json(&[summary], split, first)
         .map(|v| v.to_string())
         .map_err(err)
@@ -1304,7 +1304,7 @@ fn summary_json(
 /// The agent's seed in episode `id` of an evaluation with seed `seed` (as `navmem eval`).
 #[pyfunction]
 fn episode_seed(seed: u64, id: usize) -> u64 {
-    navmem_eval::episode_seed(seed, id)
+    navmem::evaluate::episode_seed(seed, id)
 }
 
 /// The ids of the split's episodes (an even `sample` of them where given): the shipped
@@ -1321,7 +1321,7 @@ fn episode_ids(
     let s = dataset_settings(
         settings(home, None)?,
         dataset,
-        navmem_data::RESNET18_FEATURES_FILE,
+        navmem::data::RESNET18_FEATURES_FILE,
     )?;
     let split = parse_split(split)?;
     let all = match s.dataset() {

@@ -8,8 +8,8 @@ use std::time::Instant;
 use anyhow::Result;
 use serde_json::json;
 
-use navmem_sim::render::Outputs;
-use navmem_sim::{
+use navmem::world::render::Outputs;
+use navmem::world::{
     generate, Action, Camera, NavScene, RenderScene, Renderer, SceneId, VisibilityConfig,
     DEFAULT_FOV,
 };
@@ -41,7 +41,7 @@ pub fn sim(json_out: bool) -> Result<()> {
             for (layout, scene) in layouts.iter().zip(&scenes) {
                 let rs = RenderScene::new(layout);
                 let mut r = Renderer::new(w, h);
-                let mut f = navmem_sim::Frame::default();
+                let mut f = navmem::world::Frame::default();
                 // Every 3rd state, all headings and horizons.
                 for key in scene.graph.keys().iter().step_by(3) {
                     r.render_into(&rs, &Camera::at_state(*key, DEFAULT_FOV), what, &mut f);
@@ -109,7 +109,7 @@ pub fn sim(json_out: bool) -> Result<()> {
 /// values). Graph building scores every pair min_gap apart; the per-step cost is one
 /// batched relocalisation (top-3) plus three next-hop look-ups.
 pub fn memory(json_out: bool) -> Result<()> {
-    use navmem_memory::{hints, MemoryGraph, ShortcutRule, Similarity};
+    use navmem::memory::{hints, MemoryGraph, ShortcutRule, Similarity};
     use rand::{Rng, SeedableRng};
 
     /// A pair head of the size S_f's will have: |a - b| and a * b through one layer.
@@ -222,7 +222,7 @@ pub fn memory(json_out: bool) -> Result<()> {
 /// process's peak resident memory.
 pub fn dataset(
     settings: &navmem::Settings,
-    split: navmem_task::Split,
+    split: navmem::task::Split,
     json_out: bool,
 ) -> Result<()> {
     let Some(root) = settings.dataset() else {
@@ -241,7 +241,7 @@ pub fn dataset(
         let mut one = navmem::features::env_scenes(settings, &[id], None, false)?;
         let secs = t.elapsed().as_secs_f64();
         let es = one.pop().expect("one scene asked, one loaded");
-        let dir = navmem_data::find_scene_dir(root, id)?;
+        let dir = navmem::data::find_scene_dir(root, id)?;
         let file_bytes = std::fs::metadata(dir.join(file))
             .map(|m| m.len())
             .unwrap_or(0);
@@ -307,14 +307,14 @@ pub(crate) fn peak_resident_bytes() -> Option<u64> {
 /// memory agents in lock-step, the thread-seconds of each phase.
 pub fn eval(
     settings: &navmem::Settings,
-    split: navmem_task::Split,
+    split: navmem::task::Split,
     sample: Option<usize>,
     agents: &[navmem::AgentKind],
     widths: &[usize],
     json_out: bool,
 ) -> Result<()> {
+    use navmem::agents::{Phase, PhaseTimes};
     use navmem::AgentKind;
-    use navmem_agent::{Phase, PhaseTimes};
     if let Some(k) = agents.iter().find(|k| {
         !matches!(
             k,
@@ -348,7 +348,7 @@ pub fn eval(
         let agent = navmem::make_agent(settings, kind, Some(&bank), None, false)?;
         let explore_steps = agent.exploration_steps() as u64;
         let mut rows = Vec::new();
-        let mut reference: Option<Vec<navmem_eval::EpisodeOutcome>> = None;
+        let mut reference: Option<Vec<navmem::evaluate::EpisodeOutcome>> = None;
         for &w in std::iter::once(&1).chain(widths.iter().filter(|&&w| w > 1)) {
             let s = navmem::Settings {
                 eval_batch: w,
@@ -372,7 +372,7 @@ pub fn eval(
             let differ = reference
                 .as_ref()
                 .map_or(0, |r| r.iter().zip(&outs).filter(|(a, b)| a != b).count());
-            let m = navmem_eval::Metrics::of(&outs);
+            let m = navmem::evaluate::Metrics::of(&outs);
             let mut row = json!({
                 "batch": w, "seconds": secs, "frames": frames, "navigation_frames": nav,
                 "frames_per_s": frames as f64 / secs,
@@ -448,11 +448,11 @@ pub fn eval(
 /// a rollout (2 to 32 rows) and the frozen f16 copy (1 row); with the largest difference
 /// of each packed variant's logits from the plain ones.
 pub fn acting(json_out: bool) -> Result<()> {
-    use navmem_rl::policy::{tensor2, PolicyInput};
-    use navmem_rl::{Policy, PolicyConfig, NUM_ACTIONS};
+    use navmem::train::policy::{tensor2, PolicyInput};
+    use navmem::train::{Policy, PolicyConfig, NUM_ACTIONS};
     use rand::{Rng, SeedableRng};
 
-    let dev = navmem_nn::Device::flex();
+    let dev = navmem::train::Device::flex();
     let mut rows_out = Vec::new();
     for (net, cfg) in [
         ("default", PolicyConfig::default()),
@@ -502,7 +502,7 @@ pub fn acting(json_out: bool) -> Result<()> {
             if rows == 1 {
                 variants.push(("f16 (frozen)", &f16));
             }
-            if navmem_rl::packed::is_few_rows(rows) {
+            if navmem::train::packed::is_few_rows(rows) {
                 variants.push(("f32 packed (rollout)", &few));
             }
             // Each variant timed twice, the variants alternating (A B A B), and the
@@ -553,12 +553,12 @@ pub fn acting(json_out: bool) -> Result<()> {
 /// `navmem bench lstm`: forward and backward (autodiff, f32) of SAVN's LSTM (input 3136,
 /// hidden 512) over the batched trainer's 20 x 16 unroll and SAVN's A3C worker's 30 x 1:
 /// the input product `x @ W_ih` with both gradients (for scale), the recurrence as burn
-/// tensor operations (`navmem_rl::lstm::steps`) and as one operation
-/// (`navmem_rl::lstm::unroll`, what the trainers run), with the largest differences of
+/// tensor operations (`navmem::train::lstm::steps`) and as one operation
+/// (`navmem::train::lstm::unroll`, what the trainers run), with the largest differences of
 /// the two recurrences' hidden states and gradients.
 pub fn lstm(json_out: bool) -> Result<()> {
     use burn::tensor::{Device, Tensor, TensorData};
-    use navmem_rl::lstm;
+    use navmem::train::lstm;
     use rand::{Rng, SeedableRng};
 
     let dev = Device::flex().autodiff();

@@ -5,8 +5,8 @@ use std::path::PathBuf;
 
 use clap::{Parser, Subcommand, ValueEnum};
 
-use navmem_sim::{RoomType, SceneId, StateKey};
-use navmem_task::{Split, SplitScheme};
+use navmem::task::{Split, SplitScheme};
+use navmem::world::{RoomType, SceneId, StateKey};
 
 use navmem::AgentKind;
 
@@ -165,7 +165,7 @@ pub(crate) enum Command {
         /// Image size WxH.
         #[arg(long, default_value = "300x300")]
         size: String,
-        #[arg(long, default_value_t = navmem_sim::DEFAULT_FOV)]
+        #[arg(long, default_value_t = navmem::world::DEFAULT_FOV)]
         fov: f32,
         #[arg(long, value_enum, default_value = "rgb")]
         view: View,
@@ -318,7 +318,7 @@ pub(crate) enum Command {
         /// --agent explorer: policy checkpoint (default: weights/explorer.safetensors).
         #[arg(long)]
         checkpoint: Option<PathBuf>,
-        #[arg(long, default_value_t = navmem_agent::EXPLORATION_STEPS, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=100_000))]
+        #[arg(long, default_value_t = navmem::agents::EXPLORATION_STEPS, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=100_000))]
         steps: usize,
         /// Start state (default: a seeded random state at horizon 0).
         #[arg(long, allow_hyphen_values = true)]
@@ -348,7 +348,7 @@ pub(crate) enum Command {
         /// Seeded starts per room.
         #[arg(long, default_value_t = 10, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=10_000))]
         runs: usize,
-        #[arg(long, default_value_t = navmem_agent::EXPLORATION_STEPS, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=100_000))]
+        #[arg(long, default_value_t = navmem::agents::EXPLORATION_STEPS, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=100_000))]
         steps: usize,
         #[arg(long, default_value_t = 0)]
         seed: u64,
@@ -390,12 +390,12 @@ pub(crate) enum Command {
         #[arg(long, default_value_t = 200, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
         episodes: usize,
         /// S_f score for a shortcut.
-        #[arg(long, default_value_t = navmem_memory::ShortcutRule::default().threshold)]
+        #[arg(long, default_value_t = navmem::memory::ShortcutRule::default().threshold)]
         threshold: f32,
         /// Minimum steps apart along the exploration for a shortcut.
-        #[arg(long, default_value_t = navmem_memory::ShortcutRule::default().min_gap)]
+        #[arg(long, default_value_t = navmem::memory::ShortcutRule::default().min_gap)]
         min_gap: usize,
-        #[arg(long, default_value_t = navmem_agent::EXPLORATION_STEPS, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=100_000))]
+        #[arg(long, default_value_t = navmem::agents::EXPLORATION_STEPS, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=100_000))]
         steps: usize,
         #[arg(long, default_value_t = 0)]
         seed: u64,

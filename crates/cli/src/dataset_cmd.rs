@@ -5,8 +5,8 @@ use std::path::Path;
 use anyhow::{bail, Context, Result};
 use serde_json::json;
 
-use navmem_sim::{RoomType, SceneId, StateKey};
-use navmem_task::{Split, SplitScheme};
+use navmem::task::{Split, SplitScheme};
+use navmem::world::{RoomType, SceneId, StateKey};
 
 use crate::render_cmd::{route_overlay, RouteOverlay};
 use navmem::world::SceneSummary;
@@ -20,14 +20,14 @@ pub fn scenes(
     json_out: bool,
 ) -> Result<()> {
     let mut rows = Vec::new();
-    for (id, folder) in navmem_data::list_scene_dirs(dir)? {
+    for (id, folder) in navmem::data::list_scene_dirs(dir)? {
         if split.is_some_and(|s| scheme.split_of(id) != s)
             || room_type.is_some_and(|t| id.room_type() != t)
         {
             continue;
         }
-        let nav = navmem_data::load_scene(&folder)?.nav;
-        let targets = navmem_task::targets(id.room_type())
+        let nav = navmem::data::load_scene(&folder)?.nav;
+        let targets = navmem::task::targets(id.room_type())
             .iter()
             .filter(|t| nav.objects.iter().any(|o| o.category == **t))
             .map(|t| t.to_string())
@@ -45,9 +45,9 @@ pub fn scenes(
     crate::scenes_cmd::print_scene_rows(&rows, json_out)
 }
 
-fn scene_folder(dir: &Path, scene: SceneId) -> Result<navmem_data::SceneFolder> {
-    let folder = navmem_data::find_scene_dir(dir, scene)?;
-    Ok(navmem_data::load_scene(&folder)?)
+fn scene_folder(dir: &Path, scene: SceneId) -> Result<navmem::data::SceneFolder> {
+    let folder = navmem::data::find_scene_dir(dir, scene)?;
+    Ok(navmem::data::load_scene(&folder)?)
 }
 
 pub fn render(
@@ -74,12 +74,12 @@ pub fn render(
     if shape.len() != 3 || shape[2] != 3 {
         bail!(
             "{}: images have shape {shape:?}, expected HxWx3",
-            sf.dir.join(navmem_data::IMAGES_FILE).display()
+            sf.dir.join(navmem::data::IMAGES_FILE).display()
         );
     }
     let img = image::RgbImage::from_raw(shape[1] as u32, shape[0] as u32, images.get(s).to_vec())
         .context("image size")?;
-    navmem_viz::save_png(&img, out).map_err(anyhow::Error::msg)?;
+    navmem::pictures::save_png(&img, out).map_err(anyhow::Error::msg)?;
     if json_out {
         println!(
             "{}",
@@ -115,7 +115,7 @@ pub fn birdview(
     let title = title.unwrap_or_else(|| format!("{} ({}, dataset)", nav.name, scene.room_type()));
     let hl: Vec<&str> = highlight.iter().map(String::as_str).collect();
     let (img, _) = crate::pictures::SceneMap::Positions.draw(nav, &route, &hl, &title);
-    navmem_viz::save_png(&img, out).map_err(anyhow::Error::msg)?;
+    navmem::pictures::save_png(&img, out).map_err(anyhow::Error::msg)?;
     if json_out {
         println!(
             "{}",

@@ -8,10 +8,10 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use serde_json::json;
 
-use navmem_mapnav::MemoryAgent;
-use navmem_sim::{NavScene, SceneId, StateKey};
-use navmem_task::Split;
-use navmem_viz::{draw_graph, GraphOverlay};
+use navmem::memory::MemoryAgent;
+use navmem::pictures::{draw_graph, GraphOverlay};
+use navmem::task::Split;
+use navmem::world::{NavScene, SceneId, StateKey};
 
 use navmem::evaluate::episodes_and_scenes;
 use navmem::{play, AgentKind, Settings};
@@ -61,7 +61,7 @@ pub(crate) fn cmd_demo(
     let mut views = SceneViews::of(settings, scene)?;
     let (map, _) = scene_map.draw(nav, &route, &hl, &title);
     let map_file = out.join("birdview.png");
-    navmem_viz::save_png(&map, &map_file).map_err(anyhow::Error::msg)?;
+    navmem::pictures::save_png(&map, &map_file).map_err(anyhow::Error::msg)?;
     let mut pictures = vec![map_file.display().to_string()];
     let start_end = (
         views.view(nav, route[0]),
@@ -71,8 +71,8 @@ pub(crate) fn cmd_demo(
     if let (Some(first), Some(last)) = start_end {
         // Captions say which is which (a start facing a wall reads as a blank picture).
         let last_action = rec.actions.last().map_or("no action", |a| a.name());
-        let first = navmem_viz::caption(&first, &[format!("start: {}", route[0])]);
-        let last = navmem_viz::caption(
+        let first = navmem::pictures::caption(&first, &[format!("start: {}", route[0])]);
+        let last = navmem::pictures::caption(
             &last,
             &[format!(
                 "end after {} actions ({last_action}): {}",
@@ -80,12 +80,12 @@ pub(crate) fn cmd_demo(
                 if rec.success { "success" } else { "failure" }
             )],
         );
-        navmem_viz::save_png(&navmem_viz::hstack(&[first, last]), &views_file)
+        navmem::pictures::save_png(&navmem::pictures::hstack(&[first, last]), &views_file)
             .map_err(anyhow::Error::msg)?;
         pictures.push(views_file.display().to_string());
     }
     let path_file = out.join("path.json");
-    navmem_data::write_atomic(&path_file, serde_json::to_string_pretty(&route)?.as_bytes())?;
+    navmem::data::write_atomic(&path_file, serde_json::to_string_pretty(&route)?.as_bytes())?;
     let mut memory = serde_json::Value::Null;
     if let (Some(m), Some(explored)) = (played.memory_agent(), &rec.exploration) {
         let mp = memory_pictures(
@@ -101,7 +101,7 @@ pub(crate) fn cmd_demo(
             out,
         )?;
         pictures.extend(mp.files.iter().map(|f| f.display().to_string()));
-        memory = json!({"exploration_steps": navmem_agent::EXPLORATION_STEPS, "nodes": mp.nodes,
+        memory = json!({"exploration_steps": navmem::agents::EXPLORATION_STEPS, "nodes": mp.nodes,
                         "shortcuts": mp.shortcuts, "target_node_sees_target": mp.target_node_sees_target});
     }
     if let (Some(p), Some(explored)) = (played.pose_agent(), &rec.exploration) {
@@ -113,7 +113,7 @@ pub(crate) fn cmd_demo(
             .goal_node()
             .map(|n| seen[explored.states[n] as usize] == 0);
         let followed = p.trace.iter().filter(|s| s.following).count();
-        memory = json!({"exploration_steps": navmem_agent::EXPLORATION_STEPS,
+        memory = json!({"exploration_steps": navmem::agents::EXPLORATION_STEPS,
                         "nodes": map.poses().len(), "cells": map.cell_count(),
                         "grid_frame": format!("{:?}", map.frame()).to_lowercase(),
                         "goal_node": p.goal_node(), "goal_node_sees_target": goal_sees,
@@ -231,9 +231,9 @@ pub(crate) fn memory_pictures(
     views: &mut SceneViews,
     nav: &NavScene,
     agent: &MemoryAgent,
-    explored: &[navmem_sim::StateId],
+    explored: &[navmem::world::StateId],
     route: &[StateKey],
-    actions: &[navmem_sim::Action],
+    actions: &[navmem::world::Action],
     target: &str,
     title: &str,
     out: &Path,
@@ -247,7 +247,7 @@ pub(crate) fn memory_pictures(
         .graph
         .edges()
         .into_iter()
-        .map(|(a, b, k)| (a, b, k == navmem_memory::EdgeKind::Shortcut))
+        .map(|(a, b, k)| (a, b, k == navmem::memory::EdgeKind::Shortcut))
         .collect();
     let hl = [target];
     let frame_at = |t: usize, path: &[StateKey], title: String, at: StateKey| {
@@ -274,7 +274,7 @@ pub(crate) fn memory_pictures(
     let graph_file = out.join("memory_graph.png");
     let short = format!("{}: {target}", nav.name);
     let legend = "grey: temporal edges, blue lines: shortcuts, orange: target node (S_o), green: top-3 relocalisation candidates, blue dots: their next nodes (hints), black: agent at the start, red: path".to_string();
-    let still = navmem_viz::caption(
+    let still = navmem::pictures::caption(
         &frame_at(0, route, short.clone(), route[0]),
         &[
             title.to_string(),
@@ -287,14 +287,14 @@ pub(crate) fn memory_pictures(
             legend,
         ],
     );
-    navmem_viz::save_png(&still, &graph_file).map_err(anyhow::Error::msg)?;
+    navmem::pictures::save_png(&still, &graph_file).map_err(anyhow::Error::msg)?;
 
     let mut frames = Vec::with_capacity(route.len());
     for t in 0..route.len() {
         let m = frame_at(t, &route[..=t], short.clone(), route[t]);
         // The first-person view beside the map where the scene has views.
         let picture = match views.view(nav, route[t]) {
-            Some(view) => navmem_viz::hstack(&[view, m]),
+            Some(view) => navmem::pictures::hstack(&[view, m]),
             None => m,
         };
         let what = match (agent.trace.get(t), actions.get(t)) {
@@ -309,10 +309,13 @@ pub(crate) fn memory_pictures(
             ),
             _ => format!("step {t}: end"),
         };
-        frames.push(navmem_viz::caption(&picture, &[title.to_string(), what]));
+        frames.push(navmem::pictures::caption(
+            &picture,
+            &[title.to_string(), what],
+        ));
     }
     let gif_file = out.join("episode.gif");
-    navmem_viz::save_gif(&frames, 600, &gif_file).map_err(anyhow::Error::msg)?;
+    navmem::pictures::save_gif(&frames, 600, &gif_file).map_err(anyhow::Error::msg)?;
     let dist_t = nav.distances_to_category(target);
     Ok(MemoryPictures {
         files: vec![graph_file, gif_file],

@@ -5,7 +5,7 @@ use std::path::Path;
 
 use anyhow::Result;
 
-use navmem_task::Split;
+use navmem::task::Split;
 
 use navmem::evaluate::{episodes_and_scenes, evaluate_agents, LearnedOpts};
 use navmem::world;
@@ -66,14 +66,14 @@ pub(crate) fn cmd_eval(
         println!(
             "Table 1 ({split} episodes, {} seed(s)):\n\n{}",
             seeds.end - seeds.start,
-            navmem_eval::table1(&summaries)
+            navmem::evaluate::table1(&summaries)
         );
     }
     Ok(())
 }
 
 /// The line every text output of a privileged run carries.
-pub(crate) fn privileged_note(summary: &navmem_eval::SeedSummary) -> String {
+pub(crate) fn privileged_note(summary: &navmem::evaluate::SeedSummary) -> String {
     format!(
         "PRIVILEGED: {} reads the simulator's truth ({}): a diagnostic, not a navigation result",
         summary.agent,
@@ -85,7 +85,7 @@ pub(crate) fn cmd_gen_episodes(
     split: Split,
     out: &Path,
     dataset: Option<&Path>,
-    scheme: navmem_task::SplitScheme,
+    scheme: navmem::task::SplitScheme,
 ) -> Result<()> {
     let set = match dataset {
         None => world::generate_episode_set(split, true)?,
@@ -97,7 +97,7 @@ pub(crate) fn cmd_gen_episodes(
             set
         }
     };
-    navmem_data::write_atomic(out, set.to_json().as_bytes())?;
+    navmem::data::write_atomic(out, set.to_json().as_bytes())?;
     println!(
         "{} episodes of the {split} split -> {}",
         set.episodes.len(),

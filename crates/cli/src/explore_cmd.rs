@@ -6,14 +6,14 @@ use anyhow::{bail, Context, Result};
 use clap::ValueEnum;
 use serde_json::json;
 
-use navmem_agent::{
+use navmem::agents::{
     run_exploration, AsExplorationPlayer, Blind, ExplorationPlayer, FrontierExplorer, Privileged,
     RandomExplorer, Sensor,
 };
-use navmem_envs::SceneBank;
-use navmem_eval::{evaluate_exploration, ExploreReport};
-use navmem_sim::{SceneId, StateKey};
-use navmem_task::Split;
+use navmem::evaluate::{evaluate_exploration, ExploreReport};
+use navmem::task::Split;
+use navmem::train::SceneBank;
+use navmem::world::{SceneId, StateKey};
 
 use navmem::world;
 use navmem::Settings;
@@ -43,7 +43,7 @@ impl ExplorerKind {
 pub enum AnyExplorer {
     Random(Box<RandomExplorer>),
     Frontier(Privileged<FrontierExplorer>),
-    Learned(Box<navmem_rl::PolicyAgent>, SceneBank),
+    Learned(Box<navmem::train::PolicyAgent>, SceneBank),
 }
 
 impl AnyExplorer {
@@ -113,7 +113,7 @@ pub fn explore(
         Some(k) => nav
             .state_id(&k)
             .with_context(|| format!("start {k} is not a state of {scene}"))?,
-        None => navmem_eval::exploration_starts(&nav, 1, seed)[0],
+        None => navmem::evaluate::exploration_starts(&nav, 1, seed)[0],
     };
     let mut explorer = AnyExplorer::new(settings, agent, checkpoint, &[scene], false, false)?;
     let sensor = explorer.sensor();
@@ -129,7 +129,7 @@ pub fn explore(
     let keys: Vec<StateKey> = rec.states.iter().map(|&s| nav.graph.key(s)).collect();
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     let seq = out.join("states.json");
-    navmem_data::write_atomic(&seq, serde_json::to_string_pretty(&keys)?.as_bytes())?;
+    navmem::data::write_atomic(&seq, serde_json::to_string_pretty(&keys)?.as_bytes())?;
     let label = match agent {
         ExplorerKind::Explorer => "learned",
         ExplorerKind::Random => "random",
@@ -141,7 +141,7 @@ pub fn explore(
     );
     let (img, _) = crate::pictures::SceneMap::of(settings, scene).draw(&nav, &keys, &[], &title);
     let map = out.join("birdview.png");
-    navmem_viz::save_png(&img, &map).map_err(anyhow::Error::msg)?;
+    navmem::pictures::save_png(&img, &map).map_err(anyhow::Error::msg)?;
     let v = json!({
         "scene": scene.name(), "agent": agent.name(), "steps": steps, "start": keys[0].to_string(),
         "objects_found": rec.objects_found, "objects_total": rec.objects_total,
@@ -180,7 +180,7 @@ pub fn eval_explore(
     }
     let ids: Vec<SceneId> = world::split_scenes(settings, split)?;
     let bar = world::progress_bar(ids.len() as u64, "building scenes", !json_out);
-    let scenes: std::collections::BTreeMap<String, navmem_sim::NavScene> = ids
+    let scenes: std::collections::BTreeMap<String, navmem::world::NavScene> = ids
         .iter()
         .map(|&id| {
             let s = world::nav_scene(settings, id)?;

@@ -5,8 +5,8 @@ use std::path::Path;
 use anyhow::{Context, Result};
 use serde_json::json;
 
-use navmem_sim::SceneId;
-use navmem_task::{Split, SplitScheme};
+use navmem::task::{Split, SplitScheme};
+use navmem::world::SceneId;
 
 use navmem::world::{self, World};
 
@@ -36,8 +36,8 @@ pub(crate) fn cmd_export(
         bar.set_message(id.name());
         let layout = world.layout(id);
         let nav = world.nav_scene(id);
-        let dir = out.join(navmem_data::scene_folder_name(id));
-        navmem_data::export_scene(&nav, Some(&layout), &dir, size)
+        let dir = out.join(navmem::data::scene_folder_name(id));
+        navmem::data::export_scene(&nav, Some(&layout), &dir, size)
             .with_context(|| format!("exporting {id}"))?;
         if let Some(file) = features {
             navmem::features::export_features(settings, id, &dir, file)

@@ -9,10 +9,10 @@ use rayon::prelude::*;
 use serde_json::json;
 
 use navmem::features::{load_encoder, scene_features, EncoderKind};
+use navmem::task::{Split, SplitScheme};
+use navmem::world::SceneId;
 use navmem::world::{self, World};
 use navmem::Settings;
-use navmem_sim::SceneId;
-use navmem_task::{Split, SplitScheme};
 
 pub fn run(
     settings: &Settings,
@@ -84,8 +84,8 @@ pub fn run(
 pub fn dataset(dir: &Path, file: &str, json_out: bool) -> Result<()> {
     let t = Instant::now();
     let mut rows = Vec::new();
-    for (_, folder) in navmem_data::list_scene_dirs(dir)? {
-        let sf = navmem_data::load_scene(&folder)?;
+    for (_, folder) in navmem::data::list_scene_dirs(dir)? {
+        let sf = navmem::data::load_scene(&folder)?;
         let f = sf.read_features(file, None)?;
         rows.push(json!({
             "scene": sf.nav.name, "states": f.len(), "shape": f.shape,
@@ -125,7 +125,7 @@ pub fn encode_dataset(
     json_out: bool,
 ) -> Result<()> {
     let enc = load_encoder(settings, kind, weights)?;
-    let scenes = navmem_data::list_scene_dirs(dir)?;
+    let scenes = navmem::data::list_scene_dirs(dir)?;
     let bar = world::progress_bar(scenes.len() as u64, "encoding images", !json_out);
     let t = Instant::now();
     let mut states = 0;

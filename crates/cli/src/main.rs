@@ -21,8 +21,8 @@ use anyhow::{bail, Context, Result};
 use clap::Parser;
 
 use navmem::evaluate::LearnedOpts;
+use navmem::task::Split;
 use navmem::Settings;
-use navmem_task::Split;
 
 use crate::cli::{BenchWhat, Cli, Command, Exploration, ExploreFrom, Relocalize, TargetNode, View};
 
@@ -217,7 +217,7 @@ fn run(cli: Cli) -> Result<()> {
                 let file = cli
                     .features
                     .as_deref()
-                    .unwrap_or(navmem_data::RESNET18_FEATURES_FILE);
+                    .unwrap_or(navmem::data::RESNET18_FEATURES_FILE);
                 if encode_images {
                     features_cmd::encode_dataset(s, dir, encoder, weights.as_deref(), file, json)
                 } else {
@@ -291,7 +291,7 @@ fn run(cli: Cli) -> Result<()> {
                 s,
                 split,
                 episodes,
-                navmem_memory::ShortcutRule {
+                navmem::memory::ShortcutRule {
                     threshold,
                     min_gap,
                     ..Default::default()
@@ -330,7 +330,7 @@ fn settings_of(cli: &Cli) -> Result<Settings> {
             s = s
                 .with_dataset_features(
                     d,
-                    f.as_deref().unwrap_or(navmem_data::RESNET18_FEATURES_FILE),
+                    f.as_deref().unwrap_or(navmem::data::RESNET18_FEATURES_FILE),
                 )
                 .with_context(|| format!("--dataset {}", d.display()))?;
         }

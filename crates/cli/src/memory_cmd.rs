@@ -8,9 +8,9 @@ use std::sync::Arc;
 use anyhow::Result;
 use serde_json::json;
 
-use navmem_mapnav::{check_episode, MemoryCheck, MemoryDiagnostics};
-use navmem_memory::ShortcutRule;
-use navmem_task::Split;
+use navmem::memory::ShortcutRule;
+use navmem::memory::{check_episode, MemoryCheck, MemoryDiagnostics};
+use navmem::task::Split;
 
 use navmem::agents::{builtin_embeddings, load_policy, memory_tools};
 use navmem::features::env_scenes;
@@ -20,7 +20,7 @@ use navmem::Settings;
 /// episode's checks, node details included ([`MemoryDiagnostics::of`] aggregates them).
 pub fn diagnose(
     settings: &Settings,
-    eps: &[navmem_task::Episode],
+    eps: &[navmem::task::Episode],
     rule: &ShortcutRule,
     steps: usize,
     seed: u64,
@@ -28,15 +28,19 @@ pub fn diagnose(
     progress: bool,
 ) -> Result<Vec<MemoryCheck>> {
     let ids = navmem::evaluate::episode_scene_ids(eps)?;
-    let bank = navmem_envs::SceneBank::new(Arc::new(env_scenes(settings, &ids, None, progress)?));
+    let bank = navmem::train::SceneBank::new(Arc::new(env_scenes(settings, &ids, None, progress)?));
     let explorer = load_policy(settings, "explorer", explorer_ck)?;
     navmem::agents::check_scene_shape(explorer.config.feature_shape, &bank.scenes, "explorer")?;
-    let explorer =
-        navmem_rl::PolicyAgent::new("explorer", explorer, None, navmem_rl::ActionChoice::Sample);
+    let explorer = navmem::train::PolicyAgent::new(
+        "explorer",
+        explorer,
+        None,
+        navmem::train::ActionChoice::Sample,
+    );
     let tools = memory_tools(settings, &bank.scenes)?;
     let emb = builtin_embeddings();
     let bar = navmem::world::progress_bar(eps.len() as u64, "explore + build + check", progress);
-    let checks: Vec<MemoryCheck> = navmem_eval::par_map_cloned(&explorer, eps, |ex, ep| {
+    let checks: Vec<MemoryCheck> = navmem::evaluate::par_map_cloned(&explorer, eps, |ex, ep| {
         let word = emb.get(&ep.target).map_err(|e| anyhow::anyhow!("{e}"))?;
         let c = check_episode(
             ep,
@@ -98,7 +102,7 @@ pub fn run(
             text.push_str(&serde_json::to_string(c)?);
             text.push('\n');
         }
-        navmem_data::write_atomic(path, text.as_bytes())?;
+        navmem::data::write_atomic(path, text.as_bytes())?;
     }
     let d = MemoryDiagnostics::of(&checks);
     if json_out {

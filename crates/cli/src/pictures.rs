@@ -4,10 +4,10 @@
 
 use image::RgbImage;
 
+use navmem::pictures::{birdview, BirdviewOverlay, MapTransform};
+use navmem::world::render::{Camera, Outputs, RenderScene, Renderer};
+use navmem::world::{Layout, NavScene, SceneId, StateKey};
 use navmem::Settings;
-use navmem_sim::render::{Camera, Outputs, RenderScene, Renderer};
-use navmem_sim::{Layout, NavScene, SceneId, StateKey};
-use navmem_viz::{birdview, BirdviewOverlay, MapTransform};
 
 /// How a scene's map is drawn.
 pub(crate) enum SceneMap {
@@ -59,7 +59,7 @@ impl SceneMap {
                         ))
                     })
                     .collect();
-                navmem_viz::positions_birdview(
+                navmem::pictures::positions_birdview(
                     nav.graph.positions(),
                     &objects,
                     route,
@@ -92,8 +92,8 @@ impl SceneViews {
                 Renderer::new(300, 300),
             ))));
         };
-        let dir = navmem_data::find_scene_dir(root, scene)?;
-        if !dir.join(navmem_data::IMAGES_FILE).exists() {
+        let dir = navmem::data::find_scene_dir(root, scene)?;
+        if !dir.join(navmem::data::IMAGES_FILE).exists() {
             return Ok(SceneViews::None);
         }
         stored_images(&dir)
@@ -106,10 +106,10 @@ impl SceneViews {
                 let (scene, renderer) = r.as_mut();
                 let f = renderer.render(
                     scene,
-                    &Camera::at_state(key, navmem_sim::DEFAULT_FOV),
+                    &Camera::at_state(key, navmem::world::DEFAULT_FOV),
                     Outputs::RGB,
                 );
-                Some(navmem_viz::frame_rgb(&f))
+                Some(navmem::pictures::frame_rgb(&f))
             }
             SceneViews::Stored(h, w, data) => {
                 let n = *h * *w * 3;
@@ -124,13 +124,13 @@ impl SceneViews {
 
 #[cfg(feature = "hdf5")]
 fn stored_images(dir: &std::path::Path) -> anyhow::Result<SceneViews> {
-    let folder = navmem_data::load_scene(dir)?;
+    let folder = navmem::data::load_scene(dir)?;
     let images = folder.read_images()?;
     match images.shape[..] {
         [h, w, 3] => Ok(SceneViews::Stored(h, w, images.data)),
         _ => anyhow::bail!(
             "{}: images of shape {:?}, expected (H, W, 3)",
-            dir.join(navmem_data::IMAGES_FILE).display(),
+            dir.join(navmem::data::IMAGES_FILE).display(),
             images.shape
         ),
     }
@@ -140,6 +140,6 @@ fn stored_images(dir: &std::path::Path) -> anyhow::Result<SceneViews> {
 fn stored_images(dir: &std::path::Path) -> anyhow::Result<SceneViews> {
     anyhow::bail!(
         "{}: reading images needs navmem's hdf5 feature",
-        dir.join(navmem_data::IMAGES_FILE).display()
+        dir.join(navmem::data::IMAGES_FILE).display()
     )
 }

@@ -6,10 +6,10 @@ use std::path::Path;
 use anyhow::{bail, Context, Result};
 use serde_json::json;
 
-use navmem_sim::render::Outputs;
-use navmem_sim::{Camera, RenderScene, Renderer, SceneId, StateKey};
-use navmem_task::Split;
-use navmem_viz::{birdview, BirdviewOverlay};
+use navmem::pictures::{birdview, BirdviewOverlay};
+use navmem::task::Split;
+use navmem::world::render::Outputs;
+use navmem::world::{Camera, RenderScene, Renderer, SceneId, StateKey};
 
 use navmem::evaluate::load_episodes;
 use navmem::world::{self, World};
@@ -62,16 +62,16 @@ pub(crate) fn cmd_render(
     let rs = RenderScene::new(&layout);
     let frame = Renderer::new(w, h).render(&rs, &Camera::at_state(key, fov), Outputs::ALL);
     let img = match view {
-        View::Rgb => navmem_viz::frame_rgb(&frame),
-        View::Depth => navmem_viz::frame_depth(&frame, 6.0),
-        View::Instance => navmem_viz::frame_instance(&frame),
-        View::All => navmem_viz::hstack(&[
-            navmem_viz::frame_rgb(&frame),
-            navmem_viz::frame_depth(&frame, 6.0),
-            navmem_viz::frame_instance(&frame),
+        View::Rgb => navmem::pictures::frame_rgb(&frame),
+        View::Depth => navmem::pictures::frame_depth(&frame, 6.0),
+        View::Instance => navmem::pictures::frame_instance(&frame),
+        View::All => navmem::pictures::hstack(&[
+            navmem::pictures::frame_rgb(&frame),
+            navmem::pictures::frame_depth(&frame, 6.0),
+            navmem::pictures::frame_instance(&frame),
         ]),
     };
-    navmem_viz::save_png(&img, out).map_err(anyhow::Error::msg)?;
+    navmem::pictures::save_png(&img, out).map_err(anyhow::Error::msg)?;
     if json {
         print_json(
             &json!({"scene": scene.name(), "state": key.to_string(), "width": w, "height": h, "file": out.display().to_string()}),
@@ -118,7 +118,7 @@ pub(crate) fn cmd_birdview(
             title,
         },
     );
-    navmem_viz::save_png(&img, out).map_err(anyhow::Error::msg)?;
+    navmem::pictures::save_png(&img, out).map_err(anyhow::Error::msg)?;
     if json {
         print_json(
             &json!({"scene": scene.name(), "positions": positions.len(), "path_states": route.len(), "file": out.display().to_string()}),
@@ -142,7 +142,7 @@ pub(crate) struct RouteOverlay {
 
 pub(crate) fn route_overlay(
     settings: &Settings,
-    nav: &navmem_sim::NavScene,
+    nav: &navmem::world::NavScene,
     scene: SceneId,
     path: Option<&Path>,
     episode: Option<usize>,
@@ -187,8 +187,8 @@ pub(crate) fn route_overlay(
 pub(crate) fn episode_title(
     scene: &str,
     agent: &str,
-    ep: &navmem_task::Episode,
-    rec: &navmem_agent::EpisodeRecord,
+    ep: &navmem::task::Episode,
+    rec: &navmem::agents::EpisodeRecord,
 ) -> String {
     format!(
         "{scene}: {agent} -> {} ({}, {} steps, L={})",

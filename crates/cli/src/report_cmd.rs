@@ -6,11 +6,11 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use serde_json::json;
 
-use navmem_task::Split;
+use navmem::task::Split;
 
+use navmem::agents::ExplorationStart;
 use navmem::evaluate::{evaluate_agents, sample_episodes, LearnedOpts};
 use navmem::{AgentKind, Settings};
-use navmem_agent::ExplorationStart;
 
 /// What `navmem report` evaluates and where it writes.
 pub struct ReportOptions {
@@ -29,7 +29,7 @@ pub struct ReportOptions {
 /// The validation whose checkpoint the run kept as its best (frames, score): the first
 /// of equal best scores, as the run keeps a new best only when the score improves.
 fn best_val(run: &Path) -> Option<(u64, f64)> {
-    let rows = navmem_rl::run::read_metrics(run).ok()?;
+    let rows = navmem::train::run::read_metrics(run).ok()?;
     rows.iter()
         .filter(|r| r["kind"] == "val")
         .filter_map(|r| Some((r["frames"].as_u64()?, r["score"].as_f64()?)))
@@ -73,11 +73,11 @@ pub fn report(settings: &Settings, o: &ReportOptions) -> Result<serde_json::Valu
         o.progress,
     )?;
     let diag_eps = sample_episodes(&eps, 200);
-    let diag = navmem_mapnav::MemoryDiagnostics::of(&crate::memory_cmd::diagnose(
+    let diag = navmem::memory::MemoryDiagnostics::of(&crate::memory_cmd::diagnose(
         settings,
         &diag_eps,
-        &navmem_memory::ShortcutRule::default(),
-        navmem_agent::EXPLORATION_STEPS,
+        &navmem::memory::ShortcutRule::default(),
+        navmem::agents::EXPLORATION_STEPS,
         0,
         None,
         o.progress,
@@ -123,7 +123,7 @@ pub fn report(settings: &Settings, o: &ReportOptions) -> Result<serde_json::Valu
             None => "shipped".to_string(),
         },
         summaries[0].seeds,
-        navmem_agent::EXPLORATION_STEPS,
+        navmem::agents::EXPLORATION_STEPS,
         settings.memory.explore_from.describe(),
         settings.weights_dir.display()
     ));
@@ -131,12 +131,12 @@ pub fn report(settings: &Settings, o: &ReportOptions) -> Result<serde_json::Valu
     let (privileged, honest): (Vec<_>, Vec<_>) =
         summaries.iter().cloned().partition(|s| s.is_privileged());
     md.push_str("## Table 1 (Success and SPL in %, mean ± std over seeds)\n\n");
-    md.push_str(&navmem_eval::table1(&honest));
+    md.push_str(&navmem::evaluate::table1(&honest));
     if !privileged.is_empty() {
         md.push_str(
             "\n## Privileged diagnostics (they read the simulator's truth: upper bounds, not navigation results)\n\n",
         );
-        md.push_str(&navmem_eval::table1(&privileged));
+        md.push_str(&navmem::evaluate::table1(&privileged));
     }
     md.push_str("\n`pose-memory` gives each node a pose by odometry (its actions and whether each succeeded), walks the shortest route through the explored cells to the node S_o's evidence ranks first and says Done; where S_o is not confident the no-memory control (or the baseline) searches. `memory` is the paper's method: the policy with the route hints of the S_f graph. `control` is the baseline fine-tuned as many frames as the memory policy, without hints (the equal-budget comparison). `planner` follows the graph's route with the exploration's own actions (no policy): the SPTM-style check of how far the graph hints alone go.\n\n");
     for s in summaries.iter().filter(|s| {
@@ -182,7 +182,7 @@ pub fn report(settings: &Settings, o: &ReportOptions) -> Result<serde_json::Valu
         }
     }
     let md_file = o.out.join("report.md");
-    navmem_data::write_atomic(&md_file, md.as_bytes())?;
+    navmem::data::write_atomic(&md_file, md.as_bytes())?;
     let v = json!({
         "episodes": eps.len(),
         "seeds": summaries[0].seeds,
@@ -197,7 +197,7 @@ pub fn report(settings: &Settings, o: &ReportOptions) -> Result<serde_json::Valu
         "demo": demo,
         "report": md_file.display().to_string(),
     });
-    navmem_data::write_atomic(
+    navmem::data::write_atomic(
         &o.out.join("report.json"),
         serde_json::to_string_pretty(&v)?.as_bytes(),
     )?;
@@ -268,8 +268,8 @@ impl Preset {
             // The shipped weights' recipe (docs/training.md).
             Preset::Full => Budgets {
                 explorer_frames: 500_000,
-                sim_steps: navmem_nn::similarity::SimilarityConfig::default().steps,
-                so_steps: navmem_nn::similarity::OBJECT_STEPS,
+                sim_steps: navmem::train::similarity::SimilarityConfig::default().steps,
+                so_steps: navmem::train::similarity::OBJECT_STEPS,
                 so_rooms: Some(SO_TRAIN_ROOMS),
                 baseline_frames: 1_100_000,
                 finetune_frames: 300_000,
@@ -313,7 +313,7 @@ pub fn reproduce(settings: &Settings, preset: Preset, out: &Path, json_out: bool
             config: None,
             frames: Some(frames),
             out: Some(runs.join(name)),
-            resume: navmem_rl::run::can_resume(&runs.join(name)),
+            resume: navmem::train::run::can_resume(&runs.join(name)),
             lr,
             num_envs: None,
             seed: None,
@@ -324,7 +324,7 @@ pub fn reproduce(settings: &Settings, preset: Preset, out: &Path, json_out: bool
         };
     let sim_args = |name: &str, steps: usize| SimilarityArgs {
         steps: Some(steps),
-        lr: navmem_nn::similarity::SimilarityConfig::default().lr,
+        lr: navmem::train::similarity::SimilarityConfig::default().lr,
         seed: 1,
         out: Some(weights.join(format!("{name}.safetensors"))),
         cache: None,
@@ -336,7 +336,7 @@ pub fn reproduce(settings: &Settings, preset: Preset, out: &Path, json_out: bool
     let ship = |run: &str, checkpoint: &str, shipped_as: &str| -> Result<()> {
         let src = runs.join(run).join(checkpoint);
         let dst = weights.join(format!("{shipped_as}.safetensors"));
-        navmem_rl::Checkpoint::load(&src)
+        navmem::train::Checkpoint::load(&src)
             .and_then(|ck| ck.save_f16(&dst))
             .with_context(|| format!("cannot ship {} as {}", src.display(), dst.display()))
     };
@@ -392,7 +392,7 @@ pub fn reproduce(settings: &Settings, preset: Preset, out: &Path, json_out: bool
             &rooms,
             TrainWhat::ObjectSimilarity {
                 sim: sim_args("so", b.so_steps),
-                width: navmem_nn::similarity::OBJECT_HIDDEN,
+                width: navmem::train::similarity::OBJECT_HIDDEN,
             },
         )
     })?;
@@ -424,7 +424,7 @@ pub fn reproduce(settings: &Settings, preset: Preset, out: &Path, json_out: bool
                 init_from: Some(baseline.clone()),
             },
         )?;
-        ship("memory", navmem_rl::run::LAST, memory_as)
+        ship("memory", navmem::train::run::LAST, memory_as)
     })?;
     stage("baseline_control", &mut || {
         crate::train::run(
@@ -435,7 +435,11 @@ pub fn reproduce(settings: &Settings, preset: Preset, out: &Path, json_out: bool
                 init_from: Some(baseline.clone()),
             },
         )?;
-        ship("baseline_control", navmem_rl::run::LAST, "baseline_control")
+        ship(
+            "baseline_control",
+            navmem::train::run::LAST,
+            "baseline_control",
+        )
     })?;
     eprintln!(
         "reproduce: writing the report ({:.0} s so far)",
@@ -518,7 +522,7 @@ impl StageTimes {
         }
         self.value["total_seconds"] = json!(self.total_seconds());
         self.value["peak_resident_bytes"] = json!(self.peak_bytes());
-        navmem_data::write_atomic(
+        navmem::data::write_atomic(
             &self.path,
             serde_json::to_string_pretty(&self.value)?.as_bytes(),
         )?;
@@ -552,7 +556,7 @@ mod tests {
         let rows = [(100, 20.0), (200, 33.5), (300, 30.0), (400, 33.5)]
             .map(|(f, s)| format!("{{\"kind\":\"val\",\"frames\":{f},\"score\":{s}}}\n"))
             .concat();
-        std::fs::write(dir.join(navmem_rl::run::METRICS_FILE), rows).unwrap();
+        std::fs::write(dir.join(navmem::train::run::METRICS_FILE), rows).unwrap();
         let best = best_val(&dir);
         std::fs::remove_dir_all(&dir).unwrap();
         assert_eq!(best, Some((200, 33.5)));

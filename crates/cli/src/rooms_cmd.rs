@@ -8,9 +8,9 @@ use anyhow::{bail, Result};
 use serde_json::json;
 
 use navmem::evaluate::{episodes_and_scenes, evaluate_agents, LearnedOpts};
+use navmem::pictures::plot::{save_charts, Chart, Series, PALETTE};
+use navmem::task::Split;
 use navmem::{AgentKind, Settings};
-use navmem_task::Split;
-use navmem_viz::plot::{save_charts, Chart, Series, PALETTE};
 
 use crate::print_json;
 
@@ -42,7 +42,7 @@ fn run_info(dir: &Path) -> Result<RunInfo> {
         );
     }
     // The validation rows of the run: the best score and the frames trained.
-    let metrics = dir.join(navmem_rl::run::METRICS_FILE);
+    let metrics = dir.join(navmem::train::run::METRICS_FILE);
     let (mut best_val, mut frames) = (None::<f64>, None::<u64>);
     if let Ok(text) = std::fs::read_to_string(&metrics) {
         for row in text
@@ -82,8 +82,8 @@ pub(crate) fn cmd_eval_rooms(
     let mut infos: Vec<RunInfo> = runs.iter().map(|d| run_info(d)).collect::<Result<_>>()?;
     infos.sort_by_key(|r| (r.rooms, !r.generated));
     let file = match which {
-        RunCheckpoint::Best => navmem_rl::run::BEST,
-        RunCheckpoint::Last => navmem_rl::run::LAST,
+        RunCheckpoint::Best => navmem::train::run::BEST,
+        RunCheckpoint::Last => navmem::train::run::LAST,
     };
     let (eps, scenes) =
         episodes_and_scenes(settings, split, None, sample, settings.dataset(), !json_out)?;
@@ -145,7 +145,7 @@ pub(crate) fn cmd_eval_rooms(
         eps.len(),
         seeds - 1
     );
-    print!("{}", navmem_eval::table1(&summaries));
+    print!("{}", navmem::evaluate::table1(&summaries));
     for r in &infos {
         println!(
             "{}: {} rooms, {} frames, best validation success {}",
@@ -162,24 +162,25 @@ pub(crate) fn cmd_eval_rooms(
 /// joined by lines (a named-room run is its own dot).
 fn draw(
     infos: &[RunInfo],
-    summaries: &[navmem_eval::SeedSummary],
+    summaries: &[navmem::evaluate::SeedSummary],
     split: Split,
     path: &Path,
 ) -> Result<()> {
-    let series = |label: &str, color, pick: fn(&navmem_eval::Metrics) -> f64, generated| Series {
-        label: label.to_string(),
-        color,
-        points: infos
-            .iter()
-            .zip(summaries)
-            .filter(|(r, _)| r.generated == generated)
-            .map(|(r, s)| (r.rooms as f64, pick(&s.mean.overall)))
-            .collect(),
-        dots: true,
-    };
+    let series =
+        |label: &str, color, pick: fn(&navmem::evaluate::Metrics) -> f64, generated| Series {
+            label: label.to_string(),
+            color,
+            points: infos
+                .iter()
+                .zip(summaries)
+                .filter(|(r, _)| r.generated == generated)
+                .map(|(r, s)| (r.rooms as f64, pick(&s.mean.overall)))
+                .collect(),
+            dots: true,
+        };
     let panel = |what: &str,
-                 all: fn(&navmem_eval::Metrics) -> f64,
-                 l5: fn(&navmem_eval::Metrics) -> f64| {
+                 all: fn(&navmem::evaluate::Metrics) -> f64,
+                 l5: fn(&navmem::evaluate::Metrics) -> f64| {
         let mut s = vec![
             series(&format!("{what}, all"), PALETTE[0], all, true),
             series(&format!("{what}, L>=5"), PALETTE[1], l5, true),

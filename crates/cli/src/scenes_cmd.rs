@@ -3,8 +3,8 @@
 
 use anyhow::Result;
 
-use navmem_sim::{RoomType, SceneId};
-use navmem_task::{Split, SplitScheme};
+use navmem::task::{Split, SplitScheme};
+use navmem::world::{RoomType, SceneId};
 
 use navmem::world;
 

@@ -7,12 +7,12 @@ use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand};
 use serde_json::json;
 
-use navmem_data::embeddings::TargetEmbeddings;
-use navmem_envs::{evaluate_explorer, evaluate_policy, ExploreEnv, FeatureEnv, SceneBank};
-use navmem_rl::run::{self, RunOptions, Validation};
-use navmem_rl::{A2cConfig, A2cTrainer, ActionChoice, Checkpoint, PolicyConfig, TrainError};
-use navmem_task::Episode;
-use navmem_task::Split;
+use navmem::data::embeddings::TargetEmbeddings;
+use navmem::task::Episode;
+use navmem::task::Split;
+use navmem::train::run::{self, RunOptions, Validation};
+use navmem::train::{evaluate_explorer, evaluate_policy, ExploreEnv, FeatureEnv, SceneBank};
+use navmem::train::{A2cConfig, A2cTrainer, ActionChoice, Checkpoint, PolicyConfig, TrainError};
 
 use navmem::Settings;
 
@@ -68,18 +68,18 @@ pub enum TrainWhat {
     /// f16 safetensors weights plus a JSON report beside them.
     Encoder {
         /// Training images (random states spread evenly over the 80 training rooms).
-        #[arg(long, default_value_t = navmem_nn::TrainConfig::default().images)]
+        #[arg(long, default_value_t = navmem::train::TrainConfig::default().images)]
         images: usize,
-        #[arg(long, default_value_t = navmem_nn::TrainConfig::default().epochs)]
+        #[arg(long, default_value_t = navmem::train::TrainConfig::default().epochs)]
         epochs: usize,
         /// Weights file (default: the shipped weights/encoder_default.safetensors).
         #[arg(long)]
         out: Option<PathBuf>,
-        #[arg(long, default_value_t = navmem_nn::TrainConfig::default().seed)]
+        #[arg(long, default_value_t = navmem::train::TrainConfig::default().seed)]
         seed: u64,
         /// Weight of the place term (InfoNCE between views one action apart, other views
         /// of the same rooms as negatives); 0 trains on objects and depth only.
-        #[arg(long, default_value_t = navmem_nn::TrainConfig::default().place_weight)]
+        #[arg(long, default_value_t = navmem::train::TrainConfig::default().place_weight)]
         place_weight: f32,
         /// Channels of the output map (the last conv layer; default 32). More channels
         /// give objects and places room side by side at more bytes per cached state.
@@ -120,7 +120,7 @@ pub enum TrainWhat {
         #[command(flatten)]
         sim: SimilarityArgs,
         /// Width of the per-position MLP (its second layer is half as wide).
-        #[arg(long, default_value_t = navmem_nn::similarity::OBJECT_HIDDEN)]
+        #[arg(long, default_value_t = navmem::train::similarity::OBJECT_HIDDEN)]
         width: usize,
     },
     /// Train the memory-guided navigation policy (paper Fig. 3b: the baseline network plus
@@ -167,7 +167,7 @@ pub struct SimilarityArgs {
     /// Training steps of 256 samples (default: S_f 3,000; S_o 12,000).
     #[arg(long)]
     pub steps: Option<usize>,
-    #[arg(long, default_value_t = navmem_nn::similarity::SimilarityConfig::default().lr)]
+    #[arg(long, default_value_t = navmem::train::similarity::SimilarityConfig::default().lr)]
     pub lr: f64,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -182,8 +182,8 @@ pub struct SimilarityArgs {
 
 impl SimilarityArgs {
     /// The training settings; `default_steps` where `--steps` is not given.
-    fn config(&self, default_steps: usize) -> navmem_nn::similarity::SimilarityConfig {
-        navmem_nn::similarity::SimilarityConfig {
+    fn config(&self, default_steps: usize) -> navmem::train::similarity::SimilarityConfig {
+        navmem::train::similarity::SimilarityConfig {
             steps: self.steps.unwrap_or(default_steps),
             lr: self.lr,
             seed: self.seed,
@@ -205,8 +205,8 @@ impl SimilarityArgs {
 }
 
 fn train_similarity(settings: &Settings, a: SimilarityArgs, true_distance: bool) -> Result<()> {
-    use navmem_nn::similarity::{train_place, LabelRule};
-    let mut cfg = a.config(navmem_nn::similarity::SimilarityConfig::default().steps);
+    use navmem::train::similarity::{train_place, LabelRule};
+    let mut cfg = a.config(navmem::train::similarity::SimilarityConfig::default().steps);
     if true_distance {
         cfg.rule = LabelRule::TrueDistance;
     }
@@ -214,8 +214,8 @@ fn train_similarity(settings: &Settings, a: SimilarityArgs, true_distance: bool)
     let (train, val) = a.banks(settings)?;
     // S_f learns on the features it will score: the --place-encoder's where given.
     let (train, val) = (
-        navmem_envs::PlaceFeatures(&train),
-        navmem_envs::PlaceFeatures(&val),
+        navmem::train::PlaceFeatures(&train),
+        navmem::train::PlaceFeatures(&val),
     );
     let r = train_place(&train, &val, &cfg, &out)?;
     if a.json {
@@ -240,7 +240,7 @@ fn train_object_similarity(settings: &Settings, a: SimilarityArgs, width: usize)
     if width < 2 {
         bail!("--width {width}: S_o's per-position MLP needs a width of at least 2");
     }
-    let mut cfg = a.config(navmem_nn::similarity::OBJECT_STEPS);
+    let mut cfg = a.config(navmem::train::similarity::OBJECT_STEPS);
     cfg.object_width = width;
     let out = a.out.clone().unwrap_or_else(|| settings.checkpoint("so"));
     let (train, val) = a.banks(settings)?;
@@ -249,7 +249,7 @@ fn train_object_similarity(settings: &Settings, a: SimilarityArgs, width: usize)
         .names()
         .map(|n| (n.to_string(), emb.get(n).expect("listed").to_vec()))
         .collect();
-    let r = navmem_nn::similarity::train_object(&train, &val, &words, &cfg, &out)?;
+    let r = navmem::train::similarity::train_object(&train, &val, &words, &cfg, &out)?;
     if a.json {
         println!("{}", serde_json::to_string_pretty(&r)?);
     } else {
@@ -291,7 +291,7 @@ fn build_config(a: &PolicyTrainArgs, mut base: A2cConfig) -> Result<A2cConfig> {
 
 /// The learning curve of a run (`OUT/learning_curve.png`), redrawn at each validation.
 fn plot_curve(rows: &[serde_json::Value], o: &RunOptions) -> Result<(), String> {
-    navmem_viz::plot::learning_curve(
+    navmem::pictures::plot::learning_curve(
         rows,
         &o.label,
         &o.score_name,
@@ -304,7 +304,7 @@ fn plot_curve(rows: &[serde_json::Value], o: &RunOptions) -> Result<(), String> 
 /// holds the trainer state of that checkpoint (`resume.safetensors`); otherwise from the
 /// weights and counters, the environment re-seeded from the frame count so that the
 /// resumed run does not replay the same episodes.
-fn trainer<E: navmem_rl::TrainEnv>(
+fn trainer<E: navmem::train::TrainEnv>(
     cfg: A2cConfig,
     out: &Path,
     resume: bool,
@@ -361,7 +361,7 @@ pub(crate) const TRAIN_SCENES: &str = "train_scenes.json";
 /// Write the names of the run's training rooms into `OUT/train_scenes.json`; a resumed run
 /// must train on the same rooms (another `--train-rooms` or dataset would change the task
 /// halfway through the run).
-fn record_train_scenes(out: &Path, train: &[navmem_envs::EnvScene], resume: bool) -> Result<()> {
+fn record_train_scenes(out: &Path, train: &[navmem::train::EnvScene], resume: bool) -> Result<()> {
     if !resume && run::can_resume(out) {
         return Ok(()); // the trainer refuses to start over a run: leave its record alone
     }
@@ -381,7 +381,7 @@ fn record_train_scenes(out: &Path, train: &[navmem_envs::EnvScene], resume: bool
         }
         return Ok(());
     }
-    navmem_data::write_atomic(&path, serde_json::to_string(&names)?.as_bytes())?;
+    navmem::data::write_atomic(&path, serde_json::to_string(&names)?.as_bytes())?;
     Ok(())
 }
 
@@ -429,7 +429,7 @@ fn finish(out: &Path, summary: &run::RunSummary, json_out: bool) -> Result<()> {
 /// training rooms' features, and the validation episodes with their rooms' features.
 struct NavData {
     emb: TargetEmbeddings,
-    train: Arc<Vec<navmem_envs::EnvScene>>,
+    train: Arc<Vec<navmem::train::EnvScene>>,
     val_eps: Vec<Episode>,
     val_bank: SceneBank,
 }
@@ -447,7 +447,7 @@ fn nav_data(settings: &Settings, a: &PolicyTrainArgs, val_episodes: usize) -> Re
         settings.dataset(),
         !a.json,
     )?;
-    let val_ids: Vec<navmem_sim::SceneId> = val_scenes
+    let val_ids: Vec<navmem::world::SceneId> = val_scenes
         .keys()
         .map(|n| n.parse().map_err(anyhow::Error::msg))
         .collect::<Result<_>>()?;
@@ -472,7 +472,7 @@ fn nav_data(settings: &Settings, a: &PolicyTrainArgs, val_episodes: usize) -> Re
 }
 
 /// The (C, H, W) of the scenes' features (all the same: one encoder or one feature file).
-fn feature_shape_of(scenes: &[navmem_envs::EnvScene]) -> Result<[usize; 3]> {
+fn feature_shape_of(scenes: &[navmem::train::EnvScene]) -> Result<[usize; 3]> {
     let first = scenes.first().context("no training scenes")?;
     let shape = &first.features.header.shape;
     match shape[..] {
@@ -486,14 +486,14 @@ fn feature_shape_of(scenes: &[navmem_envs::EnvScene]) -> Result<[usize; 3]> {
 
 /// The policy of checkpoint `path` to warm-start a new run in `out` from (refused where
 /// `out` already holds a run: that one resumes with --resume).
-fn warm_start_policy(path: &Path, out: &Path) -> Result<navmem_rl::Policy> {
+fn warm_start_policy(path: &Path, out: &Path) -> Result<navmem::train::Policy> {
     if run::can_resume(out) {
         bail!(
             "{} already holds a run; pass --resume to continue it or choose another --out",
             out.display()
         );
     }
-    let policy = Checkpoint::load(path)?.policy(&navmem_nn::Device::flex().autodiff())?;
+    let policy = Checkpoint::load(path)?.policy(&navmem::train::Device::flex().autodiff())?;
     eprintln!("warm start from {}", path.display());
     Ok(policy)
 }
@@ -580,7 +580,7 @@ fn train_baseline(
                     );
                 }
                 let ck = run::prepare_resume(&out)?;
-                Box::new(navmem_rl::A3cTrainer::resume(
+                Box::new(navmem::train::A3cTrainer::resume(
                     cfg.clone(),
                     envs(cfg.seed ^ ck.state.frames)?,
                     &ck,
@@ -589,7 +589,10 @@ fn train_baseline(
                 if run::can_resume(&out) {
                     bail!("{} already holds a run ({}); pass --resume to continue it or choose another --out", out.display(), run::LAST);
                 }
-                Box::new(navmem_rl::A3cTrainer::new(cfg.clone(), envs(cfg.seed)?)?)
+                Box::new(navmem::train::A3cTrainer::new(
+                    cfg.clone(),
+                    envs(cfg.seed)?,
+                )?)
             }
         }
     };
@@ -607,7 +610,7 @@ fn train_baseline(
         progress: !a.json,
         curve: Some(plot_curve),
     };
-    let mut validate = |p: &navmem_rl::Policy| -> Result<Validation, TrainError> {
+    let mut validate = |p: &navmem::train::Policy| -> Result<Validation, TrainError> {
         let outs = evaluate_policy(
             "baseline",
             p,
@@ -618,7 +621,7 @@ fn train_baseline(
             0,
         )
         .map_err(TrainError::Data)?;
-        let m = navmem_eval::Metrics::of(&outs);
+        let m = navmem::evaluate::Metrics::of(&outs);
         Ok(Validation {
             score: m.success,
             figures: serde_json::to_value(m).expect("json"),
@@ -638,7 +641,7 @@ fn train_explorer(
         bail!("--mode a3c is implemented for `train baseline` only");
     }
     let base = A2cConfig {
-        step_limit: navmem_agent::EXPLORATION_STEPS,
+        step_limit: navmem::agents::EXPLORATION_STEPS,
         total_frames: 500_000,
         lr: 1e-3,
         checkpoint_every_frames: 50_000,
@@ -690,7 +693,7 @@ fn train_explorer(
         progress: !a.json,
         curve: Some(plot_curve),
     };
-    let mut validate = |p: &navmem_rl::Policy| -> Result<Validation, TrainError> {
+    let mut validate = |p: &navmem::train::Policy| -> Result<Validation, TrainError> {
         let r = evaluate_explorer(
             "explorer",
             p,
@@ -714,7 +717,7 @@ fn train_explorer(
 /// 1x1 conv (each hint keeps its own rows of the fusion conv, so their order counts).
 pub fn memory_policy_config() -> PolicyConfig {
     PolicyConfig {
-        hints: Some(navmem_rl::HintConfig {
+        hints: Some(navmem::train::HintConfig {
             count: 3,
             shared: true,
         }),
@@ -730,7 +733,7 @@ fn train_memory(
     explorer_ck: Option<&Path>,
     init_from: Option<&Path>,
 ) -> Result<()> {
-    use navmem_mapnav::{MemoryEnv, MemoryPool};
+    use navmem::memory::{MemoryEnv, MemoryPool};
     check_init_from(init_from)?;
     if a.mode == TrainerMode::A3c {
         bail!("--mode a3c is implemented for `train baseline` only");
@@ -772,7 +775,7 @@ fn train_memory(
     let explorer = navmem::agents::load_policy(settings, "explorer", explorer_ck)?;
     navmem::agents::check_scene_shape(explorer.config.feature_shape, &train, "explorer")?;
     let ex_agent =
-        navmem_rl::PolicyAgent::new("explorer", explorer.clone(), None, ActionChoice::Sample);
+        navmem::train::PolicyAgent::new("explorer", explorer.clone(), None, ActionChoice::Sample);
     let t0 = std::time::Instant::now();
     let bar =
         navmem::world::Progress::new(train.len() as u64, "exploring the training rooms", !a.json);
@@ -819,7 +822,7 @@ fn train_memory(
         progress: !a.json,
         curve: Some(plot_curve),
     };
-    let mut validate = |p: &navmem_rl::Policy| -> Result<Validation, TrainError> {
+    let mut validate = |p: &navmem::train::Policy| -> Result<Validation, TrainError> {
         let agent = navmem::agents::memory_agent(
             p.clone(),
             explorer.clone(),
@@ -828,11 +831,11 @@ fn train_memory(
             ActionChoice::Sample,
         )
         .map_err(|e| TrainError::Config(format!("{e:#}")))?;
-        let opts = navmem_eval::EvalOptions {
+        let opts = navmem::evaluate::EvalOptions {
             seed: 0,
             explore_from: tools.explore_from,
         };
-        let outs = navmem_eval::evaluate(
+        let outs = navmem::evaluate::evaluate_player(
             &val_bank.nav_scenes(),
             &val_eps,
             &agent,
@@ -842,7 +845,7 @@ fn train_memory(
         )
         .map_err(TrainError::Data)?;
         let outs: Vec<_> = outs.into_iter().map(|(o, _)| o).collect();
-        let m = navmem_eval::Metrics::of(&outs);
+        let m = navmem::evaluate::Metrics::of(&outs);
         Ok(Validation {
             score: m.success,
             figures: serde_json::to_value(m).expect("json"),
@@ -891,11 +894,11 @@ pub fn run(settings: &Settings, what: TrainWhat) -> Result<()> {
             channels,
             json,
         } => {
-            let mut arch = navmem_nn::CompactConfig::default();
+            let mut arch = navmem::train::CompactConfig::default();
             if let Some(c) = channels {
                 arch = arch.with_output_channels(c);
             }
-            let mut cfg = navmem_nn::TrainConfig {
+            let mut cfg = navmem::train::TrainConfig {
                 arch,
                 images,
                 epochs,
@@ -911,7 +914,7 @@ pub fn run(settings: &Settings, what: TrainWhat) -> Result<()> {
             if let Some(out) = out {
                 cfg.out = out;
             }
-            let r = navmem_nn::train_encoder(&cfg)?;
+            let r = navmem::train::train_encoder(&cfg)?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&r)?);
                 return Ok(());

@@ -564,10 +564,10 @@ fn dataset_feature_files_are_used_as_they_are() {
     assert!(ok, "{err}");
     // A SAVN-style feature file: float32 (1, 8, 2, 2) per state key.
     let folder = dir.join("FloorPlan427_physics");
-    let scene = navmem_data::load_scene(&folder).unwrap();
+    let scene = navmem::data::load_scene(&folder).unwrap();
     let keys = scene.nav.graph.keys().to_vec();
     let data: Vec<f32> = (0..keys.len() * 32).map(|i| i as f32 * 0.5).collect();
-    navmem_data::h5::write_features(
+    navmem::data::h5::write_features(
         &folder.join("resnet18_featuremap.hdf5"),
         &keys,
         &[1, 8, 2, 2],
@@ -662,14 +662,14 @@ fn learned_agents_on_exported_features_evaluate_like_the_builtin_path() {
     );
     // Features of another shape than the policy's: refused with both shapes.
     let folder = data.join(format!("{}_physics", scenes[0]));
-    let keys = navmem_data::load_scene(&folder)
+    let keys = navmem::data::load_scene(&folder)
         .unwrap()
         .nav
         .graph
         .keys()
         .to_vec();
     let odd: Vec<f32> = vec![0.5; keys.len() * 8 * 2 * 2];
-    navmem_data::h5::write_features(&folder.join("odd.hdf5"), &keys, &[1, 8, 2, 2], &odd).unwrap();
+    navmem::data::h5::write_features(&folder.join("odd.hdf5"), &keys, &[1, 8, 2, 2], &odd).unwrap();
     let mut c = navmem_in(&cache);
     c.args([
         "eval",
@@ -726,7 +726,7 @@ fn the_pipeline_trains_and_runs_on_savn_shaped_dataset_features() {
     assert!(ok, "{err}");
     for scene in ["FloorPlan401", "FloorPlan421", "FloorPlan426"] {
         let folder = data.join(format!("{scene}_physics"));
-        let keys = navmem_data::load_scene(&folder)
+        let keys = navmem::data::load_scene(&folder)
             .unwrap()
             .nav
             .graph
@@ -736,7 +736,7 @@ fn the_pipeline_trains_and_runs_on_savn_shaped_dataset_features() {
         let values: Vec<f32> = (0..keys.len() * per)
             .map(|i| ((i as u64).wrapping_mul(2_654_435_761) % 1000) as f32 / 500.0)
             .collect();
-        navmem_data::h5::write_features(
+        navmem::data::h5::write_features(
             &folder.join("feats.hdf5"),
             &keys,
             &[1, 512, 7, 7],
@@ -747,11 +747,8 @@ fn the_pipeline_trains_and_runs_on_savn_shaped_dataset_features() {
     // SAVN's target words: glove_map300d.hdf5, one 300-d dataset per category name.
     let glove = dir.join("glove_map300d.hdf5");
     {
-        let f = navmem_data::h5::hdf5::File::create(&glove).unwrap();
-        for (i, name) in navmem_sim::generate::builtin_categories()
-            .iter()
-            .enumerate()
-        {
+        let f = navmem::data::h5::hdf5::File::create(&glove).unwrap();
+        for (i, name) in navmem::world::builtin_categories().iter().enumerate() {
             let v: Vec<f32> = (0..300)
                 .map(|k| ((i * 7 + k) % 23) as f32 / 23.0 - 0.5)
                 .collect();
@@ -847,8 +844,8 @@ fn the_pipeline_trains_and_runs_on_savn_shaped_dataset_features() {
     // the target; the targets of room types the dataset does not hold are not asked for.
     let short = dir.join("glove_short.hdf5");
     {
-        let f = navmem_data::h5::hdf5::File::create(&short).unwrap();
-        for name in navmem_sim::generate::builtin_categories() {
+        let f = navmem::data::h5::hdf5::File::create(&short).unwrap();
+        for name in navmem::world::builtin_categories() {
             if name != "SoapBottle" && name != "Toaster" {
                 f.new_dataset_builder()
                     .with_data(&[0.5f32; 300])

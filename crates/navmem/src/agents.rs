@@ -6,8 +6,13 @@ use std::path::Path;
 use std::sync::Arc;
 
 use anyhow::{bail, Result};
-use navmem_agent::{
-    AsPlayer, BatchAgent, OracleAgent, PhaseTimes, Player, Privileged, RandomAgent,
+use navmem_agent::{BatchAgent, OracleAgent, RandomAgent};
+
+// The observation boundary and the runner, for the front ends.
+pub use navmem_agent::{
+    run_exploration, AsExplorationPlayer, AsPlayer, Blind, EpisodeContext, EpisodeRecord,
+    Experience, ExplorationPlayer, ExplorationStart, Explorer, FrontierExplorer, Observation,
+    Phase, PhaseTimes, Player, Privileged, RandomExplorer, Sensor, View, EXPLORATION_STEPS,
 };
 use navmem_envs::SceneBank;
 use navmem_mapnav::{Diagnostic, MemoryAgent, PlannerAgent, PoseMemoryAgent};

@@ -8,7 +8,14 @@ use std::sync::Arc;
 use anyhow::{bail, Context, Result};
 
 use navmem_agent::{AsPlayer, PhaseTimes};
-use navmem_eval::{EpisodeOutcome, Report, SeedSummary};
+
+// The evaluators under the Table 1 figures, for the front ends: `evaluate_player` plays a
+// prototype agent on every episode in parallel, `evaluate_exploration` an explorer.
+pub use navmem_eval::{
+    episode_seed, evaluate as evaluate_player, evaluate_exploration, exploration_starts,
+    par_map_cloned, table1, EpisodeOutcome, EvalOptions, ExploreReport, Metrics, Report,
+    SeedSummary,
+};
 use navmem_sim::{NavScene, SceneId};
 use navmem_task::Split;
 use navmem_task::{Episode, EpisodeSet};

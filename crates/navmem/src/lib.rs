@@ -47,10 +47,15 @@
 #![warn(missing_docs)]
 
 pub mod agents;
+pub mod data;
 pub mod env;
 pub mod evaluate;
 pub mod features;
+pub mod memory;
+pub mod pictures;
 pub mod settings;
+pub mod task;
+pub mod train;
 pub mod world;
 
 pub use agents::{make_agent, AgentKind, AnyAgent};

@@ -10,9 +10,15 @@ use anyhow::Result;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 
-use navmem_sim::layout::{largest_connected_region, Layout};
-use navmem_sim::{generate, GridPos, NavScene, SceneId, StateKey, VisibilityConfig};
+use navmem_sim::layout::largest_connected_region;
 use navmem_task::{generate_episodes, Episode, EpisodeSet, Split, SplitScheme};
+
+// The world's types, for the front ends: rooms, states, actions, rendering.
+pub use navmem_sim::render::{self, Camera, Outputs as RenderOutputs, RenderScene, Renderer};
+pub use navmem_sim::{
+    builtin_categories, generate, Action, Frame, GridPos, Layout, NavScene, RoomType, SceneId,
+    StateId, StateKey, VisibilityConfig, DEFAULT_FOV,
+};
 
 /// The built-in rooms: generated layouts and their navigation scenes.
 pub struct World {
