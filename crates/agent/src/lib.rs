@@ -740,6 +740,27 @@ pub fn navigate_lockstep(
         .collect())
 }
 
+/// `f` over `items` in parallel, each worker thread with its own clone of `proto`. Agents
+/// and explorers hold an LSTM state and a random stream, so they are `Send` but need not be
+/// `Sync`; one clone per worker (not per item) keeps the weights' copies few.
+pub fn par_map_cloned<A, T, R, F>(proto: &A, items: &[T], f: F) -> Vec<R>
+where
+    A: Clone + Send,
+    T: Sync,
+    R: Send,
+    F: Fn(&mut A, &T) -> R + Sync + Send,
+{
+    let proto = std::sync::Mutex::new(proto.clone());
+    let fresh = || {
+        proto
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .clone()
+    };
+    use rayon::prelude::*;
+    items.par_iter().map_init(fresh, f).collect()
+}
+
 /// A phase of an evaluation played in lock-step, for [`PhaseTimes`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Phase {

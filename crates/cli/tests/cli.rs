@@ -187,6 +187,7 @@ fn bad_input_gives_errors_that_name_the_value() {
 }
 
 #[test]
+#[ignore = "slow (encodes the 20 val rooms): tools/test.sh runs it (--include-ignored)"]
 fn eval_explore_json_reports_every_explorer_in_percent() {
     let (ok, out, err) = navmem(&["eval-explore", "--split", "val", "--runs", "1", "--json"]);
     assert!(ok, "{err}");
@@ -340,6 +341,7 @@ fn features_are_cached_reused_and_invalidated_by_another_encoder() {
 }
 
 #[test]
+#[ignore = "slow (encodes and trains on generated rooms): tools/test.sh runs it (--include-ignored)"]
 fn generated_training_rooms_are_listed_rendered_cached_and_trained_on() {
     let dir = std::env::temp_dir().join(format!("navmem-gen-{}", std::process::id()));
     let cache = dir.join("cache");
@@ -709,6 +711,7 @@ fn learned_agents_on_exported_features_evaluate_like_the_builtin_path() {
 }
 
 #[test]
+#[ignore = "slow (trains every network on a dataset, then reproduce --preset smoke): tools/test.sh runs it (--include-ignored)"]
 fn the_pipeline_trains_and_runs_on_savn_shaped_dataset_features() {
     // A dataset of one training, one val and one test room with SAVN's 512 x 7 x 7
     // feature maps (float32 (1, 512, 7, 7) per state key, as h5py writes them; values
@@ -1418,6 +1421,7 @@ fn table1_of_report(out: &Path) -> serde_json::Value {
 }
 
 #[test]
+#[ignore = "slow (evaluates every agent and draws the report): tools/test.sh runs it (--include-ignored)"]
 fn report_writes_table1_with_every_agent() {
     let dir = std::env::temp_dir().join(format!("navmem-report-{}", std::process::id()));
     succeeds(

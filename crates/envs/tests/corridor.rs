@@ -56,7 +56,8 @@ fn trainer(frames: u64) -> A2cTrainer<FeatureEnv> {
 }
 
 #[test]
-fn slow_a2c_learns_the_corridor() {
+#[ignore = "slow (300k frames of A2C): tools/test.sh runs it (--include-ignored)"]
+fn a2c_learns_the_corridor() {
     let _alone = training_alone();
     let mut tr = trainer(
         std::env::var("CORRIDOR_FRAMES")
@@ -164,7 +165,8 @@ fn checkpoint_save_load_resume_round_trip() {
 }
 
 #[test]
-fn slow_a3c_workers_learn_the_corridor() {
+#[ignore = "slow (300k frames of A3C): tools/test.sh runs it (--include-ignored)"]
+fn a3c_workers_learn_the_corridor() {
     let _alone = training_alone();
     // SAVN's asynchronous mode: 2 worker threads with one episode each, one shared Adam.
     // The interleaving of the workers' updates depends on the machine's load, so a run is

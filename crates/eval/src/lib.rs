@@ -11,12 +11,11 @@ use std::collections::BTreeMap;
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use std::sync::Mutex;
 
 use navmem_agent::{
-    exploration_of, navigate, navigate_lockstep, run_episode, run_explorations_lockstep,
-    run_lockstep, AsExplorationPlayer, AsPlayer, BatchAgent, BatchExplorer, EpisodeRecord,
-    EpisodeSpec, ExplorationStart, Phase, PhaseTimes, Sensor,
+    exploration_of, navigate, navigate_lockstep, par_map_cloned, run_episode,
+    run_explorations_lockstep, run_lockstep, AsExplorationPlayer, AsPlayer, BatchAgent,
+    BatchExplorer, EpisodeRecord, EpisodeSpec, ExplorationStart, Phase, PhaseTimes, Sensor,
 };
 use navmem_sim::{NavScene, RoomType};
 use navmem_task::Episode;
@@ -526,26 +525,6 @@ fn outcome(ep: &Episode, rec: &EpisodeRecord) -> EpisodeOutcome {
 /// that plays an evaluation's episodes one by one seeds them so, and gets its figures).
 pub fn episode_seed(seed: u64, id: usize) -> u64 {
     seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ id as u64
-}
-
-/// `f` over `items` in parallel, each worker thread with its own clone of `proto`. Agents
-/// and explorers hold an LSTM state and a random stream, so they are `Send` but need not be
-/// `Sync`; one clone per worker (not per item) keeps the weights' copies few.
-pub fn par_map_cloned<A, T, R, F>(proto: &A, items: &[T], f: F) -> Vec<R>
-where
-    A: Clone + Send,
-    T: Sync,
-    R: Send,
-    F: Fn(&mut A, &T) -> R + Sync + Send,
-{
-    let proto = Mutex::new(proto.clone());
-    let fresh = || {
-        proto
-            .lock()
-            .unwrap_or_else(std::sync::PoisonError::into_inner)
-            .clone()
-    };
-    items.par_iter().map_init(fresh, f).collect()
 }
 
 #[cfg(test)]

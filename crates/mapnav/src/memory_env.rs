@@ -59,11 +59,11 @@ impl MemoryPool {
                 embeddings.dim()
             )));
         }
-        let maps = navmem_eval::par_map_cloned(
+        let maps = navmem_agent::par_map_cloned(
             explorer,
             scenes,
             |ex, es| -> Result<Vec<PooledMap>, TrainError> {
-                let starts = navmem_eval::exploration_starts(&es.scene, per_scene, seed);
+                let starts = navmem_agent::exploration_starts(&es.scene, per_scene, seed);
                 let out = starts
                     .iter()
                     .enumerate()

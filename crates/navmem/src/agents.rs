@@ -10,7 +10,7 @@ use navmem_agent::{BatchAgent, OracleAgent, RandomAgent};
 
 // The observation boundary and the runner, for the front ends.
 pub use navmem_agent::{
-    run_exploration, AsExplorationPlayer, AsPlayer, Blind, EpisodeContext, EpisodeRecord,
+    run_exploration, Action, AsExplorationPlayer, AsPlayer, Blind, EpisodeContext, EpisodeRecord,
     Experience, ExplorationPlayer, ExplorationStart, Explorer, FrontierExplorer, Observation,
     Phase, PhaseTimes, Player, Privileged, RandomExplorer, Sensor, View, EXPLORATION_STEPS,
 };

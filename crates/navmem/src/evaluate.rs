@@ -11,10 +11,10 @@ use navmem_agent::{AsPlayer, PhaseTimes};
 
 // The evaluators under the Table 1 figures, for the front ends: `evaluate_player` plays a
 // prototype agent on every episode in parallel, `evaluate_exploration` an explorer.
+pub use navmem_agent::par_map_cloned;
 pub use navmem_eval::{
-    episode_seed, evaluate as evaluate_player, evaluate_exploration, exploration_starts,
-    par_map_cloned, table1, EpisodeOutcome, EvalOptions, ExploreReport, Metrics, Report,
-    SeedSummary,
+    episode_seed, evaluate as evaluate_player, evaluate_exploration, exploration_starts, table1,
+    EpisodeOutcome, EvalOptions, ExploreReport, Metrics, Report, SeedSummary,
 };
 use navmem_sim::{NavScene, SceneId};
 use navmem_task::Split;
