@@ -11,7 +11,7 @@ use navmem::data::embeddings::TargetEmbeddings;
 use navmem::task::Episode;
 use navmem::task::Split;
 use navmem::train::run::{self, RunOptions, Validation};
-use navmem::train::{evaluate_explorer, evaluate_policy, ExploreEnv, FeatureEnv, SceneBank};
+use navmem::train::{evaluate_explorer, evaluate_policy, ExploreFeatureEnv, FeatureEnv, SceneBank};
 use navmem::train::{A2cConfig, A2cTrainer, ActionChoice, Checkpoint, PolicyConfig, TrainError};
 
 use navmem::Settings;
@@ -677,7 +677,7 @@ fn train_explorer(
     let (b, bonus) = (cfg.num_envs, cfg.exploration_position_bonus);
     let steps = cfg.step_limit;
     let mut tr = trainer(cfg, &out, a.resume, |seed| {
-        Ok(ExploreEnv::with_position_bonus(
+        Ok(ExploreFeatureEnv::with_position_bonus(
             train.clone(),
             b,
             seed,

@@ -542,9 +542,9 @@ struct ExploreSlot {
 /// each run lasts `step_limit` steps (200). Done is a no-op that costs a step, as in
 /// [`navmem_agent::run_exploration`]. Runs start at a random horizon-0 state of a random
 /// room of the next type of the slot's cycle. Objects in view at the start count as seen.
-/// With a position bonus B ([`ExploreEnv::with_position_bonus`]) each position entered
+/// With a position bonus B ([`ExploreFeatureEnv::with_position_bonus`]) each position entered
 /// for the first time also earns B / N_pos (see [`ExplorationReward`]).
-pub struct ExploreEnv {
+pub struct ExploreFeatureEnv {
     scenes: Arc<Vec<EnvScene>>,
     by_type: Vec<Vec<usize>>,
     /// Steps per exploration run ([`navmem_agent::EXPLORATION_STEPS`], 200, by default).
@@ -555,7 +555,7 @@ pub struct ExploreEnv {
     position_bonus: f32,
 }
 
-impl ExploreEnv {
+impl ExploreFeatureEnv {
     /// The paper's reward (Eq. 1).
     pub fn new(scenes: Arc<Vec<EnvScene>>, num_envs: usize, seed: u64) -> Result<Self, TrainError> {
         Self::with_position_bonus(scenes, num_envs, seed, 0.0)
@@ -576,7 +576,7 @@ impl ExploreEnv {
         }
         let shape = common_shape(&scenes)?;
         let by_type = scenes_by_type(&scenes, |_| true);
-        let mut env = ExploreEnv {
+        let mut env = ExploreFeatureEnv {
             scenes,
             by_type,
             step_limit: navmem_agent::EXPLORATION_STEPS,
@@ -617,7 +617,7 @@ impl ExploreEnv {
     }
 }
 
-impl TrainEnv for ExploreEnv {
+impl TrainEnv for ExploreFeatureEnv {
     fn num_envs(&self) -> usize {
         self.slots.len()
     }

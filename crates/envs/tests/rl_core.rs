@@ -482,7 +482,7 @@ fn trace<E: navmem_rl::TrainEnv>(env: &mut E, steps: usize, seed: u64) -> Vec<St
 /// another slot count is refused by name.
 #[test]
 fn environments_continue_exactly_from_a_saved_state() {
-    use navmem_envs::ExploreEnv;
+    use navmem_envs::ExploreFeatureEnv;
     use navmem_rl::TrainEnv;
     let scenes = Arc::new(vec![corridor()]);
     let mut a = FeatureEnv::new(scenes.clone(), embeddings(), 3, 1).unwrap();
@@ -499,13 +499,13 @@ fn environments_continue_exactly_from_a_saved_state() {
     let err = two.load_state(&saved).unwrap_err();
     assert!(err.contains("3 slots saved"), "{err}");
 
-    let mut a = ExploreEnv::new(scenes.clone(), 2, 1).unwrap();
+    let mut a = ExploreFeatureEnv::new(scenes.clone(), 2, 1).unwrap();
     a.set_step_limit(6);
     trace(&mut a, 9, 0);
     let saved = a
         .save_state()
         .expect("the exploration environment saves its state");
-    let mut b = ExploreEnv::new(scenes, 2, 42).unwrap();
+    let mut b = ExploreFeatureEnv::new(scenes, 2, 42).unwrap();
     b.set_step_limit(6);
     b.load_state(&saved).unwrap();
     assert_eq!(trace(&mut a, 20, 1), trace(&mut b, 20, 1));

@@ -6,7 +6,7 @@ use std::sync::Arc;
 use navmem_agent::run_exploration;
 use navmem_data::embeddings::TargetEmbeddings;
 use navmem_data::features::SceneFeatures;
-use navmem_envs::{evaluate_policy, EnvScene, ExploreEnv, FeatureEnv, SceneBank};
+use navmem_envs::{evaluate_policy, EnvScene, ExploreFeatureEnv, FeatureEnv, SceneBank};
 use navmem_rl::run::{self, RunOptions, Validation};
 use navmem_rl::{A2cConfig, A2cTrainer, ActionChoice, PolicyAgent, PolicyConfig, TrainEnv};
 use navmem_sim::{GridPos, NavScene, SceneId, SceneObject, StateGraph, VisibilityMap};
@@ -268,7 +268,7 @@ fn policy_evaluation_is_deterministic_for_a_seed() {
 #[test]
 fn exploration_runs_last_exactly_the_budget_and_score_found_objects() {
     let scenes = Arc::new(vec![env_scene(4)]);
-    let mut env = ExploreEnv::new(scenes.clone(), 3, 5).unwrap();
+    let mut env = ExploreFeatureEnv::new(scenes.clone(), 3, 5).unwrap();
     env.set_step_limit(7);
     assert_eq!(env.embed_dim(), 0);
     let probs = vec![1.0 / 6.0; 18];
@@ -299,7 +299,7 @@ fn exploration_runs_last_exactly_the_budget_and_score_found_objects() {
         policy: policy(false),
         ..Default::default()
     };
-    let tr = A2cTrainer::new(cfg, ExploreEnv::new(scenes.clone(), 3, 1).unwrap()).unwrap();
+    let tr = A2cTrainer::new(cfg, ExploreFeatureEnv::new(scenes.clone(), 3, 1).unwrap()).unwrap();
     let bank = SceneBank::new(scenes);
     let mut agent = PolicyAgent::new("explorer", tr.actor(), None, ActionChoice::Sample);
     let scene = &bank.scenes[0].scene;

@@ -3,7 +3,7 @@
 //! and the exploration stage of the paper, one action at a time, observed as a robot
 //! observes (the view as features, RGB and/or depth, the target word, whether the last
 //! action succeeded). The simulator's state stays inside; it is reported only in the
-//! per-step [`Step`] figures the task defines (reward, end, success, SPL).
+//! per-step [`StepOutcome`] figures the task defines (reward, end, success, SPL).
 //!
 //! Rooms are loaded lazily: a split's room is built, rendered or encoded only when an
 //! episode is played in it, so an RGB-only environment never builds the feature cache.
@@ -315,7 +315,7 @@ impl SplitRooms {
 
 /// What one action did.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Step {
+pub struct StepOutcome {
     /// The task's reward (navigation: SAVN's; exploration: the paper's Eq. 1).
     pub reward: f32,
     /// The episode ended by the agent's Done (navigation only).
@@ -570,7 +570,7 @@ impl NavEnv {
     }
 
     /// Take `action`; an error once the episode has ended (reset first).
-    pub fn step(&mut self, action: Action) -> Result<Step> {
+    pub fn step(&mut self, action: Action) -> Result<StepOutcome> {
         let rooms = self.rooms.clone();
         let reward = self.reward;
         let r = self
@@ -589,7 +589,7 @@ impl NavEnv {
         let truncated = !out.done && r.steps >= r.limit;
         r.ended = out.done || truncated;
         r.success = out.success;
-        Ok(Step {
+        Ok(StepOutcome {
             reward: out.reward,
             terminated: out.done,
             truncated,
@@ -694,7 +694,7 @@ impl ExploreEnv {
     }
 
     /// Take `action` (Done is a no-op turn of the run); an error once the run has ended.
-    pub fn step(&mut self, action: Action) -> Result<Step> {
+    pub fn step(&mut self, action: Action) -> Result<StepOutcome> {
         let rooms = self.rooms.clone();
         let limit = self.steps_per_run;
         let (room, state, steps, reward, ok) = self
@@ -710,7 +710,7 @@ impl ExploreEnv {
         *steps += 1;
         *ok = st.success;
         let r = reward.observe(nav, st.state);
-        Ok(Step {
+        Ok(StepOutcome {
             reward: r,
             terminated: false,
             truncated: *steps >= limit,
@@ -720,7 +720,7 @@ impl ExploreEnv {
     }
 }
 
-/// Step every environment of `envs` with its action in parallel (rayon), each writing
+/// StepOutcome every environment of `envs` with its action in parallel (rayon), each writing
 /// its next view into its own chunk of the batch buffers: the vector environment's one
 /// call per step. Environments whose episode ended at the previous step (`ended`) are
 /// reset instead (Gymnasium's next-step autoreset; their `out` is `None`): the resets run
@@ -729,7 +729,7 @@ pub fn step_batch(
     envs: &mut [NavEnv],
     actions: &[Action],
     ended: &[bool],
-    out: &mut [Option<Step>],
+    out: &mut [Option<StepOutcome>],
     features: Option<&mut [f32]>,
     rgb: Option<&mut [u8]>,
     depth: Option<&mut [f32]>,

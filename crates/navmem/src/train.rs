@@ -4,7 +4,8 @@
 //! [`policy`], [`lstm`] and [`packed`] are the policy's parts the benchmarks time.
 
 pub use navmem_envs::{
-    evaluate_explorer, evaluate_policy, EnvScene, ExploreEnv, FeatureEnv, PlaceFeatures, SceneBank,
+    evaluate_explorer, evaluate_policy, EnvScene, ExploreFeatureEnv, FeatureEnv, PlaceFeatures,
+    SceneBank,
 };
 pub use navmem_nn::similarity;
 pub use navmem_nn::{train_encoder, CompactConfig, Device, TrainConfig};

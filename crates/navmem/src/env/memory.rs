@@ -17,7 +17,7 @@ use navmem_mapnav::{EpisodeMemory, MemoryStage};
 use navmem_rl::policy::hwc_to_chw;
 use navmem_sim::Action;
 
-use super::{copy_view, NavEnv, SplitRooms, Step};
+use super::{copy_view, NavEnv, SplitRooms, StepOutcome};
 
 /// [`NavEnv`] with the exploration stage and the map memory (see the module's text).
 pub struct MemoryNavEnv {
@@ -167,7 +167,7 @@ impl MemoryNavEnv {
     }
 
     /// Take `action` (see [`NavEnv::step`]).
-    pub fn step(&mut self, action: Action) -> Result<Step> {
+    pub fn step(&mut self, action: Action) -> Result<StepOutcome> {
         self.nav.step(action)
     }
 }
