@@ -8,7 +8,7 @@ use serde_json::json;
 use navmem::task::{Split, SplitScheme};
 use navmem::world::{RoomType, SceneId, StateKey};
 
-use crate::render_cmd::{route_overlay, RouteOverlay};
+use crate::pictures::{route_overlay, RouteOverlay};
 use navmem::world::SceneSummary;
 use navmem::{AgentKind, Settings};
 

@@ -18,8 +18,8 @@ use navmem::{play, AgentKind, Settings};
 
 use crate::pictures::{SceneMap, SceneViews};
 
-use crate::print_json;
-use crate::render_cmd::episode_title;
+use crate::output::print_json;
+use crate::pictures::episode_title;
 
 /// The shipped test episode the demo plays by default: a bathroom (FloorPlan426), the
 /// target a SoapBottle, 6 actions from the start.

@@ -11,7 +11,7 @@ use navmem::evaluate::{episodes_and_scenes, evaluate_agents, LearnedOpts};
 use navmem::world;
 use navmem::{AgentKind, Settings};
 
-use crate::print_json;
+use crate::output::print_json;
 
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn cmd_eval(

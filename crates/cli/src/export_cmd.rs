@@ -10,8 +10,8 @@ use navmem::world::SceneId;
 
 use navmem::world::{self, World};
 
-use crate::print_json;
-use crate::render_cmd::parse_size;
+use crate::output::print_json;
+use crate::pictures::parse_size;
 
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn cmd_export(

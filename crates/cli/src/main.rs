@@ -10,6 +10,7 @@ mod explore_cmd;
 mod export_cmd;
 mod features_cmd;
 mod memory_cmd;
+mod output;
 mod pictures;
 mod render_cmd;
 mod report_cmd;
@@ -25,6 +26,7 @@ use navmem::task::Split;
 use navmem::Settings;
 
 use crate::cli::{BenchWhat, Cli, Command, Exploration, ExploreFrom, Relocalize, TargetNode, View};
+use crate::output::print_json;
 
 fn main() {
     // Output piped into a reader that stops early (`navmem scenes | head`) ends when the
@@ -396,12 +398,4 @@ fn settings_of(cli: &Cli) -> Result<Settings> {
         s.memory.exploration = ExplorationPolicy::Frontier;
     }
     Ok(s)
-}
-
-/// Print a JSON value, pretty (the `--json` output of every command).
-pub(crate) fn print_json(v: &serde_json::Value) {
-    println!(
-        "{}",
-        serde_json::to_string_pretty(v).expect("JSON value serialises")
-    );
 }

@@ -2,7 +2,14 @@
 //! the built-in room's geometry and renderer, or from a dataset folder's files (its
 //! state graph and objectIds, its stored images when it has them).
 
+use std::path::Path;
+
+use anyhow::{bail, Context, Result};
 use image::RgbImage;
+
+use navmem::evaluate::load_episodes;
+use navmem::task::Split;
+use navmem::{play, AgentKind};
 
 use navmem::pictures::{birdview, BirdviewOverlay, MapTransform};
 use navmem::world::render::{Camera, Outputs, RenderScene, Renderer};
@@ -141,5 +148,88 @@ fn stored_images(dir: &std::path::Path) -> anyhow::Result<SceneViews> {
     anyhow::bail!(
         "{}: reading images needs navmem's hdf5 feature",
         dir.join(navmem::data::IMAGES_FILE).display()
+    )
+}
+
+/// `WxH` (`--size`) as (width, height).
+pub(crate) fn parse_size(s: &str) -> Result<(usize, usize)> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .with_context(|| format!("bad --size {s:?}: expected WxH, e.g. 128x128"))?;
+    let w: usize = w
+        .parse()
+        .with_context(|| format!("bad width in --size {s:?}"))?;
+    let h: usize = h
+        .parse()
+        .with_context(|| format!("bad height in --size {s:?}"))?;
+    if w == 0 || h == 0 || w > 4096 || h > 4096 {
+        bail!("--size {s:?}: width and height must be 1-4096");
+    }
+    Ok((w, h))
+}
+
+/// A route to draw on a map: from a file of state keys, or played from a shipped episode.
+pub(crate) struct RouteOverlay {
+    pub route: Vec<StateKey>,
+    pub highlight: Vec<String>,
+    pub title: Option<String>,
+}
+
+pub(crate) fn route_overlay(
+    settings: &Settings,
+    nav: &navmem::world::NavScene,
+    scene: SceneId,
+    path: Option<&Path>,
+    episode: Option<usize>,
+    agent: AgentKind,
+    split: Split,
+) -> Result<RouteOverlay> {
+    let mut out = RouteOverlay {
+        route: Vec::new(),
+        highlight: Vec::new(),
+        title: None,
+    };
+    if let Some(p) = path {
+        let text = std::fs::read_to_string(p)
+            .with_context(|| format!("cannot read path file {}", p.display()))?;
+        out.route = serde_json::from_str(&text)
+            .with_context(|| format!("{}: expected a JSON list of state keys", p.display()))?;
+    }
+    if let Some(id) = episode {
+        let set = load_episodes(settings, split, None)?;
+        let ep = set.episodes.get(id).with_context(|| {
+            format!(
+                "no episode {id} in the {split} set ({} episodes)",
+                set.episodes.len()
+            )
+        })?;
+        if ep.scene.parse::<SceneId>().ok() != Some(scene) {
+            bail!(
+                "episode {id} of the {split} set is in {}, not {scene}",
+                ep.scene
+            );
+        }
+        let (rec, _) = play(settings, nav, ep, agent, 0)?;
+        out.route = rec.states.iter().map(|&s| nav.graph.key(s)).collect();
+        out.highlight.push(ep.target.clone());
+        let name = navmem::agents::played_name(settings, agent);
+        out.title = Some(episode_title(&nav.name, &name, ep, &rec));
+    }
+    Ok(out)
+}
+
+/// "FloorPlan26: oracle -> Bowl (success, 10 steps, L=10)".
+pub(crate) fn episode_title(
+    scene: &str,
+    agent: &str,
+    ep: &navmem::task::Episode,
+    rec: &navmem::agents::EpisodeRecord,
+) -> String {
+    format!(
+        "{scene}: {agent} -> {} ({}, {} steps, L={})",
+        ep.target,
+        if rec.success { "success" } else { "failure" },
+        rec.path_length(),
+        ep.optimal_length
     )
 }

@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 use serde_json::json;
 
 use navmem::pictures::{birdview, BirdviewOverlay};
@@ -11,28 +11,12 @@ use navmem::task::Split;
 use navmem::world::render::Outputs;
 use navmem::world::{Camera, RenderScene, Renderer, SceneId, StateKey};
 
-use navmem::evaluate::load_episodes;
 use navmem::world::{self, World};
-use navmem::{play, AgentKind, Settings};
+use navmem::{AgentKind, Settings};
 
 use crate::cli::View;
-use crate::print_json;
-
-pub(crate) fn parse_size(s: &str) -> Result<(usize, usize)> {
-    let (w, h) = s
-        .split_once(['x', 'X'])
-        .with_context(|| format!("bad --size {s:?}: expected WxH, e.g. 128x128"))?;
-    let w: usize = w
-        .parse()
-        .with_context(|| format!("bad width in --size {s:?}"))?;
-    let h: usize = h
-        .parse()
-        .with_context(|| format!("bad height in --size {s:?}"))?;
-    if w == 0 || h == 0 || w > 4096 || h > 4096 {
-        bail!("--size {s:?}: width and height must be 1-4096");
-    }
-    Ok((w, h))
-}
+use crate::output::print_json;
+use crate::pictures::{parse_size, route_overlay, RouteOverlay};
 
 pub(crate) fn cmd_render(
     scene: SceneId,
@@ -131,70 +115,4 @@ pub(crate) fn cmd_birdview(
         );
     }
     Ok(())
-}
-
-/// A route to draw on a map: from a file of state keys, or played from a shipped episode.
-pub(crate) struct RouteOverlay {
-    pub route: Vec<StateKey>,
-    pub highlight: Vec<String>,
-    pub title: Option<String>,
-}
-
-pub(crate) fn route_overlay(
-    settings: &Settings,
-    nav: &navmem::world::NavScene,
-    scene: SceneId,
-    path: Option<&Path>,
-    episode: Option<usize>,
-    agent: AgentKind,
-    split: Split,
-) -> Result<RouteOverlay> {
-    let mut out = RouteOverlay {
-        route: Vec::new(),
-        highlight: Vec::new(),
-        title: None,
-    };
-    if let Some(p) = path {
-        let text = std::fs::read_to_string(p)
-            .with_context(|| format!("cannot read path file {}", p.display()))?;
-        out.route = serde_json::from_str(&text)
-            .with_context(|| format!("{}: expected a JSON list of state keys", p.display()))?;
-    }
-    if let Some(id) = episode {
-        let set = load_episodes(settings, split, None)?;
-        let ep = set.episodes.get(id).with_context(|| {
-            format!(
-                "no episode {id} in the {split} set ({} episodes)",
-                set.episodes.len()
-            )
-        })?;
-        if ep.scene.parse::<SceneId>().ok() != Some(scene) {
-            bail!(
-                "episode {id} of the {split} set is in {}, not {scene}",
-                ep.scene
-            );
-        }
-        let (rec, _) = play(settings, nav, ep, agent, 0)?;
-        out.route = rec.states.iter().map(|&s| nav.graph.key(s)).collect();
-        out.highlight.push(ep.target.clone());
-        let name = navmem::agents::played_name(settings, agent);
-        out.title = Some(episode_title(&nav.name, &name, ep, &rec));
-    }
-    Ok(out)
-}
-
-/// "FloorPlan26: oracle -> Bowl (success, 10 steps, L=10)".
-pub(crate) fn episode_title(
-    scene: &str,
-    agent: &str,
-    ep: &navmem::task::Episode,
-    rec: &navmem::agents::EpisodeRecord,
-) -> String {
-    format!(
-        "{scene}: {agent} -> {} ({}, {} steps, L={})",
-        ep.target,
-        if rec.success { "success" } else { "failure" },
-        rec.path_length(),
-        ep.optimal_length
-    )
 }

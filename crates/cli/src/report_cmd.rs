@@ -460,7 +460,7 @@ pub fn reproduce(settings: &Settings, preset: Preset, out: &Path, json_out: bool
     let mut stages = stages.into_inner();
     stages.record("report", t.elapsed().as_secs_f64())?;
     if json_out {
-        crate::print_json(&json!({
+        crate::output::print_json(&json!({
             "preset": preset.name(), "seconds": t0.elapsed().as_secs_f64(),
             "stages": stages.value, "report": v,
         }));

@@ -12,7 +12,7 @@ use navmem::pictures::plot::{save_charts, Chart, Series, PALETTE};
 use navmem::task::Split;
 use navmem::{AgentKind, Settings};
 
-use crate::print_json;
+use crate::output::print_json;
 
 /// Which checkpoint of each run is evaluated.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]

@@ -8,7 +8,7 @@ use navmem::world::{RoomType, SceneId};
 
 use navmem::world;
 
-use crate::print_json;
+use crate::output::print_json;
 
 pub(crate) fn cmd_scenes(
     settings: &navmem::Settings,

@@ -280,6 +280,45 @@ pub fn episode_seed(seed: u64, id: usize) -> u64 {
     seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ id as u64
 }
 
+/// Run a fresh copy of `explorer` from every start of every scene (in parallel;
+/// deterministic per run), the views rendered by `sensor`. A privileged explorer is passed
+/// as [`navmem_agent::Privileged`].
+pub fn evaluate_exploration<E>(
+    scenes: &BTreeMap<String, NavScene>,
+    per_scene: usize,
+    steps: usize,
+    explorer: &E,
+    sensor: &dyn Sensor,
+    seed: u64,
+) -> Result<Vec<(RoomType, navmem_agent::ExplorationRecord)>, String>
+where
+    E: AsExplorationPlayer + Clone + Send,
+{
+    let runs: Vec<(&NavScene, navmem_sim::StateId, u64)> = scenes
+        .values()
+        .flat_map(|s| {
+            exploration_starts(s, per_scene, seed)
+                .into_iter()
+                .enumerate()
+                .map(move |(k, st)| (s, st, seed ^ (k as u64) << 8 ^ s.id.seed_key()))
+        })
+        .collect();
+    par_map_cloned(explorer, &runs, |e, &(s, st, run_seed)| {
+        let (rec, _) = navmem_agent::run_exploration(
+            e.as_exploration_player(),
+            s,
+            sensor,
+            st,
+            steps,
+            run_seed,
+        )
+        .map_err(|err| format!("{}: {err}", s.name))?;
+        Ok((s.room_type(), rec))
+    })
+    .into_iter()
+    .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -329,43 +368,4 @@ mod tests {
         let m = Metrics::of(&[o(true, 7, 7), o(true, 2, 2)]);
         assert_eq!((m.success, m.spl), (100.0, 100.0));
     }
-}
-
-/// Run a fresh copy of `explorer` from every start of every scene (in parallel;
-/// deterministic per run), the views rendered by `sensor`. A privileged explorer is passed
-/// as [`navmem_agent::Privileged`].
-pub fn evaluate_exploration<E>(
-    scenes: &BTreeMap<String, NavScene>,
-    per_scene: usize,
-    steps: usize,
-    explorer: &E,
-    sensor: &dyn Sensor,
-    seed: u64,
-) -> Result<Vec<(RoomType, navmem_agent::ExplorationRecord)>, String>
-where
-    E: AsExplorationPlayer + Clone + Send,
-{
-    let runs: Vec<(&NavScene, navmem_sim::StateId, u64)> = scenes
-        .values()
-        .flat_map(|s| {
-            exploration_starts(s, per_scene, seed)
-                .into_iter()
-                .enumerate()
-                .map(move |(k, st)| (s, st, seed ^ (k as u64) << 8 ^ s.id.seed_key()))
-        })
-        .collect();
-    par_map_cloned(explorer, &runs, |e, &(s, st, run_seed)| {
-        let (rec, _) = navmem_agent::run_exploration(
-            e.as_exploration_player(),
-            s,
-            sensor,
-            st,
-            steps,
-            run_seed,
-        )
-        .map_err(|err| format!("{}: {err}", s.name))?;
-        Ok((s.room_type(), rec))
-    })
-    .into_iter()
-    .collect()
 }
