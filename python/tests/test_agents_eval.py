@@ -38,11 +38,14 @@ def test_random_agent_through_the_env_equals_navmem_eval(cache_dir):
         assert spl == pytest.approx(figures["overall"]["spl"], abs=1e-9)
 
 
-def test_baseline_through_the_env_equals_navmem_eval(cache_dir):
+@pytest.mark.parametrize("agent", ["baseline", "control"])
+def test_no_memory_policy_through_the_env_equals_navmem_eval(agent, cache_dir):
+    """The shipped baseline and the equal-budget control, each episode replayed action by
+    action through the environment and scored from what it reports."""
     ids = navmem.episode_ids("test", sample=12)
     env = navmem.ObjectNavEnv(split="test", cache_dir=cache_dir)
-    success, spl = play_through_env(env, navmem.Agent("baseline"), ids)
-    figures = navmem.evaluate("baseline", split="test", sample=12, cache_dir=cache_dir)
+    success, spl = play_through_env(env, navmem.Agent(agent), ids)
+    figures = navmem.evaluate(agent, split="test", sample=12, cache_dir=cache_dir)
     assert success == pytest.approx(figures["overall"]["success"], abs=1e-9)
     assert spl == pytest.approx(figures["overall"]["spl"], abs=1e-9)
 
