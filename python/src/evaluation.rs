@@ -147,8 +147,8 @@ pub(crate) fn summary_json(
     let options = navmem::MemoryOptions::default();
     let kind = parse_agent(agent)?;
     let (name, labels) = (
-        navmem::agents::played_name_of(&options, kind),
-        navmem::agents::privileged_labels_of(&options, kind),
+        navmem::agents::played_name(&options, kind),
+        navmem::agents::privileged_labels(&options, kind),
     );
     if seeds.is_empty() || seeds.len() != outcomes.len() {
         return Err(PyValueError::new_err(format!(

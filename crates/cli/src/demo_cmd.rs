@@ -18,7 +18,7 @@ use navmem::{play, AgentKind, Settings};
 
 use crate::pictures::{SceneMap, SceneViews};
 
-use crate::output::print_json;
+use crate::output::{print_json, privileged_line};
 use crate::pictures::episode_title;
 
 /// The shipped test episode the demo plays by default: a bathroom (FloorPlan426), the
@@ -53,8 +53,8 @@ pub(crate) fn cmd_demo(
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     let route: Vec<StateKey> = rec.states.iter().map(|&s| nav.graph.key(s)).collect();
     // The agent as every output names it: with what it reads of the truth, if anything.
-    let name = navmem::agents::played_name(settings, agent);
-    let privileged = navmem::agents::privileged_labels(settings, agent);
+    let name = navmem::agents::played_name(&settings.memory, agent);
+    let privileged = navmem::agents::privileged_labels(&settings.memory, agent);
     let title = episode_title(&scene.name(), &name, ep, &rec);
     let hl = [ep.target.as_str()];
     let scene_map = SceneMap::of(settings, scene);
@@ -138,10 +138,7 @@ pub(crate) fn cmd_demo(
         print_json(&result);
     } else {
         if !privileged.is_empty() {
-            println!(
-                "PRIVILEGED: {name} reads the simulator's truth ({}): a diagnostic, not a navigation result",
-                privileged.join(", ")
-            );
+            println!("{}", privileged_line(&name, &privileged));
         }
         println!(
             "{scene} ({}): the {name} agent looks for a {} from {}",

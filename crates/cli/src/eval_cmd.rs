@@ -11,7 +11,7 @@ use navmem::evaluate::{episodes_and_scenes, evaluate_agents, LearnedOpts};
 use navmem::world;
 use navmem::{AgentKind, Settings};
 
-use crate::output::print_json;
+use crate::output::{print_json, privileged_line};
 
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn cmd_eval(
@@ -45,7 +45,7 @@ pub(crate) fn cmd_eval(
     }
     for summary in &summaries {
         if summary.is_privileged() {
-            println!("{}", privileged_note(summary));
+            println!("{}", privileged_line(&summary.agent, &summary.privileged));
         }
         if summary.seeds.len() == 1 {
             println!(
@@ -70,15 +70,6 @@ pub(crate) fn cmd_eval(
         );
     }
     Ok(())
-}
-
-/// The line every text output of a privileged run carries.
-pub(crate) fn privileged_note(summary: &navmem::evaluate::SeedSummary) -> String {
-    format!(
-        "PRIVILEGED: {} reads the simulator's truth ({}): a diagnostic, not a navigation result",
-        summary.agent,
-        summary.privileged.join(", ")
-    )
 }
 
 pub(crate) fn cmd_gen_episodes(

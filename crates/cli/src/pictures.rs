@@ -212,7 +212,7 @@ pub(crate) fn route_overlay(
         let (rec, _) = play(settings, nav, ep, agent, 0)?;
         out.route = rec.states.iter().map(|&s| nav.graph.key(s)).collect();
         out.highlight.push(ep.target.clone());
-        let name = navmem::agents::played_name(settings, agent);
+        let name = navmem::agents::played_name(&settings.memory, agent);
         out.title = Some(episode_title(&nav.name, &name, ep, &rec));
     }
     Ok(out)

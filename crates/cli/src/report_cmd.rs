@@ -139,9 +139,12 @@ pub fn report(settings: &Settings, o: &ReportOptions) -> Result<serde_json::Valu
         md.push_str(&navmem::evaluate::table1(&privileged));
     }
     md.push_str("\n`pose-memory` gives each node a pose by odometry (its actions and whether each succeeded), walks the shortest route through the explored cells to the node S_o's evidence ranks first and says Done; where S_o is not confident the no-memory control (or the baseline) searches. `memory` is the paper's method: the policy with the route hints of the S_f graph. `control` is the baseline fine-tuned as many frames as the memory policy, without hints (the equal-budget comparison). `planner` follows the graph's route with the exploration's own actions (no policy): the SPTM-style check of how far the graph hints alone go.\n\n");
-    for s in summaries.iter().filter(|s| {
-        let kind = s.agent.split(' ').next().unwrap_or_default();
-        ["pose-memory", "memory", "control"].contains(&kind)
+    // One summary per kind, in the order of `kinds`.
+    for (_, s) in kinds.iter().zip(&summaries).filter(|(k, _)| {
+        matches!(
+            k,
+            AgentKind::PoseMemory | AgentKind::Memory | AgentKind::Control
+        )
     }) {
         md.push_str(&format!("### {} per room type\n\n{}\n", s.agent, s.table()));
     }

@@ -230,6 +230,28 @@ fn nav_data(settings: &Settings, a: &PolicyTrainArgs, val_episodes: usize) -> Re
     })
 }
 
+/// A navigation trainer's run (baseline, memory): its folder (`--out`, else
+/// `runs/<name>`), its data ([`nav_data`]; the training scenes recorded in the folder) and
+/// `cfg` shaped by the data: the features' (C, H, W) (SAVN's 512 x 7 x 7 on its ResNet
+/// features) and the words' size (SAVN's glove_map300d.hdf5: 300).
+fn nav_run(
+    settings: &Settings,
+    a: &PolicyTrainArgs,
+    name: &str,
+    val_episodes: usize,
+    mut cfg: A2cConfig,
+) -> Result<(PathBuf, NavData, A2cConfig)> {
+    let out = a
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("runs").join(name));
+    let data = nav_data(settings, a, val_episodes)?;
+    record_train_scenes(&out, &data.train, a.resume)?;
+    cfg.policy.feature_shape = feature_shape_of(&data.train)?;
+    cfg.policy.embed_dim = data.emb.dim();
+    Ok((out, data, cfg))
+}
+
 /// The (C, H, W) of the scenes' features (all the same: one encoder or one feature file).
 fn feature_shape_of(scenes: &[navmem::train::EnvScene]) -> Result<[usize; 3]> {
     let first = scenes.first().context("no training scenes")?;
@@ -280,23 +302,22 @@ fn train_baseline(
         checkpoint_every_frames: 100_000,
         ..Default::default()
     };
-    let cfg = build_config(&a, base)?;
-    let out = a
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("runs/baseline"));
-    let NavData {
-        emb,
-        train,
-        val_eps,
-        val_bank,
-    } = nav_data(settings, &a, val_episodes)?;
-    record_train_scenes(&out, &train, a.resume)?;
-    // The network takes the shape of the data (SAVN's 512 x 7 x 7 on its ResNet features).
-    let mut cfg = cfg;
-    cfg.policy.feature_shape = feature_shape_of(&train)?;
-    // The target branch takes the words' size (SAVN's glove_map300d.hdf5: 300).
-    cfg.policy.embed_dim = emb.dim();
+    let (
+        out,
+        NavData {
+            emb,
+            train,
+            val_eps,
+            val_bank,
+        },
+        cfg,
+    ) = nav_run(
+        settings,
+        &a,
+        "baseline",
+        val_episodes,
+        build_config(&a, base)?,
+    )?;
     let (b, e2) = (cfg.num_envs, emb.clone());
     let mut tr: Box<dyn run::PolicyTrainer> = match (a.mode, init_from) {
         (TrainerMode::A2c, Some(p)) if !a.resume => {

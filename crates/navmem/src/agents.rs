@@ -24,9 +24,7 @@ mod parts;
 mod privilege;
 use parts::policy_words;
 pub use parts::*;
-pub use privilege::{
-    check_settings, played_name, played_name_of, privileged_labels, privileged_labels_of,
-};
+pub use privilege::{check_settings, played_name, privileged_labels};
 
 /// Which agent of Table 1.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -172,11 +170,7 @@ impl AnyAgent {
     /// step from outside the runner: the random and policy agents (those that neither
     /// explore first nor read the truth).
     pub fn observation_agent(&mut self) -> Option<&mut dyn navmem_agent::Agent> {
-        match self {
-            AnyAgent::Random(a) => Some(a.as_mut()),
-            AnyAgent::Policy(a) => Some(a.as_mut()),
-            _ => None,
-        }
+        self.plain_agent().filter(|a| a.exploration_steps() == 0)
     }
 
     /// The agent as an [`navmem_agent::Agent`] whenever it sees observations only (every

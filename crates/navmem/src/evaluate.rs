@@ -112,7 +112,7 @@ pub fn evaluate_agents(
         };
         let agent = agents::make_agent(settings, kind, bank.as_ref(), ck, greedy)?;
         // The name every table gives the agent: with what it reads of the truth, if any.
-        let name = agents::played_name(settings, kind);
+        let name = agents::played_name(&settings.memory, kind);
         debug_assert_eq!(agent.is_privileged(), name != kind.name());
         let sensor: &dyn navmem_agent::Sensor = match &bank {
             Some(b) => b,
@@ -139,7 +139,7 @@ pub fn evaluate_agents(
             }
             reports.push(Report::new(&name, &outcomes));
         }
-        let labels = agents::privileged_labels(settings, kind);
+        let labels = agents::privileged_labels(&settings.memory, kind);
         summaries.push(SeedSummary::new(seeds.clone().collect(), reports).with_privileged(&labels));
     }
     Ok(summaries)

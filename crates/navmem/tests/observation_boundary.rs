@@ -150,19 +150,22 @@ fn a_learned_agent_cannot_be_built_with_the_truth_and_diagnostics_say_they_are_p
             "{}: not an Agent",
             kind.name()
         );
-        assert_eq!(privileged_labels(&oracle_target, kind), ["oracle target"]);
         assert_eq!(
-            played_name(&oracle_target, kind),
+            privileged_labels(&oracle_target.memory, kind),
+            ["oracle target"]
+        );
+        assert_eq!(
+            played_name(&oracle_target.memory, kind),
             format!("{} [oracle target]", kind.name())
         );
     }
     // The agents without a memory are not changed by the memory's settings.
     for kind in [AgentKind::Baseline, AgentKind::Control, AgentKind::Random] {
-        assert!(privileged_labels(&oracle_target, kind).is_empty());
-        assert_eq!(played_name(&oracle_target, kind), kind.name());
+        assert!(privileged_labels(&oracle_target.memory, kind).is_empty());
+        assert_eq!(played_name(&oracle_target.memory, kind), kind.name());
     }
     assert_eq!(
-        played_name(&settings(), AgentKind::Oracle),
+        played_name(&settings().memory, AgentKind::Oracle),
         "oracle [true map]"
     );
     // The plain memory agents refuse a stage whose tools read the truth.

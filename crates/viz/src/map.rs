@@ -25,6 +25,8 @@ struct MapCanvas {
     width: u32,
     height: u32,
     title: Vec<String>,
+    /// Height of the title band: labels stay below it.
+    band: i32,
     /// Pixel of the room's left and top edges.
     left: f32,
     top: f32,
@@ -41,6 +43,7 @@ impl MapCanvas {
             width,
             height: (band as f32 + content_h + 2.0 * margin).ceil() as u32,
             title,
+            band,
             left: ((width as f32 - content_w) * 0.5).floor(),
             top: band as f32 + margin,
         }
@@ -353,7 +356,7 @@ fn draw_labels(
         below,
         canvas.width,
         canvas.height,
-        canvas.top as i32 - 20,
+        canvas.band + 4,
     );
     for (&(name, _, _, color), &(x, y)) in labels.iter().zip(&at) {
         draw_label(img, x, y, name, color);

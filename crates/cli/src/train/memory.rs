@@ -46,21 +46,16 @@ pub(super) fn train_memory(
     if per_scene == 0 {
         bail!("--pool must be at least 1 exploration per room");
     }
-    let out = a
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("runs/memory"));
-    let NavData {
-        emb,
-        train,
-        val_eps,
-        val_bank,
-    } = nav_data(settings, &a, val_episodes)?;
-    record_train_scenes(&out, &train, a.resume)?;
-    // The network takes the shape of the data and the words' size, as the baseline.
-    let mut cfg = cfg;
-    cfg.policy.feature_shape = feature_shape_of(&train)?;
-    cfg.policy.embed_dim = emb.dim();
+    let (
+        out,
+        NavData {
+            emb,
+            train,
+            val_eps,
+            val_bank,
+        },
+        cfg,
+    ) = nav_run(settings, &a, "memory", val_episodes, cfg)?;
     let tools = Arc::new(navmem::agents::memory_tools(settings, &train)?);
     let explorer = navmem::agents::load_policy(settings, "explorer", explorer_ck)?;
     navmem::agents::check_scene_shape(explorer.config.feature_shape, &train, "explorer")?;

@@ -5,17 +5,13 @@
 use anyhow::{bail, Result};
 
 use super::AgentKind;
-use crate::Settings;
+use crate::{MemoryOptions, Settings};
 
-/// What reads the simulator's truth when `kind` is played with `settings`: one short
-/// label per privileged setting (`"oracle target"`), empty for an honest run. Every
-/// output of a run names them ([`played_name`], the JSON's `"privileged"` list).
-pub fn privileged_labels(settings: &Settings, kind: AgentKind) -> Vec<&'static str> {
-    privileged_labels_of(&settings.memory, kind)
-}
-
-/// [`privileged_labels`] of `kind` played with the memory options `m`.
-pub fn privileged_labels_of(m: &crate::MemoryOptions, kind: AgentKind) -> Vec<&'static str> {
+/// What reads the simulator's truth when `kind` is played with the memory options `m`
+/// (`settings.memory`): one short label per privileged setting (`"oracle target"`), empty
+/// for an honest run. Every output of a run names them ([`played_name`], the JSON's
+/// `"privileged"` list).
+pub fn privileged_labels(m: &MemoryOptions, kind: AgentKind) -> Vec<&'static str> {
     match kind {
         AgentKind::Oracle => vec!["true map"],
         AgentKind::Memory | AgentKind::Planner | AgentKind::PoseMemory => {
@@ -28,15 +24,11 @@ pub fn privileged_labels_of(m: &crate::MemoryOptions, kind: AgentKind) -> Vec<&'
     }
 }
 
-/// The agent's name in every table and report of a run with `settings`: its name,
-/// followed by what it reads of the truth where it does (`pose-memory [oracle target]`).
-pub fn played_name(settings: &Settings, kind: AgentKind) -> String {
-    played_name_of(&settings.memory, kind)
-}
-
-/// [`played_name`] of `kind` played with the memory options `m`.
-pub fn played_name_of(m: &crate::MemoryOptions, kind: AgentKind) -> String {
-    let labels = privileged_labels_of(m, kind);
+/// The agent's name in every table and report of a run with the memory options `m`: its
+/// name, followed by what it reads of the truth where it does (`pose-memory [oracle
+/// target]`).
+pub fn played_name(m: &MemoryOptions, kind: AgentKind) -> String {
+    let labels = privileged_labels(m, kind);
     if labels.is_empty() {
         kind.name().to_string()
     } else {
