@@ -31,6 +31,7 @@
 
 pub mod explore;
 pub mod lockstep;
+pub mod map_explorer;
 pub mod simple;
 pub use explore::{
     exploration_starts, run_exploration, run_explorations_lockstep, AsExplorationPlayer,
@@ -41,6 +42,7 @@ pub use explore::{
 pub use lockstep::{
     navigate_lockstep, par_map_cloned, run_lockstep, BatchAgent, Phase, PhaseTimes,
 };
+pub use map_explorer::{MapExplorer, DEPTH_SIDE};
 pub use simple::{OracleAgent, RandomAgent};
 
 pub use navmem_sim::Action;
@@ -69,6 +71,13 @@ pub struct View {
     /// The place encoder's feature map where the sensor has a second encoder for place
     /// recognition (S_f's input); empty when S_f reads `features`.
     pub place: Vec<f32>,
+    /// The target detector's scores of the view, one per category in the detector's
+    /// order, where the sensor has a detector (it reads the camera's RGB and depth
+    /// images only); empty otherwise.
+    pub detection: Vec<f32>,
+    /// Planar depth in metres, [`DEPTH_SIDE`] x [`DEPTH_SIDE`] pixels row-major (0 where
+    /// nothing is hit), where the sensor has a depth camera; empty otherwise.
+    pub depth: Vec<f32>,
 }
 
 impl View {
@@ -132,6 +141,8 @@ impl Sensor for Blind {
     fn observe(&self, _at: Viewpoint, view: &mut View) {
         view.features.clear();
         view.place.clear();
+        view.detection.clear();
+        view.depth.clear();
     }
 }
 

@@ -76,29 +76,41 @@ pub(crate) struct Cli {
     /// true map that covers ~3x more positions: a diagnostic upper bound, privileged).
     #[arg(long, global = true, help_heading = MEMORY_FLAGS, value_enum, default_value_t = Exploration::Learned)]
     pub(crate) exploration: Exploration,
+    /// What scores the pose-aware memory agent's views for the target: `detector` (the
+    /// target detector on the camera's RGB and depth images, weights/detector.safetensors)
+    /// or `so` (S_o on the view's features). Each has its own default --pose-* rule.
+    #[arg(long, global = true, help_heading = MEMORY_FLAGS, value_enum, default_value_t = navmem::PoseScorer::Detector)]
+    pub(crate) pose_scorer: navmem::PoseScorer,
+    /// Who explores for the pose-aware memory agent: `map` (an occupancy map from the
+    /// camera's depth images and odometry, walking to the views that show the most unseen
+    /// surfaces) or `learned` (the trained explorer, the paper's). --exploration frontier
+    /// overrides it.
+    #[arg(long, global = true, help_heading = MEMORY_FLAGS, value_enum, default_value_t = navmem::PoseExplorer::Map)]
+    pub(crate) pose_explorer: navmem::PoseExplorer,
     /// The pose-aware memory agent follows its memory when the best node's target
-    /// evidence (its S_o score plus the mean of its neighbouring poses', 0 to 2) is at
-    /// least this (below it the search policy plays the episode).
-    #[arg(long, global = true, help_heading = MEMORY_FLAGS, default_value_t = navmem::PoseRule::default().trust)]
-    pub(crate) pose_trust: f32,
+    /// evidence (its score plus the mean of its neighbouring poses', 0 to 2) is at
+    /// least this (below it the search policy plays the episode; default: the
+    /// --pose-scorer's rule).
+    #[arg(long, global = true, help_heading = MEMORY_FLAGS, )]
+    pub(crate) pose_trust: Option<f32>,
     /// The pose-aware memory agent goes to the nearest node whose evidence is at least
     /// this fraction of the best (1: the best node).
-    #[arg(long, global = true, help_heading = MEMORY_FLAGS, default_value_t = navmem::PoseRule::default().near)]
-    pub(crate) pose_near: f32,
-    /// The pose-aware memory agent says Done on its way as soon as its view's S_o score
+    #[arg(long, global = true, help_heading = MEMORY_FLAGS, )]
+    pub(crate) pose_near: Option<f32>,
+    /// The pose-aware memory agent says Done on its way as soon as its view's score
     /// reaches this (above 1: never).
-    #[arg(long, global = true, help_heading = MEMORY_FLAGS, default_value_t = navmem::PoseRule::default().see)]
-    pub(crate) pose_see: f32,
+    #[arg(long, global = true, help_heading = MEMORY_FLAGS, )]
+    pub(crate) pose_see: Option<f32>,
     /// At its goal the pose-aware memory agent says Done only when the search policy's
     /// probability of Done on the view is at least this, else the policy searches from
     /// there (0: always Done).
-    #[arg(long, global = true, help_heading = MEMORY_FLAGS, default_value_t = navmem::PoseRule::default().confirm)]
-    pub(crate) pose_confirm: f32,
+    #[arg(long, global = true, help_heading = MEMORY_FLAGS, )]
+    pub(crate) pose_confirm: Option<f32>,
     /// Where the best evidence is at least this but below --pose-trust, the pose-aware
     /// memory agent walks to its goal all the same and the search policy searches from
     /// there instead of from the start (--pose-trust or more: never).
-    #[arg(long, global = true, help_heading = MEMORY_FLAGS, default_value_t = navmem::PoseRule::default().scout)]
-    pub(crate) pose_scout: f32,
+    #[arg(long, global = true, help_heading = MEMORY_FLAGS, )]
+    pub(crate) pose_scout: Option<f32>,
     /// Weights of a compact encoder (`navmem train encoder --out F`, e.g. one trained with
     /// --place-weight) whose features S_f and the map memory graph see, while the policies
     /// and S_o keep the default encoder's. S_f (--weights-dir's sf.safetensors) must have

@@ -7,8 +7,8 @@ use clap::ValueEnum;
 use serde_json::json;
 
 use navmem::agents::{
-    run_exploration, AsExplorationPlayer, Blind, ExplorationPlayer, FrontierExplorer, Privileged,
-    RandomExplorer, Sensor,
+    run_exploration, AsExplorationPlayer, Blind, ExplorationPlayer, FrontierExplorer, MapExplorer,
+    Privileged, RandomExplorer, Sensor,
 };
 use navmem::evaluate::{evaluate_exploration, ExploreReport};
 use navmem::task::Split;
@@ -25,6 +25,9 @@ pub enum ExplorerKind {
     Random,
     /// Privileged: walks to the nearest state that shows an unseen object (true map).
     Frontier,
+    /// An occupancy map from the depth camera and odometry; walks to the views that show
+    /// the most unseen surfaces (observations only).
+    Map,
 }
 
 impl ExplorerKind {
@@ -33,6 +36,7 @@ impl ExplorerKind {
             ExplorerKind::Explorer => "explorer",
             ExplorerKind::Random => "random",
             ExplorerKind::Frontier => "frontier",
+            ExplorerKind::Map => "map",
         }
     }
 }
@@ -44,6 +48,7 @@ pub enum AnyExplorer {
     Random(Box<RandomExplorer>),
     Frontier(Privileged<FrontierExplorer>),
     Learned(Box<navmem::train::PolicyAgent>, SceneBank),
+    Map(Box<MapExplorer>, SceneBank),
 }
 
 impl AnyExplorer {
@@ -61,6 +66,12 @@ impl AnyExplorer {
             ExplorerKind::Frontier => {
                 AnyExplorer::Frontier(Privileged(FrontierExplorer::default()))
             }
+            ExplorerKind::Map => {
+                let scenes = navmem::features::env_scenes(settings, ids, None, progress)?;
+                let scenes = navmem::depth::with_depths(settings, scenes, progress)?;
+                let bank = SceneBank::new(std::sync::Arc::new(scenes));
+                AnyExplorer::Map(Box::default(), bank)
+            }
             ExplorerKind::Explorer => {
                 let (a, bank) = navmem::agents::policy_agent(
                     settings, "explorer", checkpoint, ids, greedy, progress,
@@ -75,6 +86,7 @@ impl AnyExplorer {
             AnyExplorer::Random(e) => e.as_mut(),
             AnyExplorer::Frontier(e) => e,
             AnyExplorer::Learned(e, _) => e.as_mut(),
+            AnyExplorer::Map(e, _) => e.as_mut(),
         }
     }
 
@@ -82,7 +94,7 @@ impl AnyExplorer {
     /// at nothing).
     pub fn sensor(&self) -> Box<dyn Sensor> {
         match self {
-            AnyExplorer::Learned(_, bank) => Box::new(bank.clone()),
+            AnyExplorer::Learned(_, bank) | AnyExplorer::Map(_, bank) => Box::new(bank.clone()),
             _ => Box::new(Blind),
         }
     }
@@ -134,6 +146,7 @@ pub fn explore(
         ExplorerKind::Explorer => "learned",
         ExplorerKind::Random => "random",
         ExplorerKind::Frontier => "frontier",
+        ExplorerKind::Map => "map",
     };
     let title = format!(
         "{scene} {label} explorer: {}/{} objects, {} cells",

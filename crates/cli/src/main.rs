@@ -364,23 +364,24 @@ fn settings_of(cli: &Cli) -> Result<Settings> {
     if cli.target_node == TargetNode::Oracle {
         s.memory.target_node = TargetChoice::Oracle;
     }
-    for (flag, v) in [
-        ("--pose-trust", cli.pose_trust),
-        ("--pose-near", cli.pose_near),
-        ("--pose-see", cli.pose_see),
-        ("--pose-confirm", cli.pose_confirm),
-        ("--pose-scout", cli.pose_scout),
-    ] {
-        if !v.is_finite() || v < 0.0 {
-            bail!("{flag} {v}: expected a score of 0 or more");
+    s.memory.pose_scorer = cli.pose_scorer;
+    s.memory.pose_explorer = cli.pose_explorer;
+    let rule = cli.pose_scorer.default_rule();
+    let pose = |flag: &str, v: Option<f32>, default: f32| -> Result<f32> {
+        match v {
+            Some(v) if !v.is_finite() || v < 0.0 => {
+                bail!("{flag} {v}: expected a score of 0 or more")
+            }
+            Some(v) => Ok(v),
+            None => Ok(default),
         }
-    }
+    };
     s.memory.pose = navmem::PoseRule {
-        trust: cli.pose_trust,
-        near: cli.pose_near,
-        see: cli.pose_see,
-        confirm: cli.pose_confirm,
-        scout: cli.pose_scout,
+        trust: pose("--pose-trust", cli.pose_trust, rule.trust)?,
+        near: pose("--pose-near", cli.pose_near, rule.near)?,
+        see: pose("--pose-see", cli.pose_see, rule.see)?,
+        confirm: pose("--pose-confirm", cli.pose_confirm, rule.confirm)?,
+        scout: pose("--pose-scout", cli.pose_scout, rule.scout)?,
     };
     s.memory.explore_from = match cli.explore_from {
         ExploreFrom::Start => ExplorationStart::EpisodeStart,

@@ -37,7 +37,7 @@ pub fn diagnose(
         None,
         navmem::train::ActionChoice::Sample,
     );
-    let tools = memory_tools(settings, &bank.scenes)?;
+    let tools = memory_tools(settings, &bank.scenes, navmem::memory::TargetScorer::So)?;
     let emb = builtin_embeddings();
     let bar = navmem::world::progress_bar(eps.len() as u64, "explore + build + check", progress);
     let checks: Vec<MemoryCheck> = navmem::evaluate::par_map_cloned(&explorer, eps, |ex, ep| {

@@ -523,6 +523,41 @@ pub fn run(settings: &Settings, what: TrainWhat) -> Result<()> {
             train_similarity(settings, sim, true_distance)
         }
         TrainWhat::ObjectSimilarity { sim, width } => train_object_similarity(settings, sim, width),
+        TrainWhat::Detector {
+            views_per_room,
+            generated_rooms,
+            epochs,
+            seed,
+            out,
+            json,
+        } => {
+            let t = navmem::detector::DetectorTraining {
+                views_per_room,
+                generated_rooms,
+                train: navmem::train::DetectorTrainConfig {
+                    epochs,
+                    seed,
+                    progress: !json,
+                    ..Default::default()
+                },
+                out: out.unwrap_or_else(|| settings.checkpoint("detector")),
+                progress: !json,
+            };
+            let r = navmem::detector::train(settings, &t)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&r)?);
+            } else {
+                println!(
+                    "detector ({} parameters, {} training views, {:.0} s) on {} val views: mean per-category AUC {:.3}; the top-scoring view of a room sees the target in {:.1}% of (room, target) cases; weights {}",
+                    r.parameters, r.train_views, r.seconds, r.val_views, r.mean_auc, 100.0 * r.top1_sees_target, r.weights_file
+                );
+                for (k, v) in &r.per_category_auc {
+                    let (p, rc) = r.per_category_precision_recall[k];
+                    println!("  {k}: AUC {v:.3}, precision {p:.3}, recall {rc:.3} at 0.5");
+                }
+            }
+            Ok(())
+        }
         TrainWhat::Encoder {
             images,
             epochs,

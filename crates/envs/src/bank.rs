@@ -87,6 +87,8 @@ impl Sensor for EnvScene {
         if self.has_place_features() {
             self.place_features_hwc(state, &mut view.place);
         }
+        self.detection(state, &mut view.detection);
+        self.depth(state, &mut view.depth);
     }
 }
 

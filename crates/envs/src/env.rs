@@ -34,6 +34,12 @@ pub struct EnvScene {
     /// Features of another encoder for S_f and the map memory graph only (place
     /// recognition), with their rows; `None`: S_f sees `features` like everything else.
     place: Option<(SceneFeatures, Vec<u32>)>,
+    /// The target detector's scores of every state (its RGB and depth images through the
+    /// detector), with their rows; `None`: the views carry no detection.
+    detections: Option<(SceneFeatures, Vec<u32>)>,
+    /// The depth camera's image of every state, with their rows; `None`: the views
+    /// carry no depth.
+    depths: Option<(SceneFeatures, Vec<u32>)>,
     /// (target, BFS distance from every state, start states: horizon 0 and finite distance).
     targets: Vec<(String, Vec<u32>, Vec<StateId>)>,
 }
@@ -58,8 +64,42 @@ impl EnvScene {
             features,
             row,
             place: None,
+            detections: None,
+            depths: None,
             targets,
         })
+    }
+
+    /// Give the views the target detector's scores of each state (`detections`, one row
+    /// of per-category scores per state, matched by state key).
+    pub fn with_detections(mut self, detections: SceneFeatures) -> Result<Self, TrainError> {
+        let rows = feature_rows(&self.scene, &detections)?;
+        self.detections = Some((detections, rows));
+        Ok(self)
+    }
+
+    /// The detector's scores of state `s` into `out` (cleared; left empty without them).
+    pub fn detection(&self, s: StateId, out: &mut Vec<f32>) {
+        out.clear();
+        if let Some((d, rows)) = &self.detections {
+            d.state_f32(rows[s as usize] as usize, out);
+        }
+    }
+
+    /// Give the views the depth camera's image of each state (`depths`, matched by state
+    /// key).
+    pub fn with_depths(mut self, depths: SceneFeatures) -> Result<Self, TrainError> {
+        let rows = feature_rows(&self.scene, &depths)?;
+        self.depths = Some((depths, rows));
+        Ok(self)
+    }
+
+    /// The depth image of state `s` into `out` (cleared; left empty without them).
+    pub fn depth(&self, s: StateId, out: &mut Vec<f32>) {
+        out.clear();
+        if let Some((d, rows)) = &self.depths {
+            d.state_f32(rows[s as usize] as usize, out);
+        }
     }
 
     /// Let S_f and the map memory graph see `place` (features of another encoder, e.g.

@@ -210,13 +210,22 @@ impl BatchAgent for PoseMemoryBatch {
         // What each slot's memory says, the search policy restarted where it gives up.
         let routes: Vec<Routing> =
             PhaseTimes::timed(self.times.as_deref(), Phase::Relocalise, || {
-                // S_o's check of every view for its own target, in one pass.
+                // The scorer's check of every view for its own target, in one pass.
                 let views: Vec<&navmem_agent::View> = obs.iter().map(|o| o.view).collect();
                 let words: Vec<&[f32]> = slots
                     .iter()
                     .map(|&s| &begun(episodes, s).word[..])
                     .collect();
-                let scores = stage.view_target_scores(&views, &words);
+                let targets: Vec<&str> = slots
+                    .iter()
+                    .map(|&s| &begun(episodes, s).target[..])
+                    .collect();
+                // The scorer read these targets on this sensor's views when each episode
+                // began (its memory), so it cannot fail here; a view it could not score
+                // counts as not seeing the target.
+                let scores = stage
+                    .view_target_scores(&views, &targets, &words)
+                    .unwrap_or_else(|_| vec![0.0; views.len()]);
                 slots
                     .iter()
                     .zip(obs)

@@ -9,7 +9,7 @@ use navmem_memory::{Hint, MemoryGraph, Routes};
 use navmem_nn::similarity::ObjectNet;
 use navmem_sim::Action;
 
-use crate::tools::{MemoryTools, MemoryTruth};
+use crate::tools::{MemoryTools, MemoryTruth, TargetScorer};
 
 /// S_o's visibility probability of the target word for each of the feature rows
 /// `features` (`d` values each, channels-last).
@@ -141,7 +141,13 @@ impl EpisodeMemory {
         } else {
             MemoryGraph::path(embeddings, tools.rule.temporal_weight)
         };
-        let target_scores = target_scores(&tools.so, &features, dim, word);
+        let target_scores = match tools.scorer {
+            TargetScorer::So => target_scores(&tools.so, &features, dim, word),
+            TargetScorer::Detector(_) => {
+                let views: Vec<&View> = exp.views.iter().collect();
+                tools.score_views(&views, &vec![target; views.len()], &vec![word; views.len()])?
+            }
+        };
         let target_node = tools.target_node(&target_scores, target, truth);
         let routes = graph.routes_to(target_node);
         Ok(EpisodeMemory {

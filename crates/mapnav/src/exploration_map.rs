@@ -28,8 +28,8 @@ pub struct ExplorationMap {
 }
 
 impl ExplorationMap {
-    /// Run the explorer `who` names (`learned`, or for the diagnostic a fresh frontier
-    /// planner) for `steps` steps from `start` and build the graph with S_f.
+    /// Run the explorer `who` names (`learned`, a fresh occupancy-map explorer, or for the
+    /// diagnostic a fresh frontier planner) for `steps` steps from `start` and build the graph with S_f.
     #[allow(clippy::too_many_arguments)]
     pub fn explore(
         es: &EnvScene,
@@ -48,6 +48,10 @@ impl ExplorationMap {
             ExplorationPolicy::Frontier => {
                 let mut frontier = Privileged(FrontierExplorer::default());
                 run_exploration(&mut frontier, &es.scene, es, start, steps, seed)?
+            }
+            ExplorationPolicy::Map => {
+                let mut map = navmem_agent::MapExplorer::default();
+                run_exploration(&mut map, &es.scene, es, start, steps, seed)?
             }
         };
         Ok(Self::from_walk(es, rec.states, rec.actions, sf, rule))

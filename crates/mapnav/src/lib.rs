@@ -37,5 +37,5 @@ pub use pose_nav::{PoseMemoryAgent, PoseRule};
 pub use stage::MemoryStage;
 pub use tools::{
     privileged_diagnostics, ExplorationPolicy, MemoryTools, MemoryTruth, Relocalization,
-    TargetChoice,
+    TargetChoice, TargetScorer,
 };

@@ -47,6 +47,17 @@ fn default_scout() -> f32 {
     PoseRule::default().scout
 }
 
+impl PoseRule {
+    /// The rule for the target detector's scores (chosen on the val episodes).
+    pub const DETECTOR: PoseRule = PoseRule {
+        trust: 1.6,
+        near: 0.98,
+        see: 1.1,
+        confirm: 0.0,
+        scout: 1.2,
+    };
+}
+
 impl Default for PoseRule {
     fn default() -> Self {
         PoseRule {
@@ -256,7 +267,12 @@ impl PoseMemoryAgent {
 
     fn step(&mut self, obs: &Observation, _truth: Option<&GroundTruth>) -> Action {
         let ep = self.episode.as_mut().expect("begin() was called");
-        let score = self.stage.view_target_score(obs.view, &ep.word);
+        // Scored like the memory's views when the episode began, so it cannot fail here;
+        // a view it could not score counts as not seeing the target.
+        let score = self
+            .stage
+            .view_target_score(obs.view, &ep.target, &ep.word)
+            .unwrap_or(0.0);
         let (a, following) = match ep.route(obs, score, &self.rule) {
             Routing::Act(a) => (a, true),
             Routing::Confirm => {

@@ -3,17 +3,16 @@
 
 use std::sync::Arc;
 
-use burn::tensor::Device;
 use navmem_agent::{
-    AgentError, EpisodeContext, Experience, Explorer, FrontierExplorer, GroundTruth, Observation,
-    PrivilegedExplorer, View,
+    AgentError, EpisodeContext, Experience, Explorer, FrontierExplorer, GroundTruth, MapExplorer,
+    Observation, PrivilegedExplorer, View,
 };
 use navmem_data::embeddings::TargetEmbeddings;
 use navmem_memory::Hint;
 use navmem_rl::PolicyAgent;
 use navmem_sim::{Action, StateId};
 
-use crate::episode_memory::{target_scores, EpisodeMemory};
+use crate::episode_memory::EpisodeMemory;
 use crate::tools::{ExplorationPolicy, MemoryTools, MemoryTruth};
 
 /// The navigation stage's memory, shared by the memory agents: the explorer explores the
@@ -24,6 +23,7 @@ use crate::tools::{ExplorationPolicy, MemoryTools, MemoryTruth};
 pub struct MemoryStage {
     explorer: PolicyAgent,
     frontier: FrontierExplorer,
+    map: MapExplorer,
     tools: Arc<MemoryTools>,
     embeddings: TargetEmbeddings,
     /// True state of each node so far (privileged play only).
@@ -61,6 +61,7 @@ impl MemoryStage {
         MemoryStage {
             explorer,
             frontier: FrontierExplorer::default(),
+            map: MapExplorer::default(),
             tools,
             embeddings,
             node_states: Vec::new(),
@@ -132,6 +133,7 @@ impl MemoryStage {
         self.episode = None;
         match (self.tools.exploration, truth) {
             (ExplorationPolicy::Frontier, Some(t)) => self.frontier.begin(seed, t),
+            (ExplorationPolicy::Map, _) => Explorer::begin(&mut self.map, seed),
             _ => Explorer::begin(&mut self.explorer, seed),
         }
     }
@@ -139,6 +141,7 @@ impl MemoryStage {
     pub(crate) fn explore(&mut self, obs: &Observation, truth: Option<&GroundTruth>) -> Action {
         let a = match (self.tools.exploration, truth) {
             (ExplorationPolicy::Frontier, Some(t)) => self.frontier.act(obs, t),
+            (ExplorationPolicy::Map, _) => Explorer::act(&mut self.map, obs),
             _ => Explorer::act(&mut self.explorer, obs),
         };
         if let Some(t) = truth {
@@ -190,26 +193,25 @@ impl MemoryStage {
         self.embeddings.get(target).ok()
     }
 
-    /// S_o's probability that `view` sees the target with word `word`.
-    pub(crate) fn view_target_score(&self, view: &View, word: &[f32]) -> f32 {
-        target_scores(&self.tools.so, &view.features, view.features.len(), word)[0]
+    /// The probability that `view` sees `target` (word `word`) by the tools' scorer.
+    pub(crate) fn view_target_score(
+        &self,
+        view: &View,
+        target: &str,
+        word: &[f32],
+    ) -> Result<f32, AgentError> {
+        Ok(self.tools.score_views(&[view], &[target], &[word])?[0])
     }
 
-    /// S_o's probability that each view sees its own episode's target (`words[i]` for
-    /// `views[i]`), in one pass.
-    pub(crate) fn view_target_scores(&self, views: &[&View], words: &[&[f32]]) -> Vec<f32> {
-        let Some(first) = views.first() else {
-            return Vec::new();
-        };
-        let d = first.features.len();
-        let feats: Vec<f32> = views
-            .iter()
-            .flat_map(|v| v.features.iter().copied())
-            .collect();
-        let words: Vec<f32> = words.iter().flat_map(|w| w.iter().copied()).collect();
-        self.tools
-            .so
-            .score_pairs(&feats, d, &words, &Device::flex())
+    /// The probability that each view sees its own episode's target (`targets[i]` with
+    /// word `words[i]` for `views[i]`), in one pass.
+    pub(crate) fn view_target_scores(
+        &self,
+        views: &[&View],
+        targets: &[&str],
+        words: &[&[f32]],
+    ) -> Result<Vec<f32>, AgentError> {
+        self.tools.score_views(views, targets, words)
     }
 
     /// The top-k relocalisation candidates of `view`, each with the next node of its

@@ -2,6 +2,8 @@
 //! the paper's choices (S_f relocalisation, S_o's target node, the trained explorer) and
 //! the diagnostics that replace one by the simulator's truth ([`privileged_diagnostics`]).
 
+use burn::tensor::Device;
+use navmem_agent::{AgentError, View};
 use navmem_memory::{route_hints, Hint, MemoryGraph, Routes, ShortcutRule, Similarity};
 use navmem_nn::similarity::ObjectNet;
 use navmem_sim::{NavScene, StateId};
@@ -28,6 +30,8 @@ pub struct MemoryTools {
     pub sf: PlaceSimilarity,
     /// S_o: scores each node's view for the target word (the target node).
     pub so: ObjectNet,
+    /// What scores a view for the target: S_o (the paper's), or the target detector.
+    pub scorer: TargetScorer,
     /// How shortcut edges of the graph are chosen.
     pub rule: ShortcutRule,
     /// Exploration budget (200).
@@ -77,6 +81,10 @@ pub enum ExplorationPolicy {
     /// true map ([`FrontierExplorer`]), which visits about three times as many positions
     /// in 200 steps. It answers "would a better-covering exploration make the memory help?".
     Frontier,
+    /// The occupancy-map explorer ([`navmem_agent::MapExplorer`]): a map from its depth
+    /// images and odometry, walking to the views that show the most unseen surfaces
+    /// (observations only; the views must carry depth).
+    Map,
 }
 
 impl ExplorationPolicy {
@@ -85,6 +93,7 @@ impl ExplorationPolicy {
         match self {
             ExplorationPolicy::Learned => "the explorer",
             ExplorationPolicy::Frontier => "the frontier planner (privileged: true map)",
+            ExplorationPolicy::Map => "the occupancy-map explorer",
         }
     }
 }
@@ -101,6 +110,19 @@ pub enum TargetChoice {
     /// to a view of the target (one that sees it when the exploration saw it; ties by S_o
     /// score). With `Relocalization::Oracle` it gives the hints a perfect memory would.
     Oracle,
+}
+
+/// What scores a view for the target (the target node's evidence, and for the pose-aware
+/// agent its Done).
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub enum TargetScorer {
+    /// The paper's: S_o on the view's features and the target word.
+    #[default]
+    So,
+    /// The target detector's score of the target's category, which the sensor delivers
+    /// with each view ([`View::detection`]) in this order of categories. The detector
+    /// reads the camera's RGB and depth images only.
+    Detector(Vec<String>),
 }
 
 /// How the current view is matched to graph nodes.
@@ -121,6 +143,52 @@ pub enum Relocalization {
 }
 
 impl MemoryTools {
+    /// Each view's probability that it sees its target (`targets[i]`, word `words[i]`,
+    /// for `views[i]`) by the tools' [`TargetScorer`], in one pass; an error naming the
+    /// target where the detector does not know it or a view carries no detection.
+    pub fn score_views(
+        &self,
+        views: &[&View],
+        targets: &[&str],
+        words: &[&[f32]],
+    ) -> Result<Vec<f32>, AgentError> {
+        match &self.scorer {
+            TargetScorer::So => {
+                let Some(first) = views.first() else {
+                    return Ok(Vec::new());
+                };
+                let d = first.features.len();
+                let feats: Vec<f32> = views
+                    .iter()
+                    .flat_map(|v| v.features.iter().copied())
+                    .collect();
+                let words: Vec<f32> = words.iter().flat_map(|w| w.iter().copied()).collect();
+                Ok(self.so.score_pairs(&feats, d, &words, &Device::flex()))
+            }
+            TargetScorer::Detector(categories) => views
+                .iter()
+                .zip(targets)
+                .map(|(v, t)| {
+                    let k = categories.iter().position(|c| c == t).ok_or_else(|| {
+                        AgentError::new(format!(
+                            "the target detector does not detect {t} (it detects {})",
+                            categories.join(", ")
+                        ))
+                    })?;
+                    if v.detection.len() != categories.len() {
+                        return Err(AgentError::new(format!(
+                            "a view carries {} detection scores, the detector gives {} \
+                             (load the scenes with the detector's scores)",
+                            v.detection.len(),
+                            categories.len()
+                        )));
+                    }
+                    Ok(v.detection[k])
+                })
+                .collect(),
+        }
+    }
+
     /// Whether S_f and S_o fit the scenes' features: S_f reads the place features (or
     /// the features where there are none), S_o the features' channels.
     pub fn check_scenes(&self, scenes: &[EnvScene]) -> Result<(), navmem_rl::TrainError> {

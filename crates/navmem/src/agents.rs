@@ -11,11 +11,13 @@ use navmem_agent::{BatchAgent, OracleAgent, RandomAgent};
 // The observation boundary and the runner, for the front ends.
 pub use navmem_agent::{
     run_exploration, Action, AsExplorationPlayer, AsPlayer, Blind, EpisodeContext, EpisodeRecord,
-    Experience, ExplorationPlayer, ExplorationStart, Explorer, FrontierExplorer, Observation,
-    Phase, PhaseTimes, Player, Privileged, RandomExplorer, Sensor, View, EXPLORATION_STEPS,
+    Experience, ExplorationPlayer, ExplorationStart, Explorer, FrontierExplorer, MapExplorer,
+    Observation, Phase, PhaseTimes, Player, Privileged, RandomExplorer, Sensor, View, EXPLORATION_STEPS,
 };
 use navmem_envs::SceneBank;
-use navmem_mapnav::{Diagnostic, MemoryAgent, PlannerAgent, PoseMemoryAgent};
+use navmem_mapnav::{
+    Diagnostic, ExplorationPolicy, MemoryAgent, PlannerAgent, PoseMemoryAgent, TargetScorer,
+};
 use navmem_rl::{ActionChoice, PolicyAgent};
 
 use crate::Settings;
@@ -281,14 +283,14 @@ pub fn make_agent(
             check_scene_shape(nav.feature_shape(), &bank.scenes, "memory")?;
             let ex = load_policy(settings, "explorer", None)?;
             check_scene_shape(ex.config.feature_shape, &bank.scenes, "explorer")?;
-            let tools = Arc::new(memory_tools(settings, &bank.scenes)?);
+            let tools = Arc::new(memory_tools(settings, &bank.scenes, TargetScorer::So)?);
             memory_or_diagnostic(nav, memory_stage(ex, tools))?
         }
         AgentKind::Planner => {
             let bank = need_bank()?;
             let ex = load_policy(settings, "explorer", None)?;
             check_scene_shape(ex.config.feature_shape, &bank.scenes, "explorer")?;
-            let tools = Arc::new(memory_tools(settings, &bank.scenes)?);
+            let tools = Arc::new(memory_tools(settings, &bank.scenes, TargetScorer::So)?);
             let stage = memory_stage(ex, tools.clone());
             if tools.privileged_settings().is_empty() {
                 AnyAgent::Planner(Box::new(PlannerAgent::new(stage)?))
@@ -318,7 +320,17 @@ pub fn make_agent(
             let search = PolicyAgent::new("search", search, Some(words), choice);
             let ex = load_policy(settings, "explorer", None)?;
             check_scene_shape(ex.config.feature_shape, &bank.scenes, "explorer")?;
-            let tools = Arc::new(memory_tools(settings, &bank.scenes)?);
+            let scorer = pose_scorer(settings)?;
+            let mut tools = memory_tools(settings, &bank.scenes, scorer)?;
+            if tools.exploration == ExplorationPolicy::Learned
+                && settings.memory.pose_explorer == crate::PoseExplorer::Map
+            {
+                if settings.dataset().is_some() {
+                    bail!("--pose-explorer map maps the room from the built-in rooms' depth images; a dataset's rooms need --pose-explorer learned");
+                }
+                tools.exploration = ExplorationPolicy::Map;
+            }
+            let tools = Arc::new(tools);
             let stage = memory_stage(ex, tools.clone()).without_shortcuts();
             let rule = settings.memory.pose;
             if tools.privileged_settings().is_empty() {
@@ -329,6 +341,20 @@ pub fn make_agent(
             }
         }
     })
+}
+
+/// The pose-aware agent's scorer by the settings: the detector (its categories from its
+/// weights file; an error naming the file where it is missing or a dataset's rooms have no
+/// depth for it), or S_o.
+fn pose_scorer(settings: &Settings) -> Result<TargetScorer> {
+    if settings.memory.pose_scorer == crate::PoseScorer::So {
+        return Ok(TargetScorer::So);
+    }
+    if settings.dataset().is_some() {
+        bail!("--pose-scorer detector reads the built-in rooms' RGB and depth renders; a dataset's rooms need --pose-scorer so");
+    }
+    let det = crate::detector::load_detector(settings)?;
+    Ok(TargetScorer::Detector(det.categories().to_vec()))
 }
 
 /// Argmax actions when `greedy`, else sampled (as SAVN evaluates).

@@ -48,6 +48,8 @@
 
 pub mod agents;
 pub mod data;
+pub mod depth;
+pub mod detector;
 pub mod env;
 pub mod evaluate;
 pub mod features;
@@ -69,5 +71,5 @@ pub use navmem_agent::{
 pub use navmem_eval::{table1, Metrics, Report, SeedSummary};
 pub use navmem_sim::{NavScene, SceneId};
 pub use navmem_task::{Episode, Split};
-pub use settings::{FeatureOrigin, MemoryOptions, PoseRule, Settings};
+pub use settings::{FeatureOrigin, MemoryOptions, PoseExplorer, PoseRule, PoseScorer, Settings};
 pub use world::World;

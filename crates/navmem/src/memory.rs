@@ -5,6 +5,6 @@
 
 pub use navmem_mapnav::{
     check_episode, EpisodeMemory, MemoryAgent, MemoryCheck, MemoryDiagnostics, MemoryEnv,
-    MemoryPool, MemoryTools,
+    MemoryPool, MemoryTools, TargetScorer,
 };
 pub use navmem_memory::{hints, EdgeKind, MemoryGraph, ShortcutRule, Similarity};

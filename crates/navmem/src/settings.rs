@@ -13,7 +13,7 @@ pub use navmem_mapnav::{ExplorationPolicy, Relocalization, TargetChoice};
 /// How the memory agents run: the paper's pipeline by default; the other values are
 /// diagnostics and controls (those that read the simulator's truth make the agent
 /// privileged).
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MemoryOptions {
     /// How the view is matched to graph nodes (S_f, or a diagnostic).
     pub relocalize: Relocalization,
@@ -25,6 +25,60 @@ pub struct MemoryOptions {
     pub exploration: ExplorationPolicy,
     /// When the pose-aware memory agent trusts its memory and where it goes.
     pub pose: PoseRule,
+    /// What scores views for the target in the pose-aware memory agent (the paper's
+    /// memory agent keeps S_o).
+    pub pose_scorer: PoseScorer,
+    /// Who explores for the pose-aware memory agent (the paper's memory agent keeps the
+    /// trained explorer; [`MemoryOptions::exploration`]'s diagnostic overrides both).
+    pub pose_explorer: PoseExplorer,
+}
+
+/// Who explores for the pose-aware memory agent.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+pub enum PoseExplorer {
+    /// The occupancy-map explorer on the camera's depth images and odometry.
+    #[default]
+    Map,
+    /// The trained exploration policy (weights/explorer.safetensors), the paper's.
+    Learned,
+}
+
+impl PoseScorer {
+    /// The pose-aware agent's rule for this scorer's scores (each was chosen on the val
+    /// episodes for its scorer).
+    pub fn default_rule(self) -> PoseRule {
+        match self {
+            PoseScorer::Detector => PoseRule::DETECTOR,
+            PoseScorer::So => PoseRule::default(),
+        }
+    }
+}
+
+impl Default for MemoryOptions {
+    fn default() -> Self {
+        MemoryOptions {
+            relocalize: Relocalization::default(),
+            target_node: TargetChoice::default(),
+            explore_from: ExplorationStart::default(),
+            exploration: ExplorationPolicy::default(),
+            pose: PoseScorer::default().default_rule(),
+            pose_scorer: PoseScorer::default(),
+            pose_explorer: PoseExplorer::default(),
+        }
+    }
+}
+
+/// What scores the pose-aware memory agent's views for the target.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+pub enum PoseScorer {
+    /// The target detector on the camera's RGB and depth images
+    /// ([`Settings::detector_weights`]).
+    #[default]
+    Detector,
+    /// S_o on the view's features (the paper's target-node network).
+    So,
 }
 
 /// Where the learned agents and the trainers read each state's features.
@@ -76,6 +130,9 @@ pub struct Settings {
     /// Train on this many generated rooms ([`navmem_task::generated_training_rooms`])
     /// instead of the 80 named training rooms; validation and test keep the named rooms.
     pub train_rooms: Option<usize>,
+    /// The target detector's weights (RGB + range -> per-category scores; see
+    /// [`crate::detector`]): the shipped `detector.safetensors`.
+    pub detector_weights: PathBuf,
 }
 
 /// The default [`Settings::eval_batch`].
@@ -117,6 +174,7 @@ impl Settings {
             target_words: None,
             eval_batch: EVAL_BATCH,
             train_rooms: None,
+            detector_weights: home.join("weights").join("detector.safetensors"),
         }
     }
 
@@ -142,6 +200,11 @@ impl Settings {
         let dir = dir.into();
         if !dir.is_dir() {
             bail!("weights folder {}: not a folder", dir.display());
+        }
+        // A folder of retrained networks with its own detector uses it.
+        let det = dir.join("detector.safetensors");
+        if det.is_file() {
+            self.detector_weights = det;
         }
         self.weights_dir = dir;
         Ok(self)

@@ -104,7 +104,12 @@ pub struct CompactCnn {
 impl CompactCnn {
     /// Randomly initialised (Kaiming) on `device`; the seed is the device's.
     pub fn init(cfg: &CompactConfig, device: &Device) -> Self {
-        let mut cin = 3;
+        Self::init_with_inputs(cfg, 3, device)
+    }
+
+    /// [`CompactCnn::init`] for images of `inputs` channels (4: RGB and range).
+    pub fn init_with_inputs(cfg: &CompactConfig, inputs: usize, device: &Device) -> Self {
+        let mut cin = inputs;
         let layers = cfg
             .layers
             .iter()
@@ -130,7 +135,17 @@ impl CompactCnn {
         cfg: &CompactConfig,
         device: &Device,
     ) -> Result<Self, NnError> {
-        let mut cin = 3;
+        Self::from_weights_with_inputs(wm, cfg, 3, device)
+    }
+
+    /// [`CompactCnn::from_weights`] for images of `inputs` channels.
+    pub fn from_weights_with_inputs(
+        wm: &WeightMap,
+        cfg: &CompactConfig,
+        inputs: usize,
+        device: &Device,
+    ) -> Result<Self, NnError> {
+        let mut cin = inputs;
         let mut layers = Vec::new();
         for (i, &[co, k, s, p]) in cfg.layers.iter().enumerate() {
             layers.push(ConvBn {

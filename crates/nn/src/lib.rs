@@ -13,6 +13,7 @@
 #![warn(missing_docs)]
 
 pub mod compact;
+pub mod detector;
 pub mod encoder;
 pub mod metrics;
 pub mod resnet;
@@ -24,6 +25,9 @@ use std::path::PathBuf;
 
 pub use burn::tensor::Device;
 pub use compact::{CompactCnn, CompactConfig};
+pub use detector::{
+    train_detector, Detector, DetectorData, DetectorFigures, DetectorReport, DetectorTrainConfig,
+};
 pub use encoder::{default_weights_path, CompactEncoder, ImageEncoder, ResNetEncoder};
 pub use resnet::ResNet18;
 pub use train::{train_encoder, EncoderReport, TrainConfig};

@@ -100,6 +100,29 @@ pub enum TrainWhat {
         #[arg(long)]
         true_distance: bool,
     },
+    /// Train the target detector (RGB + range image -> per target category and cell of
+    /// an 8 x 8 grid: is that category there within 1.5 m?) on rendered views of the
+    /// training rooms and generated rooms, labelled by the renderer's instance ids and
+    /// depth; per-category AUC, precision / recall and the top-1 view per room on every
+    /// state of the val rooms.
+    Detector {
+        /// Random views per training room.
+        #[arg(long, default_value_t = 250)]
+        views_per_room: usize,
+        /// Generated training rooms added to the training rooms (0: none).
+        #[arg(long, default_value_t = 80)]
+        generated_rooms: usize,
+        #[arg(long, default_value_t = navmem::train::DetectorTrainConfig::default().epochs)]
+        epochs: usize,
+        #[arg(long, default_value_t = navmem::train::DetectorTrainConfig::default().seed)]
+        seed: u64,
+        /// Weights file (default: the run's checkpoint folder's detector.safetensors).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Print the full report as JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// Train S_o, the object-to-image network (is an object of the target word visible in
     /// this state?), on the visible-object maps of the training rooms; AUC on val.
     ObjectSimilarity {

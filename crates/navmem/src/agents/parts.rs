@@ -35,9 +35,29 @@ pub fn check_scene_shape(
 
 /// The scenes' features for learned agents (from the cache, built if missing).
 pub fn feature_bank(settings: &Settings, ids: &[SceneId], progress: bool) -> Result<SceneBank> {
-    Ok(SceneBank::new(Arc::new(crate::features::env_scenes(
-        settings, ids, None, progress,
-    )?)))
+    let mut scenes = crate::features::env_scenes(settings, ids, None, progress)?;
+    if uses_detector(settings) {
+        scenes = crate::detector::with_detections(settings, scenes, progress)?;
+    }
+    if uses_depth(settings) {
+        scenes = crate::depth::with_depths(settings, scenes, progress)?;
+    }
+    Ok(SceneBank::new(Arc::new(scenes)))
+}
+
+/// Whether the agents' views carry the depth camera's images: the pose-aware agent
+/// explores with the occupancy-map explorer on the built-in rooms.
+pub fn uses_depth(settings: &Settings) -> bool {
+    settings.memory.pose_explorer == crate::PoseExplorer::Map && settings.dataset().is_none()
+}
+
+/// Whether the agents' views carry the target detector's scores: the pose-aware agent
+/// scores with the detector, its weights are there and the rooms are the built-in ones
+/// (a dataset's images have no depth for it).
+pub fn uses_detector(settings: &Settings) -> bool {
+    settings.memory.pose_scorer == crate::PoseScorer::Detector
+        && settings.detector_weights.exists()
+        && settings.dataset().is_none()
 }
 
 /// The target words of every built-in category (GloVe 6B 50-d, shipped in the binary).
@@ -171,6 +191,7 @@ pub fn policy_agent(
 pub fn memory_tools(
     settings: &Settings,
     scenes: &[navmem_envs::EnvScene],
+    scorer: navmem_mapnav::TargetScorer,
 ) -> Result<navmem_mapnav::MemoryTools> {
     use navmem_nn::similarity::{ObjectNet, PlaceNet};
     let dev = navmem_nn::Device::flex();
@@ -182,6 +203,7 @@ pub fn memory_tools(
         ),
         so: ObjectNet::load(&so_path, &dev)
             .with_context(|| format!("S_o {}", so_path.display()))?,
+        scorer,
         rule: navmem_memory::ShortcutRule::default(),
         steps: navmem_agent::EXPLORATION_STEPS,
         reloc: m.relocalize,

@@ -57,7 +57,7 @@ impl MemoryNavEnv {
     pub fn shipped(rooms: Arc<SplitRooms>, hints: usize) -> Result<Self> {
         let s = rooms.settings.clone();
         let explorer = crate::agents::load_policy(&s, "explorer", None)?;
-        let tools = crate::agents::memory_tools(&s, &[])?;
+        let tools = crate::agents::memory_tools(&s, &[], navmem_mapnav::TargetScorer::So)?;
         Self::new(
             rooms,
             crate::agents::memory_stage(explorer, Arc::new(tools)),
