@@ -506,27 +506,54 @@ mod tests {
             rec.positions_visited
         );
     }
-}
-#[cfg(test)]
-mod probe {
-    use super::tests_support::*;
+
+    /// The explorer's cell (x, z) in the room's grid, given where and how it started
+    /// (the truth, read by the test only).
+    fn world_cell(cam: &DepthCamera, start: u32, ex: &MapExplorer, (x, z): (i32, i32)) -> (i32, i32) {
+        let key = cam.scene.graph.key(start);
+        let r0 = (key.rotation as i32 - 45 * ex.offset.unwrap() as i32).rem_euclid(360);
+        let (s, c) = match r0 {
+            0 => (0, 1),
+            90 => (1, 0),
+            180 => (0, -1),
+            _ => (-1, 0),
+        };
+        (key.pos.ix + x * c + z * s, key.pos.iz - x * s + z * c)
+    }
+
     #[test]
-    #[ignore = "probe"]
-    fn probe_rooms() {
-        for id in [421u32, 422, 423, 424, 425, 221, 222] {
+    fn the_map_explorer_finds_its_frame_and_its_map_matches_the_room() {
+        for (id, rotation) in [(26u32, 45u16), (26, 90), (224, 135), (424, 180)] {
             let cam = DepthCamera::new(id);
-            let n = cam.scene.graph.len() as u32;
-            for want in [45u16, 90, 135, 180] {
-                let Some(start) = (0..n).map(|s| (s * 7919) % n).find(|&s| cam.scene.graph.key(s).horizon == 0 && cam.scene.graph.key(s).rotation == want) else { continue };
-                let mut ex = super::MapExplorer::default();
-                let (rec, exp) = crate::run_exploration(&mut ex, &cam.scene, &cam, start, 200, 0).unwrap();
-                let fails = exp.success.iter().filter(|s| !**s).count();
-                let rot = cam.scene.graph.key(start).rotation;
-                if id == 424 && start == 248 { eprintln!("{:?}", &rec.actions[..60]); let c = ex.cell; for dz in (-8..=8).rev() { let row: String = (-8..=8).map(|dx| { let k = ex.at(c.0+dx, c.1+dz); if (dx,dz)==(0,0) {'@'} else if k.visited {'v'} else if k.obstacle>=2 {'#'} else if k.floor>0 {'.'} else if k.crossed {','} else {' '} }).collect(); eprintln!("|{row}|"); }
-                    let sp = cam.scene.graph.key(start).pos; let free: std::collections::HashSet<(i64,i64)> = cam.scene.graph.positions().iter().map(|p| (p.ix as i64, p.iz as i64)).collect();
-                    for dz in (-8..=8).rev() { let row: String = (-8..=8).map(|dx| { let (wx, wz) = (sp.ix as i64 - (c.0 + dx) as i64 + (c.0 as i64) * 0, sp.iz as i64 - (c.1 + dz) as i64); if free.contains(&(wx, wz)) {'o'} else {' '} }).collect(); eprintln!("|{row}|"); } }
-                eprintln!("room {id} start {start} rot {rot} offset {:?} found {}/{} pos {} fails {fails}", ex.offset, rec.objects_found, rec.objects_total, rec.positions_visited);
+            let start = (0..cam.scene.graph.len() as u32)
+                .find(|&s| {
+                    let k = cam.scene.graph.key(s);
+                    k.horizon == 0 && k.rotation == rotation
+                })
+                .unwrap();
+            let mut ex = MapExplorer::default();
+            run_exploration(&mut ex, &cam.scene, &cam, start, 200, 0).unwrap();
+            // The frame test on depth alone: a diagonal start heading is told apart.
+            assert_eq!(ex.offset, Some((rotation % 90 != 0) as u8), "room {id} at {rotation}");
+            let free: HashSet<(i32, i32)> = cam.scene.graph.positions().iter().map(|p| (p.ix, p.iz)).collect();
+            let (mut visited, mut visited_free, mut walls, mut walls_free) = (0, 0, 0, 0);
+            for x in -HALF..=HALF {
+                for z in -HALF..=HALF {
+                    let c = ex.at(x, z);
+                    let w = world_cell(&cam, start, &ex, (x, z));
+                    if c.visited {
+                        visited += 1;
+                        visited_free += free.contains(&w) as usize;
+                    } else if c.obstacle >= 8 && c.floor == 0 {
+                        walls += 1;
+                        walls_free += free.contains(&w) as usize;
+                    }
+                }
             }
+            // Odometry: every cell it stood in is a free cell of the room.
+            assert_eq!(visited_free, visited, "room {id} at {rotation}");
+            // Cells it saw only obstacles in are (nearly all) cells the agent cannot stand in.
+            assert!(walls > 20 && walls_free * 10 <= walls, "room {id}: {walls_free} of {walls} obstacle cells are free");
         }
     }
 }

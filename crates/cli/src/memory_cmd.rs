@@ -3,7 +3,6 @@
 //! shipped explorer, S_f and S_o.
 
 use std::path::Path;
-use std::sync::Arc;
 
 use anyhow::Result;
 use serde_json::json;
@@ -13,7 +12,6 @@ use navmem::memory::{check_episode, MemoryCheck, MemoryDiagnostics};
 use navmem::task::Split;
 
 use navmem::agents::{builtin_embeddings, load_policy, memory_tools};
-use navmem::features::env_scenes;
 use navmem::Settings;
 
 /// Ground-truth checks of the memory on `eps` (explore, build, check), in parallel: every
@@ -28,7 +26,9 @@ pub fn diagnose(
     progress: bool,
 ) -> Result<Vec<MemoryCheck>> {
     let ids = navmem::evaluate::episode_scene_ids(eps)?;
-    let bank = navmem::train::SceneBank::new(Arc::new(env_scenes(settings, &ids, None, progress)?));
+    // The pose-aware agent's explorer and scorer: the views carry their depth and
+    // detections where it uses them.
+    let bank = navmem::agents::feature_bank(settings, &ids, progress)?;
     let explorer = load_policy(settings, "explorer", explorer_ck)?;
     navmem::agents::check_scene_shape(explorer.config.feature_shape, &bank.scenes, "explorer")?;
     let explorer = navmem::train::PolicyAgent::new(
@@ -37,7 +37,12 @@ pub fn diagnose(
         None,
         navmem::train::ActionChoice::Sample,
     );
-    let tools = memory_tools(settings, &bank.scenes, navmem::memory::TargetScorer::So)?;
+    let mut tools = memory_tools(settings, &bank.scenes, navmem::agents::pose_scorer(settings)?)?;
+    if tools.exploration == navmem::settings::ExplorationPolicy::Learned
+        && navmem::agents::uses_depth(settings)
+    {
+        tools.exploration = navmem::settings::ExplorationPolicy::Map;
+    }
     let emb = builtin_embeddings();
     let bar = navmem::world::progress_bar(eps.len() as u64, "explore + build + check", progress);
     let checks: Vec<MemoryCheck> = navmem::evaluate::par_map_cloned(&explorer, eps, |ex, ep| {
@@ -48,6 +53,7 @@ pub fn diagnose(
             ex,
             &tools.sf,
             &tools.so,
+            &tools.scorer,
             word,
             rule,
             steps,

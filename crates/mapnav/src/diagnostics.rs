@@ -150,6 +150,7 @@ pub fn check_episode(
     explorer: &mut dyn Explorer,
     sf: &PlaceSimilarity,
     so: &ObjectNet,
+    scorer: &crate::TargetScorer,
     word: &[f32],
     rule: &ShortcutRule,
     steps: usize,
@@ -189,7 +190,24 @@ pub fn check_episode(
         .filter(|&&(a, b)| true_distance(sc, nodes[a], nodes[b]) < 2)
         .count();
     let dist_t = sc.distances_to_category(&ep.target);
-    let scores = map.target_scores(es, so, word);
+    let scores = match scorer {
+        crate::TargetScorer::So => map.target_scores(es, so, word),
+        crate::TargetScorer::Detector(cats) => {
+            let k = cats.iter().position(|c| *c == ep.target).ok_or_else(|| {
+                format!("episode {}: the detector does not detect {}", ep.id, ep.target)
+            })?;
+            let mut row = Vec::new();
+            map.nodes
+                .iter()
+                .map(|&s| {
+                    es.detection(s, &mut row);
+                    row.get(k).copied().ok_or_else(|| {
+                        format!("episode {}: {} has no detection scores", ep.id, ep.scene)
+                    })
+                })
+                .collect::<Result<Vec<f32>, String>>()?
+        }
+    };
     let target = MemoryGraph::best_node(&scores).expect("an exploration has at least its start");
     let routes = graph.routes_to(target);
     let emb = graph.embeddings();

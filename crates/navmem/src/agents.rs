@@ -346,7 +346,7 @@ pub fn make_agent(
 /// The pose-aware agent's scorer by the settings: the detector (its categories from its
 /// weights file; an error naming the file where it is missing or a dataset's rooms have no
 /// depth for it), or S_o.
-fn pose_scorer(settings: &Settings) -> Result<TargetScorer> {
+pub fn pose_scorer(settings: &Settings) -> Result<TargetScorer> {
     if settings.memory.pose_scorer == crate::PoseScorer::So {
         return Ok(TargetScorer::So);
     }

@@ -9,7 +9,7 @@ use anyhow::{Context, Result};
 use rayon::prelude::*;
 
 use navmem_data::features::{cache_path, SceneFeatures};
-use navmem_nn::{
+pub use navmem_nn::{
     train_detector, Detector, DetectorData, DetectorFigures, DetectorReport, DetectorTrainConfig,
 };
 use navmem_task::Split;
