@@ -112,6 +112,13 @@ impl Default for MapExplorer {
 }
 
 impl MapExplorer {
+    /// Whether this exploration's start heading lies on a diagonal of the grid (Some
+    /// once its first successful MoveAhead told, from the depth images).
+    pub fn start_is_diagonal(&self) -> Option<bool> {
+        // Relative heading 0 is grid direction `offset`: odd on a diagonal.
+        self.offset.map(|o| o == 1)
+    }
+
     fn index(x: i32, z: i32) -> Option<usize> {
         let (i, j) = (x + HALF, z + HALF);
         (0..SIDE as i32)
@@ -243,10 +250,15 @@ impl MapExplorer {
                         // Where the centre hits no surface or an edge, or the camera is
                         // tilted, the test cannot tell: take the heading as axial.
                         let moved = match (self.centre_before, Self::centre(depth)) {
-                            (Some(b), Some(a)) if self.horizon == 0 && depth.len() == DEPTH_SIDE * DEPTH_SIDE => b - a,
+                            (Some(b), Some(a))
+                                if self.horizon == 0 && depth.len() == DEPTH_SIDE * DEPTH_SIDE =>
+                            {
+                                b - a
+                            }
                             _ => GRID_STEP,
                         };
-                        let diagonal = (moved - GRID_STEP * 2f32.sqrt()).abs() < (moved - GRID_STEP).abs();
+                        let diagonal =
+                            (moved - GRID_STEP * 2f32.sqrt()).abs() < (moved - GRID_STEP).abs();
                         // Along an axis, relative heading h plus the offset is even.
                         let axial = self.heading % 2;
                         self.offset = Some(if diagonal { 1 - axial } else { axial });
@@ -284,7 +296,8 @@ impl MapExplorer {
             let p = self.pose();
             self.integrate(depth, (p.x, p.z), p.dir, self.horizon);
         } else {
-            self.pending.push((depth.clone(), self.heading, self.horizon));
+            self.pending
+                .push((depth.clone(), self.heading, self.horizon));
         }
         self.centre_before = Self::centre(depth);
     }
@@ -352,12 +365,31 @@ impl MapExplorer {
             }
             let (dx, dz) = step_of(p.dir);
             let turns = [
-                (Action::RotateLeft, GridPose { dir: (p.dir + 7) % 8, ..p }),
-                (Action::RotateRight, GridPose { dir: (p.dir + 1) % 8, ..p }),
+                (
+                    Action::RotateLeft,
+                    GridPose {
+                        dir: (p.dir + 7) % 8,
+                        ..p
+                    },
+                ),
+                (
+                    Action::RotateRight,
+                    GridPose {
+                        dir: (p.dir + 1) % 8,
+                        ..p
+                    },
+                ),
             ];
             let ahead = (!self.blocked.contains(&(p.x, p.z, p.dir))
                 && self.free(p.x + dx, p.z + dz, bar))
-            .then_some((Action::MoveAhead, GridPose { x: p.x + dx, z: p.z + dz, ..p }));
+            .then_some((
+                Action::MoveAhead,
+                GridPose {
+                    x: p.x + dx,
+                    z: p.z + dz,
+                    ..p
+                },
+            ));
             for (a, n) in turns.into_iter().chain(ahead) {
                 if let std::collections::hash_map::Entry::Vacant(e) = prev.entry(n) {
                     e.insert(Some((p, a)));
@@ -455,7 +487,10 @@ impl Explorer for MapExplorer {
 mod tests_support {
     pub use super::*;
     pub use crate::{run_exploration, Sensor, View, Viewpoint};
-    pub use navmem_sim::{generate, Camera, Frame, NavScene, Outputs, RenderScene, Renderer, SceneId, VisibilityConfig};
+    pub use navmem_sim::{
+        generate, Camera, Frame, NavScene, Outputs, RenderScene, Renderer, SceneId,
+        VisibilityConfig,
+    };
 
     /// A depth camera over one room (rendered on the fly).
     pub struct DepthCamera {
@@ -478,12 +513,20 @@ mod tests_support {
         fn observe(&self, at: Viewpoint, view: &mut View) {
             let mut r = Renderer::new(DEPTH_SIDE, DEPTH_SIDE);
             let mut f = Frame::default();
-            let what = Outputs { rgb: false, depth: true, instance: false };
-            r.render_into(&self.render, &Camera::at_state(self.scene.graph.key(at.state), DEFAULT_FOV), what, &mut f);
+            let what = Outputs {
+                rgb: false,
+                depth: true,
+                instance: false,
+            };
+            r.render_into(
+                &self.render,
+                &Camera::at_state(self.scene.graph.key(at.state), DEFAULT_FOV),
+                what,
+                &mut f,
+            );
             view.depth = f.depth;
         }
     }
-
 }
 
 #[cfg(test)]
@@ -509,7 +552,12 @@ mod tests {
 
     /// The explorer's cell (x, z) in the room's grid, given where and how it started
     /// (the truth, read by the test only).
-    fn world_cell(cam: &DepthCamera, start: u32, ex: &MapExplorer, (x, z): (i32, i32)) -> (i32, i32) {
+    fn world_cell(
+        cam: &DepthCamera,
+        start: u32,
+        ex: &MapExplorer,
+        (x, z): (i32, i32),
+    ) -> (i32, i32) {
         let key = cam.scene.graph.key(start);
         let r0 = (key.rotation as i32 - 45 * ex.offset.unwrap() as i32).rem_euclid(360);
         let (s, c) = match r0 {
@@ -534,8 +582,18 @@ mod tests {
             let mut ex = MapExplorer::default();
             run_exploration(&mut ex, &cam.scene, &cam, start, 200, 0).unwrap();
             // The frame test on depth alone: a diagonal start heading is told apart.
-            assert_eq!(ex.offset, Some((rotation % 90 != 0) as u8), "room {id} at {rotation}");
-            let free: HashSet<(i32, i32)> = cam.scene.graph.positions().iter().map(|p| (p.ix, p.iz)).collect();
+            assert_eq!(
+                ex.offset,
+                Some((rotation % 90 != 0) as u8),
+                "room {id} at {rotation}"
+            );
+            let free: HashSet<(i32, i32)> = cam
+                .scene
+                .graph
+                .positions()
+                .iter()
+                .map(|p| (p.ix, p.iz))
+                .collect();
             let (mut visited, mut visited_free, mut walls, mut walls_free) = (0, 0, 0, 0);
             for x in -HALF..=HALF {
                 for z in -HALF..=HALF {
@@ -553,7 +611,10 @@ mod tests {
             // Odometry: every cell it stood in is a free cell of the room.
             assert_eq!(visited_free, visited, "room {id} at {rotation}");
             // Cells it saw only obstacles in are (nearly all) cells the agent cannot stand in.
-            assert!(walls > 20 && walls_free * 10 <= walls, "room {id}: {walls_free} of {walls} obstacle cells are free");
+            assert!(
+                walls > 20 && walls_free * 10 <= walls,
+                "room {id}: {walls_free} of {walls} obstacle cells are free"
+            );
         }
     }
 }

@@ -37,7 +37,11 @@ pub fn diagnose(
         None,
         navmem::train::ActionChoice::Sample,
     );
-    let mut tools = memory_tools(settings, &bank.scenes, navmem::agents::pose_scorer(settings)?)?;
+    let mut tools = memory_tools(
+        settings,
+        &bank.scenes,
+        navmem::agents::pose_scorer(settings)?,
+    )?;
     if tools.exploration == navmem::settings::ExplorationPolicy::Learned
         && navmem::agents::uses_depth(settings)
     {

@@ -234,6 +234,9 @@ struct Budgets {
     report_seeds: u64,
     report_episodes: Option<usize>,
     pool: usize,
+    /// The detector: views per training room, generated rooms added, epochs, views per
+    /// val room (None: every state).
+    detector: (usize, usize, usize, Option<usize>),
 }
 
 /// Learning rate of the fine-tunings (the shipped memory policy's and control's).
@@ -267,6 +270,7 @@ impl Preset {
                 report_seeds: 1,
                 report_episodes: Some(300),
                 pool: 4,
+                detector: (100, 0, 2, None),
             },
             // The shipped weights' recipe (docs/training.md).
             Preset::Full => Budgets {
@@ -280,6 +284,7 @@ impl Preset {
                 report_seeds: 3,
                 report_episodes: None,
                 pool: 8,
+                detector: (300, 160, 4, None),
             },
             Preset::Smoke => Budgets {
                 explorer_frames: 3_200,
@@ -292,12 +297,13 @@ impl Preset {
                 report_seeds: 1,
                 report_episodes: Some(20),
                 pool: 1,
+                detector: (8, 0, 1, Some(20)),
             },
         }
     }
 }
 
-/// Retrain explorer, S_f, S_o and the baseline into OUT/weights, then fine-tune the
+/// Retrain explorer, S_f, S_o, the target detector and the baseline into OUT/weights, then fine-tune the
 /// baseline twice with the same budget: the memory policy (with the hint branch) and the
 /// no-hint control (each run in OUT/runs/<name>, resumable), then write the report to
 /// OUT. Stages whose weights exist are kept, so a killed reproduce continues where it
@@ -399,6 +405,27 @@ pub fn reproduce(settings: &Settings, preset: Preset, out: &Path, json_out: bool
             },
         )
     })?;
+    stage("detector", &mut || {
+        let (views_per_room, generated_rooms, epochs, val_views_per_room) = b.detector;
+        navmem::detector::train(
+            settings,
+            &navmem::detector::DetectorTraining {
+                views_per_room,
+                generated_rooms,
+                val_views_per_room,
+                train: navmem::train::DetectorTrainConfig {
+                    epochs,
+                    progress: !json_out,
+                    ..Default::default()
+                },
+                out: weights.join("detector.safetensors"),
+                progress: !json_out,
+            },
+        )
+        .map(|_| ())
+    })?;
+    // The weights folder's own detector from here on.
+    let settings = &settings.clone().with_weights_dir(&weights)?;
     stage("baseline", &mut || {
         crate::train::run(
             settings,

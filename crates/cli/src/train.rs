@@ -534,6 +534,7 @@ pub fn run(settings: &Settings, what: TrainWhat) -> Result<()> {
             let t = navmem::detector::DetectorTraining {
                 views_per_room,
                 generated_rooms,
+                val_views_per_room: None,
                 train: navmem::train::DetectorTrainConfig {
                     epochs,
                     seed,

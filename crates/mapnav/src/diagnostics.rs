@@ -194,7 +194,10 @@ pub fn check_episode(
         crate::TargetScorer::So => map.target_scores(es, so, word),
         crate::TargetScorer::Detector(cats) => {
             let k = cats.iter().position(|c| *c == ep.target).ok_or_else(|| {
-                format!("episode {}: the detector does not detect {}", ep.id, ep.target)
+                format!(
+                    "episode {}: the detector does not detect {}",
+                    ep.id, ep.target
+                )
             })?;
             let mut row = Vec::new();
             map.nodes

@@ -48,13 +48,16 @@ fn default_scout() -> f32 {
 }
 
 impl PoseRule {
-    /// The rule for the target detector's scores (chosen on the val episodes).
+    /// The rule for the target detector's scores, chosen on the val episodes
+    /// (docs/pose-memory.md): its scores are sharp enough to trust from a low bar, to go
+    /// to the nearest of the nodes within 10% of the best evidence, and to say Done on
+    /// the way at 0.85; no scouting band.
     pub const DETECTOR: PoseRule = PoseRule {
-        trust: 1.6,
-        near: 0.98,
-        see: 1.1,
+        trust: 0.4,
+        near: 0.9,
+        see: 0.85,
         confirm: 0.0,
-        scout: 1.2,
+        scout: 0.4,
     };
 }
 
@@ -330,9 +333,14 @@ impl PoseEpisode {
             .to_vec();
         let sf = &stage.tools().sf;
         let emb = mem.graph.embeddings();
-        let map = PoseMap::build(&mem.actions, &mem.action_success, &|i, j| {
-            sf.score(&emb[i], &emb[j])
-        });
+        // The frame the map explorer measured from its depth images where it explored,
+        // else the one under which S_f finds views that share a pose alike.
+        let map = match stage.explored_frame() {
+            Some(frame) => PoseMap::with_frame(&mem.actions, &mem.action_success, frame),
+            None => PoseMap::build(&mem.actions, &mem.action_success, &|i, j| {
+                sf.score(&emb[i], &emb[j])
+            }),
+        };
         let chosen = if stage.tools().target == TargetChoice::Oracle {
             // The diagnostic's target node (read from the truth), followed always.
             Some((mem.target, 0.0, f32::INFINITY))

@@ -238,6 +238,21 @@ impl MemoryStage {
         (self.tools.exploration == ExplorationPolicy::Learned).then_some(&self.explorer)
     }
 
+    /// The grid frame the occupancy-map explorer found from its depth images in this
+    /// episode's exploration (None with the other explorers, or before it could tell).
+    pub fn explored_frame(&self) -> Option<crate::pose::GridFrame> {
+        (self.tools.exploration == ExplorationPolicy::Map)
+            .then(|| self.map.start_is_diagonal())
+            .flatten()
+            .map(|d| {
+                if d {
+                    crate::pose::GridFrame::Diagonal
+                } else {
+                    crate::pose::GridFrame::Axial
+                }
+            })
+    }
+
     /// The networks and rules it uses.
     pub fn tools(&self) -> &MemoryTools {
         &self.tools

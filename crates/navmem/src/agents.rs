@@ -12,7 +12,8 @@ use navmem_agent::{BatchAgent, OracleAgent, RandomAgent};
 pub use navmem_agent::{
     run_exploration, Action, AsExplorationPlayer, AsPlayer, Blind, EpisodeContext, EpisodeRecord,
     Experience, ExplorationPlayer, ExplorationStart, Explorer, FrontierExplorer, MapExplorer,
-    Observation, Phase, PhaseTimes, Player, Privileged, RandomExplorer, Sensor, View, EXPLORATION_STEPS,
+    Observation, Phase, PhaseTimes, Player, Privileged, RandomExplorer, Sensor, View,
+    EXPLORATION_STEPS,
 };
 use navmem_envs::SceneBank;
 use navmem_mapnav::{

@@ -43,16 +43,13 @@ pub fn scene_depths(world: &World, root: &Path, id: SceneId) -> Result<(SceneFea
         depth: true,
         instance: false,
     };
-    depth
-        .par_chunks_mut(px)
-        .zip(keys.par_iter())
-        .for_each_init(
-            || (Renderer::new(DEPTH_SIDE, DEPTH_SIDE), Frame::default()),
-            |(r, f), (out, k)| {
-                r.render_into(&rs, &Camera::at_state(*k, DEFAULT_FOV), what, f);
-                out.copy_from_slice(&f.depth);
-            },
-        );
+    depth.par_chunks_mut(px).zip(keys.par_iter()).for_each_init(
+        || (Renderer::new(DEPTH_SIDE, DEPTH_SIDE), Frame::default()),
+        |(r, f), (out, k)| {
+            r.render_into(&rs, &Camera::at_state(*k, DEFAULT_FOV), what, f);
+            out.copy_from_slice(&f.depth);
+        },
+    );
     let feats = SceneFeatures::from_f32(&key, &id.name(), &[DEPTH_SIDE, DEPTH_SIDE], keys, &depth)?;
     feats.write(&path)?;
     Ok((feats, false))
@@ -66,7 +63,9 @@ pub fn with_depths(
     progress: bool,
 ) -> Result<Vec<navmem_envs::EnvScene>> {
     if settings.dataset().is_some() {
-        anyhow::bail!("the depth camera renders the built-in rooms; a dataset's rooms have no depth images");
+        anyhow::bail!(
+            "the depth camera renders the built-in rooms; a dataset's rooms have no depth images"
+        );
     }
     let world = World::builtin();
     let bar = world::progress_bar(scenes.len() as u64, "loading depth images", progress);

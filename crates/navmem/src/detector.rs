@@ -12,10 +12,8 @@ use navmem_data::features::{cache_path, SceneFeatures};
 pub use navmem_nn::{
     train_detector, Detector, DetectorData, DetectorFigures, DetectorReport, DetectorTrainConfig,
 };
+use navmem_sim::{Camera, Frame, Layout, Outputs, RenderScene, Renderer, SceneId, DEFAULT_FOV};
 use navmem_task::Split;
-use navmem_sim::{
-    Camera, Frame, Layout, Outputs, RenderScene, Renderer, SceneId, DEFAULT_FOV,
-};
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -99,7 +97,8 @@ fn label_views(
                         }
                     }
                     d.rgb.extend_from_slice(&f.rgb);
-                    d.range.extend(range.iter().map(|&v| half::f16::from_f32(v)));
+                    d.range
+                        .extend(range.iter().map(|&v| half::f16::from_f32(v)));
                     d.cells.extend(cells);
                     d.room.push(room);
                     d.len += 1;
@@ -129,11 +128,21 @@ pub fn labelled_views(
     let graph = navmem_sim::StateGraph::from_positions(&world::reachable_positions(&layout));
     let mut keys = graph.keys().to_vec();
     if let Some(n) = per_room {
-        keys.shuffle(&mut ChaCha8Rng::seed_from_u64(seed ^ navmem_nn::weights::fnv1a64(id.name().as_bytes())));
+        keys.shuffle(&mut ChaCha8Rng::seed_from_u64(
+            seed ^ navmem_nn::weights::fnv1a64(id.name().as_bytes()),
+        ));
         keys.truncate(n);
     }
     let reach = navmem_sim::VisibilityConfig::default().max_distance;
-    label_views(&layout, &keys, size, grid, &target_categories(), reach, room)
+    label_views(
+        &layout,
+        &keys,
+        size,
+        grid,
+        &target_categories(),
+        reach,
+        room,
+    )
 }
 
 /// What `navmem train detector` trains on.
@@ -143,6 +152,8 @@ pub struct DetectorTraining {
     pub views_per_room: usize,
     /// Generated training rooms added to the settings' training rooms.
     pub generated_rooms: usize,
+    /// Views per val room it is validated on (None: every state).
+    pub val_views_per_room: Option<usize>,
     /// The optimiser's settings.
     pub train: DetectorTrainConfig,
     /// Where the weights go.
@@ -163,14 +174,23 @@ pub fn train(settings: &Settings, t: &DetectorTraining) -> Result<DetectorReport
     let layout = (cfg.trunk.input, cfg.grid());
     let mut ids = world::split_scenes(settings, Split::Train)?;
     if t.generated_rooms > 0 {
-        ids.extend(navmem_task::generated_training_rooms(t.generated_rooms).map_err(anyhow::Error::msg)?);
+        ids.extend(
+            navmem_task::generated_training_rooms(t.generated_rooms).map_err(anyhow::Error::msg)?,
+        );
         ids.sort();
         ids.dedup();
     }
     let bar = world::progress_bar(ids.len() as u64, "render training views", t.progress);
     let mut data = DetectorData::new(layout.0, layout.1, target_categories());
     for (r, &id) in ids.iter().enumerate() {
-        data.extend(labelled_views(&world, id, r as u32, Some(t.views_per_room), layout, t.train.seed));
+        data.extend(labelled_views(
+            &world,
+            id,
+            r as u32,
+            Some(t.views_per_room),
+            layout,
+            t.train.seed,
+        ));
         bar.inc(1);
     }
     bar.finish();
@@ -181,7 +201,8 @@ pub fn train(settings: &Settings, t: &DetectorTraining) -> Result<DetectorReport
     let bar = world::progress_bar(val.len() as u64, "validate on val rooms", t.progress);
     let mut figures = DetectorFigures::new(target_categories());
     for (r, &id) in val.iter().enumerate() {
-        figures.add(&trained.detector, &labelled_views(&world, id, r as u32, None, layout, 0));
+        let views = labelled_views(&world, id, r as u32, t.val_views_per_room, layout, 0);
+        figures.add(&trained.detector, &views);
         bar.inc(1);
     }
     bar.finish();

@@ -8,7 +8,9 @@ pub use navmem_envs::{
     SceneBank,
 };
 pub use navmem_nn::similarity;
-pub use navmem_nn::{train_encoder, CompactConfig, Device, DetectorReport, DetectorTrainConfig, TrainConfig};
+pub use navmem_nn::{
+    train_encoder, CompactConfig, DetectorReport, DetectorTrainConfig, Device, TrainConfig,
+};
 pub use navmem_rl::{lstm, packed, policy, run};
 pub use navmem_rl::{
     A2cConfig, A2cTrainer, A3cTrainer, ActionChoice, Checkpoint, HintConfig, Policy, PolicyAgent,

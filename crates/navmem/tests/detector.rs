@@ -26,15 +26,27 @@ fn the_detector_finds_the_fridge_of_an_unseen_kitchen() {
     // One view that shows the fridge within reach, and one that shows none of it.
     let k = det.categories().iter().position(|c| c == "Fridge").unwrap();
     let (seeing, blind) = (
-        (0..data.len).find(|&i| data.sees(i, k)).expect("a view of the fridge"),
-        (0..data.len).find(|&i| !data.sees(i, k)).expect("a view without it"),
+        (0..data.len)
+            .find(|&i| data.sees(i, k))
+            .expect("a view of the fridge"),
+        (0..data.len)
+            .find(|&i| !data.sees(i, k))
+            .expect("a view without it"),
     );
     let s = data.size;
     let score = |i: usize| {
-        let range: Vec<f32> = data.range[i * s * s..(i + 1) * s * s].iter().map(|v| v.to_f32()).collect();
+        let range: Vec<f32> = data.range[i * s * s..(i + 1) * s * s]
+            .iter()
+            .map(|v| v.to_f32())
+            .collect();
         det.detect(&data.rgb[i * s * s * 3..(i + 1) * s * s * 3], &range, 1)[k]
     };
-    assert!(score(seeing) > score(blind), "{} vs {}", score(seeing), score(blind));
+    assert!(
+        score(seeing) > score(blind),
+        "{} vs {}",
+        score(seeing),
+        score(blind)
+    );
 }
 
 #[test]

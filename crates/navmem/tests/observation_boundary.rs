@@ -169,8 +169,14 @@ fn a_learned_agent_cannot_be_built_with_the_truth_and_diagnostics_say_they_are_p
         "oracle [true map]"
     );
     // The plain memory agents refuse a stage whose tools read the truth.
-    let tools =
-        std::sync::Arc::new(navmem::agents::memory_tools(&oracle_target, &bank.scenes, navmem::memory::TargetScorer::So).unwrap());
+    let tools = std::sync::Arc::new(
+        navmem::agents::memory_tools(
+            &oracle_target,
+            &bank.scenes,
+            navmem::memory::TargetScorer::So,
+        )
+        .unwrap(),
+    );
     let explorer = navmem::agents::load_policy(&oracle_target, "explorer", None).unwrap();
     let stage = navmem::agents::memory_stage(explorer, tools);
     let err = navmem_mapnav::PlannerAgent::new(stage.clone())

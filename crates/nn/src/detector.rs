@@ -113,7 +113,11 @@ pub fn detector_input(rgb: &[u8], range: &[f32], n: usize, size: usize, dev: &De
                 dst[c * plane + p] = rgb[(i * plane + p) * 3 + c] as f32 / 255.0 - 0.5;
             }
             let r = range[i * plane + p];
-            let r = if r <= 0.0 { RANGE_CLIP } else { r.min(RANGE_CLIP) };
+            let r = if r <= 0.0 {
+                RANGE_CLIP
+            } else {
+                r.min(RANGE_CLIP)
+            };
             // Unit steps of 1 m around the 1.5 m that matters.
             dst[3 * plane + p] = r - 1.5;
         }
@@ -147,8 +151,12 @@ impl Detector {
         let w = wm.get("head.weight", &[k, c, 1, 1])?.to_vec();
         let b = wm.get("head.bias", &[k])?.to_vec();
         let mut head = Conv2dConfig::new([c, k], [1, 1]).init(device);
-        head.weight = Param::from_tensor(Tensor::from_data(TensorData::new(w, [k, c, 1, 1]), device));
-        head.bias = Some(Param::from_tensor(Tensor::from_data(TensorData::new(b, [k]), device)));
+        head.weight =
+            Param::from_tensor(Tensor::from_data(TensorData::new(w, [k, c, 1, 1]), device));
+        head.bias = Some(Param::from_tensor(Tensor::from_data(
+            TensorData::new(b, [k]),
+            device,
+        )));
         let id = format!("detector-{k}-in{}-{:016x}", cfg.trunk.input, wm.hash);
         Ok(Detector {
             net: DetectorNet { trunk, head },

@@ -56,7 +56,11 @@ pub(super) fn train_memory(
         },
         cfg,
     ) = nav_run(settings, &a, "memory", val_episodes, cfg)?;
-    let tools = Arc::new(navmem::agents::memory_tools(settings, &train, navmem::memory::TargetScorer::So)?);
+    let tools = Arc::new(navmem::agents::memory_tools(
+        settings,
+        &train,
+        navmem::memory::TargetScorer::So,
+    )?);
     let explorer = navmem::agents::load_policy(settings, "explorer", explorer_ck)?;
     navmem::agents::check_scene_shape(explorer.config.feature_shape, &train, "explorer")?;
     let ex_agent =
