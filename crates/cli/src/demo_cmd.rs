@@ -113,7 +113,13 @@ pub(crate) fn cmd_demo(
             .goal_node()
             .map(|n| seen[explored.states[n] as usize] == 0);
         let followed = p.trace.iter().filter(|s| s.following).count();
+        let tools = p.stage().tools();
+        let scorer = match tools.scorer {
+            navmem::memory::TargetScorer::So => "S_o",
+            navmem::memory::TargetScorer::Detector(_) => "the detector",
+        };
         memory = json!({"exploration_steps": navmem::agents::EXPLORATION_STEPS,
+                        "explorer": tools.exploration.describe(), "scorer": scorer,
                         "nodes": map.poses().len(), "cells": map.cell_count(),
                         "grid_frame": format!("{:?}", map.frame()).to_lowercase(),
                         "goal_node": p.goal_node(), "goal_node_sees_target": goal_sees,
@@ -160,21 +166,22 @@ pub(crate) fn cmd_demo(
         if let Some(cells) = memory["cells"].as_u64() {
             println!(
                 "memory: {} explored {} steps first from {} (not counted in the path); odometry (its actions and their success) placed the {} views in {cells} cells ({} grid frame); {}",
-                settings.memory.exploration.describe(),
+                memory["explorer"].as_str().unwrap_or("?"),
                 memory["exploration_steps"],
                 settings.memory.explore_from.describe(),
                 memory["nodes"],
                 memory["grid_frame"].as_str().unwrap_or("?"),
                 match memory["goal_node_sees_target"].as_bool() {
                     Some(sees) => format!(
-                        "the agent walked the shortest route through them to the node S_o's evidence ranks first (node {}, which {} the {}): {} route actions, {} by the search policy",
+                        "the agent walked the shortest route through them to the node {}'s evidence ranks first (node {}, which {} the {}): {} route actions, {} by the search policy",
+                        memory["scorer"].as_str().unwrap_or("?"),
                         memory["goal_node"],
                         if sees { "sees" } else { "does not see" },
                         ep.target,
                         memory["route_actions"],
                         memory["search_actions"]
                     ),
-                    None => "S_o's evidence was too weak to trust: the search policy (the no-memory control) played the episode".to_string(),
+                    None => format!("{}'s evidence was too weak to trust: the search policy (the no-memory control) played the episode", memory["scorer"].as_str().unwrap_or("?")),
                 }
             );
         } else if !memory.is_null() {

@@ -76,6 +76,19 @@ pub fn diagnose(
     Ok(checks)
 }
 
+/// Who explores in the diagnostics: the pose-aware agent's explorer (the occupancy-map
+/// explorer where the views carry depth) unless `--exploration frontier` asks for the
+/// privileged planner.
+fn explorer_of(settings: &Settings) -> navmem::settings::ExplorationPolicy {
+    use navmem::settings::ExplorationPolicy;
+    match settings.memory.exploration {
+        ExplorationPolicy::Learned if navmem::agents::uses_depth(settings) => {
+            ExplorationPolicy::Map
+        }
+        e => e,
+    }
+}
+
 /// The diagnostics as markdown table rows.
 pub fn table(d: &MemoryDiagnostics) -> String {
     let mut s = String::from("| measure | value |\n|---|---|\n");
@@ -119,18 +132,22 @@ pub fn run(
         println!(
             "{}",
             serde_json::to_string_pretty(
-                &json!({"split": split.name(), "steps": steps, "seed": seed, "rule": rule, "exploration": settings.memory.exploration, "diagnostics": d})
+                &json!({"split": split.name(), "steps": steps, "seed": seed, "rule": rule, "exploration": explorer_of(settings), "diagnostics": d})
             )?
         );
         return Ok(());
     }
     println!(
-        "memory diagnostics on {} {split} episodes: {} explores {steps} steps, S_f shortcuts (threshold {}, min gap {}, {}), S_o target node\n",
+        "memory diagnostics on {} {split} episodes: {} explores {steps} steps, S_f shortcuts (threshold {}, min gap {}, {}), target node by {}\n",
         d.episodes,
-        settings.memory.exploration.describe(),
+        explorer_of(settings).describe(),
         rule.threshold,
         rule.min_gap,
-        rule.per_node.map_or("any number per node".to_string(), |k| format!("at most {k} per node"))
+        rule.per_node.map_or("any number per node".to_string(), |k| format!("at most {k} per node")),
+        match settings.memory.pose_scorer {
+            navmem::PoseScorer::Detector => "the detector",
+            navmem::PoseScorer::So => "S_o",
+        }
     );
     print!("{}", table(&d));
     Ok(())
@@ -149,7 +166,7 @@ fn rows(d: &MemoryDiagnostics) -> Vec<(&'static str, String)> {
             format!("{:.1}%", d.target_seen_in_exploration),
         ),
         (
-            "target node (S_o) sees the target",
+            "target node (the scorer's best) sees the target",
             format!("{:.1}%", d.target_node_accuracy),
         ),
         (

@@ -214,9 +214,13 @@ pub fn check_episode(
     let target = MemoryGraph::best_node(&scores).expect("an exploration has at least its start");
     let routes = graph.routes_to(target);
     let emb = graph.embeddings();
-    let poses = crate::pose::PoseMap::build(&map.actions, &map.moved(), &|i, j| {
-        sf.score(&emb[i], &emb[j])
-    });
+    // As the pose-aware agent builds it: the measured frame where there is one.
+    let poses = match map.measured_frame {
+        Some(frame) => crate::pose::PoseMap::with_frame(&map.actions, &map.moved(), frame),
+        None => crate::pose::PoseMap::build(&map.actions, &map.moved(), &|i, j| {
+            sf.score(&emb[i], &emb[j])
+        }),
+    };
     let true_frame = if sc.graph.key(xs).rotation.is_multiple_of(90) {
         crate::pose::GridFrame::Axial
     } else {

@@ -25,6 +25,9 @@ pub struct ExplorationMap {
     pub actions: Vec<Action>,
     /// The memory graph over the nodes' S_f embeddings.
     pub graph: MemoryGraph,
+    /// The grid frame the occupancy-map explorer measured from its depth images (None
+    /// with the other explorers).
+    pub measured_frame: Option<crate::pose::GridFrame>,
 }
 
 impl ExplorationMap {
@@ -51,7 +54,17 @@ impl ExplorationMap {
             }
             ExplorationPolicy::Map => {
                 let mut map = navmem_agent::MapExplorer::default();
-                run_exploration(&mut map, &es.scene, es, start, steps, seed)?
+                let run = run_exploration(&mut map, &es.scene, es, start, steps, seed)?;
+                let frame = map.start_is_diagonal().map(|d| {
+                    if d {
+                        crate::pose::GridFrame::Diagonal
+                    } else {
+                        crate::pose::GridFrame::Axial
+                    }
+                });
+                let mut m = Self::from_walk(es, run.0.states, run.0.actions, sf, rule);
+                m.measured_frame = frame;
+                return Ok(m);
             }
         };
         Ok(Self::from_walk(es, rec.states, rec.actions, sf, rule))
@@ -70,6 +83,7 @@ impl ExplorationMap {
             graph: MemoryGraph::build(emb, sf, rule),
             nodes: states,
             actions,
+            measured_frame: None,
         }
     }
 
