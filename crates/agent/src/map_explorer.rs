@@ -272,7 +272,7 @@ impl MapExplorer {
                     let p = self.pose();
                     self.blocked.insert((p.x, p.z, p.dir));
                     let (dx, dz) = step_of(p.dir);
-                    if p.dir % 2 == 0 {
+                    if p.dir.is_multiple_of(2) {
                         if let Some(i) = Self::index(p.x + dx, p.z + dz) {
                             self.cells[i].obstacle = self.cells[i].obstacle.saturating_add(8);
                         }

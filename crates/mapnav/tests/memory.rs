@@ -111,6 +111,7 @@ fn tools(steps: usize) -> MemoryTools {
     MemoryTools {
         sf: PlaceSimilarity::new(PlaceNet::init(FEAT, &dev)),
         so: ObjectNet::init(FEAT, 3, navmem_nn::similarity::OBJECT_HIDDEN, &dev),
+        scorer: Default::default(),
         rule: ShortcutRule::default(),
         steps,
         reloc: Default::default(),
