@@ -62,7 +62,11 @@ impl MemoryGraph {
         };
         let s = settings(home, None)?;
         let (tools, memory) = run(py, || -> anyhow::Result<_> {
-            let tools = Arc::new(navmem::agents::memory_tools(&s, &[])?);
+            let tools = Arc::new(navmem::agents::memory_tools(
+                &s,
+                &[],
+                navmem::memory::TargetScorer::So,
+            )?);
             let words = navmem::agents::builtin_embeddings();
             let m = navmem::memory::EpisodeMemory::build(&tools, &words, &target, &exp, None)
                 .map_err(|e| anyhow::anyhow!("{e}"))?;

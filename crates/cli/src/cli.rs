@@ -79,14 +79,15 @@ pub(crate) struct Cli {
     /// What scores the pose-aware memory agent's views for the target: `detector` (the
     /// target detector on the camera's RGB and depth images, weights/detector.safetensors)
     /// or `so` (S_o on the view's features). Each has its own default --pose-* rule.
-    #[arg(long, global = true, help_heading = MEMORY_FLAGS, value_enum, default_value_t = navmem::PoseScorer::Detector)]
-    pub(crate) pose_scorer: navmem::PoseScorer,
+    /// Default: detector (so with --dataset, whose rooms have no depth).
+    #[arg(long, global = true, help_heading = MEMORY_FLAGS, value_enum)]
+    pub(crate) pose_scorer: Option<navmem::PoseScorer>,
     /// Who explores for the pose-aware memory agent: `map` (an occupancy map from the
     /// camera's depth images and odometry, walking to the views that show the most unseen
     /// surfaces) or `learned` (the trained explorer, the paper's). --exploration frontier
-    /// overrides it.
-    #[arg(long, global = true, help_heading = MEMORY_FLAGS, value_enum, default_value_t = navmem::PoseExplorer::Map)]
-    pub(crate) pose_explorer: navmem::PoseExplorer,
+    /// overrides it. Default: map (learned with --dataset, whose rooms have no depth).
+    #[arg(long, global = true, help_heading = MEMORY_FLAGS, value_enum)]
+    pub(crate) pose_explorer: Option<navmem::PoseExplorer>,
     /// The pose-aware memory agent follows its memory when the best node's target
     /// evidence (its score plus the mean of its neighbouring poses', 0 to 2) is at
     /// least this (below it the search policy plays the episode; default: the

@@ -364,9 +364,13 @@ fn settings_of(cli: &Cli) -> Result<Settings> {
     if cli.target_node == TargetNode::Oracle {
         s.memory.target_node = TargetChoice::Oracle;
     }
-    s.memory.pose_scorer = cli.pose_scorer;
-    s.memory.pose_explorer = cli.pose_explorer;
-    let rule = cli.pose_scorer.default_rule();
+    if let Some(scorer) = cli.pose_scorer {
+        s.memory.pose_scorer = scorer;
+    }
+    if let Some(explorer) = cli.pose_explorer {
+        s.memory.pose_explorer = explorer;
+    }
+    let rule = s.memory.pose_scorer.default_rule();
     let pose = |flag: &str, v: Option<f32>, default: f32| -> Result<f32> {
         match v {
             Some(v) if !v.is_finite() || v < 0.0 => {

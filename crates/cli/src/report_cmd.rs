@@ -405,25 +405,31 @@ pub fn reproduce(settings: &Settings, preset: Preset, out: &Path, json_out: bool
             },
         )
     })?;
-    stage("detector", &mut || {
-        let (views_per_room, generated_rooms, epochs, val_views_per_room) = b.detector;
-        navmem::detector::train(
-            settings,
-            &navmem::detector::DetectorTraining {
-                views_per_room,
-                generated_rooms,
-                val_views_per_room,
-                train: navmem::train::DetectorTrainConfig {
-                    epochs,
+    // A dataset has no instance labels to train it on (its pose-aware agent scores with
+    // S_o).
+    if settings.dataset().is_some() {
+        eprintln!("reproduce: a dataset has no instance labels: no detector is trained (the pose-aware agent scores with S_o)");
+    } else {
+        stage("detector", &mut || {
+            let (views_per_room, generated_rooms, epochs, val_views_per_room) = b.detector;
+            navmem::detector::train(
+                settings,
+                &navmem::detector::DetectorTraining {
+                    views_per_room,
+                    generated_rooms,
+                    val_views_per_room,
+                    train: navmem::train::DetectorTrainConfig {
+                        epochs,
+                        progress: !json_out,
+                        ..Default::default()
+                    },
+                    out: weights.join("detector.safetensors"),
                     progress: !json_out,
-                    ..Default::default()
                 },
-                out: weights.join("detector.safetensors"),
-                progress: !json_out,
-            },
-        )
-        .map(|_| ())
-    })?;
+            )
+            .map(|_| ())
+        })?;
+    }
     // The weights folder's own detector from here on.
     let settings = &settings.clone().with_weights_dir(&weights)?;
     stage("baseline", &mut || {

@@ -1141,9 +1141,10 @@ fn memory_diagnostics_report_percentages() {
     }
     // Top-3 relocalisation can only be as good as the best explored state allows.
     assert!(d["reloc_top3_within1"].as_f64() <= d["reloc_possible_within1"].as_f64());
-    assert_eq!(v["exploration"], "Learned");
-    let d_learned = d.clone();
-    // The privileged frontier diagnostic explores instead of the learned explorer...
+    // The pose-aware agent's explorer: the occupancy map on the depth camera.
+    assert_eq!(v["exploration"], "Map");
+    let d_default = d.clone();
+    // The privileged frontier diagnostic explores instead of the map explorer...
     let v = json_of(navmem_in(test_cache()).args([
         "--exploration",
         "frontier",
@@ -1184,7 +1185,7 @@ fn memory_diagnostics_report_percentages() {
             .args(["--place-encoder", enc])
             .args(["eval-memory", "--episodes", "3", "--steps", "40", "--json"]),
     );
-    assert_eq!(placed["diagnostics"], d_learned);
+    assert_eq!(placed["diagnostics"], d_default);
     // A missing file is named.
     fails_saying(
         navmem_in(test_cache()).args([
@@ -1308,8 +1309,11 @@ fn memory_eval_compares_with_baseline_and_random_on_the_same_episodes() {
         };
         assert_eq!(at("1")["overall"], at("3")["overall"], "{agent}");
     }
-    // Their speed per phase.
+    // Their speed per phase, in lock-step with the trained explorer (the map explorer
+    // plays its episodes one by one).
     let v = json_of(navmem_in(test_cache()).args([
+        "--pose-explorer",
+        "learned",
         "bench",
         "eval",
         "--agents",

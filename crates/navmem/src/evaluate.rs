@@ -95,9 +95,10 @@ pub fn evaluate_agents(
     progress: bool,
 ) -> Result<Vec<SeedSummary>> {
     let bank = if kinds.iter().any(|k| k.learned()) {
-        Some(agents::feature_bank(
+        Some(agents::feature_bank_for(
             settings,
             &episode_scene_ids(episodes)?,
+            kinds,
             progress,
         )?)
     } else {
@@ -254,9 +255,10 @@ pub fn evaluate_piece(
         })
         .collect::<Result<_>>()?;
     let bank = if kind.learned() {
-        Some(agents::feature_bank(
+        Some(agents::feature_bank_for(
             settings,
             &episode_scene_ids(&picked)?,
+            &[kind],
             false,
         )?)
     } else {
@@ -448,7 +450,7 @@ pub fn play(
     spec.explore_from = settings.memory.explore_from;
     let bank = if agent.learned() {
         let id: SceneId = ep.scene.parse().map_err(anyhow::Error::msg)?;
-        Some(agents::feature_bank(settings, &[id], false)?)
+        Some(agents::feature_bank_for(settings, &[id], &[agent], false)?)
     } else {
         None
     };

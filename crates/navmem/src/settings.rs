@@ -224,6 +224,11 @@ impl Settings {
             root,
             file: file.to_string(),
         };
+        // A dataset's rooms have images but no depth and no detector cache: the pose-aware
+        // agent scores with S_o and explores with the trained explorer there.
+        self.memory.pose_scorer = PoseScorer::So;
+        self.memory.pose_explorer = PoseExplorer::Learned;
+        self.memory.pose = PoseScorer::So.default_rule();
         Ok(self)
     }
 

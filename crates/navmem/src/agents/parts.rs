@@ -35,11 +35,23 @@ pub fn check_scene_shape(
 
 /// The scenes' features for learned agents (from the cache, built if missing).
 pub fn feature_bank(settings: &Settings, ids: &[SceneId], progress: bool) -> Result<SceneBank> {
+    feature_bank_for(settings, ids, &[crate::AgentKind::PoseMemory], progress)
+}
+
+/// [`feature_bank`] for the agents `kinds`: the views carry the depth images and the
+/// detector's scores only where the pose-aware agent is among them (and uses them).
+pub fn feature_bank_for(
+    settings: &Settings,
+    ids: &[SceneId],
+    kinds: &[crate::AgentKind],
+    progress: bool,
+) -> Result<SceneBank> {
     let mut scenes = crate::features::env_scenes(settings, ids, None, progress)?;
-    if uses_detector(settings) {
+    let pose = kinds.contains(&crate::AgentKind::PoseMemory);
+    if pose && uses_detector(settings) {
         scenes = crate::detector::with_detections(settings, scenes, progress)?;
     }
-    if uses_depth(settings) {
+    if pose && uses_depth(settings) {
         scenes = crate::depth::with_depths(settings, scenes, progress)?;
     }
     Ok(SceneBank::new(Arc::new(scenes)))
@@ -178,7 +190,7 @@ pub fn policy_agent(
     progress: bool,
 ) -> Result<(PolicyAgent, SceneBank)> {
     let policy = load_policy(settings, name, checkpoint)?;
-    let bank = feature_bank(settings, ids, progress)?;
+    let bank = feature_bank_for(settings, ids, &[], progress)?;
     check_scene_shape(policy.config.feature_shape, &bank.scenes, name)?;
     let emb = policy.config.has_target().then(builtin_embeddings);
     let choice = action_choice(greedy);
