@@ -114,8 +114,8 @@ pub fn report(settings: &Settings, o: &ReportOptions) -> Result<serde_json::Valu
     md.push_str("# navmem report: target-driven navigation with an environment map memory\n\n");
     md.push_str(&format!(
         "Test episodes: {} of {} {} (rooms never seen in training); seeds {:?}; actions sampled from the policies as SAVN evaluates. \
-         Memory agents first explore each room for {} steps with the trained explorer from {} (not counted in the path), \
-         build the graph with S_f, choose the target node with S_o, then navigate. Weights: {}.\n\n",
+         Memory agents first explore each room for {} steps from {} (not counted in the path; the paper's agent with the trained explorer, \
+         the pose-aware agent with its occupancy-map explorer), build the memory (S_f's graph), choose the target node (S_o; the pose-aware agent: the detector), then navigate. Weights: {}.\n\n",
         eps.len(),
         all.len(),
         match settings.dataset() {
@@ -138,7 +138,7 @@ pub fn report(settings: &Settings, o: &ReportOptions) -> Result<serde_json::Valu
         );
         md.push_str(&navmem::evaluate::table1(&privileged));
     }
-    md.push_str("\n`pose-memory` gives each node a pose by odometry (its actions and whether each succeeded), walks the shortest route through the explored cells to the node S_o's evidence ranks first and says Done; where S_o is not confident the no-memory control (or the baseline) searches. `memory` is the paper's method: the policy with the route hints of the S_f graph. `control` is the baseline fine-tuned as many frames as the memory policy, without hints (the equal-budget comparison). `planner` follows the graph's route with the exploration's own actions (no policy): the SPTM-style check of how far the graph hints alone go.\n\n");
+    md.push_str("\n`pose-memory` explores with an occupancy map from its depth images and odometry, gives each node a pose by odometry (its actions and whether each succeeded), scores every node with the target detector (RGB + depth), walks the shortest route through the explored cells to the node with the best evidence and says Done; where the memory is not trusted the no-memory control (or the baseline) searches. The memory agents explore 200 steps first (not counted in the path), which the control does not. `memory` is the paper's method: the policy with the route hints of the S_f graph. `control` is the baseline fine-tuned as many frames as the memory policy, without hints (the equal-budget comparison). `planner` follows the graph's route with the exploration's own actions (no policy): the SPTM-style check of how far the graph hints alone go.\n\n");
     // One summary per kind, in the order of `kinds`.
     for (_, s) in kinds.iter().zip(&summaries).filter(|(k, _)| {
         matches!(
