@@ -226,9 +226,26 @@ pub fn run_exploration(
     steps: usize,
     seed: u64,
 ) -> Result<(ExplorationRecord, Experience), AgentError> {
+    let spec = ExplorationSpec {
+        scene,
+        start,
+        seed,
+        motion_noise: 0.0,
+    };
+    run_exploration_of(explorer, &spec, sensor, steps)
+}
+
+/// [`run_exploration`] of `spec`, with its actuation noise.
+pub fn run_exploration_of(
+    explorer: &mut (impl ExplorationPlayer + ?Sized),
+    spec: &ExplorationSpec,
+    sensor: &dyn Sensor,
+    steps: usize,
+) -> Result<(ExplorationRecord, Experience), AgentError> {
+    let (scene, start, seed) = (spec.scene, spec.start, spec.seed);
     sensor.check(&scene.name)?;
     explorer.begin(seed, &GroundTruth::new(scene, start))?;
-    let mut run = ExplorationRun::new(scene, sensor, start, steps);
+    let mut run = ExplorationRun::new(spec, sensor, steps);
     for _ in 0..steps {
         let a = explorer.act(&run.observation(), &run.truth());
         run.step(a, sensor);
@@ -246,10 +263,13 @@ struct ExplorationRun<'a> {
     /// The current view.
     view: View,
     ok: bool,
+    /// Actuation noise and the episode's seed ([`crate::slips`]).
+    noise: (f32, u64),
 }
 
 impl<'a> ExplorationRun<'a> {
-    fn new(scene: &'a NavScene, sensor: &dyn Sensor, start: StateId, steps: usize) -> Self {
+    fn new(spec: &ExplorationSpec<'a>, sensor: &dyn Sensor, steps: usize) -> Self {
+        let (scene, start) = (spec.scene, spec.start);
         let mut reward = ExplorationReward::new(scene);
         let total = reward.observe(scene, start).max(0.0);
         let mut view = View::default();
@@ -266,6 +286,7 @@ impl<'a> ExplorationRun<'a> {
             },
             view,
             ok: true,
+            noise: (spec.motion_noise, spec.seed),
         }
     }
 
@@ -288,7 +309,16 @@ impl<'a> ExplorationRun<'a> {
     /// Take action `a` (a Done, or a blocked move, reads as failed) and look again.
     fn step(&mut self, a: Action, sensor: &dyn Sensor) {
         self.exp.views.push(std::mem::take(&mut self.view));
-        let st = self.scene.graph.step(self.state(), a);
+        let from = self.state();
+        let mut st = self.scene.graph.step(from, a);
+        let (p, seed) = self.noise;
+        if a == Action::MoveAhead
+            && st.state != from
+            && crate::slips(p, seed, crate::EXPLORATION_SALT, self.exp.actions.len())
+        {
+            // The wheels slipped: it reports success and has not moved.
+            st.state = from;
+        }
         self.ok = st.success && a != Action::Done;
         self.total += self.reward.observe(self.scene, st.state);
         self.states.push(st.state);
@@ -340,6 +370,8 @@ pub struct ExplorationSpec<'a> {
     pub start: StateId,
     /// The explorer's seed.
     pub seed: u64,
+    /// Actuation noise ([`crate::EpisodeSpec::motion_noise`]).
+    pub motion_noise: f32,
 }
 
 /// [`run_exploration`] of each of `runs`, `width` of them in lock-step (all take the same
@@ -358,7 +390,7 @@ pub fn run_explorations_lockstep(
         for (k, r) in group.iter().enumerate() {
             sensor.check(&r.scene.name)?;
             explorer.begin(k, r.seed)?;
-            live.push(ExplorationRun::new(r.scene, sensor, r.start, steps));
+            live.push(ExplorationRun::new(r, sensor, steps));
         }
         let slots: Vec<usize> = (0..group.len()).collect();
         for _ in 0..steps {

@@ -34,10 +34,10 @@ pub mod lockstep;
 pub mod map_explorer;
 pub mod simple;
 pub use explore::{
-    exploration_starts, run_exploration, run_explorations_lockstep, AsExplorationPlayer,
-    BatchExplorer, Experience, ExplorationPlayer, ExplorationRecord, ExplorationSpec,
-    ExplorationStart, Explorer, FrontierExplorer, PrivilegedExplorer, RandomExplorer,
-    EXPLORATION_STEPS,
+    exploration_starts, run_exploration, run_exploration_of, run_explorations_lockstep,
+    AsExplorationPlayer, BatchExplorer, Experience, ExplorationPlayer, ExplorationRecord,
+    ExplorationSpec, ExplorationStart, Explorer, FrontierExplorer, PrivilegedExplorer,
+    RandomExplorer, EXPLORATION_STEPS,
 };
 pub use lockstep::{
     navigate_lockstep, par_map_cloned, run_lockstep, BatchAgent, Phase, PhaseTimes,
@@ -411,7 +411,30 @@ pub struct EpisodeSpec<'a> {
     pub seed: u64,
     /// Where an agent with an exploration stage starts exploring.
     pub explore_from: ExplorationStart,
+    /// Actuation noise: the probability that a MoveAhead that would succeed leaves the
+    /// agent where it was while reporting success, as wheels slip ([`slips`]); 0: none.
+    pub motion_noise: f32,
 }
+
+/// Whether the MoveAhead at `step` of the stage salted `salt` of the episode seeded
+/// `seed` slips under actuation noise `p`: a hash of the three, so an episode replays
+/// identically and the noise does not depend on the agent's randomness.
+pub fn slips(p: f32, seed: u64, salt: u64, step: usize) -> bool {
+    if p <= 0.0 {
+        return false;
+    }
+    let mut x = seed ^ salt.rotate_left(17) ^ (step as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15);
+    x ^= x >> 33;
+    x = x.wrapping_mul(0xff51_afd7_ed55_8ccd);
+    x ^= x >> 33;
+    x = x.wrapping_mul(0xc4ce_b9fe_1a85_ec53);
+    x ^= x >> 33;
+    ((x >> 11) as f64 / (1u64 << 53) as f64) < p as f64
+}
+
+/// [`slips`]' salt of the exploration stage and of the navigation.
+pub(crate) const EXPLORATION_SALT: u64 = 0x5eed_e4b1;
+pub(crate) const NAVIGATION_SALT: u64 = 0x5eed_4a71;
 
 impl<'a> EpisodeSpec<'a> {
     /// An episode whose exploration (for agents that explore) starts at the episode's
@@ -430,6 +453,7 @@ impl<'a> EpisodeSpec<'a> {
             max_steps,
             seed,
             explore_from: ExplorationStart::default(),
+            motion_noise: 0.0,
         }
     }
 }
@@ -485,9 +509,7 @@ pub fn run_episode(
     let explored = if steps > 0 {
         let x = exploration_of(spec);
         let mut stage = explore::AgentExploring(&mut *agent);
-        Some(run_exploration(
-            &mut stage, x.scene, sensor, x.start, steps, x.seed,
-        )?)
+        Some(explore::run_exploration_of(&mut stage, &x, sensor, steps)?)
     } else {
         None
     };
@@ -501,6 +523,7 @@ pub fn exploration_of<'a>(spec: &EpisodeSpec<'a>) -> ExplorationSpec<'a> {
         scene: spec.scene,
         start: spec.explore_from.state(spec.scene, spec.start, spec.seed),
         seed: spec.seed,
+        motion_noise: spec.motion_noise,
     }
 }
 
@@ -561,7 +584,19 @@ pub(crate) fn take_step(
 ) -> bool {
     let s = *rec.states.last().expect("the start at least");
     let out = reward.evaluate(spec.scene, s, a, spec.target);
-    let st = spec.scene.graph.step(s, a);
+    let mut st = spec.scene.graph.step(s, a);
+    if a == Action::MoveAhead
+        && st.state != s
+        && slips(
+            spec.motion_noise,
+            spec.seed,
+            NAVIGATION_SALT,
+            rec.actions.len(),
+        )
+    {
+        // The wheels slipped: it reports success and has not moved.
+        st.state = s;
+    }
     rec.actions.push(a);
     rec.action_success.push(st.success);
     rec.total_reward += out.reward;

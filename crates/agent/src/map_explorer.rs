@@ -38,6 +38,12 @@ const EXPLORE_HORIZON: i8 = 1;
 /// Actions the planner looks ahead.
 const PLAN_DEPTH: u32 = 30;
 
+/// Whether two depth images are the same view (a static room seen from the same pose):
+/// equal to a millimetre everywhere; never for a missing image.
+pub fn same_view(a: &[f32], b: &[f32]) -> bool {
+    !a.is_empty() && a.len() == b.len() && a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-3)
+}
+
 /// One grid step along grid direction `d` (0..8, 0 = +z, 2 = +x).
 fn step_of(d: u8) -> (i32, i32) {
     const STEPS: [(i32, i32); 8] = [
@@ -91,6 +97,8 @@ pub struct MapExplorer {
     last: Option<Action>,
     /// The centre depth before the last MoveAhead (for the frame test).
     centre_before: Option<f32>,
+    /// The last depth image (a move that changes nothing did not happen).
+    last_depth: Vec<f32>,
     plan: VecDeque<Action>,
 }
 
@@ -106,6 +114,7 @@ impl Default for MapExplorer {
             pending: Vec::new(),
             last: None,
             centre_before: None,
+            last_depth: Vec::new(),
             plan: VecDeque::new(),
         }
     }
@@ -241,8 +250,19 @@ impl MapExplorer {
 
     /// Odometry and the frame test from the last action's outcome and this view's depth.
     fn update(&mut self, obs: &Observation) {
-        let ok = obs.last_action_success;
         let depth = &obs.view.depth;
+        // A MoveAhead reported to succeed whose depth image did not change did not move
+        // (the wheels slipped): visual odometry overrules the success flag.
+        let slipped = self.last == Some(Action::MoveAhead)
+            && obs.last_action_success
+            && same_view(&self.last_depth, depth);
+        let ok = obs.last_action_success && !slipped;
+        self.last_depth.clone_from(depth);
+        if self.last == Some(Action::MoveAhead) && slipped {
+            // Not moved, not blocked: try again.
+            self.last = None;
+            self.plan.push_front(Action::MoveAhead);
+        }
         if let Some(a) = self.last.take() {
             match a {
                 Action::MoveAhead if ok => {
@@ -550,6 +570,12 @@ mod tests {
         );
     }
 
+    /// The room's free cells (the truth, read by the tests only).
+    fn free_cells(cam: &DepthCamera) -> HashSet<(i32, i32)> {
+        let cells = cam.scene.graph.positions().iter();
+        cells.map(|p| (p.ix, p.iz)).collect()
+    }
+
     /// The explorer's cell (x, z) in the room's grid, given where and how it started
     /// (the truth, read by the test only).
     fn world_cell(
@@ -570,6 +596,57 @@ mod tests {
     }
 
     #[test]
+    fn slipping_wheels_make_odometry_drift_and_the_depth_images_repair_it() {
+        let cam = DepthCamera::new(26);
+        let start = (0..cam.scene.graph.len() as u32)
+            .find(|&s| cam.scene.graph.key(s).horizon == 0)
+            .unwrap();
+        let spec = crate::ExplorationSpec {
+            scene: &cam.scene,
+            start,
+            seed: 3,
+            motion_noise: 0.2,
+        };
+        let mut ex = MapExplorer::default();
+        let (rec, exp) = crate::run_exploration_of(&mut ex, &spec, &cam, 200).unwrap();
+        // Odometry from the reported flags alone drifts: some reported moves did not happen.
+        let reported = exp
+            .actions
+            .iter()
+            .zip(&exp.success)
+            .filter(|(a, ok)| **a == Action::MoveAhead && **ok)
+            .count();
+        let true_moves = rec
+            .states
+            .windows(2)
+            .filter(|w| cam.scene.graph.key(w[0]).pos != cam.scene.graph.key(w[1]).pos)
+            .count();
+        assert!(
+            reported > true_moves + 5,
+            "{reported} reported moves, {true_moves} real ones"
+        );
+        // The explorer's own map does not: every cell it believes it stood in is one of
+        // the room's free cells, and it still finds most objects.
+        let free = free_cells(&cam);
+        for x in -HALF..=HALF {
+            for z in -HALF..=HALF {
+                if ex.at(x, z).visited {
+                    assert!(
+                        free.contains(&world_cell(&cam, start, &ex, (x, z))),
+                        "cell {x}, {z}"
+                    );
+                }
+            }
+        }
+        assert!(
+            rec.fraction_found() >= 0.8,
+            "{}/{}",
+            rec.objects_found,
+            rec.objects_total
+        );
+    }
+
+    #[test]
     fn the_map_explorer_finds_its_frame_and_its_map_matches_the_room() {
         for (id, rotation) in [(26u32, 45u16), (26, 90), (224, 135), (424, 180)] {
             let cam = DepthCamera::new(id);
@@ -587,13 +664,7 @@ mod tests {
                 Some((rotation % 90 != 0) as u8),
                 "room {id} at {rotation}"
             );
-            let free: HashSet<(i32, i32)> = cam
-                .scene
-                .graph
-                .positions()
-                .iter()
-                .map(|p| (p.ix, p.iz))
-                .collect();
+            let free = free_cells(&cam);
             let (mut visited, mut visited_free, mut walls, mut walls_free) = (0, 0, 0, 0);
             for x in -HALF..=HALF {
                 for z in -HALF..=HALF {

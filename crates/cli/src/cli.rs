@@ -76,6 +76,11 @@ pub(crate) struct Cli {
     /// true map that covers ~3x more positions: a diagnostic upper bound, privileged).
     #[arg(long, global = true, help_heading = MEMORY_FLAGS, value_enum, default_value_t = Exploration::Learned)]
     pub(crate) exploration: Exploration,
+    /// Actuation noise of the evaluated episodes (eval, demo, report): the probability P
+    /// that a MoveAhead that would succeed leaves the agent where it was while reporting
+    /// success, as wheels slip (0: none, the discrete AI2-THOR set-up).
+    #[arg(long, global = true, help_heading = MEMORY_FLAGS, default_value_t = 0.0)]
+    pub(crate) motion_noise: f32,
     /// What scores the pose-aware memory agent's views for the target: `detector` (the
     /// target detector on the camera's RGB and depth images, weights/detector.safetensors)
     /// or `so` (S_o on the view's features). Each has its own default --pose-* rule.

@@ -364,6 +364,13 @@ fn settings_of(cli: &Cli) -> Result<Settings> {
     if cli.target_node == TargetNode::Oracle {
         s.memory.target_node = TargetChoice::Oracle;
     }
+    if !(0.0..1.0).contains(&cli.motion_noise) {
+        bail!(
+            "--motion-noise {}: expected a probability from 0 up to (not including) 1",
+            cli.motion_noise
+        );
+    }
+    s.motion_noise = cli.motion_noise;
     if let Some(scorer) = cli.pose_scorer {
         s.memory.pose_scorer = scorer;
     }

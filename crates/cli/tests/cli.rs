@@ -1546,6 +1546,8 @@ fn bad_values_are_named_errors_never_panics() {
     let out = std::env::temp_dir().join(format!("navmem-bad-values-{}.png", std::process::id()));
     let o = out.to_str().unwrap();
     let cases: &[&[&str]] = &[
+        &["--motion-noise", "1.5", "eval", "--agent", "random"],
+        &["--motion-noise", "-0.1", "eval", "--agent", "random"],
         &["render", "FloorPlan26", "--size", "0x0", "--out", o],
         &[
             "render",

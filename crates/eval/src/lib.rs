@@ -26,12 +26,14 @@ use navmem_sim::{NavScene, RoomType};
 use navmem_task::Episode;
 
 /// How [`evaluate`] plays the episodes.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct EvalOptions {
     /// The evaluation seed: the agent's randomness in episode i is seeded by (seed, i).
     pub seed: u64,
     /// Where agents with an exploration stage start exploring.
     pub explore_from: ExplorationStart,
+    /// Actuation noise of every episode ([`navmem_agent::EpisodeSpec::motion_noise`]).
+    pub motion_noise: f32,
 }
 
 /// Play every episode with a fresh copy of `agent`, in parallel, the views rendered by
@@ -261,6 +263,7 @@ fn episode_spec<'a>(
         episode_seed(opts.seed, ep.id),
     );
     spec.explore_from = opts.explore_from;
+    spec.motion_noise = opts.motion_noise;
     Ok(spec)
 }
 

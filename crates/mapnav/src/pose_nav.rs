@@ -8,6 +8,7 @@
 
 use std::collections::HashMap;
 
+use navmem_agent::map_explorer::same_view;
 use navmem_agent::{
     Action, Agent, AgentError, EpisodeContext, GroundTruth, Observation, PrivilegedAgent,
 };
@@ -148,6 +149,26 @@ fn goal_with_evidence(
         .map(|n| (n, scores[n], best))
 }
 
+/// The exploration's success flags as odometry takes them: a MoveAhead reported to succeed
+/// whose depth image did not change did not move (wheels that slip; views without depth
+/// leave the flags as reported).
+fn visual_odometry(mem: &EpisodeMemory, ctx: &EpisodeContext) -> Vec<bool> {
+    let Some(exp) = ctx.experience else {
+        return mem.action_success.clone();
+    };
+    mem.action_success
+        .iter()
+        .enumerate()
+        .map(|(i, &ok)| {
+            ok && !(mem.actions[i] == Action::MoveAhead
+                && exp
+                    .views
+                    .get(i + 1)
+                    .is_some_and(|v| same_view(&exp.views[i].depth, &v.depth)))
+        })
+        .collect()
+}
+
 /// What the pose-aware agent did at one navigation step (for pictures and diagnostics).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PoseStep {
@@ -174,6 +195,8 @@ pub(crate) struct PoseEpisode {
     done_at_goal: bool,
     /// Its last action, whose success the next observation reports.
     pub(crate) last: Option<Action>,
+    /// The depth image of its last view (a MoveAhead that changes nothing did not move).
+    last_depth: Vec<f32>,
     /// S_o's word for the target.
     pub(crate) word: Vec<f32>,
     pub(crate) target: String,
@@ -335,11 +358,10 @@ impl PoseEpisode {
         let emb = mem.graph.embeddings();
         // The frame the map explorer measured from its depth images where it explored,
         // else the one under which S_f finds views that share a pose alike.
+        let moved = visual_odometry(mem, ctx);
         let map = match stage.explored_frame() {
-            Some(frame) => PoseMap::with_frame(&mem.actions, &mem.action_success, frame),
-            None => PoseMap::build(&mem.actions, &mem.action_success, &|i, j| {
-                sf.score(&emb[i], &emb[j])
-            }),
+            Some(frame) => PoseMap::with_frame(&mem.actions, &moved, frame),
+            None => PoseMap::build(&mem.actions, &moved, &|i, j| sf.score(&emb[i], &emb[j])),
         };
         let chosen = if stage.tools().target == TargetChoice::Oracle {
             // The diagnostic's target node (read from the truth), followed always.
@@ -356,6 +378,7 @@ impl PoseEpisode {
             goal_score: chosen.map_or(0.0, |(_, s, _)| s),
             done_at_goal: chosen.is_some_and(|(_, _, best)| best >= rule.trust),
             last: None,
+            last_depth: Vec::new(),
             word,
             target: ctx.target.to_string(),
             seed: ctx.seed,
@@ -366,11 +389,19 @@ impl PoseEpisode {
     /// S_o's `score` of this view for the target.
     pub(crate) fn route(&mut self, obs: &Observation, score: f32, rule: &PoseRule) -> Routing {
         if let Some(a) = self.last.take() {
-            if a == Action::MoveAhead {
+            // A MoveAhead reported to succeed whose depth image did not change slipped:
+            // no move, and the move is not blocked either.
+            let slipped = a == Action::MoveAhead
+                && obs.last_action_success
+                && same_view(&self.last_depth, &obs.view.depth);
+            if a == Action::MoveAhead && !slipped {
                 self.map.record_move(self.pose, obs.last_action_success);
             }
-            self.pose = self.map.next_pose(self.pose, a, obs.last_action_success);
+            self.pose = self
+                .map
+                .next_pose(self.pose, a, obs.last_action_success && !slipped);
         }
+        self.last_depth.clone_from(&obs.view.depth);
         let plan =
             |ep: &mut Self, goal: Pose| ep.map.plan(ep.pose, goal).and_then(|p| p.first().copied());
         match self.goal {

@@ -179,6 +179,7 @@ pub fn play_seed_timed(
     let opts = navmem_eval::EvalOptions {
         seed,
         explore_from: settings.memory.explore_from,
+        motion_noise: settings.motion_noise,
     };
     let w = settings.eval_batch;
     let t = times.map(Arc::as_ref);
@@ -448,6 +449,7 @@ pub fn play(
         seed,
     );
     spec.explore_from = settings.memory.explore_from;
+    spec.motion_noise = settings.motion_noise;
     let bank = if agent.learned() {
         let id: SceneId = ep.scene.parse().map_err(anyhow::Error::msg)?;
         Some(agents::feature_bank_for(settings, &[id], &[agent], false)?)

@@ -133,6 +133,10 @@ pub struct Settings {
     /// The target detector's weights (RGB + range -> per-category scores; see
     /// [`crate::detector`]): the shipped `detector.safetensors`.
     pub detector_weights: PathBuf,
+    /// Actuation noise of the evaluated episodes: the probability that a MoveAhead that
+    /// would succeed leaves the agent where it was while reporting success (wheels that
+    /// slip; [`navmem_agent::slips`]). 0: the discrete AI2-THOR set-up as it is.
+    pub motion_noise: f32,
 }
 
 /// The default [`Settings::eval_batch`].
@@ -175,6 +179,7 @@ impl Settings {
             eval_batch: EVAL_BATCH,
             train_rooms: None,
             detector_weights: home.join("weights").join("detector.safetensors"),
+            motion_noise: 0.0,
         }
     }
 

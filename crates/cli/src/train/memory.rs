@@ -123,6 +123,7 @@ pub(super) fn train_memory(
         let opts = navmem::evaluate::EvalOptions {
             seed: 0,
             explore_from: tools.explore_from,
+            ..Default::default()
         };
         let outs = navmem::evaluate::evaluate_player(
             &val_bank.nav_scenes(),
