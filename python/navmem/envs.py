@@ -93,8 +93,6 @@ class ObjectNavEnv(gymnasium.Env):
                  hints: int = 3) -> None:
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode {render_mode!r}: expected None or 'rgb_array'")
-        if render_mode == "rgb_array" and observation == "features":
-            raise ValueError("render_mode='rgb_array' needs observation='rgb' or 'rgbd'")
         if max_steps is not None and int(max_steps) < 1:
             raise ValueError(f"max_steps {max_steps}: must be at least 1")
         if memory and int(hints) < 1:
@@ -174,9 +172,12 @@ class ObjectNavEnv(gymnasium.Env):
         return obs, float(reward), terminated, truncated, info
 
     def render(self) -> Optional[np.ndarray]:
-        if self.render_mode == "rgb_array" and self._last_obs is not None:
+        """The RGB view (``render_mode="rgb_array"``), whatever the observation."""
+        if self.render_mode != "rgb_array" or self._last_obs is None:
+            return None
+        if "rgb" in self._last_obs:
             return self._last_obs["rgb"]
-        return None
+        return self._core.render_rgb()
 
 
 class ExploreEnv(gymnasium.Env):
@@ -195,8 +196,6 @@ class ExploreEnv(gymnasium.Env):
                  home: Optional[str] = None, cache_dir: Optional[str] = None) -> None:
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode {render_mode!r}: expected None or 'rgb_array'")
-        if render_mode == "rgb_array" and observation == "features":
-            raise ValueError("render_mode='rgb_array' needs observation='rgb' or 'rgbd'")
         self.rooms = make_rooms(split, observation, image_size, scenes, home, cache_dir)
         self._core = _native.ExploreCore(self.rooms)
         self.render_mode = render_mode
@@ -229,6 +228,9 @@ class ExploreEnv(gymnasium.Env):
         return self._obs(), float(reward), terminated, truncated, info
 
     def render(self) -> Optional[np.ndarray]:
-        if self.render_mode == "rgb_array" and self._last_obs is not None:
+        """The RGB view (``render_mode="rgb_array"``), whatever the observation."""
+        if self.render_mode != "rgb_array" or self._last_obs is None:
+            return None
+        if "rgb" in self._last_obs:
             return self._last_obs["rgb"]
-        return None
+        return self._core.render_rgb()

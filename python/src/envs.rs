@@ -11,6 +11,14 @@ pub(crate) struct ViewBuffers {
     pub(crate) depth: Option<Vec<f32>>,
 }
 
+/// An RGB image of `rooms`' size (height x width x 3) as a NumPy array.
+fn rgb_array<'py>(py: Python<'py>, rooms: &SplitRooms, v: Vec<u8>) -> PyResult<Bound<'py, PyAny>> {
+    let (w, h) = rooms.image_size();
+    let a = ArrayD::from_shape_vec(IxDyn(&[h, w, 3]), v)
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    Ok(a.into_pyarray(py).into_any())
+}
+
 impl ViewBuffers {
     fn new(rooms: &SplitRooms, n: usize) -> Self {
         let o = rooms.observe();
@@ -114,6 +122,20 @@ impl NavCore {
             Task::Memory(e) => e.reset_episode(i, seed),
         })
         .map_err(err)
+    }
+
+    /// The RGB image of the current view, whatever the observation (Gymnasium's
+    /// `render()`: the render mode does not depend on the observation).
+    fn render_rgb<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let rooms = self.env.nav().rooms().clone();
+        let (w, h) = rooms.image_size();
+        let mut rgb = vec![0u8; h * w * 3];
+        run(py, || match self.env.as_mut() {
+            Task::Plain(e) => e.observe(None, Some(&mut rgb), None),
+            Task::Memory(e) => e.nav_mut().observe(None, Some(&mut rgb), None),
+        })
+        .map_err(err)?;
+        rgb_array(py, &rooms, rgb)
     }
 
     /// Start a drawn episode: a fresh stream seeded by `seed`, or the stream's next draw.
@@ -243,6 +265,14 @@ impl ExploreCore {
     /// A run from the start of shipped episode `i` (the protocol).
     fn reset_episode(&mut self, py: Python<'_>, i: usize) -> PyResult<()> {
         run(py, || self.env.reset_episode(i)).map_err(err)
+    }
+    /// The RGB image of the current view, whatever the observation (see
+    /// `NavCore.render_rgb`).
+    fn render_rgb<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let (w, h) = self.rooms.image_size();
+        let mut rgb = vec![0u8; h * w * 3];
+        run(py, || self.env.observe(None, Some(&mut rgb), None)).map_err(err)?;
+        rgb_array(py, &self.rooms, rgb)
     }
     /// A run from a drawn room and start.
     #[pyo3(signature = (seed=None))]

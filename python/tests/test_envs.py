@@ -42,6 +42,28 @@ def test_check_env(observation, cache_dir):
         assert obs["depth"].shape == (32, 48) and obs["depth"].max() > 0
 
 
+def test_render_is_the_rgb_view_whatever_the_observation(cache_dir):
+    """Gymnasium's render mode does not depend on the observation (SB3's make_vec_env asks
+    every environment for render_mode="rgb_array"): render() of a features environment is
+    the RGB view an rgb environment observes in the same episode."""
+    kw = dict(split="test", image_size=(32, 48), scenes=ROOMS, cache_dir=cache_dir,
+              render_mode="rgb_array")
+    feats = navmem.ObjectNavEnv(observation="features", **kw)
+    rgb = navmem.ObjectNavEnv(observation="rgb", **kw)
+    a, _ = feats.reset(seed=4)
+    b, _ = rgb.reset(seed=4)
+    for action in [0, 2, 0]:
+        assert np.array_equal(feats.render(), b["rgb"])
+        feats.step(action)
+        b, *_ = rgb.step(action)
+    frame = feats.render()
+    assert frame.shape == (32, 48, 3) and frame.dtype == np.uint8
+    check_env(feats)
+    explore = navmem.ExploreEnv(observation="features", **kw)
+    explore.reset(seed=0)
+    assert explore.render().shape == (32, 48, 3)
+
+
 def test_explore_check_env_and_reward(cache_dir):
     env = navmem.ExploreEnv(split="test", observation="rgb", image_size=(16, 16), scenes=ROOMS,
                             cache_dir=cache_dir)
