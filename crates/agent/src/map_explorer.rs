@@ -44,8 +44,9 @@ pub fn same_view(a: &[f32], b: &[f32]) -> bool {
     !a.is_empty() && a.len() == b.len() && a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-3)
 }
 
-/// One grid step along grid direction `d` (0..8, 0 = +z, 2 = +x).
-fn step_of(d: u8) -> (i32, i32) {
+/// One grid step along grid direction `d` (0..8, 0 = +z, 2 = +x; odd ones diagonal):
+/// the action model's MoveAhead, the explorer's and the pose map's.
+pub fn step_of(d: u8) -> (i32, i32) {
     const STEPS: [(i32, i32); 8] = [
         (0, 1),
         (1, 1),

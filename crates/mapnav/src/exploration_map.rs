@@ -55,13 +55,9 @@ impl ExplorationMap {
             ExplorationPolicy::Map => {
                 let mut map = navmem_agent::MapExplorer::default();
                 let run = run_exploration(&mut map, &es.scene, es, start, steps, seed)?;
-                let frame = map.start_is_diagonal().map(|d| {
-                    if d {
-                        crate::pose::GridFrame::Diagonal
-                    } else {
-                        crate::pose::GridFrame::Axial
-                    }
-                });
+                let frame = map
+                    .start_is_diagonal()
+                    .map(crate::pose::GridFrame::of_start);
                 let mut m = Self::from_walk(es, run.0.states, run.0.actions, sf, rule);
                 m.measured_frame = frame;
                 return Ok(m);

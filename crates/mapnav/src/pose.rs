@@ -27,6 +27,7 @@
 
 use std::collections::{HashMap, HashSet, VecDeque};
 
+use navmem_agent::map_explorer::step_of;
 use navmem_sim::Action;
 
 /// Headings on the grid: multiples of 45 degrees.
@@ -71,6 +72,15 @@ pub enum GridFrame {
 }
 
 impl GridFrame {
+    /// The frame of a start heading on a diagonal of the grid or not (what the map
+    /// explorer measures from its depth images).
+    pub fn of_start(diagonal: bool) -> Self {
+        if diagonal {
+            GridFrame::Diagonal
+        } else {
+            GridFrame::Axial
+        }
+    }
     /// The grid direction (0..8, 0 along the second axis, odd ones diagonal) of a
     /// relative heading.
     fn direction(self, heading: u8) -> u8 {
@@ -79,21 +89,6 @@ impl GridFrame {
             GridFrame::Diagonal => (heading + 1) % HEADINGS,
         }
     }
-}
-
-/// One grid step along direction `d` (0..8).
-fn step_of(d: u8) -> (i32, i32) {
-    const STEPS: [(i32, i32); 8] = [
-        (0, 1),
-        (1, 1),
-        (1, 0),
-        (1, -1),
-        (0, -1),
-        (-1, -1),
-        (-1, 0),
-        (-1, 1),
-    ];
-    STEPS[(d % HEADINGS) as usize]
 }
 
 /// The pose after action `a` from `p` in `frame`, given whether it succeeded.

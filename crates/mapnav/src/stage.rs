@@ -244,13 +244,7 @@ impl MemoryStage {
         (self.tools.exploration == ExplorationPolicy::Map)
             .then(|| self.map.start_is_diagonal())
             .flatten()
-            .map(|d| {
-                if d {
-                    crate::pose::GridFrame::Diagonal
-                } else {
-                    crate::pose::GridFrame::Axial
-                }
-            })
+            .map(crate::pose::GridFrame::of_start)
     }
 
     /// The networks and rules it uses.

@@ -4,14 +4,14 @@
 
 use std::path::Path;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use rayon::prelude::*;
 
 use navmem_agent::DEPTH_SIDE;
-use navmem_data::features::{cache_path, SceneFeatures};
-use navmem_sim::{Camera, Frame, Outputs, RenderScene, Renderer, SceneId, DEFAULT_FOV};
+use navmem_data::features::SceneFeatures;
+use navmem_sim::{Camera, Frame, Outputs, Renderer, SceneId, DEFAULT_FOV};
 
-use crate::world::{self, World};
+use crate::world::World;
 use crate::Settings;
 
 /// The cache's key of the depth images (side, field of view and the renderer's version:
@@ -23,36 +23,24 @@ pub fn depth_id() -> String {
 /// Every state's depth image of room `id` from the cache, rendered first if missing or
 /// stale. Returns the images and whether they were reused.
 pub fn scene_depths(world: &World, root: &Path, id: SceneId) -> Result<(SceneFeatures, bool)> {
-    let layout = world.layout(id);
-    let graph = navmem_sim::StateGraph::from_positions(&world::reachable_positions(&layout));
-    let key = depth_id();
-    let path = cache_path(root, &key, &id.name());
-    if path.exists() {
-        match SceneFeatures::read(&path) {
-            Ok(f) if f.matches(&key, graph.keys()) => return Ok((f, true)),
-            Ok(_) => tracing::info!("{}: stale, rebuilding", path.display()),
-            Err(e) => tracing::warn!("{e}; rebuilding"),
-        }
-    }
-    let rs = RenderScene::new(&layout);
-    let keys = graph.keys();
-    let px = DEPTH_SIDE * DEPTH_SIDE;
-    let mut depth = vec![0f32; keys.len() * px];
-    let what = Outputs {
-        rgb: false,
-        depth: true,
-        instance: false,
-    };
-    depth.par_chunks_mut(px).zip(keys.par_iter()).for_each_init(
-        || (Renderer::new(DEPTH_SIDE, DEPTH_SIDE), Frame::default()),
-        |(r, f), (out, k)| {
-            r.render_into(&rs, &Camera::at_state(*k, DEFAULT_FOV), what, f);
-            out.copy_from_slice(&f.depth);
-        },
-    );
-    let feats = SceneFeatures::from_f32(&key, &id.name(), &[DEPTH_SIDE, DEPTH_SIDE], keys, &depth)?;
-    feats.write(&path)?;
-    Ok((feats, false))
+    let shape = [DEPTH_SIDE, DEPTH_SIDE];
+    crate::features::cached_per_state(world, root, id, &depth_id(), &shape, |rs, keys| {
+        let px = DEPTH_SIDE * DEPTH_SIDE;
+        let mut depth = vec![0f32; keys.len() * px];
+        let what = Outputs {
+            rgb: false,
+            depth: true,
+            instance: false,
+        };
+        depth.par_chunks_mut(px).zip(keys.par_iter()).for_each_init(
+            || (Renderer::new(DEPTH_SIDE, DEPTH_SIDE), Frame::default()),
+            |(r, f), (out, k)| {
+                r.render_into(rs, &Camera::at_state(*k, DEFAULT_FOV), what, f);
+                out.copy_from_slice(&f.depth);
+            },
+        );
+        depth
+    })
 }
 
 /// `scenes` with every state's depth image attached (from the cache, rendered where
@@ -68,16 +56,8 @@ pub fn with_depths(
         );
     }
     let world = World::builtin();
-    let bar = world::progress_bar(scenes.len() as u64, "loading depth images", progress);
-    let out = scenes
-        .into_iter()
-        .map(|es| {
-            let id = es.scene.id;
-            let (d, _) = scene_depths(&world, &settings.cache_dir, id)?;
-            bar.inc(1);
-            es.with_depths(d).with_context(|| id.name())
-        })
-        .collect::<Result<Vec<_>>>();
-    bar.finish_and_clear();
-    out
+    crate::features::attach_to_scenes(scenes, "loading depth images", progress, |es| {
+        let (d, _) = scene_depths(&world, &settings.cache_dir, es.scene.id)?;
+        Ok(es.with_depths(d)?)
+    })
 }

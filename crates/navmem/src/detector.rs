@@ -8,7 +8,7 @@ use std::path::Path;
 use anyhow::{Context, Result};
 use rayon::prelude::*;
 
-use navmem_data::features::{cache_path, SceneFeatures};
+use navmem_data::features::SceneFeatures;
 pub use navmem_nn::{
     train_detector, Detector, DetectorData, DetectorFigures, DetectorReport, DetectorTrainConfig,
 };
@@ -231,43 +231,25 @@ pub fn scene_detections(
     root: &Path,
     id: SceneId,
 ) -> Result<(SceneFeatures, bool)> {
-    let layout = world.layout(id);
-    let graph = navmem_sim::StateGraph::from_positions(&world::reachable_positions(&layout));
-    let path = cache_path(root, det.id(), &id.name());
-    if path.exists() {
-        match SceneFeatures::read(&path) {
-            Ok(f) if f.matches(det.id(), graph.keys()) => return Ok((f, true)),
-            Ok(_) => tracing::info!("{}: stale, rebuilding", path.display()),
-            Err(e) => tracing::warn!("{e}; rebuilding"),
-        }
-    }
-    let s = det.input_size();
-    let rs = RenderScene::new(&layout);
-    let keys = graph.keys();
-    // Render in parallel, then detect in one call (the detector batches).
-    let mut rgb = vec![0u8; keys.len() * s * s * 3];
-    let mut range = vec![0f32; keys.len() * s * s];
-    rgb.par_chunks_mut(s * s * 3)
-        .zip(range.par_chunks_mut(s * s))
-        .zip(keys.par_iter())
-        .for_each_init(
-            || (Renderer::new(s, s), Frame::default()),
-            |(r, f), ((rgb, range), key)| {
-                r.render_into(&rs, &Camera::at_state(*key, DEFAULT_FOV), Outputs::ALL, f);
-                rgb.copy_from_slice(&f.rgb);
-                range.copy_from_slice(&range_image(f, DEFAULT_FOV));
-            },
-        );
-    let scores = det.detect(&rgb, &range, keys.len());
-    let feats = SceneFeatures::from_f32(
-        det.id(),
-        &id.name(),
-        &[det.categories().len()],
-        keys,
-        &scores,
-    )?;
-    feats.write(&path)?;
-    Ok((feats, false))
+    let shape = [det.categories().len()];
+    crate::features::cached_per_state(world, root, id, det.id(), &shape, |rs, keys| {
+        let s = det.input_size();
+        // Render in parallel, then detect in one call (the detector batches).
+        let mut rgb = vec![0u8; keys.len() * s * s * 3];
+        let mut range = vec![0f32; keys.len() * s * s];
+        rgb.par_chunks_mut(s * s * 3)
+            .zip(range.par_chunks_mut(s * s))
+            .zip(keys.par_iter())
+            .for_each_init(
+                || (Renderer::new(s, s), Frame::default()),
+                |(r, f), ((rgb, range), key)| {
+                    r.render_into(rs, &Camera::at_state(*key, DEFAULT_FOV), Outputs::ALL, f);
+                    rgb.copy_from_slice(&f.rgb);
+                    range.copy_from_slice(&range_image(f, DEFAULT_FOV));
+                },
+            );
+        det.detect(&rgb, &range, keys.len())
+    })
 }
 
 /// `scenes` with every state's detection scores of the settings' detector attached (from
@@ -279,17 +261,8 @@ pub fn with_detections(
 ) -> Result<Vec<navmem_envs::EnvScene>> {
     let det = load_detector(settings)?;
     let world = World::builtin();
-    let bar = world::progress_bar(scenes.len() as u64, "loading detections", progress);
-    let out = scenes
-        .into_iter()
-        .map(|es| {
-            let id = es.scene.id;
-            bar.set_message(id.name());
-            let (d, _) = scene_detections(&world, &det, &settings.cache_dir, id)?;
-            bar.inc(1);
-            es.with_detections(d).with_context(|| id.name())
-        })
-        .collect::<Result<Vec<_>>>();
-    bar.finish_and_clear();
-    out
+    crate::features::attach_to_scenes(scenes, "loading detections", progress, |es| {
+        let (d, _) = scene_detections(&world, &det, &settings.cache_dir, es.scene.id)?;
+        Ok(es.with_detections(d)?)
+    })
 }

@@ -46,21 +46,25 @@ pub fn load_encoder(
     })
 }
 
-/// Features of one scene from the cache, built first if missing or stale.
-/// Returns the features and whether they were reused.
-pub fn scene_features(
+/// Per-state values of room `id` cached under `key` (an encoder's, the detector's or the
+/// depth camera's identity): read from the cache when it holds this key and these states,
+/// else made by `make` (the room's render scene and its state keys -> values of `shape`
+/// per state, state after state) and written. Returns them and whether they were reused.
+pub fn cached_per_state(
     world: &World,
-    enc: &dyn ImageEncoder,
     root: &Path,
     id: SceneId,
+    key: &str,
+    shape: &[usize],
+    make: impl FnOnce(&RenderScene, &[navmem_sim::StateKey]) -> Vec<f32>,
 ) -> Result<(SceneFeatures, bool)> {
     // The state graph alone gives the keys (no visibility needed to check the cache).
     let layout = world.layout(id);
     let graph = navmem_sim::StateGraph::from_positions(&world::reachable_positions(&layout));
-    let path = cache_path(root, &enc.id(), &id.name());
+    let path = cache_path(root, key, &id.name());
     if path.exists() {
         match SceneFeatures::read(&path) {
-            Ok(f) if f.matches(&enc.id(), graph.keys()) => return Ok((f, true)),
+            Ok(f) if f.matches(key, graph.keys()) => return Ok((f, true)),
             Ok(_) => tracing::info!(
                 "{}: stale (other encoder or states), rebuilding",
                 path.display()
@@ -71,24 +75,65 @@ pub fn scene_features(
             Err(e) => tracing::warn!("{e}; rebuilding"),
         }
     }
-    let (w, h) = enc.input_size();
-    let rs = RenderScene::new(&layout);
     let keys = graph.keys();
-    // Render all states in parallel, then encode in one call (the encoder batches).
-    let mut rgb = vec![0u8; keys.len() * w * h * 3];
-    rgb.par_chunks_mut(w * h * 3)
-        .zip(keys.par_iter())
-        .for_each_init(
-            || (Renderer::new(w, h), navmem_sim::Frame::default()),
-            |(r, f), (out, key)| {
-                r.render_into(&rs, &Camera::at_state(*key, DEFAULT_FOV), Outputs::RGB, f);
-                out.copy_from_slice(&f.rgb);
-            },
-        );
-    let values = enc.encode(&rgb, keys.len());
-    let feats = SceneFeatures::from_f32(&enc.id(), &id.name(), &enc.output_shape(), keys, &values)?;
+    let values = make(&RenderScene::new(&layout), keys);
+    let feats = SceneFeatures::from_f32(key, &id.name(), shape, keys, &values)?;
     feats.write(&path)?;
     Ok((feats, false))
+}
+
+/// Features of one scene from the cache, built first if missing or stale.
+/// Returns the features and whether they were reused.
+pub fn scene_features(
+    world: &World,
+    enc: &dyn ImageEncoder,
+    root: &Path,
+    id: SceneId,
+) -> Result<(SceneFeatures, bool)> {
+    cached_per_state(
+        world,
+        root,
+        id,
+        &enc.id(),
+        &enc.output_shape(),
+        |rs, keys| {
+            let (w, h) = enc.input_size();
+            // Render all states in parallel, then encode in one call (the encoder batches).
+            let mut rgb = vec![0u8; keys.len() * w * h * 3];
+            rgb.par_chunks_mut(w * h * 3)
+                .zip(keys.par_iter())
+                .for_each_init(
+                    || (Renderer::new(w, h), navmem_sim::Frame::default()),
+                    |(r, f), (out, key)| {
+                        r.render_into(rs, &Camera::at_state(*key, DEFAULT_FOV), Outputs::RGB, f);
+                        out.copy_from_slice(&f.rgb);
+                    },
+                );
+            enc.encode(&rgb, keys.len())
+        },
+    )
+}
+
+/// `scenes` with per-state values of each scene attached by `attach` (`what` names them
+/// in the progress bar): the views' depth images, detections.
+pub(crate) fn attach_to_scenes(
+    scenes: Vec<navmem_envs::EnvScene>,
+    what: &str,
+    progress: bool,
+    attach: impl Fn(navmem_envs::EnvScene) -> Result<navmem_envs::EnvScene>,
+) -> Result<Vec<navmem_envs::EnvScene>> {
+    let bar = world::progress_bar(scenes.len() as u64, what, progress);
+    let out = scenes
+        .into_iter()
+        .map(|es| {
+            let name = es.scene.name.clone();
+            let es = attach(es).with_context(|| name)?;
+            bar.inc(1);
+            Ok(es)
+        })
+        .collect::<Result<Vec<_>>>();
+    bar.finish_and_clear();
+    out
 }
 
 /// Scenes with their features, for the trainers and the learned agents: by default the
